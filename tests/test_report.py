@@ -1,0 +1,135 @@
+import json
+import xml.etree.ElementTree as ElementTree
+
+import numpy as np
+import pytest
+import yaml
+
+from warp_quad.eval_record import SCHEMA, build_record, read_record, validate_record
+from warp_quad.metrics import summarize_episodes
+from warp_quad.report import TrainingRun, main, seed_band, table1_markdown, find_evaluations, write_report
+
+
+def _record(task="walk2", method="ours", seed=0, offset=(0.01, 0.02, 0.03), falls=0, episodes=10):
+    horizon = 5
+    com_error = np.broadcast_to(np.asarray(offset), (horizon, episodes, 3)).copy()
+    terminated = np.zeros((horizon, episodes), bool)
+    truncated = np.zeros((horizon, episodes), bool)
+    terminated[1, :falls] = True
+    truncated[-1] = True
+    choice = np.zeros((horizon, episodes, 4), np.int64)
+    choice[:, :, 0] = 1
+    summary = summarize_episodes(com_error, terminated, truncated, choice if method == "ours" else None)
+    return build_record(summary, task=task, method=method, checkpoint=f"runs/{method}/model.pt", seed=seed,
+                        device="cpu", randomization=True, control_dt=0.02, max_episode_length=horizon,
+                        revision="abc123")
+
+
+def _write(path, obj):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(obj))
+    return path
+
+
+def test_record_holds_the_summary_and_validates(tmp_path):
+    record = _record(falls=3)
+    assert record["schema"] == SCHEMA
+    assert record["success"]["count"] == 7 and record["falls"] == 3
+    assert record["com_abs_dev"]["mean"] == pytest.approx([0.01, 0.02, 0.03])
+    assert record["rmp_choice"]["per_leg"]["LF"] == [0.0, 1.0]
+    assert record["rmp_choice"]["overall"] == pytest.approx([0.75, 0.25])
+    assert record["episode_length"]["mean_s"] == pytest.approx((3 * 2 + 7 * 5) / 10 * 0.02)
+    broken = dict(record, success=dict(record["success"], rate=0.9))
+    with pytest.raises(ValueError, match="success.rate"):
+        validate_record(broken, "x.json")
+    with pytest.raises(ValueError, match="missing field 'seed'"):
+        validate_record({k: v for k, v in record.items() if k != "seed"}, "x.json")
+
+
+def test_table1_pools_seeds_marks_missing_cells_and_shows_paper_numbers(tmp_path):
+    _write(tmp_path / "a" / "eval_s0.json", _record(seed=0, offset=(0.01, 0.02, 0.03), falls=1))
+    _write(tmp_path / "a" / "eval_s1.json", _record(seed=1, offset=(0.03, 0.04, 0.05), falls=0))
+    _write(tmp_path / "b" / "ppo.json", _record(method="ppo", offset=(0.1, 0.1, 0.1), falls=10))
+    _write(tmp_path / "b" / "unrelated.json", {"hello": 1})  # other JSON files are skipped
+    evaluations = find_evaluations([tmp_path])
+    assert len(evaluations) == 3
+    text = table1_markdown(evaluations)
+    walk2 = next(line for line in text.splitlines() if line.startswith("| walk2 |"))
+    cells = [c.strip() for c in walk2.strip("|").split("|")]
+    # task, ours, ours(paper), ppo, ppo(paper), mappo, mappo(paper), mpc, mpc(paper)
+    assert cells[1].startswith("2.00/3.00/4.00, 95.0% [") and "n=20, 2 seeds" in cells[1]
+    assert cells[2] == "1.15/1.13/0.62, 98.3%"
+    assert cells[3].startswith("10.00/10.00/10.00, 0.0% [0.0, ")
+    assert cells[5] == "—" and cells[7] == "—"
+    walk1 = next(line for line in text.splitlines() if line.startswith("| walk1 |"))
+    assert "17.4/14.2/6.7, failed" in walk1 and walk1.count("| — |") == 4
+    assert text.count("| walk2 | ours |") == 2  # detail rows, one per evaluation
+
+
+def test_duplicate_seed_and_corrupt_json_are_refused_with_the_paths(tmp_path):
+    _write(tmp_path / "x.json", _record(seed=3))
+    _write(tmp_path / "y.json", _record(seed=3))
+    with pytest.raises(ValueError, match=r"seed=3.*x\.json.*y\.json"):
+        table1_markdown(find_evaluations([tmp_path]))
+    bad = tmp_path / "z" / "broken.json"
+    bad.parent.mkdir()
+    bad.write_text('{"schema": "warp_quad.evaluation/1", "task": ')
+    with pytest.raises(ValueError, match="broken.json: not a readable JSON"):
+        read_record(bad)
+
+
+def _run(samples, lengths, seed=0):
+    return TrainingRun(None, "walk2", "ours", seed, np.asarray(samples, float), np.asarray(lengths, float))
+
+
+def test_seed_band_averages_only_seeds_that_reached_each_sample_count():
+    slow = _run([0, 100, 200], [0, 100, 200], seed=0)   # length = samples
+    fast = _run([0, 100], [0, 300], seed=1)             # length = 3 * samples, shorter run
+    grid, mean, std, counted = seed_band([slow, fast], points=3)
+    assert grid.tolist() == [0, 100, 200]
+    assert mean.tolist() == [0, 200, 200] and counted.tolist() == [2, 2, 1]
+    assert std[1] == pytest.approx(np.std([100, 300], ddof=1)) and std[2] == 0
+
+
+def _training_dir(root, task, method, seed, scale):
+    root.mkdir(parents=True)
+    (root / "config.yaml").write_text(yaml.safe_dump({"task": {"name": task}, "method": method,
+                                                      "learner": {"seed": seed}}))
+    rows = ["iteration,samples,mean_episode_length,mean_reward"]
+    rows.append("0,0,,0.0")  # no episode ended yet: skipped
+    rows += [f"{i},{i * 1000},{scale * i},1.0" for i in range(1, 6)]
+    (root / "metrics.csv").write_text("\n".join(rows) + "\n")
+
+
+def test_report_cli_writes_table_and_figure_png_svg(tmp_path, capsys):
+    runs = tmp_path / "runs"
+    for seed in (0, 1):
+        _training_dir(runs / f"walk2_ours_s{seed}", "walk2", "ours", seed, scale=10 + seed)
+    _training_dir(runs / "walk2_ppo_s0", "walk2", "ppo", 0, scale=2)
+    _training_dir(runs / "walk4_ppo_s0", "walk4", "ppo", 0, scale=5)
+    _write(runs / "eval.json", _record())
+    out = tmp_path / "report"
+    assert main(["--runs", str(runs), "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["figure4.png", "figure4.svg", "table1.md"]
+    assert (out / "figure4.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    svg = ElementTree.parse(out / "figure4.svg").getroot()
+    assert svg.tag.endswith("svg")
+    svg_text = (out / "figure4.svg").read_text()
+    for label in ("walk4", "walk2", "ours (2 seeds)", "ppo (1 seed)"):
+        assert label in svg_text  # matplotlib writes text as <!-- label --> comments in SVG
+    assert "| walk2 | 1.00/2.00/3.00, 100.0%" in (out / "table1.md").read_text()
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporary files left
+
+
+def test_report_refuses_empty_and_missing_inputs(tmp_path, capsys):
+    assert main(["--runs", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
+    assert "no evaluation JSON and no training run" in capsys.readouterr().err
+    assert main(["--runs", str(tmp_path / "nope"), "--out", str(tmp_path / "o")]) == 2
+    with pytest.raises(FileNotFoundError, match="nope"):
+        write_report([tmp_path / "nope"], tmp_path / "o")
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "config.yaml").write_text("method: ours\nseed: 0\n")
+    (bad / "metrics.csv").write_text("samples,mean_episode_length\n1,2\n")
+    with pytest.raises(ValueError, match="no 'task'"):
+        write_report([bad], tmp_path / "o")

@@ -1,0 +1,194 @@
+"""The evaluation JSON (schema ``warp_quad.evaluation/1``): what ``warp_quad.evaluate`` writes and
+``warp_quad.report`` reads. Any method (ours, ppo, mappo, mpc, ...) that writes this record joins Table 1.
+
+Fields (all distances in metres, lengths in control steps unless a field says otherwise)::
+
+    schema              "warp_quad.evaluation/1"
+    task                task name ("walk4", "walk3", "walk2", "walk1", ...)
+    method              method name ("ours", "ppo", "mappo", "mpc", ...)
+    checkpoint          path of the evaluated checkpoint, or null (a controller without one)
+    seed                evaluation seed (int)
+    device              torch/warp device the rollout ran on ("cpu", "cuda:0")
+    git_revision        `git describe --always --dirty` of the code that ran, or "unknown"
+    randomization       domain randomisation on during evaluation (bool)
+    control_dt          seconds per control step
+    max_episode_length  time limit in control steps
+    episodes            number of evaluated episodes (one per world)
+    com_abs_dev         {"unit": "m", "mean": [x, y, z], "std": [x, y, z]}: per-episode mean |COM - target|
+                        over the episode's steps, then mean / sample std across episodes
+    success             {"count": k, "rate": k / episodes, "ci95": [low, high], "interval": "wilson"}
+    falls               episodes ended by a fall
+    episode_length      {"unit": "steps", "mean": m, "std": s, "mean_s": m * control_dt}
+    rmp_choice          null, or {"names": ["target", "collision"], "overall": [f0, f1],
+                        "per_leg": {"LF": [f0, f1], "RF": ..., "LH": ..., "RH": ...}} (fractions of alive steps)
+    created_utc         ISO 8601 time the record was written
+    extra               free-form dict (e.g. training samples of the checkpoint)
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import os
+import subprocess
+from pathlib import Path
+
+from warp_quad.metrics import LEGS, RMP_NAMES, EpisodeSummary
+
+SCHEMA = "warp_quad.evaluation/1"
+SCHEMA_PREFIX = "warp_quad.evaluation/"
+
+_REQUIRED = {
+    "schema": str, "task": str, "method": str, "checkpoint": (str, type(None)), "seed": int, "device": str,
+    "git_revision": str, "randomization": bool, "control_dt": (int, float), "max_episode_length": int,
+    "episodes": int, "com_abs_dev": dict, "success": dict, "falls": int, "episode_length": dict,
+    "rmp_choice": (dict, type(None)), "created_utc": str, "extra": dict,
+}
+
+
+def git_revision(directory: str | os.PathLike | None = None) -> str:
+    """`git describe --always --dirty` of the repository holding this package, or "unknown" outside git."""
+    directory = Path(directory) if directory is not None else Path(__file__).resolve().parent
+    try:
+        result = subprocess.run(["git", "describe", "--always", "--dirty", "--abbrev=12"], cwd=directory,
+                                capture_output=True, text=True, timeout=10, check=True)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return result.stdout.strip() or "unknown"
+
+
+def build_record(summary: EpisodeSummary, *, task: str, method: str, checkpoint: str | None, seed: int,
+                 device: str, randomization: bool, control_dt: float, max_episode_length: int,
+                 revision: str | None = None, extra: dict | None = None) -> dict:
+    """The evaluation JSON of one rollout summary (validated before it is returned)."""
+    rmp_choice = None
+    if summary.rmp_choice_per_leg is not None:
+        per_leg = summary.rmp_choice_per_leg
+        rmp_choice = {
+            "names": list(RMP_NAMES[: per_leg.shape[1]]),
+            "overall": [float(v) for v in per_leg.mean(axis=0)],
+            "per_leg": {leg: [float(v) for v in per_leg[i]] for i, leg in enumerate(LEGS[: per_leg.shape[0]])},
+        }
+    record = {
+        "schema": SCHEMA,
+        "task": task,
+        "method": method,
+        "checkpoint": None if checkpoint is None else str(checkpoint),
+        "seed": int(seed),
+        "device": str(device),
+        "git_revision": revision if revision is not None else git_revision(),
+        "randomization": bool(randomization),
+        "control_dt": float(control_dt),
+        "max_episode_length": int(max_episode_length),
+        "episodes": summary.episodes,
+        "com_abs_dev": {"unit": "m", "mean": list(summary.com_abs_dev_mean), "std": list(summary.com_abs_dev_std)},
+        "success": {"count": summary.successes, "rate": summary.success_rate,
+                    "ci95": list(summary.success_ci95), "interval": "wilson"},
+        "falls": summary.falls,
+        "episode_length": {"unit": "steps", "mean": summary.mean_episode_length,
+                           "std": summary.std_episode_length,
+                           "mean_s": summary.mean_episode_length * float(control_dt)},
+        "rmp_choice": rmp_choice,
+        "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "extra": dict(extra or {}),
+    }
+    validate_record(record, "build_record")
+    return record
+
+
+def _vector3(value, where: str, field: str) -> list[float]:
+    if not (isinstance(value, list) and len(value) == 3
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)):
+        raise ValueError(f"{where}: {field} must be a list of 3 finite numbers, got {value!r}")
+    if min(value) < 0:
+        raise ValueError(f"{where}: {field} must be non-negative, got {value!r}")
+    return value
+
+
+def validate_record(record: dict, where: str) -> dict:
+    """Check an evaluation record; raise ValueError naming ``where`` and the bad field."""
+    if not isinstance(record, dict):
+        raise ValueError(f"{where}: expected a JSON object, got {type(record).__name__}")
+    if record.get("schema") != SCHEMA:
+        raise ValueError(f"{where}: schema must be {SCHEMA!r}, got {record.get('schema')!r}")
+    for field, kind in _REQUIRED.items():
+        if field not in record:
+            raise ValueError(f"{where}: missing field {field!r} (required: {', '.join(_REQUIRED)})")
+        value = record[field]
+        if isinstance(value, bool) and kind is int:
+            raise ValueError(f"{where}: {field} must be an integer, got {value!r}")
+        if not isinstance(value, kind):
+            raise ValueError(f"{where}: {field} has type {type(value).__name__}, expected "
+                             f"{getattr(kind, '__name__', kind)}")
+    for field in ("task", "method"):
+        if not record[field]:
+            raise ValueError(f"{where}: {field} must be a non-empty string")
+    episodes = record["episodes"]
+    if episodes <= 0:
+        raise ValueError(f"{where}: episodes must be positive, got {episodes}")
+    _vector3(record["com_abs_dev"].get("mean"), where, "com_abs_dev.mean")
+    _vector3(record["com_abs_dev"].get("std"), where, "com_abs_dev.std")
+    if record["com_abs_dev"].get("unit") != "m":
+        raise ValueError(f"{where}: com_abs_dev.unit must be 'm', got {record['com_abs_dev'].get('unit')!r}")
+    success = record["success"]
+    count, rate, ci95 = success.get("count"), success.get("rate"), success.get("ci95")
+    if not isinstance(count, int) or not 0 <= count <= episodes:
+        raise ValueError(f"{where}: success.count must be an integer in [0, episodes={episodes}], got {count!r}")
+    if not isinstance(rate, (int, float)) or abs(rate - count / episodes) > 1e-9:
+        raise ValueError(f"{where}: success.rate must equal count / episodes = {count / episodes}, got {rate!r}")
+    if not (isinstance(ci95, list) and len(ci95) == 2 and 0.0 <= ci95[0] <= rate + 1e-12
+            and rate - 1e-12 <= ci95[1] <= 1.0):
+        raise ValueError(f"{where}: success.ci95 must be [low, high] with 0 <= low <= rate <= high <= 1, got {ci95!r}")
+    if not 0 <= record["falls"] <= episodes - count:
+        raise ValueError(f"{where}: falls must lie in [0, episodes - successes = {episodes - count}], "
+                         f"got {record['falls']}")
+    length = record["episode_length"]
+    mean_length = length.get("mean")
+    if not isinstance(mean_length, (int, float)) or not 0 < mean_length <= record["max_episode_length"]:
+        raise ValueError(f"{where}: episode_length.mean must lie in (0, max_episode_length="
+                         f"{record['max_episode_length']}], got {mean_length!r}")
+    choice = record["rmp_choice"]
+    if choice is not None:
+        names, overall = choice.get("names"), choice.get("overall")
+        if not (isinstance(names, list) and isinstance(overall, list) and len(names) == len(overall) > 0):
+            raise ValueError(f"{where}: rmp_choice needs 'names' and 'overall' lists of equal length, got {choice!r}")
+        if abs(sum(overall) - 1.0) > 1e-6 or min(overall) < 0:
+            raise ValueError(f"{where}: rmp_choice.overall must be fractions summing to 1, got {overall!r}")
+    return record
+
+
+def read_record(path: str | os.PathLike) -> dict | None:
+    """The evaluation record in ``path``; None for a JSON file of another kind (no evaluation schema)."""
+    path = Path(path)
+    try:
+        record = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ValueError(f"{path}: not a readable JSON file ({error})") from error
+    if not (isinstance(record, dict) and str(record.get("schema", "")).startswith(SCHEMA_PREFIX)):
+        return None
+    return validate_record(record, str(path))
+
+
+DETAIL_HEADER = ("| task | method | seed | episodes | COM |dev| X/Y/Z [cm] (std) | success [95% CI] | "
+                 "mean length [s] | RMP target/collision | rand. | checkpoint | revision |\n"
+                 "|---|---|---|---|---|---|---|---|---|---|---|")
+
+
+def format_percent_ci(count: int, episodes: int, ci95) -> str:
+    return f"{100 * count / episodes:.1f}% [{100 * ci95[0]:.1f}, {100 * ci95[1]:.1f}]"
+
+
+def detail_row(record: dict) -> str:
+    """One markdown row of the per-evaluation table (header: DETAIL_HEADER)."""
+    mean_cm = [100 * v for v in record["com_abs_dev"]["mean"]]
+    std_cm = [100 * v for v in record["com_abs_dev"]["std"]]
+    dev = "/".join(f"{v:.2f}" for v in mean_cm) + " (" + "/".join(f"{v:.2f}" for v in std_cm) + ")"
+    success = record["success"]
+    choice = record["rmp_choice"]
+    choice_text = "—" if choice is None else "/".join(f"{100 * v:.0f}%" for v in choice["overall"])
+    checkpoint = record["checkpoint"] or "—"
+    return (f"| {record['task']} | {record['method']} | {record['seed']} | {record['episodes']} | {dev} | "
+            f"{format_percent_ci(success['count'], record['episodes'], success['ci95'])} | "
+            f"{record['episode_length']['mean_s']:.2f} | {choice_text} | "
+            f"{'on' if record['randomization'] else 'off'} | {checkpoint} | {record['git_revision']} |")

@@ -1,0 +1,328 @@
+"""Table 1 and Figure 4 of the paper from our runs.
+
+    python -m warp_quad.report --runs DIR [DIR ...] --out DIR
+
+Searches every --runs directory recursively for
+
+- evaluation JSONs (schema ``warp_quad.evaluation/1``, see warp_quad.eval_record), -> OUT/table1.md
+- training runs: a directory with ``metrics.csv`` (columns ``samples`` and ``mean_episode_length``)
+  and ``config.yaml`` (``task``, ``method``, ``seed``), -> OUT/figure4.png and OUT/figure4.svg.
+
+Several evaluations of one task and method (different seeds) are pooled: COM deviations are averaged
+over the runs, successes are summed and their Wilson interval is taken over all pooled episodes.
+Several training seeds are drawn as their mean with a band of +-1 standard deviation; at each sample
+count only the seeds that reached it are averaged.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from warp_quad.atomic_io import atomic_path, write_text_atomic
+from warp_quad.eval_record import DETAIL_HEADER, detail_row, format_percent_ci, read_record
+from warp_quad.metrics import wilson_interval
+
+TASK_ORDER = ("walk4", "walk3", "walk2", "walk1")
+METHOD_ORDER = ("ours", "ppo", "mappo", "mpc")
+METHOD_COLOURS = {"ours": "tab:blue", "ppo": "tab:orange", "mappo": "tab:green", "mpc": "tab:red"}
+FIGURE_METHODS = ("ours", "ppo", "mappo")  # methods that train (MPC has no learning curve)
+MISSING = "—"
+
+# The paper's Table 1 (Wang et al. 2024): X/Y/Z deviation (unit unstated) and success in percent;
+# None = the paper reports "failed".
+PAPER_TABLE1 = {
+    "walk4": {"ours": ((0.04, 0.04, 0.26), 99.6), "ppo": ((0.04, 0.06, 0.38), 98.2),
+              "mappo": ((0.07, 0.09, 0.33), 99.6), "mpc": ((0.02, 0.03, 0.24), 100.0)},
+    "walk3": {"ours": ((0.05, 0.04, 0.36), 98.6), "ppo": ((0.06, 0.5, 0.58), 94.6),
+              "mappo": ((0.17, 0.14, 0.63), 96.5), "mpc": ((0.04, 0.03, 0.44), 98.3)},
+    "walk2": {"ours": ((1.15, 1.13, 0.62), 98.3), "ppo": ((6.4, 5.7, 3.5), 42.7),
+              "mappo": ((4.8, 4.5, 1.44), 83.5), "mpc": ((1.07, 1.32, 0.82), 98.3)},
+    "walk1": {"ours": ((5.8, 7.2, 1.82), 86.2), "ppo": ((17.4, 14.2, 6.7), None),
+              "mappo": ((10.2, 13.7, 5.8), None), "mpc": ((6.3, 10.3, 4.6), 64.2)},
+}
+
+
+def _ordered(names, preferred) -> list[str]:
+    names = set(names)
+    return [n for n in preferred if n in names] + sorted(names - set(preferred))
+
+
+# ----------------------------------------------------------------------------------------------- Table 1
+
+def find_evaluations(roots) -> list[tuple[Path, dict]]:
+    """(path, record) of every evaluation JSON under ``roots``; other JSON files are skipped."""
+    found, seen = [], set()
+    for root in roots:
+        root = Path(root)
+        paths = [root] if root.is_file() else sorted(root.rglob("*.json"))
+        for path in paths:
+            resolved = path.resolve()
+            if resolved in seen:
+                continue
+            seen.add(resolved)
+            record = read_record(path)
+            if record is not None:
+                found.append((path, record))
+    return found
+
+
+@dataclass
+class Cell:
+    """Pooled evaluations of one (task, method, randomisation) cell of Table 1."""
+
+    records: list[dict] = field(default_factory=list)
+    paths: list[Path] = field(default_factory=list)
+
+    @property
+    def episodes(self) -> int:
+        return sum(r["episodes"] for r in self.records)
+
+    @property
+    def successes(self) -> int:
+        return sum(r["success"]["count"] for r in self.records)
+
+    @property
+    def com_abs_dev_mean(self) -> np.ndarray:
+        return np.mean([r["com_abs_dev"]["mean"] for r in self.records], axis=0)
+
+    def text(self) -> str:
+        dev = "/".join(f"{100 * v:.2f}" for v in self.com_abs_dev_mean)
+        ci95 = wilson_interval(self.successes, self.episodes)
+        seeds = f", {len(self.records)} seeds" if len(self.records) > 1 else ""
+        return f"{dev}, {format_percent_ci(self.successes, self.episodes, ci95)} (n={self.episodes}{seeds})"
+
+
+def group_cells(evaluations) -> dict[tuple[str, str, bool], Cell]:
+    cells: dict[tuple[str, str, bool], Cell] = {}
+    owners: dict[tuple, Path] = {}
+    for path, record in evaluations:
+        key = (record["task"], record["method"], record["randomization"])
+        seed_key = key + (record["seed"],)
+        if seed_key in owners:
+            raise ValueError(f"two evaluations of task={key[0]} method={key[1]} seed={record['seed']} "
+                             f"randomization={key[2]}: {owners[seed_key]} and {path}; pass only one of them")
+        owners[seed_key] = path
+        cell = cells.setdefault(key, Cell())
+        cell.records.append(record)
+        cell.paths.append(path)
+    return cells
+
+
+def paper_text(task: str, method: str) -> str:
+    entry = PAPER_TABLE1.get(task, {}).get(method)
+    if entry is None:
+        return MISSING
+    dev, success = entry
+    return "/".join(f"{v:g}" for v in dev) + ", " + ("failed" if success is None else f"{success:g}%")
+
+
+def table1_markdown(evaluations) -> str:
+    """Table 1 (tasks x methods, ours beside the paper) plus the per-evaluation detail table."""
+    cells = group_cells(evaluations)
+    tasks = _ordered({k[0] for k in cells} | set(TASK_ORDER), TASK_ORDER)
+    methods = _ordered({k[1] for k in cells} | set(METHOD_ORDER), METHOD_ORDER)
+    conditions = sorted({k[2] for k in cells}, reverse=True) or [True]
+    out = io.StringIO()
+    out.write("# Table 1: centre-of-mass deviation and success rate\n\n")
+    out.write("Our cells: mean absolute COM deviation from its target X/Y/Z in **cm** (mean over episodes), "
+              "success rate with its 95% Wilson interval, number of episodes. Paper cells: the values of "
+              "Wang et al. (2024), Table 1, whose units are not stated. "
+              f"{MISSING} = not evaluated.\n")
+    for randomization in conditions:
+        out.write(f"\n## Domain randomisation {'on' if randomization else 'off'}\n\n")
+        header = ["task"]
+        for method in methods:
+            header += [method, f"{method} (paper)"]
+        out.write("| " + " | ".join(header) + " |\n|" + "---|" * len(header) + "\n")
+        for task in tasks:
+            row = [task]
+            for method in methods:
+                cell = cells.get((task, method, randomization))
+                row += [MISSING if cell is None else cell.text(), paper_text(task, method)]
+            out.write("| " + " | ".join(row) + " |\n")
+    out.write("\n## Evaluations\n\n")
+    if evaluations:
+        out.write(DETAIL_HEADER + "\n")
+        order = {t: i for i, t in enumerate(tasks)} | {m: i for i, m in enumerate(methods)}
+        for path, record in sorted(evaluations, key=lambda pr: (order[pr[1]["task"]], order[pr[1]["method"]],
+                                                                pr[1]["seed"], str(pr[0]))):
+            out.write(detail_row(record) + "\n")
+    else:
+        out.write("No evaluation JSONs were found.\n")
+    return out.getvalue()
+
+
+# ---------------------------------------------------------------------------------------------- Figure 4
+
+@dataclass
+class TrainingRun:
+    directory: Path
+    task: str
+    method: str
+    seed: int
+    samples: np.ndarray  # [M] environment samples, increasing
+    mean_episode_length: np.ndarray  # [M]
+
+
+def _config_value(config: dict, key: str):
+    """``key`` at the top of config.yaml, or one level down (``task: {name: walk2}``, ``train: {seed: 1}``)."""
+    value = config.get(key)
+    if isinstance(value, dict):
+        value = value.get("name")
+    if value is not None:
+        return value
+    for section in config.values():
+        if isinstance(section, dict) and key in section and not isinstance(section[key], dict):
+            return section[key]
+    return None
+
+
+def read_training_run(directory: str | Path) -> TrainingRun:
+    directory = Path(directory)
+    config_path, csv_path = directory / "config.yaml", directory / "metrics.csv"
+    try:
+        config = yaml.safe_load(config_path.read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as error:
+        raise ValueError(f"{config_path}: not a readable YAML file ({error})") from error
+    if not isinstance(config, dict):
+        raise ValueError(f"{config_path}: expected a mapping, got {type(config).__name__}")
+    values = {key: _config_value(config, key) for key in ("task", "method", "seed")}
+    for key, value in values.items():
+        if value is None:
+            raise ValueError(f"{config_path}: no {key!r} (expected at the top level or one level down)")
+    try:
+        rows = list(csv.DictReader(csv_path.read_text(encoding="utf-8").splitlines()))
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise ValueError(f"{csv_path}: not a readable CSV file ({error})") from error
+    if not rows or not {"samples", "mean_episode_length"} <= set(rows[0]):
+        columns = sorted(rows[0]) if rows else []
+        raise ValueError(f"{csv_path}: needs columns 'samples' and 'mean_episode_length', has {columns}")
+    samples, lengths = [], []
+    for line, row in enumerate(rows, start=2):
+        try:
+            sample_count = float(row["samples"])
+            length = float(row["mean_episode_length"]) if row["mean_episode_length"] not in ("", None) else math.nan
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"{csv_path}:{line}: bad number ({error})") from error
+        if math.isfinite(length):  # no episode ended yet in that iteration: no point
+            samples.append(sample_count)
+            lengths.append(length)
+    samples, lengths = np.asarray(samples), np.asarray(lengths)
+    if samples.size == 0:
+        raise ValueError(f"{csv_path}: no row with a finite mean_episode_length")
+    if np.any(np.diff(samples) <= 0):
+        raise ValueError(f"{csv_path}: 'samples' must increase from row to row")
+    return TrainingRun(directory, str(values["task"]), str(values["method"]), int(values["seed"]), samples, lengths)
+
+
+def find_training_runs(roots) -> list[TrainingRun]:
+    runs, seen = [], set()
+    for root in roots:
+        if not Path(root).is_dir():
+            continue
+        for csv_path in sorted(Path(root).rglob("metrics.csv")):
+            directory = csv_path.parent.resolve()
+            if directory in seen or not (directory / "config.yaml").exists():
+                continue
+            seen.add(directory)
+            runs.append(read_training_run(csv_path.parent))
+    return runs
+
+
+def seed_band(runs: list[TrainingRun], points: int = 200) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(samples, mean, std, seeds counted) on a common grid; each seed counts only inside its own range."""
+    low = min(r.samples[0] for r in runs)
+    high = max(r.samples[-1] for r in runs)
+    grid = np.unique(np.concatenate([np.linspace(low, high, points)] + [r.samples for r in runs]))
+    curves = np.full((len(runs), grid.size), np.nan)
+    for i, run in enumerate(runs):
+        inside = (grid >= run.samples[0]) & (grid <= run.samples[-1])
+        curves[i, inside] = np.interp(grid[inside], run.samples, run.mean_episode_length)
+    counted = np.isfinite(curves).sum(axis=0)
+    mean = np.nanmean(curves, axis=0)
+    std = np.zeros_like(mean)
+    several = counted > 1
+    std[several] = np.nanstd(curves[:, several], axis=0, ddof=1)
+    return grid, mean, std, counted
+
+
+def figure4(runs: list[TrainingRun]):
+    """Matplotlib figure: mean episode length vs environment samples, one panel per task."""
+    from matplotlib.figure import Figure  # object API: no pyplot state, no display needed
+
+    tasks = _ordered({r.task for r in runs}, TASK_ORDER)
+    figure = Figure(figsize=(4.2 * len(tasks), 3.6), layout="constrained")
+    axes = figure.subplots(1, len(tasks), squeeze=False)[0]
+    for axis, task in zip(axes, tasks):
+        methods = _ordered({r.method for r in runs if r.task == task}, FIGURE_METHODS)
+        for method in methods:
+            group = sorted((r for r in runs if r.task == task and r.method == method), key=lambda r: r.seed)
+            grid, mean, std, counted = seed_band(group)
+            colour = METHOD_COLOURS.get(method)
+            label = f"{method} ({len(group)} seed{'s' if len(group) > 1 else ''})"
+            axis.plot(grid / 1e6, mean, color=colour, label=label, linewidth=1.6)
+            if len(group) > 1:
+                several = counted > 1
+                axis.fill_between(grid / 1e6, np.where(several, mean - std, np.nan),
+                                  np.where(several, mean + std, np.nan), color=colour, alpha=0.25, linewidth=0)
+        axis.set_title(task)
+        axis.set_xlabel("environment samples [M]")
+        axis.grid(alpha=0.3)
+        axis.legend(loc="best", fontsize="small")
+    axes[0].set_ylabel("mean episode length [steps]")
+    return figure
+
+
+def save_figure(figure, path: Path) -> Path:
+    with atomic_path(path) as temp:
+        figure.savefig(temp, format=path.suffix.lstrip("."), dpi=150)
+    return path
+
+
+# ---------------------------------------------------------------------------------------------------- CLI
+
+def write_report(roots, out_dir: str | Path) -> list[Path]:
+    """Write table1.md and figure4.png/.svg for whatever the roots hold; return the written paths."""
+    roots = [Path(r) for r in roots]
+    for root in roots:
+        if not root.exists():
+            raise FileNotFoundError(f"--runs {root}: no such file or directory")
+    out_dir = Path(out_dir)
+    evaluations = find_evaluations(roots)
+    runs = find_training_runs(roots)
+    if not evaluations and not runs:
+        raise ValueError(f"no evaluation JSON and no training run (metrics.csv + config.yaml) under "
+                         f"{', '.join(map(str, roots))}")
+    written = [write_text_atomic(out_dir / "table1.md", table1_markdown(evaluations))]
+    if runs:
+        figure = figure4(runs)
+        written += [save_figure(figure, out_dir / "figure4.png"), save_figure(figure, out_dir / "figure4.svg")]
+    return written
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m warp_quad.report", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", nargs="+", required=True, help="directories (or JSON files) to search")
+    parser.add_argument("--out", required=True, help="output directory")
+    args = parser.parse_args(argv)
+    try:
+        written = write_report(args.runs, args.out)
+    except (ValueError, FileNotFoundError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    for path in written:
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
