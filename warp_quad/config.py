@@ -91,6 +91,9 @@ class SimConfig:
     """Contact points per world."""
     solver_iterations: int = 10
     ls_iterations: int = 10
+    cone: str = "elliptic"
+    """MuJoCo friction cone; elliptic with a high impratio keeps feet from creeping (Menagerie, Isaac Lab on Newton)."""
+    impratio: float = 100.0
     cuda_graph: bool = True
     """Capture the control step in a CUDA graph on cuda devices."""
     max_joint_velocity: float = 100.0
@@ -99,7 +102,8 @@ class SimConfig:
     def __post_init__(self):
         _positive("sim.dt", self.dt)
         _require(isinstance(self.decimation, int) and self.decimation >= 1, f"sim.decimation must be an integer >= 1, got {self.decimation!r}")
-        for name in ("stiffness", "damping", "action_scale", "effort_limit", "clip_actions", "max_joint_velocity"):
+        _require(self.cone in ("elliptic", "pyramidal"), f"unknown sim.cone {self.cone!r}; allowed: elliptic, pyramidal")
+        for name in ("stiffness", "damping", "action_scale", "effort_limit", "clip_actions", "max_joint_velocity", "impratio"):
             _positive(f"sim.{name}", getattr(self, name))
         for name in ("njmax", "nconmax", "solver_iterations", "ls_iterations"):
             value = getattr(self, name)

@@ -1,0 +1,63 @@
+"""Actions to joint targets, and the PD law that turns targets into joint torques every physics step."""
+
+import warp as wp
+
+
+@wp.kernel
+def joint_targets_from_offsets(
+    actions: wp.array3d(dtype=float),  # [N, 4, 3] policy output
+    rmp_dq: wp.array2d(dtype=wp.vec3),  # [N, 4] RMP joint-target correction (zeros without the RMP layer)
+    default_q: wp.array2d(dtype=float),  # [4, 3]
+    action_scale: float,
+    clip_actions: float,
+    seed: int,
+    step_counter: wp.array(dtype=int),  # [1] control steps taken, seeds the dynamic joint error
+    joint_static_error: wp.array3d(dtype=float),  # [N, 4, 3]
+    joint_dynamic_error: float,
+    # outputs
+    joint_target: wp.array3d(dtype=float),  # [N, 4, 3]
+    last_action: wp.array3d(dtype=float),  # [N, 4, 3]
+    joint_error_scale: wp.array3d(dtype=float),  # [N, 4, 3] 1 + static + dynamic ratio error
+):
+    n, leg, j = wp.tid()
+    a = wp.clamp(actions[n, leg, j], -clip_actions, clip_actions)
+    last_action[n, leg, j] = a
+    joint_target[n, leg, j] = default_q[leg, j] + action_scale * a + rmp_dq[n, leg][j]
+    dynamic = float(0.0)
+    if joint_dynamic_error > 0.0:
+        flat = (n * 4 + leg) * 3 + j
+        rng = wp.rand_init(seed, flat + actions.shape[0] * 12 * step_counter[0])
+        dynamic = wp.randf(rng, -joint_dynamic_error, joint_dynamic_error)
+    joint_error_scale[n, leg, j] = 1.0 + joint_static_error[n, leg, j] + dynamic
+
+
+@wp.kernel
+def pd_torques(
+    joint_q: wp.array(dtype=float),
+    joint_qd: wp.array(dtype=float),
+    leg_coord: wp.array2d(dtype=int),  # [4, 3] coordinate index inside a world
+    leg_dof: wp.array2d(dtype=int),  # [4, 3] dof index inside a world
+    coords_per_world: int,
+    dofs_per_world: int,
+    joint_target: wp.array3d(dtype=float),
+    joint_error_scale: wp.array3d(dtype=float),
+    stiffness: float,
+    damping: float,
+    stiffness_scale: wp.array(dtype=float),  # [N]
+    damping_scale: wp.array(dtype=float),  # [N]
+    effort_limit: float,
+    joint_f: wp.array(dtype=float),
+):
+    n, leg, j = wp.tid()
+    q = joint_q[n * coords_per_world + leg_coord[leg, j]] * joint_error_scale[n, leg, j]
+    dof = n * dofs_per_world + leg_dof[leg, j]
+    qd = joint_qd[dof]
+    kp = stiffness * stiffness_scale[n]
+    kd = damping * damping_scale[n]
+    tau = kp * (joint_target[n, leg, j] - q) - kd * qd
+    joint_f[dof] = wp.clamp(tau, -effort_limit, effort_limit)
+
+
+@wp.kernel
+def advance_counter(counter: wp.array(dtype=int)):
+    counter[0] = counter[0] + 1

@@ -1,0 +1,96 @@
+"""Masked resets: new initial pose, centre-of-mass target and per-episode randomisation for selected worlds."""
+
+import warp as wp
+
+
+@wp.struct
+class ResetParams:
+    seed: int
+    spawn_height: float
+    position_radius: float  # 0 disables
+    yaw_low: float
+    yaw_high: float
+    randomize_yaw: int
+    gain_low: float
+    gain_high: float
+    randomize_gains: int
+    joint_static_error: float
+    target_height: float
+    com_offset: wp.vec3  # robot centre of mass in the trunk frame, standing pose
+
+
+@wp.kernel
+def reset_worlds(
+    mask: wp.array(dtype=bool),
+    params: ResetParams,
+    leg_coord: wp.array2d(dtype=int),
+    leg_dof: wp.array2d(dtype=int),
+    root_coord: int,
+    root_dof: int,
+    coords_per_world: int,
+    dofs_per_world: int,
+    default_q: wp.array2d(dtype=float),
+    # outputs
+    joint_q: wp.array(dtype=float),
+    joint_qd: wp.array(dtype=float),
+    episode_count: wp.array(dtype=int),
+    episode_step: wp.array(dtype=int),
+    target_origin: wp.array(dtype=wp.vec3),
+    target_heading: wp.array(dtype=wp.vec3),
+    stiffness_scale: wp.array(dtype=float),
+    damping_scale: wp.array(dtype=float),
+    joint_static_error: wp.array3d(dtype=float),
+    joint_target: wp.array3d(dtype=float),
+    last_action: wp.array3d(dtype=float),
+    last_choice: wp.array2d(dtype=int),
+):
+    n = wp.tid()
+    if not mask[n]:
+        return
+    count = episode_count[n]
+    episode_count[n] = count + 1
+    episode_step[n] = 0
+    rng = wp.rand_init(params.seed, n + mask.shape[0] * count)
+
+    radius = params.position_radius * wp.sqrt(wp.randf(rng))
+    bearing = wp.randf(rng, 0.0, 2.0 * wp.pi)
+    x = radius * wp.cos(bearing)
+    y = radius * wp.sin(bearing)
+    yaw = float(0.0)
+    if params.randomize_yaw != 0:
+        yaw = wp.randf(rng, params.yaw_low, params.yaw_high)
+    rot = wp.quat_from_axis_angle(wp.vec3(0.0, 0.0, 1.0), yaw)
+
+    c = n * coords_per_world + root_coord
+    joint_q[c + 0] = x
+    joint_q[c + 1] = y
+    joint_q[c + 2] = params.spawn_height
+    joint_q[c + 3] = rot[0]
+    joint_q[c + 4] = rot[1]
+    joint_q[c + 5] = rot[2]
+    joint_q[c + 6] = rot[3]
+    for k in range(6):
+        joint_qd[n * dofs_per_world + root_dof + k] = 0.0
+    for leg in range(4):
+        last_choice[n, leg] = 0
+        for j in range(3):
+            joint_q[n * coords_per_world + leg_coord[leg, j]] = default_q[leg, j]
+            joint_qd[n * dofs_per_world + leg_dof[leg, j]] = 0.0
+            joint_target[n, leg, j] = default_q[leg, j]
+            last_action[n, leg, j] = 0.0
+            error = float(0.0)
+            if params.joint_static_error > 0.0:
+                error = wp.randf(rng, -params.joint_static_error, params.joint_static_error)
+            joint_static_error[n, leg, j] = error
+
+    com_xy = wp.vec3(x, y, 0.0) + wp.quat_rotate(rot, params.com_offset)
+    target_origin[n] = wp.vec3(com_xy[0], com_xy[1], params.target_height)
+    target_heading[n] = wp.quat_rotate(rot, wp.vec3(1.0, 0.0, 0.0))
+
+    kp = float(1.0)
+    kd = float(1.0)
+    if params.randomize_gains != 0:
+        kp = wp.randf(rng, params.gain_low, params.gain_high)
+        kd = wp.randf(rng, params.gain_low, params.gain_high)
+    stiffness_scale[n] = kp
+    damping_scale[n] = kd
