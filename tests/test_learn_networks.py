@@ -1,0 +1,77 @@
+"""Multi-head actor (shared and per-agent parameters), centralised critic, agent-id input."""
+
+import torch
+
+from warp_quad.learn.networks import ActorCritic, MultiHeadActor, StackedLinear, obs_ends_with_agent_id
+
+
+def test_stacked_linear_equals_one_linear_layer_per_agent():
+    torch.manual_seed(0)
+    layer = StackedLinear(4, 5, 3)
+    torch.nn.init.normal_(layer.bias)
+    x = torch.randn(7, 4, 5)
+    y = layer(x)
+    for a in range(4):
+        torch.testing.assert_close(y[:, a], x[:, a] @ layer.weight[a] + layer.bias[a])
+
+
+def test_per_agent_actor_agents_are_independent():
+    torch.manual_seed(0)
+    actor = MultiHeadActor(4, in_dim=6, num_choices=2, action_dim=3, hidden_dims=[16, 16], shared=False)
+    obs = torch.randn(5, 4, 6)
+    before = actor(obs)
+    with torch.no_grad():  # change only agent 2's weights
+        for module in actor.modules():
+            if isinstance(module, StackedLinear):
+                module.weight[2].add_(1.0)
+    after = actor(obs)
+    for a in (0, 1, 3):
+        assert torch.equal(before.mean[:, a], after.mean[:, a]) and torch.equal(before.logits[:, a], after.logits[:, a])
+    assert not torch.allclose(before.mean[:, 2], after.mean[:, 2])
+    assert actor.log_std.shape == (4, 3)
+
+
+def test_shared_actor_shapes_and_parameters_shared():
+    torch.manual_seed(0)
+    actor = MultiHeadActor(4, in_dim=6, num_choices=2, action_dim=3, hidden_dims=[16], shared=True, init_noise_std=0.5)
+    obs = torch.randn(5, 4, 6)
+    obs[:, 1] = obs[:, 0]
+    dist = actor(obs)
+    assert dist.logits.shape == (5, 4, 2) and dist.mean.shape == (5, 4, 3) and dist.std.shape == (5, 4, 3)
+    assert torch.equal(dist.mean[:, 0], dist.mean[:, 1])  # same input, same weights -> same output
+    torch.testing.assert_close(dist.std, torch.full((5, 4, 3), 0.5))
+    # initial policy: near-uniform choice and near-zero mean (small output gain)
+    assert dist.mean.abs().max() < 0.1 and (dist.logits.softmax(-1) - 0.5).abs().max() < 0.05
+
+
+def test_continuous_only_actor_has_no_choice_head():
+    actor = MultiHeadActor(1, in_dim=8, num_choices=0, action_dim=12, hidden_dims=[8])
+    dist = actor(torch.randn(3, 1, 8))
+    assert dist.logits is None and dist.mean.shape == (3, 1, 12)
+
+
+def test_agent_id_detection_and_appending():
+    obs = torch.randn(6, 4, 5)
+    assert not obs_ends_with_agent_id(obs)
+    with_id = torch.cat([obs, torch.eye(4).expand(6, 4, 4)], dim=-1)
+    assert obs_ends_with_agent_id(with_id)
+    wrong = with_id.clone()
+    wrong[3, 1, -4:] = torch.tensor([0.0, 0.0, 1.0, 0.0])
+    assert not obs_ends_with_agent_id(wrong)
+
+    policy = ActorCritic(4, 5, 7, num_choices=2, action_dim=3, num_values=1, actor_hidden_dims=[8],
+                         critic_hidden_dims=[8], append_agent_id=True)
+    actor_input = policy.actor_input(obs)
+    assert actor_input.shape == (6, 4, 9) and obs_ends_with_agent_id(actor_input)
+    assert policy.values(policy.critic_input(torch.randn(6, 7))).shape == (6, 4)  # team value broadcast
+
+
+def test_actor_input_normalises_with_running_statistics():
+    policy = ActorCritic(2, 3, 4, num_choices=0, action_dim=3, num_values=2, actor_hidden_dims=[8], critic_hidden_dims=[8])
+    obs = torch.randn(100, 2, 3) * 5 + 2
+    normalized = policy.actor_input(obs, update_stats=True)
+    torch.testing.assert_close(normalized.reshape(-1, 3).mean(0), torch.zeros(3), atol=1e-4, rtol=0)
+    # without update_stats the statistics stay put
+    count = policy.obs_normalizer.count.item()
+    policy.actor_input(obs * 10)
+    assert policy.obs_normalizer.count.item() == count

@@ -1,0 +1,54 @@
+"""The learner solves the cooperative toy environment (tests/toy_env.py) on the CPU in seconds."""
+
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+from warp_quad.learn.config import LearnerConfig, TrainConfig
+from warp_quad.learn.runner import Runner
+
+sys.path.insert(0, str(Path(__file__).parent))
+from toy_env import ToyTeamEnv  # noqa: E402
+
+NUM_ENVS, STEPS = 32, 16
+MAX_ITERATIONS = 80  # the runs below solve it in ~15-40 iterations (0.1-0.3 s each on 2 cores)
+
+
+def toy_config(method: str, tmp_path, **learner) -> TrainConfig:
+    return TrainConfig(
+        task="walk4", method=method, device="cpu", num_envs=NUM_ENVS, max_samples=NUM_ENVS * STEPS * MAX_ITERATIONS,
+        seed=0, run_dir=str(tmp_path / method), progress=False,
+        learner=LearnerConfig(num_steps_per_env=STEPS, actor_hidden_dims=[64, 64], critic_hidden_dims=[64, 64], **learner),
+    )
+
+
+def train_until_solved(runner: Runner, need_choice: bool) -> tuple[bool, list[dict]]:
+    """Iterate until 3 consecutive iterations have every finished episode time out (no team failure)
+    and, for the hybrid method, >= 90% right choices."""
+    rows, streak = [], 0
+    for _ in range(MAX_ITERATIONS):
+        row = runner.iterate()
+        rows.append(row)
+        choice_accuracy = row["reward_choice"] / (0.5 * 4) if need_choice else 1.0
+        solved = row["success_fraction"] >= 0.95 and row["mean_episode_length"] >= 39.0 and choice_accuracy >= 0.9
+        streak = streak + 1 if solved else 0
+        if streak == 3:
+            return True, rows
+    return False, rows
+
+
+@pytest.mark.parametrize(
+    "method, learner",
+    [("ours", {}), ("ours", {"share_actor_parameters": False}), ("mappo", {}), ("ppo", {}), ("mappo", {"reward_mode": "agent"})],
+    ids=["ours-shared", "ours-per-agent", "mappo", "ppo", "mappo-agent-reward"],
+)
+def test_learner_solves_toy_team_task(method, learner, tmp_path):
+    runner = Runner(ToyTeamEnv(num_envs=NUM_ENVS, seed=0), toy_config(method, tmp_path, **learner))
+    solved, rows = train_until_solved(runner, need_choice=(method == "ours"))
+    first = rows[0]
+    summary = [(r["iteration"], round(r["mean_episode_length"], 1), round(r.get("reward_choice", 0.0), 2)) for r in rows[::5]]
+    assert solved, f"{method} {learner} did not solve the toy task in {MAX_ITERATIONS} iterations: {summary}"
+    # a random policy fails early: learning really happened
+    assert first["mean_episode_length"] < 20.0 and not math.isnan(first["mean_episode_length"])

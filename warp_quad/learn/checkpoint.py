@@ -1,0 +1,121 @@
+"""Checkpoint files: atomic writes, safe loading (torch.load(weights_only=True)), clear errors.
+
+A checkpoint is a dict of tensors and plain Python values only, so it loads without unpickling
+arbitrary objects. numpy arrays (e.g. numpy's RNG state, or an environment's state) are converted to
+tagged tensors on save and back on load.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import random
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+CHECKPOINT_FORMAT = "warp_quad.learn.checkpoint/1"
+REQUIRED_KEYS = ("format", "config", "iteration", "samples", "algorithm", "rng", "runner")
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint file cannot be used; the message names the file and the problem."""
+
+
+def save_checkpoint(path: str | os.PathLike, payload: dict[str, Any]) -> Path:
+    """Write `payload` to `path` atomically (temp file in the same directory + os.replace)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload = {"format": CHECKPOINT_FORMAT, **payload}
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        torch.save(to_saveable(payload), tmp)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> dict[str, Any]:
+    """Read a checkpoint written by save_checkpoint; FileNotFoundError / CheckpointError otherwise."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint {str(path)!r} is not a file")
+    try:
+        payload = torch.load(path, map_location=map_location, weights_only=True)
+    except (RuntimeError, EOFError, OSError, ValueError, pickle.UnpicklingError, zipfile.BadZipFile) as e:
+        raise CheckpointError(
+            f"checkpoint {str(path)!r} is corrupt or not a torch checkpoint ({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''})"
+        ) from None
+    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
+        found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
+        raise CheckpointError(
+            f"checkpoint {str(path)!r} is not a warp_quad learner checkpoint (format {found!r}, expected {CHECKPOINT_FORMAT!r})"
+        )
+    missing = [key for key in REQUIRED_KEYS if key not in payload]
+    if missing:
+        raise CheckpointError(f"checkpoint {str(path)!r} is incomplete: missing {', '.join(missing)}")
+    return from_saveable(payload)
+
+
+# ------------------------------------------------------------------------------------- RNG states
+
+
+def capture_rng_state() -> dict[str, Any]:
+    """torch (CPU and every CUDA device), numpy's global and python's random generator states."""
+    state = {
+        "torch": torch.get_rng_state(),
+        "numpy": np.random.get_state(),
+        "python": random.getstate(),
+    }
+    if torch.cuda.is_available():
+        state["torch_cuda"] = torch.cuda.get_rng_state_all()
+    return state
+
+
+def restore_rng_state(state: dict[str, Any]) -> None:
+    torch.set_rng_state(state["torch"].cpu())
+    np.random.set_state(tuple(state["numpy"]))
+    python_state = state["python"]
+    random.setstate((python_state[0], tuple(python_state[1]), python_state[2]))
+    if "torch_cuda" in state and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all([s.cpu() for s in state["torch_cuda"]])
+
+
+# ------------------------------------------------------------------------- weights_only-safe values
+
+_NDARRAY_TAG = "__ndarray__"
+
+
+def to_saveable(obj: Any) -> Any:
+    """Recursively replace numpy arrays / scalars by tensors / Python scalars (tagged for the way back)."""
+    if isinstance(obj, np.ndarray):
+        # raw bytes: every numpy dtype round-trips exactly
+        raw = torch.frombuffer(bytearray(np.ascontiguousarray(obj).tobytes()), dtype=torch.uint8)
+        return {_NDARRAY_TAG: raw, "dtype": obj.dtype.str, "shape": list(obj.shape)}
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, dict):
+        return {key: to_saveable(value) for key, value in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        converted = [to_saveable(value) for value in obj]
+        return converted if isinstance(obj, list) else tuple(converted)
+    return obj
+
+
+def from_saveable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        if _NDARRAY_TAG in obj:
+            raw = obj[_NDARRAY_TAG].cpu().numpy().tobytes()
+            return np.frombuffer(raw, dtype=np.dtype(obj["dtype"])).reshape(obj["shape"]).copy()
+        return {key: from_saveable(value) for key, value in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        converted = [from_saveable(value) for value in obj]
+        return converted if isinstance(obj, list) else tuple(converted)
+    return obj

@@ -1,0 +1,212 @@
+"""MAPPO: centralised critic, decentralised multi-head actors, PPO's clipped objective per agent.
+
+One class serves all three methods; they differ only in the MethodView (methods.py): the number of
+learner agents, whether the actor has a choice head, and the shapes. With A = 1 and no choice head
+this is plain PPO.
+
+Per agent a and env-step t the actor's joint log-probability is log pi(k, u | o) = log pi_cat(k | o)
++ log pi_gauss(u | o), and the loss of a mini-batch is (CleanRL's ppo_continuous_action, per agent):
+
+    ratio          = exp(log pi_new - log pi_old)                                    [B, A]
+    surrogate_loss = mean(max(-adv * ratio, -adv * clip(ratio, 1 - eps, 1 + eps)))
+    value_loss     = mean(max((v - R)^2, (v_old + clip(v - v_old, -eps, eps) - R)^2))   (normalised space)
+    loss           = surrogate_loss + c_v * value_loss - c_k * H_choice - c_u * H_continuous
+
+followed by a global gradient-norm clip and Adam; the learning rate follows rsl_rl's KL rule.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from .config import LearnerConfig
+from .networks import ActorCritic
+from .normalization import ValueNormalizer
+from .storage import RolloutStorage
+
+
+class MAPPO:
+    def __init__(self, policy: ActorCritic, cfg: LearnerConfig, num_envs: int, device: torch.device | str):
+        self.policy = policy
+        self.cfg = cfg
+        self.device = torch.device(device)
+        self.learning_rate = cfg.learning_rate
+        self.optimizer = torch.optim.Adam(policy.parameters(), lr=self.learning_rate)
+        self.value_normalizer = ValueNormalizer((), beta=cfg.value_norm_beta).to(self.device)
+        self.storage = RolloutStorage(
+            cfg.num_steps_per_env,
+            num_envs,
+            policy.num_agents,
+            policy.actor.in_dim,
+            policy.state_dim,
+            policy.num_choices,
+            policy.action_dim,
+            self.device,
+        )
+
+    # ---------------------------------------------------------------------------- rollout
+
+    def _denormalized_values(self, critic_input: torch.Tensor) -> torch.Tensor:
+        values = self.policy.values(critic_input)  # [N, A], normalised space
+        return self.value_normalizer.denormalize(values) if self.cfg.normalize_values else values
+
+    @torch.no_grad()
+    def act(self, actor_obs: torch.Tensor, state: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor]:
+        """Sample actions for actor_obs [N, A, d] / state [N, s] and record the policy step."""
+        actor_input = self.policy.actor_input(actor_obs, update_stats=True)  # [N, A, d']
+        critic_input = self.policy.critic_input(state, update_stats=True)  # [N, s]
+        dist = self.policy.actor(actor_input)
+        choice, action = dist.sample()  # [N, A], [N, A, C]
+        self.storage.add_policy_step(
+            actor_input,
+            critic_input,
+            choice,
+            action,
+            dist.log_prob(choice, action),
+            self._denormalized_values(critic_input),
+            dist.logits,
+            dist.mean,
+            dist.std,
+        )
+        return choice, action
+
+    @torch.no_grad()
+    def process_env_step(
+        self,
+        rewards: torch.Tensor,  # [N, A]
+        terminated: torch.Tensor,  # [N]
+        truncated: torch.Tensor,  # [N]
+        terminal_state: torch.Tensor | None,  # [N, s], valid where truncated
+    ) -> None:
+        time_out = truncated & ~terminated  # a fall at the time limit is still a fall
+        if terminal_state is None:
+            if bool(time_out.any()):
+                raise KeyError('truncated episodes need info["terminal_state"] to bootstrap their values')
+            bootstrap = torch.zeros_like(rewards)
+        else:
+            terminal_values = self._denormalized_values(self.policy.critic_input(terminal_state))  # [N, A]
+            bootstrap = torch.where(time_out.unsqueeze(-1), terminal_values, 0.0)
+        self.storage.add_env_step(rewards, terminated, truncated, bootstrap)
+
+    @torch.no_grad()
+    def compute_returns(self, last_state: torch.Tensor) -> None:
+        last_values = self._denormalized_values(self.policy.critic_input(last_state))
+        self.storage.compute_returns(last_values, self.cfg.gamma, self.cfg.lam)
+
+    # ---------------------------------------------------------------------------- update
+
+    def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """PPO losses of one mini-batch (see the module docstring); tensors keep their graph."""
+        cfg = self.cfg
+        dist = self.policy.actor(batch["actor_inputs"])  # over [B, A]
+        new_log_probs = dist.log_prob(batch.get("choices"), batch["actions"])  # [B, A]
+        choice_entropy = dist.choice_entropy().mean()
+        continuous_entropy = dist.continuous_entropy().mean()
+
+        advantages = batch["advantages"]  # [B, A]
+        log_ratio = new_log_probs - batch["log_probs"]
+        ratio = torch.exp(log_ratio)
+        surrogate = -advantages * ratio
+        surrogate_clipped = -advantages * torch.clamp(ratio, 1.0 - cfg.clip_param, 1.0 + cfg.clip_param)
+        surrogate_loss = torch.max(surrogate, surrogate_clipped).mean()
+
+        values = self.policy.values(batch["critic_inputs"])  # [B, A], normalised space
+        returns = batch["returns_normalized"]
+        if cfg.use_clipped_value_loss:
+            old_values = batch["values_normalized"]
+            values_clipped = old_values + (values - old_values).clamp(-cfg.clip_param, cfg.clip_param)
+            value_loss = torch.max((values - returns).square(), (values_clipped - returns).square()).mean()
+        else:
+            value_loss = (values - returns).square().mean()
+
+        loss = (
+            surrogate_loss
+            + cfg.value_loss_coef * value_loss
+            - cfg.entropy_coef_discrete * choice_entropy
+            - cfg.entropy_coef_continuous * continuous_entropy
+        )
+        with torch.no_grad():
+            kl = dist.kl_from(batch.get("choice_logits"), batch["action_mean"], batch["action_std"]).mean()
+            clip_fraction = ((ratio - 1.0).abs() > cfg.clip_param).float().mean()
+        return {
+            "loss": loss,
+            "surrogate_loss": surrogate_loss,
+            "value_loss": value_loss,
+            "entropy_choice": choice_entropy,
+            "entropy_continuous": continuous_entropy,
+            "kl": kl,
+            "clip_fraction": clip_fraction,
+        }
+
+    def prepare_update(self) -> None:
+        """Fit the value normaliser to this rollout's returns and standardise the advantages."""
+        storage = self.storage
+        if self.cfg.normalize_values:
+            self.value_normalizer.update(storage.returns)
+        if self.cfg.normalize_advantages:
+            advantages = storage.advantages
+            storage.advantages.copy_((advantages - advantages.mean()) / (advantages.std() + 1e-8))
+
+    def normalized_targets(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """Add the value targets in the critic's normalised space (with the updated statistics)."""
+        if self.cfg.normalize_values:
+            batch["returns_normalized"] = self.value_normalizer.normalize(batch["returns"])
+            batch["values_normalized"] = self.value_normalizer.normalize(batch["values"])
+        else:
+            batch["returns_normalized"] = batch["returns"]
+            batch["values_normalized"] = batch["values"]
+        return batch
+
+    def update(self) -> dict[str, float]:
+        """PPO on the stored rollout (prepare_update + optimize); returns mean metrics; clears the storage."""
+        self.prepare_update()
+        metrics = self.optimize()
+        self.storage.clear()
+        return metrics
+
+    def optimize(self) -> dict[str, float]:
+        """Epochs x mini-batches of gradient steps on the prepared rollout; returns mean metrics."""
+        cfg = self.cfg
+        totals: dict[str, torch.Tensor] = {}
+        num_updates = 0
+        for batch in self.storage.mini_batches(cfg.num_mini_batches, cfg.num_learning_epochs):
+            losses = self.losses(self.normalized_targets(batch))
+
+            if cfg.schedule == "adaptive":  # rsl_rl: shrink the step when the policy moved too far
+                kl = losses["kl"].item()
+                if kl > cfg.desired_kl * 2.0:
+                    self.learning_rate = max(cfg.min_learning_rate, self.learning_rate / 1.5)
+                elif 0.0 < kl < cfg.desired_kl / 2.0:
+                    self.learning_rate = min(cfg.max_learning_rate, self.learning_rate * 1.5)
+                for group in self.optimizer.param_groups:
+                    group["lr"] = self.learning_rate
+
+            self.optimizer.zero_grad(set_to_none=True)
+            losses["loss"].backward()
+            nn.utils.clip_grad_norm_(self.policy.parameters(), cfg.max_grad_norm)
+            self.optimizer.step()
+
+            for name, value in losses.items():
+                totals[name] = totals.get(name, 0.0) + value.detach()
+            num_updates += 1
+        metrics = {name: (value / num_updates).item() for name, value in totals.items()}
+        metrics["learning_rate"] = self.learning_rate
+        metrics["action_std"] = self.policy.actor.log_std.exp().mean().item()
+        return metrics
+
+    # ---------------------------------------------------------------------------- checkpoints
+
+    def state_dict(self) -> dict:
+        return {
+            "policy": self.policy.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "value_normalizer": self.value_normalizer.state_dict(),
+            "learning_rate": self.learning_rate,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.policy.load_state_dict(state["policy"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.value_normalizer.load_state_dict(state["value_normalizer"])
+        self.learning_rate = float(state["learning_rate"])

@@ -1,0 +1,217 @@
+"""Networks: the multi-head actor (decentralised, one per agent) and the centralised critic.
+
+Actor, per agent i: features = MLP(o_i [, one-hot i]) shared by two heads,
+  - a categorical head: logits over the K discrete choices (the RMP that drives the leg),
+  - a Gaussian head: the mean of the C continuous outputs (the leg's joint offsets), with a learned,
+    state-independent log-std (as rsl_rl).
+With num_choices = 0 the actor is continuous only (the mappo / ppo baselines).
+
+Parameter sharing. Default: one parameter set for all agents (`shared=True`); the legs are the
+same 3-DOF subsystem up to mirroring, sharing quadruples the data per weight, and the agent id tells
+the network which leg it drives (the warp_quad env's observations already end with a one-hot leg
+id, so the learner appends one only when the observation lacks it; see `ActorCritic`). Setting
+`shared=False` gives every agent its own weights, evaluated batched: each layer is a stack of A
+weight matrices applied with one einsum over [..., A, in] (no Python loop over agents).
+
+Critic: MLP(global state) -> one value per value head (1 for a team reward, A for per-agent rewards).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+from .distributions import HybridDistribution
+from .normalization import RunningMeanStd
+
+_ACTIVATIONS = {"elu": nn.ELU, "relu": nn.ReLU, "tanh": nn.Tanh, "selu": nn.SELU, "lrelu": nn.LeakyReLU}
+
+
+def activation_module(name: str) -> nn.Module:
+    if name not in _ACTIVATIONS:
+        raise ValueError(f"unknown activation {name!r}; allowed: {', '.join(_ACTIVATIONS)}")
+    return _ACTIVATIONS[name]()
+
+
+class StackedLinear(nn.Module):
+    """`num_agents` independent linear layers applied in one batched contraction.
+
+    x [..., A, in] -> [..., A, out] with y[..., a, :] = x[..., a, :] @ W[a] + b[a].
+    """
+
+    def __init__(self, num_agents: int, in_features: int, out_features: int, gain: float = math.sqrt(2.0)):
+        super().__init__()
+        self.weight = nn.Parameter(torch.empty(num_agents, in_features, out_features))
+        self.bias = nn.Parameter(torch.zeros(num_agents, out_features))
+        for a in range(num_agents):  # construction only
+            nn.init.orthogonal_(self.weight.data[a].T, gain=gain)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.einsum("...ai,aio->...ao", x, self.weight) + self.bias
+
+
+def _linear(in_features: int, out_features: int, gain: float) -> nn.Linear:
+    layer = nn.Linear(in_features, out_features)
+    nn.init.orthogonal_(layer.weight, gain=gain)
+    nn.init.zeros_(layer.bias)
+    return layer
+
+
+def agent_layer(num_agents: int, shared: bool, in_features: int, out_features: int, gain: float) -> nn.Module:
+    """A linear layer over [..., A, in]: one weight for all agents, or one per agent."""
+    if shared:
+        return _linear(in_features, out_features, gain)
+    return StackedLinear(num_agents, in_features, out_features, gain)
+
+
+def agent_mlp(num_agents: int, shared: bool, in_features: int, hidden_dims: list[int], activation: str) -> nn.Sequential:
+    """Hidden layers (each followed by the activation) over [..., A, in] -> [..., A, hidden_dims[-1]]."""
+    layers: list[nn.Module] = []
+    width = in_features
+    for hidden in hidden_dims:
+        layers += [agent_layer(num_agents, shared, width, hidden, math.sqrt(2.0)), activation_module(activation)]
+        width = hidden
+    return nn.Sequential(*layers)
+
+
+class MultiHeadActor(nn.Module):
+    """Decentralised actor for A agents: obs [..., A, in_dim] -> HybridDistribution over [..., A]."""
+
+    def __init__(
+        self,
+        num_agents: int,
+        in_dim: int,
+        num_choices: int,
+        action_dim: int,
+        hidden_dims: list[int],
+        activation: str = "elu",
+        shared: bool = True,
+        init_noise_std: float = 1.0,
+    ):
+        super().__init__()
+        self.num_agents = num_agents
+        self.in_dim = in_dim
+        self.num_choices = num_choices
+        self.action_dim = action_dim
+        self.shared = shared
+        self.features = agent_mlp(num_agents, shared, in_dim, hidden_dims, activation)
+        # small output gains: initial policy ~ uniform over choices, continuous mean ~ 0 (CleanRL / MAPPO init)
+        self.choice_head = (
+            agent_layer(num_agents, shared, hidden_dims[-1], num_choices, 0.01) if num_choices > 0 else None
+        )
+        self.mean_head = agent_layer(num_agents, shared, hidden_dims[-1], action_dim, 0.01)
+        std_rows = 1 if shared else num_agents
+        self.log_std = nn.Parameter(torch.full((std_rows, action_dim), math.log(init_noise_std)))
+
+    def forward(self, actor_obs: torch.Tensor) -> HybridDistribution:
+        features = self.features(actor_obs)  # [..., A, H]
+        logits = None if self.choice_head is None else self.choice_head(features)  # [..., A, K]
+        mean = self.mean_head(features)  # [..., A, C]
+        return HybridDistribution(logits, mean, self.log_std.exp().expand_as(mean))
+
+
+class CentralisedCritic(nn.Module):
+    """state [..., s] -> values [..., num_values]."""
+
+    def __init__(self, state_dim: int, num_values: int, hidden_dims: list[int], activation: str = "elu"):
+        super().__init__()
+        layers: list[nn.Module] = []
+        width = state_dim
+        for hidden in hidden_dims:
+            layers += [_linear(width, hidden, math.sqrt(2.0)), activation_module(activation)]
+            width = hidden
+        layers.append(_linear(width, num_values, 1.0))
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, state: torch.Tensor) -> torch.Tensor:
+        return self.net(state)
+
+
+class ActorCritic(nn.Module):
+    """Everything a policy needs at run time: input normalisers, agent-id input, actor and critic.
+
+    actor_obs [N, A, obs_dim] and state [N, s] are raw environment tensors; `actor_input` /
+    `critic_input` normalise them (updating the running statistics when asked) and append the one-hot
+    agent id after normalisation when `append_agent_id`.
+    """
+
+    def __init__(
+        self,
+        num_agents: int,
+        obs_dim: int,
+        state_dim: int,
+        num_choices: int,
+        action_dim: int,
+        num_values: int,
+        actor_hidden_dims: list[int],
+        critic_hidden_dims: list[int],
+        activation: str = "elu",
+        share_actor_parameters: bool = True,
+        append_agent_id: bool = False,
+        init_noise_std: float = 1.0,
+        normalize_observations: bool = True,
+        observation_clip: float = 10.0,
+    ):
+        super().__init__()
+        self.num_agents = num_agents
+        self.obs_dim = obs_dim
+        self.state_dim = state_dim
+        self.num_choices = num_choices
+        self.action_dim = action_dim
+        self.num_values = num_values
+        self.append_agent_id = append_agent_id
+        self.normalize_observations = normalize_observations
+        # statistics are shared across agents (one feature layout for all legs)
+        self.obs_normalizer = RunningMeanStd(obs_dim, clip=observation_clip)
+        self.state_normalizer = RunningMeanStd(state_dim, clip=observation_clip)
+        self.register_buffer("agent_id", torch.eye(num_agents))
+        self.actor = MultiHeadActor(
+            num_agents,
+            obs_dim + (num_agents if append_agent_id else 0),
+            num_choices,
+            action_dim,
+            actor_hidden_dims,
+            activation,
+            share_actor_parameters,
+            init_noise_std,
+        )
+        self.critic = CentralisedCritic(state_dim, num_values, critic_hidden_dims, activation)
+
+    def actor_input(self, actor_obs: torch.Tensor, update_stats: bool = False) -> torch.Tensor:
+        if self.normalize_observations:
+            if update_stats:
+                self.obs_normalizer.update(actor_obs)
+            actor_obs = self.obs_normalizer(actor_obs)
+        if self.append_agent_id:
+            agent_id = self.agent_id.expand(*actor_obs.shape[:-2], self.num_agents, self.num_agents)
+            actor_obs = torch.cat([actor_obs, agent_id], dim=-1)
+        return actor_obs
+
+    def critic_input(self, state: torch.Tensor, update_stats: bool = False) -> torch.Tensor:
+        if self.normalize_observations:
+            if update_stats:
+                self.state_normalizer.update(state)
+            state = self.state_normalizer(state)
+        return state
+
+    def values(self, critic_input: torch.Tensor) -> torch.Tensor:
+        """Critic output [..., A] (normalised-value space), broadcast from a single team value if needed."""
+        values = self.critic(critic_input)
+        return values.expand(*values.shape[:-1], self.num_agents)
+
+    @torch.no_grad()
+    def act_inference(self, actor_obs: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor]:
+        """Deterministic action (mode of both heads) for evaluation; no statistics are updated."""
+        return self.actor(self.actor_input(actor_obs)).mode()
+
+
+def obs_ends_with_agent_id(actor_obs: torch.Tensor) -> bool:
+    """True if every agent's observation [N, A, d] ends with its one-hot agent id."""
+    num_agents = actor_obs.shape[-2]
+    if actor_obs.shape[-1] < num_agents:
+        return False
+    tail = actor_obs[..., -num_agents:]
+    eye = torch.eye(num_agents, device=actor_obs.device, dtype=actor_obs.dtype)
+    return bool(torch.all(tail == eye).item())

@@ -1,0 +1,413 @@
+"""The learn loop: rollouts, updates, metrics (CSV + TensorBoard + progress bar), checkpoints, resume.
+
+Run directory layout:
+
+    <run_dir>/config.yaml        the resolved TrainConfig (python -m warp_quad.train --config it repeats the run)
+    <run_dir>/run_info.yaml      derived facts: env dims, learner agents, agent-id input, versions
+    <run_dir>/metrics.csv        one row per iteration (samples, wall time, samples/s, episode stats, losses ...)
+    <run_dir>/events.out.tfevents.*   the same metrics for TensorBoard
+    <run_dir>/checkpoints/iter_NNNNNN.pt, latest.pt
+
+"samples" are environment samples: world control steps summed over worlds (T * N per iteration),
+the x-axis of the paper's Figure 4.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import math
+import os
+import platform
+import random
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+
+from .checkpoint import CheckpointError, capture_rng_state, load_checkpoint, restore_rng_state, save_checkpoint
+from .config import TrainConfig, config_to_yaml
+from .mappo import MAPPO
+from .methods import MethodView, method_view
+from .networks import ActorCritic, obs_ends_with_agent_id
+
+CSV_NAME = "metrics.csv"
+
+
+def seed_everything(seed: int) -> None:
+    """Seed python's random, numpy's global RNG and torch (CPU and CUDA)."""
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def build_policy(spec: dict[str, Any], device: torch.device | str) -> ActorCritic:
+    """An ActorCritic from the `policy_spec` a checkpoint stores (for evaluation / export)."""
+    return ActorCritic(**spec).to(device)
+
+
+def policy_from_checkpoint(path: str | os.PathLike, device: torch.device | str = "cpu") -> tuple[ActorCritic, MethodView, dict]:
+    """Load a trained policy: (policy in eval mode, its MethodView, the checkpoint's config dict).
+
+    Deterministic env action: view.env_actions(*policy.act_inference(view.actor_obs(obs, state))).
+    """
+    payload = load_checkpoint(path, map_location=device)
+    if "policy_spec" not in payload or "method_view" not in payload:
+        raise CheckpointError(f"checkpoint {str(path)!r} has no policy_spec / method_view")
+    policy = build_policy(payload["policy_spec"], device)
+    policy.load_state_dict(payload["algorithm"]["policy"])
+    policy.eval()
+    return policy, MethodView(**payload["method_view"]), payload["config"]
+
+
+class Runner:
+    """Trains the learner on `env` (any object following the protocol in docs/LEARNER.md)."""
+
+    def __init__(self, env, cfg: TrainConfig, run_dir: str | os.PathLike | None = None):
+        cfg.validate()
+        self.run_dir = Path(run_dir if run_dir is not None else cfg.resolved_run_dir())
+        cfg = dataclasses.replace(cfg, run_dir=str(self.run_dir))
+        self.env = env
+        self.cfg = cfg
+        self.device = torch.device(getattr(env, "device", cfg.device))
+        if int(env.num_envs) != cfg.num_envs:
+            raise ValueError(f"environment has {env.num_envs} worlds but the config says num_envs={cfg.num_envs}")
+        self.num_envs = cfg.num_envs
+        self.view = method_view(cfg.method, env, cfg.learner.reward_mode, cfg.learner.num_choices)
+        seed_everything(cfg.seed)
+
+        obs, state = env.reset()
+        self._check_env_tensors(obs, state)
+        self.env_obs_has_agent_id = obs_ends_with_agent_id(obs)
+        self.append_agent_id = self._decide_agent_id(self.view.actor_obs(obs, state))
+        self.policy_spec = dict(
+            num_agents=self.view.num_agents,
+            obs_dim=self.view.obs_dim,
+            state_dim=self.view.state_dim,
+            num_choices=self.view.num_choices,
+            action_dim=self.view.action_dim,
+            num_values=self.view.num_values,
+            actor_hidden_dims=list(cfg.learner.actor_hidden_dims),
+            critic_hidden_dims=list(cfg.learner.critic_hidden_dims),
+            activation=cfg.learner.activation,
+            share_actor_parameters=cfg.learner.share_actor_parameters,
+            append_agent_id=self.append_agent_id,
+            init_noise_std=cfg.learner.init_noise_std,
+            normalize_observations=cfg.learner.normalize_observations,
+            observation_clip=cfg.learner.observation_clip,
+        )
+        self.policy = build_policy(self.policy_spec, self.device)
+        self.alg = MAPPO(self.policy, cfg.learner, self.num_envs, self.device)
+
+        self.obs, self.state = obs, state  # env views; replaced every step
+        self.episode_length = torch.zeros(self.num_envs, dtype=torch.long, device=self.device)
+        self.episode_return = torch.zeros(self.num_envs, dtype=torch.float32, device=self.device)
+        self.iteration = 0
+        self.samples = 0
+        self.wall_time = 0.0
+        self.last_metrics: dict[str, float] = {}
+        self.choice_names = list(getattr(env, "choice_names", [f"choice{k}" for k in range(self.view.num_choices)]))
+        self.agent_names = list(getattr(env, "agent_names", [f"agent{a}" for a in range(int(env.num_agents))]))
+        self._writer = None
+        self._csv_columns: list[str] | None = None
+
+    # ------------------------------------------------------------------------------ setup helpers
+
+    def _check_env_tensors(self, obs: torch.Tensor, state: torch.Tensor) -> None:
+        n, a, d, s = self.num_envs, int(self.env.num_agents), int(self.env.obs_dim), int(self.env.state_dim)
+        if tuple(obs.shape) != (n, a, d):
+            raise ValueError(f"env.reset() returned obs of shape {tuple(obs.shape)}, expected [num_envs, num_agents, obs_dim] = {[n, a, d]}")
+        if tuple(state.shape) != (n, s):
+            raise ValueError(f"env.reset() returned state of shape {tuple(state.shape)}, expected [num_envs, state_dim] = {[n, s]}")
+        if obs.device != self.device or state.device != self.device:
+            raise ValueError(f"env tensors are on {obs.device}/{state.device}, env.device is {self.device}")
+
+    def _decide_agent_id(self, actor_obs: torch.Tensor) -> bool:
+        mode = self.cfg.learner.agent_id_input
+        if mode == "always":
+            return True
+        if mode == "never" or self.view.num_agents == 1 or not self.cfg.learner.share_actor_parameters:
+            return False
+        return not obs_ends_with_agent_id(actor_obs)  # "auto": a shared actor must know which agent it drives
+
+    @property
+    def samples_per_iteration(self) -> int:
+        return self.cfg.learner.num_steps_per_env * self.num_envs
+
+    # ------------------------------------------------------------------------------ one iteration
+
+    def _zero_stats(self) -> dict[str, torch.Tensor]:
+        zero = lambda: torch.zeros((), dtype=torch.float64, device=self.device)  # noqa: E731
+        return {"finished": zero(), "length_sum": zero(), "return_sum": zero(), "success": zero(), "step_reward_sum": zero()}
+
+    def _track_episodes(self, stats, reward, terminated, truncated, info) -> None:
+        """Episode statistics on the device (no host sync per step)."""
+        done = terminated | truncated
+        self.episode_length += 1
+        self.episode_return += reward.sum(dim=-1)
+        stats["finished"] += done.sum()
+        stats["length_sum"] += torch.where(done, self.episode_length, 0).sum()
+        stats["return_sum"] += torch.where(done, self.episode_return, 0.0).sum()
+        stats["success"] += (truncated & ~terminated).sum()
+        stats["step_reward_sum"] += reward.sum()
+        for name, term in info.get("reward_terms", {}).items():
+            key = f"reward_{name}"
+            if key not in stats:
+                stats[key] = torch.zeros((), dtype=torch.float64, device=self.device)
+            stats[key] += term.sum()
+        self.episode_length.masked_fill_(done, 0)
+        self.episode_return.masked_fill_(done, 0.0)
+
+    def rollout(self) -> dict[str, torch.Tensor]:
+        """Collect one rollout of T steps into the storage and compute its returns."""
+        stats = self._zero_stats()
+        view = self.view
+        with torch.inference_mode():
+            for _ in range(self.cfg.learner.num_steps_per_env):
+                choice, action = self.alg.act(view.actor_obs(self.obs, self.state), self.state)
+                obs, state, reward, terminated, truncated, info = self.env.step(view.env_actions(choice, action))
+                self.alg.process_env_step(view.agent_rewards(reward), terminated, truncated, info.get("terminal_state"))
+                self._track_episodes(stats, reward, terminated, truncated, info)
+                self.obs, self.state = obs, state
+            self.alg.compute_returns(self.state)
+        return stats
+
+    def _choice_fractions(self) -> dict[str, float]:
+        choices = self.alg.storage.choices
+        if choices is None:
+            return {}
+        k = self.view.num_choices
+        fraction = torch.nn.functional.one_hot(choices, k).float().mean(dim=(0, 1))  # [A, K]
+        per_choice = fraction.mean(dim=0).tolist()
+        per_agent = fraction.tolist()
+        out = {f"rmp_frac_{self.choice_names[j]}": per_choice[j] for j in range(k)}
+        for a in range(self.view.num_agents):
+            for j in range(k):
+                out[f"rmp_frac_{self.choice_names[j]}_{self.agent_names[a]}"] = per_agent[a][j]
+        return out
+
+    def iterate(self) -> dict[str, float]:
+        """One rollout + update; returns this iteration's metrics row."""
+        start = time.perf_counter()
+        stats = self.rollout()
+        if self.device.type == "cuda":
+            torch.cuda.synchronize(self.device)
+        rollout_time = time.perf_counter() - start
+        choice_fractions = self._choice_fractions()  # before update() clears the storage
+        losses = self.alg.update()
+        update_time = time.perf_counter() - start - rollout_time
+
+        names = list(stats)
+        values = dict(zip(names, torch.stack([stats[n] for n in names]).tolist()))  # one host sync
+        self.iteration += 1
+        self.samples += self.samples_per_iteration
+        iteration_time = rollout_time + update_time
+        self.wall_time += iteration_time
+        finished = values["finished"]
+        steps = self.samples_per_iteration
+        row: dict[str, float] = {
+            "iteration": self.iteration,
+            "samples": self.samples,
+            "wall_time": self.wall_time,
+            "samples_per_s": steps / iteration_time,
+            "rollout_time": rollout_time,
+            "update_time": update_time,
+            "episodes_finished": finished,
+            "mean_episode_length": values["length_sum"] / finished if finished > 0 else math.nan,
+            "mean_episode_return": values["return_sum"] / finished if finished > 0 else math.nan,
+            "success_fraction": values["success"] / finished if finished > 0 else math.nan,
+            "mean_reward": values["step_reward_sum"] / steps,
+        }
+        for name in names:
+            if name.startswith("reward_"):
+                row[name] = values[name] / steps
+        row.update(losses)
+        row.update(choice_fractions)
+        self.last_metrics = row
+        return row
+
+    # ------------------------------------------------------------------------------ learn loop
+
+    def learn(self, max_samples: int | None = None) -> dict[str, float]:
+        """Train until `max_samples` environment samples (default cfg.max_samples); returns the last row."""
+        max_samples = self.cfg.max_samples if max_samples is None else max_samples
+        self._open_logs()
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=max_samples, initial=min(self.samples, max_samples), unit="samples", unit_scale=True,
+            dynamic_ncols=True, disable=not self.cfg.progress, desc=f"{self.cfg.task}/{self.cfg.method}",
+        )
+        last_episode_length = math.nan
+        saved_at = -1
+        try:
+            while self.samples < max_samples:
+                row = self.iterate()
+                self._log_row(row)
+                if not math.isnan(row["mean_episode_length"]):
+                    last_episode_length = row["mean_episode_length"]
+                bar.update(min(self.samples, max_samples) - bar.n)
+                bar.set_postfix(sps=f"{row['samples_per_s']:.0f}", ep_len=f"{last_episode_length:.1f}", refresh=False)
+                if self.iteration % self.cfg.learner.save_interval == 0:
+                    self.save()
+                    saved_at = self.iteration
+            if saved_at != self.iteration:
+                self.save()
+        finally:
+            bar.close()
+            self._close_logs()
+        return self.last_metrics
+
+    # ------------------------------------------------------------------------------ logging
+
+    def _open_logs(self) -> None:
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(self.run_dir / "config.yaml", config_to_yaml(self.cfg))
+        write_text_atomic(self.run_dir / "run_info.yaml", yaml.safe_dump(self.run_info(), sort_keys=False))
+        self._truncate_csv(self.iteration)
+        from torch.utils.tensorboard import SummaryWriter
+
+        self._writer = SummaryWriter(log_dir=str(self.run_dir), purge_step=self.iteration + 1 if self.iteration else None)
+
+    def _close_logs(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+
+    def run_info(self) -> dict[str, Any]:
+        return {
+            "env": type(self.env).__name__,
+            "env_num_agents": int(self.env.num_agents),
+            "env_obs_dim": int(self.env.obs_dim),
+            "env_state_dim": int(self.env.state_dim),
+            "env_obs_has_agent_id": self.env_obs_has_agent_id,
+            "learner_agents": self.view.num_agents,
+            "actor_input_dim": self.policy.actor.in_dim,
+            "num_choices": self.view.num_choices,
+            "action_dim": self.view.action_dim,
+            "appended_agent_id": self.append_agent_id,
+            "team_reward": self.view.team_reward,
+            "samples_per_iteration": self.samples_per_iteration,
+            "device": str(self.device),
+            "torch": str(torch.__version__),
+            "python": platform.python_version(),
+        }
+
+    def _truncate_csv(self, iteration: int) -> None:
+        """Keep rows up to `iteration` (a resumed run continues the same file without duplicates)."""
+        path = self.run_dir / CSV_NAME
+        if iteration == 0 or not path.exists():
+            if path.exists():
+                path.unlink()
+            self._csv_columns = None
+            return
+        with open(path, newline="", encoding="utf-8") as f:
+            reader = csv.DictReader(f)
+            columns = reader.fieldnames
+            rows = [r for r in reader if int(float(r["iteration"])) <= iteration]
+        buffer = io.StringIO()
+        writer = csv.DictWriter(buffer, fieldnames=columns, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+        write_text_atomic(path, buffer.getvalue())
+        self._csv_columns = list(columns) if columns else None
+
+    def _log_row(self, row: dict[str, float]) -> None:
+        path = self.run_dir / CSV_NAME
+        new_file = self._csv_columns is None
+        if new_file:
+            self._csv_columns = list(row)
+        with open(path, "a", newline="", encoding="utf-8") as f:
+            writer = csv.DictWriter(f, fieldnames=self._csv_columns, extrasaction="ignore", lineterminator="\n")
+            if new_file:
+                writer.writeheader()
+            writer.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+        if self._writer is not None:
+            for name, value in row.items():
+                if name not in ("iteration", "samples") and not math.isnan(value):
+                    self._writer.add_scalar(f"train/{name}", value, self.samples)
+
+    # ------------------------------------------------------------------------------ checkpoints
+
+    def checkpoint_payload(self) -> dict[str, Any]:
+        env_state = self.env.get_state() if hasattr(self.env, "get_state") else None
+        env_rng = self.env.get_rng_state() if env_state is None and hasattr(self.env, "get_rng_state") else None
+        return {
+            "config": self.cfg.to_dict(),
+            "iteration": self.iteration,
+            "samples": self.samples,
+            "wall_time": self.wall_time,
+            "policy_spec": self.policy_spec,
+            "method_view": dict(vars(self.view)),
+            "algorithm": self.alg.state_dict(),
+            "rng": capture_rng_state(),
+            "env_state": env_state,
+            "env_rng": env_rng,
+            "runner": {
+                "obs": self.obs.clone(),
+                "state": self.state.clone(),
+                "episode_length": self.episode_length.clone(),
+                "episode_return": self.episode_return.clone(),
+            },
+        }
+
+    def save(self, path: str | os.PathLike | None = None) -> Path:
+        """Checkpoint to `path` (default <run_dir>/checkpoints/iter_NNNNNN.pt, also copied to latest.pt)."""
+        payload = self.checkpoint_payload()
+        if path is not None:
+            return save_checkpoint(path, payload)
+        directory = self.run_dir / "checkpoints"
+        written = save_checkpoint(directory / f"iter_{self.iteration:06d}.pt", payload)
+        save_checkpoint(directory / "latest.pt", payload)
+        return written
+
+    def load(self, path: str | os.PathLike) -> None:
+        """Continue from a checkpoint: learner, RNGs, counters, and the env's state when it can be restored.
+
+        With env.get_state()/set_state() the run continues bit-exactly. With only env RNG access the
+        envs are reset after restoring their RNG (episodes in progress restart), with a warning.
+        """
+        payload = load_checkpoint(path, map_location=self.device)
+        if payload.get("policy_spec") != self.policy_spec:
+            raise CheckpointError(
+                f"checkpoint {str(path)!r} holds a different policy ({payload.get('policy_spec')}) than this run builds ({self.policy_spec})"
+            )
+        for key in ("method", "task", "num_envs"):
+            if payload["config"].get(key) != getattr(self.cfg, key):
+                raise CheckpointError(
+                    f"checkpoint {str(path)!r} was trained with {key}={payload['config'].get(key)!r}, this run has {key}={getattr(self.cfg, key)!r}"
+                )
+        self.alg.load_state_dict(payload["algorithm"])
+        self.iteration = int(payload["iteration"])
+        self.samples = int(payload["samples"])
+        self.wall_time = float(payload.get("wall_time", 0.0))
+        runner_state = payload["runner"]
+        if payload.get("env_state") is not None and hasattr(self.env, "set_state"):
+            self.env.set_state(payload["env_state"])
+            self.obs = runner_state["obs"].to(self.device)
+            self.state = runner_state["state"].to(self.device)
+            self.episode_length.copy_(runner_state["episode_length"])
+            self.episode_return.copy_(runner_state["episode_return"])
+        else:
+            if payload.get("env_rng") is not None and hasattr(self.env, "set_rng_state"):
+                self.env.set_rng_state(payload["env_rng"])
+            warnings.warn(
+                "the environment cannot restore its state (no get_state/set_state): resuming with freshly reset "
+                "worlds, so the run continues from the checkpoint's learner but not bit-exactly",
+                stacklevel=2,
+            )
+            self.obs, self.state = self.env.reset()
+            self.episode_length.zero_()
+            self.episode_return.zero_()
+        restore_rng_state(payload["rng"])
