@@ -85,9 +85,9 @@ class SimConfig:
     """Actions are clipped to +-this before use (rsl_rl's default)."""
     self_collisions: bool = True
     """Leg-leg and shank-trunk contacts (base-thigh pairs are always excluded, as in MuJoCo Menagerie)."""
-    njmax: int = 64
-    """Constraint rows per world (4 feet x 4 pyramid rows, limits, falls)."""
-    nconmax: int = 24
+    njmax: int = 128
+    """Constraint rows per world (MuJoCo Warp raises smaller values to what the model needs)."""
+    nconmax: int = 32
     """Contact points per world."""
     solver_iterations: int = 10
     ls_iterations: int = 10
@@ -358,9 +358,27 @@ def merge(base: dict, update: dict) -> dict:
     return out
 
 
-def apply_overrides(cfg, overrides: list[str]):
-    """A new config of the same class with command-line style overrides applied (and validated)."""
-    return from_dict(type(cfg), merge(to_dict(cfg), parse_overrides(overrides)))
+def apply_overrides(cfg, overrides: list[str] | dict):
+    """A new config of the same class with command-line style overrides (or a nested dict) applied and validated.
+
+    Changing `task.name` also drops the old task's defaults (height, speed, legs...) unless they are overridden too.
+    """
+    update = parse_overrides(overrides) if isinstance(overrides, list) else overrides
+    base = to_dict(cfg)
+    _retarget_task(base, update)
+    return from_dict(type(cfg), merge(base, update))
+
+
+def _retarget_task(base: dict, update: dict) -> None:
+    for key, value in update.items():
+        if not isinstance(value, dict) or not isinstance(base.get(key), dict):
+            continue
+        if key == "task" and "name" in value and value["name"] != base[key].get("name"):
+            for field_name in TASK_DEFAULTS[TASKS[0]]:
+                if field_name not in value:
+                    base[key][field_name] = None
+        else:
+            _retarget_task(base[key], value)
 
 
 def save_yaml(data: dict, path: str | os.PathLike) -> None:

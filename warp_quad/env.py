@@ -300,6 +300,32 @@ class QuadrupedEnv:
                 self._control_step()
         return self.obs, self.state, self.reward, self.terminated, self.truncated, self.info
 
+    def set_joint_state(self, joint_q, joint_qd=None) -> None:
+        """Overwrite the simulated joint coordinates [N, coords_per_world] (and velocities) from the host.
+
+        For tests and tools that need hand-set states; body poses follow by forward kinematics.
+        """
+        L = self.layout
+        q = np.asarray(joint_q, dtype=np.float32).reshape(self.num_envs, L.coords_per_world)
+        self.state_0.joint_q.assign(q.ravel())
+        if joint_qd is not None:
+            qd = np.asarray(joint_qd, dtype=np.float32).reshape(self.num_envs, L.dofs_per_world)
+            self.state_0.joint_qd.assign(qd.ravel())
+        with wp.ScopedDevice(self.wp_device):
+            newton.eval_fk(self.model, self.state_0.joint_q, self.state_0.joint_qd, self.state_0)
+
+    def score_current_state(self):
+        """Reward and termination of the current state as if a control step had just ended, without physics or resets.
+
+        Advances the episode clock by one step, like `step`. Returns (reward, terminated, truncated, info).
+        """
+        with wp.ScopedDevice(self.wp_device):
+            self.wp["diverged_count"].zero_()
+            self._measure(mask=self.wp["all_worlds"], only_masked=False)
+            self._rewards()
+            self._observe(mask=self.wp["all_worlds"], only_masked=False, measure=False)
+        return self.reward, self.terminated, self.truncated, self.info
+
     def diverged_resets(self) -> int:
         """Worlds reset for diverging in the last step (reads the device counter: call it per log, not per step)."""
         return int(self.info["nan_resets"].item())

@@ -1,0 +1,81 @@
+"""Config validation: every bad value is named, with the allowed ones."""
+
+import pytest
+
+from warp_quad.config import (
+    ConfigError,
+    EnvConfig,
+    SimConfig,
+    TaskConfig,
+    apply_overrides,
+    from_dict,
+    load_yaml,
+    to_dict,
+)
+from warp_quad.env import QuadrupedEnv
+
+
+def test_unknown_task_names_the_allowed_ones():
+    with pytest.raises(ConfigError, match=r"unknown task 'walk5'; allowed: walk4, walk3, walk2, walk1"):
+        TaskConfig(name="walk5")
+    with pytest.raises(ConfigError, match="unknown task"):
+        QuadrupedEnv(task="hop", num_envs=2)
+
+
+@pytest.mark.parametrize("count", [-1, 0, 2.5])
+def test_bad_env_count(count):
+    with pytest.raises(ConfigError, match=f"num_envs must be a positive integer, got {count!r}"):
+        EnvConfig(num_envs=count)
+
+
+def test_unknown_device():
+    with pytest.raises(ConfigError, match=r"unknown device 'tpu'"):
+        EnvConfig(device="tpu")
+    with pytest.raises(ConfigError, match=r"unknown device 'cuda:7': this machine has cpu"):
+        EnvConfig(device="cuda:7")
+
+
+def test_missing_asset(tmp_path):
+    with pytest.raises(ConfigError, match="asset file not found"):
+        EnvConfig(asset=str(tmp_path / "missing.xml"))
+
+
+def test_unknown_leg_and_bad_ranges():
+    with pytest.raises(ConfigError, match=r"unknown leg\(s\) \['XX'\]"):
+        TaskConfig(name="walk3", penalised_legs=("XX",))
+    with pytest.raises(ConfigError, match="sim.dt must be > 0"):
+        SimConfig(dt=-0.01)
+    with pytest.raises(ConfigError, match="sim.decimation"):
+        SimConfig(decimation=0)
+
+
+def test_task_defaults_fill_in():
+    walk2 = TaskConfig(name="walk2")
+    assert walk2.penalised_legs == ("LF", "RF") and walk2.posture_axis == "x"
+    walk3 = TaskConfig(name="walk3", penalised_legs=["RH"])
+    assert walk3.penalised_legs == ("RH",)
+
+
+def test_yaml_and_overrides_round_trip(tmp_path):
+    cfg = apply_overrides(EnvConfig(), ["num_envs=8", "task.name=walk2", "sim.decimation=11", "randomization.gains=false"])
+    assert cfg.num_envs == 8 and cfg.task.name == "walk2" and cfg.sim.decimation == 11 and not cfg.randomization.gains
+    assert cfg.task.target_height == TaskConfig(name="walk2").target_height
+    path = tmp_path / "env.yaml"
+    import yaml
+
+    path.write_text(yaml.safe_dump(to_dict(cfg)))
+    again = from_dict(EnvConfig, load_yaml(path))
+    assert to_dict(again) == to_dict(cfg)
+
+
+def test_override_and_yaml_errors(tmp_path):
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) \['dtt'\] for SimConfig"):
+        apply_overrides(EnvConfig(), ["sim.dtt=0.1"])
+    with pytest.raises(ConfigError, match="must look like key.sub=value"):
+        apply_overrides(EnvConfig(), ["num_envs"])
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("num_envs: [1, 2\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_yaml(bad)
+    with pytest.raises(ConfigError, match="config file not found"):
+        load_yaml(tmp_path / "none.yaml")

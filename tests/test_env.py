@@ -1,0 +1,207 @@
+"""QuadrupedEnv on the CPU with a few worlds: standing, rewards, penalties, resets, zero-copy views, divergence."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+import warp as wp
+
+from warp_quad.env import QuadrupedEnv
+from warp_quad.kernels.observations import OBS_DIM, STATE_DIM
+
+N = 4
+
+
+@pytest.fixture(scope="module")
+def env():
+    return QuadrupedEnv(task="walk4", num_envs=N, device="cpu", seed=0, randomize=False)
+
+
+def standing_pose(env, world_xy=(0.0, 0.0), height=None):
+    """Joint coordinates of all worlds: trunk level at `height`, legs in the standing pose."""
+    L = env.layout
+    q = env.model.joint_q.numpy().reshape(N, L.coords_per_world).copy()
+    q[:, L.root_coord : L.root_coord + 7] = [world_xy[0], world_xy[1], height or env.standing_height, 0, 0, 0, 1]
+    q[:, L.joint_coord.ravel()] = env.default_q.ravel()
+    return q
+
+
+def test_shapes_and_dims(env):
+    obs, state = env.reset()
+    assert env.num_agents == 4 and env.obs_dim == OBS_DIM and env.state_dim == STATE_DIM
+    assert obs.shape == (N, 4, OBS_DIM) and state.shape == (N, STATE_DIM)
+    assert obs.device == env.device == torch.device("cpu")
+    obs, state, reward, terminated, truncated, info = env.step(torch.zeros(N, 4, 3))
+    assert reward.shape == (N, 4) and terminated.dtype == torch.bool and truncated.shape == (N,)
+    assert set(info["reward_terms"]) == {"gap", "angle", "contact_penalty"}
+    assert info["com_error"].shape == (N, 3) and info["foot_contact"].shape == (N, 4)
+
+
+def test_returned_tensors_are_views_of_warp_buffers(env):
+    obs, state = env.reset()
+    ptr = obs.data_ptr()
+    assert ptr == env.wp["obs"].ptr and state.data_ptr() == env.wp["state"].ptr
+    obs2, state2, reward, *_ = env.step(torch.zeros(N, 12))
+    assert obs2.data_ptr() == ptr and reward.data_ptr() == env.wp["reward"].ptr
+    env.wp["reward"].fill_(3.25)  # a write on the Warp side shows in torch without a copy
+    assert torch.all(reward == 3.25)
+
+
+def test_zero_actions_keep_robots_standing(env):
+    env.reset()
+    zero = torch.zeros(N, 4, 3)
+    heights = []
+    for _ in range(int(3.0 / env.control_dt)):  # 3 s
+        obs, state, reward, terminated, truncated, info = env.step(zero)
+        assert not terminated.any()
+        heights.append(state[:, 15].clone())
+    final = heights[-1]
+    # PD sag with the paper's gains: the trunk settles ~3 cm below the nominal 0.549 m (NEWTON_NOTES.md)
+    assert torch.all((final > 0.48) & (final < 0.56)), final
+    assert torch.all((heights[-1] - heights[-50]).abs() < 5e-3)  # settled, not sinking
+    assert torch.all(info["foot_contact"] == 1.0)
+
+
+def test_reward_terms_on_hand_set_states():
+    env = QuadrupedEnv(task="walk4", num_envs=N, device="cpu", seed=0, randomize=False)
+    env.reset()
+    q = standing_pose(env)
+    # world 1: trunk 0.1 m ahead of its target in x; world 2: trunk pitched by 0.3 rad; world 3: both
+    origin = env.torch["target_origin"].numpy().copy()
+    com_offset = env.com_offset
+    base_for_target = origin - np.array([com_offset[0], com_offset[1], 0.0])
+    q[:, 0:2] = base_for_target[:, 0:2]
+    q[:, 2] = origin[:, 2] - com_offset[2]
+    q[1, 0] += 0.1
+    pitch = 0.3
+    q[2, 3:7] = [0.0, math.sin(pitch / 2), 0.0, math.cos(pitch / 2)]
+    env.set_joint_state(q, np.zeros((N, env.layout.dofs_per_world)))
+    env.torch["episode_step"].fill_(-1)  # score as step t = 0: target at its origin, decay weight 1
+    env.torch["target_heading"].zero_()
+    reward, terminated, truncated, info = env.score_current_state()
+    err = info["com_error"].numpy()
+    np.testing.assert_allclose(err[0], 0.0, atol=1e-5)
+    np.testing.assert_allclose(err[1], [0.1, 0.0, 0.0], atol=1e-5)
+    gap = info["reward_terms"]["gap"].numpy()
+    angle = info["reward_terms"]["angle"].numpy()
+    expected_gap = 4.0 * np.exp(-np.abs(err).sum(1))
+    np.testing.assert_allclose(gap, expected_gap, rtol=1e-5)
+    assert gap[0] == pytest.approx(4.0, abs=1e-4) and gap[1] == pytest.approx(4.0 * math.exp(-0.1), rel=1e-4)
+    assert angle[0] == pytest.approx(1.0, abs=1e-4) and angle[2] == pytest.approx(math.exp(-pitch), rel=1e-4)
+    assert torch.all(info["reward_terms"]["contact_penalty"] == 0.0)  # walk4 penalises no leg
+    team = reward.sum(1).numpy()
+    np.testing.assert_allclose(team, gap + angle, rtol=1e-5)
+
+
+def test_gap_decays_with_episode_time():
+    env = QuadrupedEnv(task="walk4", num_envs=N, device="cpu", seed=0, randomize=False)
+    env.reset()
+    env.torch["episode_step"].fill_(99)  # scored as t = 100
+    reward, _, _, info = env.score_current_state()
+    err = info["com_error"].numpy()
+    expected = 4.0 * env.task.gap_decay**100 * np.exp(-np.abs(err).sum(1))
+    np.testing.assert_allclose(info["reward_terms"]["gap"].numpy(), expected, rtol=1e-4)
+
+
+def test_penalised_foot_on_ground_triggers_penalty():
+    env = QuadrupedEnv(task="walk3", num_envs=N, device="cpu", seed=0, randomize=False)
+    assert env.task.penalised_legs == ("LF",)
+    env.reset()
+    zero = torch.zeros(N, 4, 3)
+    for _ in range(10):
+        obs, state, reward, terminated, truncated, info = env.step(zero)
+    assert torch.all(info["foot_contact"][:, 0] == 1.0)
+    assert torch.allclose(info["reward_terms"]["contact_penalty"], torch.full((N,), -env.task.contact_weight))
+    # the penalised leg's agent gets exactly w_c less than the others
+    assert torch.allclose(reward[:, 1] - reward[:, 0], torch.full((N,), env.task.contact_weight), atol=1e-6)
+    # lift the LF foot high above the ground: the penalty goes away
+    q = standing_pose(env, height=1.0)
+    env.set_joint_state(q, np.zeros((N, env.layout.dofs_per_world)))
+    reward, terminated, truncated, info = env.score_current_state()
+    assert torch.all(info["reward_terms"]["contact_penalty"] == 0.0)
+
+
+def test_masked_reset_resets_only_masked_worlds():
+    env = QuadrupedEnv(task="walk4", num_envs=N, device="cpu", seed=3, randomize=True)
+    env.reset()
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(20):
+        env.step(torch.randn(N, 4, 3, generator=gen))
+    before = env.state_0.joint_q.numpy().reshape(N, -1).copy()
+    steps_before = env.torch["episode_step"].clone()
+    mask = np.array([False, True, False, True, False])
+    masked = wp.array(mask, dtype=bool)
+    env._reset_masked(masked[:N], masked)
+    after = env.state_0.joint_q.numpy().reshape(N, -1)
+    L = env.layout
+    np.testing.assert_array_equal(after[[0, 2]], before[[0, 2]])
+    for w in (1, 3):
+        np.testing.assert_allclose(after[w, L.joint_coord.ravel()], env.default_q.ravel(), atol=1e-6)
+        assert after[w, L.root_coord + 2] == pytest.approx(env.standing_height + 0.02, abs=1e-5)
+        assert not np.allclose(after[w], before[w])
+    steps = env.torch["episode_step"]
+    assert steps[1] == 0 and steps[3] == 0 and torch.equal(steps[[0, 2]], steps_before[[0, 2]])
+
+
+def test_randomized_reset_draws_pose_within_paper_ranges():
+    env = QuadrupedEnv(task="walk4", num_envs=16, device="cpu", seed=1, randomize=True)
+    env.reset()
+    q = env.state_0.joint_q.numpy().reshape(16, -1)
+    L = env.layout
+    xy = q[:, L.root_coord : L.root_coord + 2]
+    assert np.all(np.linalg.norm(xy, axis=1) <= 0.6 + 1e-6) and np.linalg.norm(xy, axis=1).std() > 0.05
+    kp = env.torch["stiffness_scale"].numpy()
+    assert np.all((kp >= 0.5) & (kp <= 1.5)) and kp.std() > 0.05
+    again = QuadrupedEnv(task="walk4", num_envs=16, device="cpu", seed=1, randomize=True)
+    again.reset()
+    np.testing.assert_array_equal(again.state_0.joint_q.numpy(), env.state_0.joint_q.numpy())  # seeded
+
+
+def test_diverged_world_is_reset_and_reported():
+    env = QuadrupedEnv(task="walk4", num_envs=N, device="cpu", seed=0, randomize=False)
+    env.reset()
+    zero = torch.zeros(N, 4, 3)
+    env.step(zero)
+    qd = env.state_0.joint_qd.numpy().reshape(N, -1)
+    qd[2, :] = np.nan
+    env.state_0.joint_qd.assign(qd.ravel())
+    obs, state, reward, terminated, truncated, info = env.step(zero)
+    assert int(info["nan_resets"].item()) == 1
+    assert bool(terminated[2]) and not terminated[[0, 1, 3]].any()
+    assert reward[2].eq(0).all()
+    for tensor in (obs, state, reward, info["terminal_obs"], info["terminal_state"], info["com_error"]):
+        assert torch.isfinite(tensor).all()
+    for _ in range(10):  # the world keeps simulating after its reset
+        obs, state, reward, terminated, *_ = env.step(zero)
+        assert torch.isfinite(obs).all() and not terminated.any()
+    assert int(env.torch["episode_step"][2]) == 10
+
+
+def test_nan_actions_do_not_poison_the_simulation(env):
+    env.reset()
+    bad = torch.zeros(N, 4, 3)
+    bad[0, 0, 0] = float("nan")
+    obs, state, reward, terminated, *_ = env.step(bad)
+    assert torch.isfinite(obs).all() and torch.isfinite(reward).all()
+
+
+def test_bad_action_shapes_raise(env):
+    env.reset()
+    with pytest.raises(ValueError, match=r"shape \(4, 4, 3\) or \(4, 12\)"):
+        env.step(torch.zeros(N, 3))
+    with pytest.raises(ValueError, match="action.mode='ours'"):
+        env.step((torch.zeros(N, 4, dtype=torch.long), torch.zeros(N, 4, 3)))
+
+
+def test_time_limit_truncates():
+    from warp_quad.config import EnvConfig, TaskConfig
+
+    env = QuadrupedEnv(EnvConfig(num_envs=2, task=TaskConfig(name="walk4", episode_seconds=0.2)), randomize=False)
+    env.reset()
+    assert env.max_episode_length == 10
+    for t in range(10):
+        obs, state, reward, terminated, truncated, info = env.step(torch.zeros(2, 4, 3))
+    assert truncated.all() and not terminated.any()
+    assert torch.all(info["episode_length"] == 10)
+    assert torch.all(env.torch["episode_step"] == 0)  # auto-reset
