@@ -124,6 +124,11 @@ def test_report_cli_writes_table_and_figure_png_svg(tmp_path, capsys):
 def test_report_refuses_empty_and_missing_inputs(tmp_path, capsys):
     assert main(["--runs", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
     assert "no evaluation JSON and no training run" in capsys.readouterr().err
+    early = tmp_path / "early"
+    _training_dir(early, "walk4", "ours", 0, scale=1)
+    (early / "metrics.csv").write_text("samples,mean_episode_length\n100,nan\n200,\n")
+    assert main(["--runs", str(early), "--out", str(tmp_path / "o")]) == 2
+    assert "skipped training run" in capsys.readouterr().err
     assert main(["--runs", str(tmp_path / "nope"), "--out", str(tmp_path / "o")]) == 2
     with pytest.raises(FileNotFoundError, match="nope"):
         write_report([tmp_path / "nope"], tmp_path / "o")

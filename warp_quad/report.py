@@ -217,14 +217,13 @@ def read_training_run(directory: str | Path) -> TrainingRun:
             samples.append(sample_count)
             lengths.append(length)
     samples, lengths = np.asarray(samples), np.asarray(lengths)
-    if samples.size == 0:
-        raise ValueError(f"{csv_path}: no row with a finite mean_episode_length")
     if np.any(np.diff(samples) <= 0):
         raise ValueError(f"{csv_path}: 'samples' must increase from row to row")
     return TrainingRun(directory, str(values["task"]), str(values["method"]), int(values["seed"]), samples, lengths)
 
 
-def find_training_runs(roots) -> list[TrainingRun]:
+def find_training_runs(roots, skipped: list[str] | None = None) -> list[TrainingRun]:
+    """Training runs under ``roots``; runs with no finished episode yet are left out (noted in ``skipped``)."""
     runs, seen = [], set()
     for root in roots:
         if not Path(root).is_dir():
@@ -234,7 +233,11 @@ def find_training_runs(roots) -> list[TrainingRun]:
             if directory in seen or not (directory / "config.yaml").exists():
                 continue
             seen.add(directory)
-            runs.append(read_training_run(csv_path.parent))
+            run = read_training_run(csv_path.parent)
+            if run.samples.size:
+                runs.append(run)
+            elif skipped is not None:
+                skipped.append(f"{csv_path.parent}: no finished episode yet (mean_episode_length empty or nan)")
     return runs
 
 
@@ -298,10 +301,13 @@ def write_report(roots, out_dir: str | Path) -> list[Path]:
             raise FileNotFoundError(f"--runs {root}: no such file or directory")
     out_dir = Path(out_dir)
     evaluations = find_evaluations(roots)
-    runs = find_training_runs(roots)
+    skipped: list[str] = []
+    runs = find_training_runs(roots, skipped)
+    for note in skipped:
+        print(f"note: skipped training run {note}", file=sys.stderr)
     if not evaluations and not runs:
-        raise ValueError(f"no evaluation JSON and no training run (metrics.csv + config.yaml) under "
-                         f"{', '.join(map(str, roots))}")
+        raise ValueError(f"no evaluation JSON and no training run with a finished episode (metrics.csv + "
+                         f"config.yaml) under {', '.join(map(str, roots))}")
     written = [write_text_atomic(out_dir / "table1.md", table1_markdown(evaluations))]
     if runs:
         figure = figure4(runs)
