@@ -286,7 +286,10 @@ class QuadrupedEnv:
         return self.obs, self.state
 
     def step(self, actions):
-        """Advance one control step. `actions`: [N, 4, 3] or [N, 12] joint offsets, or (choice [N, 4], offsets [N, 4, 3])."""
+        """Advance one control step. `actions`: [N, 4, 3] or [N, 12] joint offsets, or (choice [N, 4], offsets [N, 4, 3]).
+
+        Plain offsets are always valid; in an `ours` environment they keep each leg's last RMP choice.
+        """
         choice, offsets = self._parse_actions(actions)
         self.torch["actions"].copy_(offsets)
         if choice is not None:

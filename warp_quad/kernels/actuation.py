@@ -61,3 +61,38 @@ def pd_torques(
 @wp.kernel
 def advance_counter(counter: wp.array(dtype=int)):
     counter[0] = counter[0] + 1
+
+
+@wp.kernel
+def gather_leg_rmp_inputs(
+    joint_q: wp.array(dtype=float),
+    joint_qd: wp.array(dtype=float),
+    leg_coord: wp.array2d(dtype=int),
+    leg_dof: wp.array2d(dtype=int),
+    coords_per_world: int,
+    dofs_per_world: int,
+    body_q: wp.array(dtype=wp.transform),
+    bodies_per_world: int,
+    base_body: int,
+    com: wp.array(dtype=wp.vec3),
+    target_origin: wp.array(dtype=wp.vec3),
+    target_heading: wp.array(dtype=wp.vec3),
+    target_speed: float,
+    control_dt: float,
+    episode_step: wp.array(dtype=int),
+    # outputs
+    leg_q: wp.array2d(dtype=wp.vec3),  # [N, 4]
+    leg_qd: wp.array2d(dtype=wp.vec3),
+    com_trunk: wp.array(dtype=wp.vec3),  # [N] centre of mass in the trunk frame
+    com_target_trunk: wp.array(dtype=wp.vec3),  # [N] its target in the trunk frame
+):
+    n = wp.tid()
+    for leg in range(4):
+        c = n * coords_per_world
+        d = n * dofs_per_world
+        leg_q[n, leg] = wp.vec3(joint_q[c + leg_coord[leg, 0]], joint_q[c + leg_coord[leg, 1]], joint_q[c + leg_coord[leg, 2]])
+        leg_qd[n, leg] = wp.vec3(joint_qd[d + leg_dof[leg, 0]], joint_qd[d + leg_dof[leg, 1]], joint_qd[d + leg_dof[leg, 2]])
+    X = body_q[n * bodies_per_world + base_body]
+    target = target_origin[n] + target_heading[n] * (target_speed * float(episode_step[n]) * control_dt)
+    com_trunk[n] = wp.transform_point(wp.transform_inverse(X), com[n])
+    com_target_trunk[n] = wp.transform_point(wp.transform_inverse(X), target)
