@@ -35,6 +35,14 @@ from .tasks import make_task
 SPAWN_CLEARANCE = 0.02  # m above the standing height, so feet settle instead of starting in penetration
 
 
+def quiet_iteration_warnings(solver: SolverMuJoCo) -> None:
+    """Hitting the solver's iteration caps is expected in RL-sized solves; capacity overflows still warn."""
+    import mujoco_warp as mjw
+
+    opt = solver.mjw_model.opt
+    opt.warn_overflow = int(opt.warn_overflow) & ~int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
+
+
 def quat_rotate_np(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate vectors v [..., 3] by quaternions q [..., 4] (x, y, z, w), numpy."""
     xyz, w = q[..., :3], q[..., 3:4]
@@ -115,17 +123,10 @@ class QuadrupedEnv:
             cone=cfg.sim.cone,
             impratio=cfg.sim.impratio,
         )
-        self._quiet_iteration_warnings()
+        quiet_iteration_warnings(self.solver)
         self.state_0 = self.model.state()
         self.state_1 = self.model.state()
         self.control = self.model.control()
-
-    def _quiet_iteration_warnings(self):
-        """Hitting the solver's iteration caps is expected in RL-sized solves; capacity overflows still warn."""
-        import mujoco_warp as mjw
-
-        opt = self.solver.mjw_model.opt
-        opt.warn_overflow = int(opt.warn_overflow) & ~int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
 
     def _standing_com_offset(self) -> np.ndarray:
         """Robot centre of mass in the trunk frame, standing pose, computed with Newton's own FK on world 0."""

@@ -1,0 +1,131 @@
+"""Environment throughput: env-steps/s of QuadrupedEnv and of a bare Newton SolverMuJoCo loop on the same asset.
+
+The bare loop has the same worlds, solver settings and `decimation` physics substeps per control step, with a
+constant joint torque and no RMP / observation / reward / reset work, so ours / bare is the measured overhead of
+our layer. One env-step is one control step of one world (policy steps x worlds).
+"""
+
+from __future__ import annotations
+
+import time
+
+import torch
+import warp as wp
+
+import newton
+from newton.solvers import SolverMuJoCo
+
+from .config import ActionConfig, EnvConfig
+from .env import QuadrupedEnv, quiet_iteration_warnings
+
+
+def _sync(device: wp.context.Device):
+    wp.synchronize_device(device)
+
+
+def time_env(num_envs: int, device: str, steps: int, mode: str = "offsets", warmup: int = 5) -> dict:
+    env = QuadrupedEnv(EnvConfig(num_envs=num_envs, device=device, action=ActionConfig(mode=mode)), randomize=True)
+    env.reset()
+    offsets = torch.zeros(num_envs, 4, 3, device=env.device)
+    actions = (torch.zeros(num_envs, 4, dtype=torch.long, device=env.device), offsets) if mode == "ours" else offsets
+    for _ in range(warmup):
+        env.step(actions)
+    _sync(env.wp_device)
+    start = time.perf_counter()
+    for _ in range(steps):
+        env.step(actions)
+    _sync(env.wp_device)
+    seconds = time.perf_counter() - start
+    return {"env_steps_per_s": steps * num_envs / seconds, "ms_per_step": 1e3 * seconds / steps,
+            "graph": bool(env._graph is not None), "memory": _cuda_memory(env.wp_device)}
+
+
+def time_bare_newton(num_envs: int, device: str, steps: int, warmup: int = 5) -> dict:
+    """The same physics with nothing of ours: SolverMuJoCo.step x decimation per control step."""
+    from .robot import default_joint_q, load_robot_builder
+
+    cfg = EnvConfig(num_envs=num_envs, device=device)
+    dev = wp.get_device(cfg.device)
+    with wp.ScopedDevice(dev):
+        robot = load_robot_builder(cfg.asset, cfg.sim.self_collisions)
+        # the bare loop holds the standing pose with Newton's own position drives (same gains as our PD law)
+        for dof in range(6, robot.joint_dof_count):
+            robot.joint_target_ke[dof] = cfg.sim.stiffness
+            robot.joint_target_kd[dof] = cfg.sim.damping
+            robot.joint_target_mode[dof] = int(newton.JointTargetMode.POSITION)
+        builder = newton.ModelBuilder()
+        SolverMuJoCo.register_custom_attributes(builder)
+        builder.replicate(robot, num_envs)
+        builder.add_ground_plane()
+        model = builder.finalize(device=dev)
+        from .robot import RobotLayout
+
+        layout = RobotLayout(model)
+        q = model.joint_q.numpy().reshape(num_envs, layout.coords_per_world)
+        q[:, layout.root_coord + 2] = 0.57
+        q[:, layout.joint_coord.ravel()] = default_joint_q().ravel()
+        model.joint_q.assign(q.ravel())
+        solver = SolverMuJoCo(model, njmax=cfg.sim.njmax, nconmax=cfg.sim.nconmax, iterations=cfg.sim.solver_iterations,
+                              ls_iterations=cfg.sim.ls_iterations, cone=cfg.sim.cone, impratio=cfg.sim.impratio)
+        quiet_iteration_warnings(solver)
+        s0, s1, control = model.state(), model.state(), model.control()
+        control.joint_target_q.assign(model.joint_q)
+        newton.eval_fk(model, model.joint_q, model.joint_qd, s0)
+        state = {"s0": s0, "s1": s1}
+
+        def control_step():
+            for _ in range(cfg.sim.decimation):
+                solver.step(state["s0"], state["s1"], control, None, cfg.sim.dt)
+                state["s0"], state["s1"] = state["s1"], state["s0"]
+
+        graph = None
+        control_step()
+        if dev.is_cuda and cfg.sim.decimation % 2 == 0:
+            with wp.ScopedCapture(device=dev) as capture:
+                control_step()
+            graph = capture.graph
+        run = (lambda: wp.capture_launch(graph)) if graph is not None else control_step
+        for _ in range(warmup):
+            run()
+        _sync(dev)
+        start = time.perf_counter()
+        for _ in range(steps):
+            run()
+        _sync(dev)
+        seconds = time.perf_counter() - start
+    return {"env_steps_per_s": steps * num_envs / seconds, "ms_per_step": 1e3 * seconds / steps, "graph": graph is not None,
+            "memory": _cuda_memory(dev)}
+
+
+def _cuda_memory(dev) -> dict | None:
+    if not dev.is_cuda:
+        return None
+    return {"torch_peak_bytes": int(torch.cuda.max_memory_allocated(torch.device(str(dev)))),
+            "warp_mempool_used_bytes": int(wp.get_mempool_used_mem_current(dev)) if hasattr(wp, "get_mempool_used_mem_current") else None}
+
+
+def run(device: str, num_envs: list[int], steps: int, modes=("offsets", "ours")) -> list[dict]:
+    rows = []
+    for n in num_envs:
+        bare = time_bare_newton(n, device, steps)
+        row = {"num_envs": n, "bare_newton": bare}
+        for mode in modes:
+            ours = time_env(n, device, steps, mode=mode)
+            ours["overhead_vs_bare"] = bare["env_steps_per_s"] / ours["env_steps_per_s"]
+            row[mode] = ours
+        rows.append(row)
+        print(format_row(row), flush=True)
+    return rows
+
+
+def format_header(modes=("offsets", "ours")) -> str:
+    cols = ["worlds", "bare Newton env-steps/s"] + [f"{m} env-steps/s (x bare cost)" for m in modes]
+    return "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols)
+
+
+def format_row(row: dict, modes=("offsets", "ours")) -> str:
+    cells = [str(row["num_envs"]), f"{row['bare_newton']['env_steps_per_s']:,.0f}"]
+    for m in modes:
+        if m in row:
+            cells.append(f"{row[m]['env_steps_per_s']:,.0f} ({row[m]['overhead_vs_bare']:.2f}x)")
+    return "| " + " | ".join(cells) + " |"
