@@ -12,8 +12,8 @@ last observation before the reset, for bootstrapping time-outs. On CUDA the whol
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-import math
 
 import numpy as np
 import torch
@@ -280,7 +280,7 @@ class QuadrupedEnv:
 
     def reset(self):
         """Reset every world; returns (obs [N, 4, obs_dim], state [N, state_dim])."""
-        with wp.ScopedDevice(self.wp_device):
+        with self._ordered_with_torch():
             self._reset_masked(self.wp["all_worlds"], self._all_worlds_mask)
             self.wp["diverged"].zero_()
             self._observe(mask=self.wp["all_worlds"], only_masked=False)
@@ -295,7 +295,7 @@ class QuadrupedEnv:
         self.torch["actions"].copy_(offsets)
         if choice is not None:
             self.torch["choice"].copy_(choice)
-        with wp.ScopedDevice(self.wp_device):
+        with self._ordered_with_torch():
             if self._use_graph:
                 if self._graph is None:
                     self._capture()
@@ -323,7 +323,7 @@ class QuadrupedEnv:
 
         Advances the episode clock by one step, like `step`. Returns (reward, terminated, truncated, info).
         """
-        with wp.ScopedDevice(self.wp_device):
+        with self._ordered_with_torch():
             self.wp["diverged_count"].zero_()
             self._measure(mask=self.wp["all_worlds"], only_masked=False)
             self._rewards()
@@ -342,6 +342,19 @@ class QuadrupedEnv:
             self.wp[k].assign(np.asarray(rng_state[k], dtype=np.int32))
 
     # ------------------------------------------------------------------------------------------------ internals
+
+    @contextlib.contextmanager
+    def _ordered_with_torch(self):
+        """Run Warp work after what torch queued before, and let torch's later work wait for it (events, no sync)."""
+        with wp.ScopedDevice(self.wp_device):
+            if not self.wp_device.is_cuda:
+                yield
+                return
+            torch_stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
+            warp_stream = wp.get_stream(self.wp_device)
+            warp_stream.wait_stream(torch_stream)
+            yield
+            torch_stream.wait_stream(warp_stream)
 
     def _parse_actions(self, actions):
         n = self.num_envs
