@@ -2,7 +2,7 @@
 
 import torch
 
-from warp_quad.learn.networks import ActorCritic, MultiHeadActor, StackedLinear, obs_ends_with_agent_id
+from warp_quad.learn.networks import ActorCritic, MultiHeadActor, StackedLinear, agent_id_column
 
 
 def test_stacked_linear_equals_one_linear_layer_per_agent():
@@ -52,17 +52,19 @@ def test_continuous_only_actor_has_no_choice_head():
 
 def test_agent_id_detection_and_appending():
     obs = torch.randn(6, 4, 5)
-    assert not obs_ends_with_agent_id(obs)
+    assert agent_id_column(obs) is None
     with_id = torch.cat([obs, torch.eye(4).expand(6, 4, 4)], dim=-1)
-    assert obs_ends_with_agent_id(with_id)
+    assert agent_id_column(with_id) == 5
+    in_the_middle = torch.cat([obs[..., :2], torch.eye(4).expand(6, 4, 4), obs[..., 2:]], dim=-1)  # like the env's columns 31-34
+    assert agent_id_column(in_the_middle) == 2
     wrong = with_id.clone()
     wrong[3, 1, -4:] = torch.tensor([0.0, 0.0, 1.0, 0.0])
-    assert not obs_ends_with_agent_id(wrong)
+    assert agent_id_column(wrong) is None
 
     policy = ActorCritic(4, 5, 7, num_choices=2, action_dim=3, num_values=1, actor_hidden_dims=[8],
                          critic_hidden_dims=[8], append_agent_id=True)
     actor_input = policy.actor_input(obs)
-    assert actor_input.shape == (6, 4, 9) and obs_ends_with_agent_id(actor_input)
+    assert actor_input.shape == (6, 4, 9) and agent_id_column(actor_input) == 5
     assert policy.values(policy.critic_input(torch.randn(6, 7))).shape == (6, 4)  # team value broadcast
 
 

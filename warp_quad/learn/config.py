@@ -150,8 +150,12 @@ class TrainConfig:
     empty: runs/<task>_<method>_seed<seed>."""
     progress: bool = True
     """Show a tqdm progress bar."""
+    torch_threads: int = 1
+    """torch CPU threads on device "cpu" (1 is fastest for these small networks, more so on shared cores;
+    0 keeps torch's default)."""
     env: dict[str, Any] = field(default_factory=dict)
-    """Extra keyword arguments for the environment constructor (its own config fields)."""
+    """Environment settings merged into its config (e.g. {"sim": {"decimation": 11}, "randomization":
+    {"enabled": False}}); task name, num_envs, device, seed and the action mode come from this config."""
     learner: LearnerConfig = field(default_factory=LearnerConfig)
     """PPO / MAPPO hyper-parameters."""
 
@@ -159,6 +163,8 @@ class TrainConfig:
         _check_choice(self, "task", TASKS, prefix="")
         _check_choice(self, "method", METHODS, prefix="")
         _check_positive_int(self, "num_envs", "max_samples", prefix="")
+        if not isinstance(self.torch_threads, int) or isinstance(self.torch_threads, bool) or self.torch_threads < 0:
+            raise ConfigError(f"torch_threads must be a non-negative integer, got {self.torch_threads!r}")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             raise ConfigError(f"seed must be a non-negative integer, got {self.seed!r}")
         check_device(self.device)
@@ -240,7 +246,7 @@ def update_from_dict(cfg: TrainConfig, values: dict[str, Any], source: str = "co
         elif key == "env":
             if not isinstance(value, dict):
                 raise ConfigError(f"{source}: 'env' must be a mapping, got {value!r}")
-            cfg.env.update(value)
+            cfg.env = deep_merge(cfg.env, value)
         else:
             setattr(cfg, key, _coerce(getattr(cfg, key), value, key, source))
     return cfg
@@ -304,11 +310,31 @@ def parse_overrides(overrides: list[str]) -> dict[str, Any]:
                     f"learner.<field> ({', '.join(sorted(learner_fields))}) or env.<field>"
                 )
             nested[parts[0]] = value
-        elif len(parts) == 2 and parts[0] in ("learner", "env"):
-            nested.setdefault(parts[0], {})[parts[1]] = value
+        elif len(parts) == 2 and parts[0] == "learner":
+            nested.setdefault("learner", {})[parts[1]] = value
+        elif len(parts) >= 2 and parts[0] == "env" and all(parts[1:]):
+            node = nested.setdefault("env", {})
+            for part in parts[1:-1]:
+                node = node.setdefault(part, {})
+                if not isinstance(node, dict):
+                    raise ConfigError(f"override {item!r} conflicts with another override of {part!r}")
+            node[parts[-1]] = value
         else:
-            raise ConfigError(f"override {item!r}: unknown key {key!r}; use <field>, learner.<field> or env.<field>")
+            raise ConfigError(
+                f"override {item!r}: unknown key {key!r}; use <field>, learner.<field> or env.<section>.<field>"
+            )
     return nested
+
+
+def deep_merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
+    """Recursive dict merge; `update` wins."""
+    out = dict(base)
+    for key, value in update.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = deep_merge(out[key], value)
+        else:
+            out[key] = value
+    return out
 
 
 def config_to_yaml(cfg: TrainConfig) -> str:

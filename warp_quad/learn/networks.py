@@ -8,7 +8,7 @@ With num_choices = 0 the actor is continuous only (the mappo / ppo baselines).
 
 Parameter sharing. Default: one parameter set for all agents (`shared=True`); the legs are the
 same 3-DOF subsystem up to mirroring, sharing quadruples the data per weight, and the agent id tells
-the network which leg it drives (the warp_quad env's observations already end with a one-hot leg
+the network which leg it drives (the warp_quad env's observations already hold a one-hot leg
 id, so the learner appends one only when the observation lacks it; see `ActorCritic`). Setting
 `shared=False` gives every agent its own weights, evaluated batched: each layer is a stack of A
 weight matrices applied with one einsum over [..., A, in] (no Python loop over agents).
@@ -207,11 +207,16 @@ class ActorCritic(nn.Module):
         return self.actor(self.actor_input(actor_obs)).mode()
 
 
-def obs_ends_with_agent_id(actor_obs: torch.Tensor) -> bool:
-    """True if every agent's observation [N, A, d] ends with its one-hot agent id."""
-    num_agents = actor_obs.shape[-2]
-    if actor_obs.shape[-1] < num_agents:
-        return False
-    tail = actor_obs[..., -num_agents:]
+def agent_id_column(actor_obs: torch.Tensor) -> int | None:
+    """First column of a one-hot agent-id block in every agent's observation [N, A, d], or None.
+
+    The warp_quad env puts the leg id at columns 31-34 of its 36 features; a toy env may put it last.
+    """
+    num_agents, obs_dim = actor_obs.shape[-2], actor_obs.shape[-1]
+    if num_agents < 2:
+        return None
     eye = torch.eye(num_agents, device=actor_obs.device, dtype=actor_obs.dtype)
-    return bool(torch.all(tail == eye).item())
+    for start in range(obs_dim - num_agents + 1):  # construction time only
+        if bool(torch.all(actor_obs[..., start : start + num_agents] == eye).item()):
+            return start
+    return None

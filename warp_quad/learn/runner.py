@@ -34,7 +34,7 @@ from .checkpoint import CheckpointError, capture_rng_state, load_checkpoint, res
 from .config import TrainConfig, config_to_yaml
 from .mappo import MAPPO
 from .methods import MethodView, method_view
-from .networks import ActorCritic, obs_ends_with_agent_id
+from .networks import ActorCritic, agent_id_column
 
 CSV_NAME = "metrics.csv"
 
@@ -85,11 +85,13 @@ class Runner:
             raise ValueError(f"environment has {env.num_envs} worlds but the config says num_envs={cfg.num_envs}")
         self.num_envs = cfg.num_envs
         self.view = method_view(cfg.method, env, cfg.learner.reward_mode, cfg.learner.num_choices)
+        if self.device.type == "cpu" and cfg.torch_threads > 0:
+            torch.set_num_threads(cfg.torch_threads)
         seed_everything(cfg.seed)
 
         obs, state = env.reset()
         self._check_env_tensors(obs, state)
-        self.env_obs_has_agent_id = obs_ends_with_agent_id(obs)
+        self.env_obs_agent_id_column = agent_id_column(obs)
         self.append_agent_id = self._decide_agent_id(self.view.actor_obs(obs, state))
         self.policy_spec = dict(
             num_agents=self.view.num_agents,
@@ -139,7 +141,7 @@ class Runner:
             return True
         if mode == "never" or self.view.num_agents == 1 or not self.cfg.learner.share_actor_parameters:
             return False
-        return not obs_ends_with_agent_id(actor_obs)  # "auto": a shared actor must know which agent it drives
+        return agent_id_column(actor_obs) is None  # "auto": a shared actor must know which agent it drives
 
     @property
     def samples_per_iteration(self) -> int:
@@ -291,7 +293,7 @@ class Runner:
             "env_num_agents": int(self.env.num_agents),
             "env_obs_dim": int(self.env.obs_dim),
             "env_state_dim": int(self.env.state_dim),
-            "env_obs_has_agent_id": self.env_obs_has_agent_id,
+            "env_obs_agent_id_column": self.env_obs_agent_id_column,
             "learner_agents": self.view.num_agents,
             "actor_input_dim": self.policy.actor.in_dim,
             "num_choices": self.view.num_choices,

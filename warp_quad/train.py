@@ -1,0 +1,238 @@
+"""Train the leg agents: python -m warp_quad.train [--task ...] [--method ...] [key=value ...]
+
+    python -m warp_quad.train --device cpu                       # the default CPU run (~10 min on 2 cores)
+    python -m warp_quad.train --task walk2 --method ppo --device cuda:0 --seed 3
+    python -m warp_quad.train --config runs/walk4_ours_seed0/config.yaml      # repeat a run
+    python -m warp_quad.train --resume runs/walk4_ours_seed0/checkpoints/latest.pt --max-samples 2e6
+    python -m warp_quad.train learner.entropy_coef_discrete=0.005 env.randomize=false
+
+Config precedence: device defaults (warp_quad.learn.config.for_device) < --config FILE < flags <
+key=value overrides (a TrainConfig field, learner.<field>, a bare learner field name, or env.<field>,
+passed to the environment's constructor). --resume takes the whole config from the checkpoint; only
+--max-samples, --run-dir and --no-progress may be given with it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import re
+import sys
+from pathlib import Path
+
+import torch
+
+from .learn.checkpoint import CheckpointError, load_checkpoint
+from .learn.config import (
+    METHODS,
+    TASKS,
+    ConfigError,
+    TrainConfig,
+    check_device,
+    for_device,
+    load_yaml,
+    parse_overrides,
+    update_from_dict,
+)
+
+PROG = "python -m warp_quad.train"
+
+
+def _count(text: str) -> int:
+    """Integer with optional k/M/G suffix or scientific notation: 2000, 2e6, 1.5M."""
+    match = re.fullmatch(r"\s*([0-9]*\.?[0-9]+(?:[eE][+-]?[0-9]+)?)\s*([kKmMgG]?)\s*", text)
+    if not match:
+        raise ValueError(text)
+    value = float(match.group(1)) * {"": 1, "k": 1e3, "m": 1e6, "g": 1e9}[match.group(2).lower()]
+    if value != int(value):
+        raise ValueError(text)
+    return int(value)
+
+
+def positive_count(text: str) -> int:
+    try:
+        value = _count(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer (e.g. 64, 2e6, 1.5M), got {text!r}") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
+
+
+def nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}")
+    return value
+
+
+def device_arg(text: str) -> str:
+    try:
+        check_device(text)
+    except ConfigError:
+        raise argparse.ArgumentTypeError(f"must be 'cpu', 'cuda' or 'cuda:N', got {text!r}") from None
+    return text
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description="Train ANYmal C leg agents (ours / mappo / ppo) on a walking task.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=__doc__.split("\n\n", 1)[1],
+    )
+    parser.add_argument("--task", choices=TASKS, help="task (default walk4)")
+    parser.add_argument("--method", choices=METHODS, help="learning method (default ours)")
+    parser.add_argument("--device", type=device_arg, help="cpu or cuda:N (default: cuda:0 if available, else cpu)")
+    parser.add_argument("--num-envs", type=positive_count, help="number of worlds (default 4096 on CUDA, 64 on CPU)")
+    parser.add_argument("--max-samples", type=positive_count, help="environment samples to train for")
+    parser.add_argument("--seed", type=nonnegative_int, help="random seed (default 0)")
+    parser.add_argument("--run-dir", help="output directory (default runs/<task>_<method>_seed<seed>)")
+    parser.add_argument("--resume", metavar="CKPT", help="continue training from a checkpoint")
+    parser.add_argument("--config", metavar="FILE", help="YAML config (e.g. a run's config.yaml)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides, e.g. learner.gamma=0.98")
+    return parser
+
+
+def default_device() -> str:
+    return "cuda:0" if torch.cuda.is_available() else "cpu"
+
+
+def resolve_config(args: argparse.Namespace) -> TrainConfig:
+    """Defaults for the device < --config file < flags < key=value overrides; validated."""
+    file_values = load_yaml(args.config) if args.config else {}
+    override_values = parse_overrides(args.overrides)
+    device = args.device or override_values.get("device") or file_values.get("device") or default_device()
+    cfg = for_device(device)
+    cfg = update_from_dict(cfg, file_values, source=f"config file {args.config!r}")
+    flags = {
+        "task": args.task,
+        "method": args.method,
+        "device": args.device,
+        "num_envs": args.num_envs,
+        "max_samples": args.max_samples,
+        "seed": args.seed,
+        "run_dir": args.run_dir,
+    }
+    cfg = update_from_dict(cfg, {k: v for k, v in flags.items() if v is not None}, source="command line")
+    cfg = update_from_dict(cfg, override_values, source="overrides")
+    if args.no_progress:
+        cfg.progress = False
+    cfg.validate()
+    return cfg
+
+
+def resume_config(args: argparse.Namespace) -> tuple[TrainConfig, str]:
+    """The checkpoint's config, with only max_samples / run_dir / progress changeable."""
+    conflicting = [
+        flag
+        for flag, value in (
+            ("--task", args.task), ("--method", args.method), ("--device", args.device),
+            ("--num-envs", args.num_envs), ("--seed", args.seed), ("--config", args.config),
+        )
+        if value is not None
+    ]
+    if args.overrides:
+        conflicting.append("key=value overrides")
+    if conflicting:
+        raise ConfigError(
+            f"--resume continues the checkpoint's run with its own config; drop {', '.join(conflicting)} "
+            "(only --max-samples, --run-dir and --no-progress may change)"
+        )
+    payload = load_checkpoint(args.resume)
+    cfg = update_from_dict(TrainConfig(), payload["config"], source=f"checkpoint {args.resume!r}")
+    ckpt = Path(args.resume)
+    run_dir = args.run_dir or (str(ckpt.parent.parent) if ckpt.parent.name == "checkpoints" else cfg.resolved_run_dir())
+    cfg = dataclasses.replace(cfg, run_dir=run_dir)
+    if args.max_samples is not None:
+        cfg.max_samples = args.max_samples
+    if args.no_progress:
+        cfg.progress = False
+    cfg.validate()
+    return cfg, args.resume
+
+
+def check_device_available(device: str) -> None:
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise ConfigError(f"device {device!r} requested but torch sees no CUDA device (torch {torch.__version__}); use --device cpu")
+    if device.startswith("cuda:") and int(device[5:]) >= torch.cuda.device_count():
+        raise ConfigError(f"device {device!r} does not exist: torch sees {torch.cuda.device_count()} CUDA device(s)")
+
+
+ENV_ACTION_MODE = {"ours": "ours", "mappo": "offsets", "ppo": "offsets"}
+
+
+def env_config(cfg: TrainConfig):
+    """The environment's EnvConfig: cfg.env merged over what the run fixes (task, scale, device, seed, action mode)."""
+    from .config import ConfigError as EnvConfigError
+    from .config import EnvConfig, from_dict, merge
+
+    settings = cfg.env
+    for key in ("num_envs", "device", "seed"):
+        if key in settings:
+            raise ConfigError(f"env.{key} is set by the run; use --{key.replace('_', '-')} instead")
+    task_settings = settings.get("task", {})
+    if not isinstance(task_settings, dict):
+        raise ConfigError(f"env.task must be a mapping of task settings, got {task_settings!r}")
+    if task_settings.get("name", cfg.task) != cfg.task:
+        raise ConfigError(f"env.task.name={task_settings['name']!r} contradicts --task {cfg.task}")
+    mode = ENV_ACTION_MODE[cfg.method]
+    action_settings = settings.get("action", {})
+    if isinstance(action_settings, dict) and action_settings.get("mode", mode) != mode:
+        raise ConfigError(f"env.action.mode={action_settings['mode']!r} contradicts --method {cfg.method} (which needs {mode!r})")
+    fixed = {"num_envs": cfg.num_envs, "device": cfg.device, "seed": cfg.seed, "task": {"name": cfg.task}, "action": {"mode": mode}}
+    try:
+        return from_dict(EnvConfig, merge(fixed, settings))
+    except EnvConfigError as e:
+        raise ConfigError(f"bad environment settings: {e}") from None
+    except TypeError as e:
+        raise ConfigError(f"bad environment settings {settings!r}: {e}") from None
+
+
+def make_env(cfg: TrainConfig):
+    """The quadruped environment for cfg (imported here: the learner itself does not depend on it)."""
+    import warp as wp
+
+    wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)  # no per-module load lines on the console
+    try:
+        from .env import QuadrupedEnv
+    except ImportError as e:
+        raise ConfigError(f"the quadruped environment (warp_quad.env) cannot be imported: {e}") from None
+    return QuadrupedEnv(env_config(cfg))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    from .learn.runner import Runner
+
+    try:
+        if args.resume:
+            cfg, checkpoint = resume_config(args)
+        else:
+            cfg, checkpoint = resolve_config(args), None
+        check_device_available(cfg.device)
+        env = make_env(cfg)
+        runner = Runner(env, cfg)
+        if checkpoint:
+            runner.load(checkpoint)
+            print(f"resuming {checkpoint} at iteration {runner.iteration}, {runner.samples} samples", file=sys.stderr)
+    except (ConfigError, CheckpointError, FileNotFoundError) as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
+    last = runner.learn()
+    if last:
+        print(
+            f"{cfg.task}/{cfg.method}: {runner.samples} samples in {runner.wall_time:.0f} s "
+            f"({last['samples_per_s']:.0f} samples/s last iteration), mean episode length {last['mean_episode_length']:.1f}; "
+            f"results in {runner.run_dir}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
