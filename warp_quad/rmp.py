@@ -35,8 +35,6 @@ from warp_quad.kernels.rmp_batched import (
 )
 from warp_quad.kernels.rmp_leaves import CollisionLeafParams, TargetLeafParams
 
-wp.init()  # from_torch / device_from_torch need the runtime; a no-op once initialised
-
 NUM_LEGS = 4
 DAMPING_MODES = ("linear", "quadratic")
 DEFAULT_RESOLVE_REG = 1.0e-3
@@ -207,6 +205,7 @@ class _Batch:
     """Collects the arguments of one call: converts to torch, checks kind, device, shape, dtype and finiteness."""
 
     def __init__(self, func: str):
+        wp.init()  # from_torch / device_from_torch need the runtime; a no-op once initialised
         self.func = func
         self.kind = None  # "torch" | "numpy"
         self.device = None
@@ -506,6 +505,7 @@ class LegRMP:
     ):
         if not isinstance(num_envs, int) or isinstance(num_envs, bool) or num_envs < 1:
             raise RMPInputError(f"LegRMP: num_envs must be an int >= 1, got {num_envs!r}")
+        wp.init()
         self.num_envs = num_envs
         self.device = wp.get_device(device)
         self.geometry = leg_geometry_to_warp(geometry, self.device)
@@ -553,13 +553,15 @@ class LegRMP:
         )
 
     def __call__(self, q, qd, com_trunk, com_target_trunk, choice) -> torch.Tensor:
-        """Torch version of `launch` (float32 (N, 4, 3), (N, 3) and int32 (N, 4) tensors); returns `dq_torch`."""
+        """Torch version of `launch`: q, qd (N, 4, 3), com_trunk, com_target_trunk (N, 3), choice (N, 4) integer,
+        on this layer's device; returns `dq_torch`. Float32 contiguous / int32 tensors pass without a copy."""
+        vec = lambda t: _wp(t.detach().to(torch.float32).contiguous(), wp.vec3)  # noqa: E731
         self.launch(
-            _wp(q, wp.vec3),
-            _wp(qd, wp.vec3),
-            _wp(com_trunk, wp.vec3),
-            _wp(com_target_trunk, wp.vec3),
-            wp.from_torch(choice, dtype=wp.int32),
+            vec(q),
+            vec(qd),
+            vec(com_trunk),
+            vec(com_target_trunk),
+            wp.from_torch(choice.detach().to(torch.int32).contiguous(), dtype=wp.int32),
         )
         return self.dq_torch
 
