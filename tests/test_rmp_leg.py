@@ -29,7 +29,8 @@ def _state(N, seed, spread=0.35, speed=1.5):
 
 
 def _reference(q, qd, com, com_target, choice, **kw):
-    kw = {"dt": DT, "target_params": TP, "collision_params": CP, **kw}
+    kw = {"dt": DT, "target_params": TP, "collision_params": CP, "reg": rmp.DEFAULT_RESOLVE_REG,
+          "curvature_fd_step": rmp.DEFAULT_CURVATURE_FD_STEP, **kw}
     return ref.leg_rmp(q.double(), qd.double(), com.double(), com_target.double(), choice, G64, **kw)
 
 
@@ -213,3 +214,22 @@ def test_leg_rmp_rejects_bad_input():
         rmp.leg_rmp(q * float("nan"), qd, com, com_target, choice, GEOM, dt=DT)
     with pytest.raises(rmp.RMPInputError, match="num_envs"):
         rmp.LegRMP(0, GEOM, dt=DT)
+
+
+@pytest.mark.cuda
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_leg_rmp_on_cuda_stays_on_cuda_and_matches_the_cpu():
+    q, qd, com, com_target, choice = _state(64, seed=10)
+    dq_cpu, qdd_cpu = rmp.leg_rmp(q, qd, com, com_target, choice, GEOM, dt=DT, blend=True)
+    cuda = [x.cuda() for x in (q, qd, com, com_target, choice)]
+    dq, qdd = rmp.leg_rmp(*cuda, GEOM, dt=DT, blend=True)
+    assert dq.device.type == "cuda" and qdd.device.type == "cuda"
+    torch.testing.assert_close(qdd.cpu(), qdd_cpu, rtol=1e-3, atol=1e-3 * qdd_cpu.abs().max())
+    layer = rmp.LegRMP(64, GEOM, dt=DT, device="cuda:0", blend=True)
+    torch.testing.assert_close(layer(*cuda), dq, rtol=0, atol=1e-6)
+    # leaves, segments and algebra on CUDA tensors
+    s, t, d = rmp.closest_points(*(torch.randn(32, 3, device="cuda") for _ in range(4)))
+    assert s.device.type == "cuda" and torch.isfinite(d).all()
+    f, M = rmp.pullback(torch.randn(32, 2, 3, device="cuda"), torch.randn(32, 2, device="cuda"),
+                        torch.randn(32, 2, device="cuda"), torch.eye(2, device="cuda").expand(32, 2, 2).contiguous())
+    assert rmp.resolve(f, M).device.type == "cuda"

@@ -165,7 +165,8 @@ def _case_functions(case: str, d: dict, device: str, geometry: dict, tp, cp):
 
         def torch_fn():
             out["dq"], _ = ref.leg_rmp(d["q"], d["qd"], d["com"], d["com_target"], d["choice"], g, dt=DT,
-                                       target_params=tp, collision_params=cp, blend=blend)
+                                       target_params=tp, collision_params=cp, blend=blend,
+                                       reg=rmp.DEFAULT_RESOLVE_REG, curvature_fd_step=rmp.DEFAULT_CURVATURE_FD_STEP)
 
         return warp_fn, torch_fn, lambda: float((layer.dq_torch - out["dq"]).abs().max())
     if case == "target_leaf":

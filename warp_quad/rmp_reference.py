@@ -361,11 +361,12 @@ def target_leaf_pullback(q, qd, com, com_target, geom, params):
 
 
 def leg_rmp(
-    q, qd, com_trunk, com_target_trunk, choice, geom, *, dt, target_params, collision_params, blend=False, reg=1e-3,
-    correction_scale=1.0, correction_clip=0.5, curvature_fd_step=5e-3,
+    q, qd, com_trunk, com_target_trunk, choice, geom, *, dt, target_params, collision_params, reg, curvature_fd_step,
+    blend=False, correction_scale=1.0, correction_clip=0.5,
 ):
     """Reference of `warp_quad.rmp.leg_rmp`: (dq, qdd), both (N, 4, 3). Evaluates both leaves for every leg and
-    masks by choice (the batched-torch way)."""
+    masks by choice (the batched-torch way). reg and curvature_fd_step have no defaults here so that callers pass
+    the library's (rmp.DEFAULT_RESOLVE_REG, rmp.DEFAULT_CURVATURE_FD_STEP)."""
     ft, mt = target_leaf_pullback(q, qd, com_trunk, com_target_trunk, geom, target_params)
     fc, mc = collision_leaves_pullback(q, qd, geom, collision_params, curvature_fd_step)
     use_t = torch.ones_like(choice, dtype=torch.bool) if blend else choice == 0
