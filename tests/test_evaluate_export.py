@@ -1,0 +1,137 @@
+"""evaluate and export_usd on the real environment, tiny CPU settings (2 worlds, well under a second of sim)."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+import torch
+import warp as wp
+from pxr import Gf, Usd, UsdGeom
+
+from warp_quad import evaluate as evaluate_cli
+from warp_quad import export_usd
+from warp_quad.eval_record import validate_record
+from warp_quad.learn.config import for_device
+from warp_quad.policy_rollout import load_policy, make_eval_env, scripted_policy
+from warp_quad.usd_stage import CONTACT_COLOR, NO_CONTACT_COLOR, validation_errors, write_stage
+
+EPISODE_SECONDS = "0.2"  # 10 control steps at 50 Hz
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    """An untrained mappo checkpoint written by the learner's own Runner (the format evaluate must read)."""
+    from warp_quad.learn.runner import Runner
+    from warp_quad.train import make_env
+
+    run_dir = tmp_path_factory.mktemp("run")
+    cfg = dataclasses.replace(for_device("cpu"), task="walk4", method="mappo", num_envs=2, seed=3,
+                              run_dir=str(run_dir), progress=False)
+    runner = Runner(make_env(cfg), cfg, run_dir=run_dir)
+    return runner.save(run_dir / "checkpoints" / "iter_000000.pt")
+
+
+def test_evaluate_cli_writes_a_valid_record_and_prints_its_row(checkpoint, tmp_path, capsys):
+    out = tmp_path / "eval.json"
+    rc = evaluate_cli.main(["--checkpoint", str(checkpoint), "--episodes", "3", "--batch-size", "2",
+                            "--episode-seconds", EPISODE_SECONDS, "--device", "cpu", "--seed", "5", "--out", str(out)])
+    assert rc == 0
+    record = validate_record(json.loads(out.read_text()), str(out))
+    assert (record["task"], record["method"], record["seed"], record["episodes"]) == ("walk4", "mappo", 5, 3)
+    assert record["checkpoint"] == str(checkpoint) and record["device"] == "cpu"
+    assert record["max_episode_length"] == 10 and record["control_dt"] == pytest.approx(0.02)
+    assert record["success"]["count"] + record["falls"] == 3
+    assert 0 < record["episode_length"]["mean"] <= 10
+    assert record["rmp_choice"] is None  # mappo has no RMP choice
+    assert record["extra"]["train_seed"] == 3 and record["extra"]["episode_seconds_override"] is True
+    printed = capsys.readouterr().out
+    assert "| walk4 | mappo | 5 | 3 |" in printed and str(out) in printed
+
+
+def test_batched_evaluation_equals_one_batch_without_randomization():
+    # Identical worlds (no randomisation, zero actions): batching must not change any number.
+    policy = scripted_policy("zero", "walk4", "cpu")
+    kwargs = dict(episodes=3, device="cpu", seed=0, randomize=False, episode_seconds=float(EPISODE_SECONDS))
+    batched = evaluate_cli.evaluate(policy, batch_size=2, **kwargs)
+    single = evaluate_cli.evaluate(policy, batch_size=3, **kwargs)
+    assert batched["com_abs_dev"]["mean"] == pytest.approx(single["com_abs_dev"]["mean"], abs=1e-6)
+    assert batched["com_abs_dev"]["std"] == pytest.approx([0.0, 0.0, 0.0], abs=1e-6)
+    assert batched["success"] == single["success"] and batched["episodes"] == 3
+    assert batched["com_abs_dev"]["mean"][2] > 0  # the COM is not exactly on its target
+
+
+@pytest.mark.parametrize("cli", ["evaluate", "export_usd"])
+def test_missing_or_corrupt_checkpoint_gives_a_clear_error_and_no_output(cli, tmp_path, capsys):
+    main = {"evaluate": evaluate_cli.main, "export_usd": export_usd.main}[cli]
+    out = tmp_path / ("eval.json" if cli == "evaluate" else "gait.usda")
+    corrupt = tmp_path / "corrupt.pt"
+    corrupt.write_bytes(b"PK\x03\x04 this is not a torch checkpoint")
+    for path, message in ((tmp_path / "missing.pt", "does not exist"), (corrupt, "corrupt")):
+        assert main(["--checkpoint", str(path), "--device", "cpu", "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert message in err and str(path) in err
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["corrupt.pt"]
+
+
+def test_export_rejects_unknown_extension_before_simulating(tmp_path, capsys):
+    assert export_usd.main(["--policy", "zero", "--device", "cpu", "--out", str(tmp_path / "gait.obj")]) == 2
+    assert "unknown USD extension '.obj'" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_exported_stage_matches_the_simulated_poses_contacts_and_asset(checkpoint, tmp_path):
+    policy = load_policy(checkpoint, "cpu")
+    env = make_eval_env(policy, num_envs=2, device="cpu", seed=1, randomize=True)
+    body_names, shapes, markers = export_usd.robot_geometry(env)
+    captured = export_usd.capture(env, policy.make_act(env), samples=6)
+    path = write_stage(tmp_path / "gait.usdc", body_names=body_names, shapes=shapes,
+                       body_poses=captured["body_poses"], com_targets=captured["com_targets"],
+                       foot_contact=captured["foot_contact"], foot_markers=markers,
+                       capture_rate=1.0 / env.control_dt, metadata={"task": "walk4"}, spacing=1.5)
+    assert validation_errors(path) == []
+    stage = Usd.Stage.Open(str(path))
+    assert (stage.GetStartTimeCode(), stage.GetEndTimeCode(), stage.GetTimeCodesPerSecond()) == (0, 5, 50)
+    # The last time code against the simulator's state, read independently of the capture.
+    body_q = wp.to_torch(env.state_0.body_q).view(2, -1, 7).numpy()
+    contact = env.info["foot_contact"].numpy() > 0.5
+    last = Usd.TimeCode(5)
+    for k in range(2):
+        for b, name in enumerate(body_names):
+            prim = stage.GetPrimAtPath(f"/World/robot_{k}/{name}")
+            assert prim.GetAttribute("xformOp:translate").GetNumTimeSamples() == 6
+            local = UsdGeom.Xformable(prim).GetLocalTransformation(last)
+            x, y, z, w = body_q[k, b, 3:].tolist()
+            expected = Gf.Matrix4d().SetRotate(Gf.Quatd(w, x, y, z))
+            expected.SetTranslateOnly(Gf.Vec3d(*body_q[k, b, :3].tolist()))
+            assert np.allclose(np.array(local), np.array(expected), atol=1e-6)
+        for f, leg in enumerate(("LF", "RF", "LH", "RH")):
+            gprim = UsdGeom.Gprim(stage.GetPrimAtPath(f"/World/robot_{k}/{leg}_SHANK/{leg}_contact"))
+            assert tuple(gprim.GetDisplayColorAttr().Get(last)[0]) == (CONTACT_COLOR if contact[k, f] else NO_CONTACT_COLOR)
+    # Collision geometry equals the asset's (robot.py's leg geometry, read from the Newton model).
+    shank = UsdGeom.Capsule(stage.GetPrimAtPath("/World/robot_0/LF_SHANK/LF_SHANK_capsule"))
+    half = shank.GetHeightAttr().Get() / 2
+    ends = [np.array(shank.GetLocalTransformation(Usd.TimeCode.Default()).Transform(Gf.Vec3d(0, 0, s * half)))
+            for s in (-1, 1)]
+    a, b = env.geometry.shank_a[0], env.geometry.shank_b[0]
+    assert (np.allclose(ends[0], a, atol=1e-6) and np.allclose(ends[1], b, atol=1e-6)) or (
+        np.allclose(ends[0], b, atol=1e-6) and np.allclose(ends[1], a, atol=1e-6))
+    assert shank.GetRadiusAttr().Get() == pytest.approx(float(env.geometry.shank_radius[0]))
+    box = UsdGeom.Cube(stage.GetPrimAtPath("/World/robot_0/base/base_box"))
+    corner = box.GetLocalTransformation(Usd.TimeCode.Default()).Transform(Gf.Vec3d(0.5, 0.5, 0.5))
+    assert np.allclose(np.abs(np.array(corner)), [0.5245, 0.07, 0.09], atol=1e-6)
+    # COM target marker sits at COM - com_error: its height is the task's target height.
+    target = stage.GetPrimAtPath("/World/robot_0/com_target").GetAttribute("xformOp:translate").Get(last)
+    assert target[2] == pytest.approx(env.task.target_height, abs=1e-4)
+
+
+def test_export_cli_scripted_policy_writes_usdz_with_metadata(tmp_path, capsys):
+    out = tmp_path / "asset.usdz"
+    assert export_usd.main(["--policy", "random", "--task", "walk2", "--envs", "2", "--seconds", "0.1",
+                            "--device", "cpu", "--seed", "4", "--out", str(out)]) == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["asset.usdz"]
+    stage = Usd.Stage.Open(str(out))
+    data = stage.GetRootLayer().customLayerData
+    assert (data["task"], data["method"], data["checkpoint"], data["seed"]) == ("walk2", "random", "", 4)
+    assert stage.GetEndTimeCode() == 4 and stage.GetPrimAtPath("/World/robot_1/base").IsValid()
+    assert "robots: 2; bodies per robot: 13" in capsys.readouterr().out

@@ -1,0 +1,204 @@
+"""Evaluate a policy the way the paper's Table 1 does.
+
+    python -m warp_quad.evaluate --checkpoint CKPT [--episodes 300] [--device cuda:0] [--seed K]
+                                 [--no-randomization] [--out FILE] [--batch-size B]
+    python -m warp_quad.evaluate --policy zero --task walk4 ...        # a scripted baseline, no checkpoint
+
+Runs the policy deterministically (the mode of each head) in batched worlds, one episode per world
+(all episodes at once on a GPU, in batches of --batch-size worlds on the CPU), and reports the mean
+absolute deviation of the centre of mass from its target in x, y, z, the success rate (episodes that
+reach the time limit without falling) with its 95% Wilson interval, the mean episode length and how
+often each RMP was chosen. Writes the evaluation JSON (schema in warp_quad.eval_record) atomically and
+prints a markdown row.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .atomic_io import write_json_atomic
+from .eval_record import DETAIL_HEADER, build_record, detail_row
+from .learn.checkpoint import CheckpointError
+from .learn.config import ConfigError, TASKS
+from .metrics import summarize_episodes
+from .policy_rollout import SCRIPTED_POLICIES, Policy, load_policy, make_eval_env, scripted_policy
+
+PROG = "python -m warp_quad.evaluate"
+EXTRA_STEPS = 4  # steps past the time limit allowed for the env to report its time-outs
+CHECK_EVERY = 50  # steps between host-side checks whether every world's first episode has ended
+CPU_BATCH = 32
+
+
+def rollout_first_episodes(env, act, record_choice: bool) -> dict[str, np.ndarray]:
+    """Run every world until its first episode ends; per-step records [T, N, ...] as numpy arrays.
+
+    Records stay on the env's device during the rollout (preallocated, one device copy per step);
+    the host syncs only every CHECK_EVERY steps and from the time limit on, to see whether every
+    world's first episode has ended.
+    """
+    n, limit = env.num_envs, env.max_episode_length
+    horizon = limit + EXTRA_STEPS
+    device = env.device
+    com_error = torch.zeros(horizon, n, 3, device=device)
+    terminated = torch.zeros(horizon, n, dtype=torch.bool, device=device)
+    truncated = torch.zeros(horizon, n, dtype=torch.bool, device=device)
+    choice = torch.zeros(horizon, n, env.num_agents, dtype=torch.int8, device=device) if record_choice else None
+    ended = torch.zeros(n, dtype=torch.bool, device=device)
+    obs, state = env.reset()
+    steps = 0
+    with torch.inference_mode():
+        while steps < horizon:
+            action, rmp_choice = act(obs, state)
+            if choice is not None:
+                if rmp_choice is None:
+                    raise ValueError("the policy returned no RMP choice but the method records one")
+                choice[steps].copy_(rmp_choice)
+            obs, state, _reward, term, trunc, info = env.step(action)
+            com_error[steps].copy_(info["com_error"])
+            terminated[steps].copy_(term)
+            truncated[steps].copy_(trunc)
+            ended |= term | trunc
+            steps += 1
+            if (steps >= limit or steps % CHECK_EVERY == 0) and bool(ended.all()):
+                break
+    out = {"com_error": com_error[:steps], "terminated": terminated[:steps], "truncated": truncated[:steps]}
+    if choice is not None:
+        out["rmp_choice"] = choice[:steps]
+    return {k: v.cpu().numpy() for k, v in out.items()}
+
+
+def evaluate(policy: Policy, *, episodes: int, device: str, seed: int, randomize: bool,
+             batch_size: int | None = None, episode_seconds: float | None = None, progress=None) -> dict:
+    """Evaluate ``policy`` on ``episodes`` episodes; returns the evaluation record (not yet written)."""
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    if batch_size is None:
+        batch_size = episodes if device.startswith("cuda") else min(episodes, CPU_BATCH)
+    if batch_size < 1:
+        raise ValueError(f"batch size must be >= 1, got {batch_size}")
+    batch_size = min(batch_size, episodes)
+    torch.manual_seed(seed)
+    env = make_eval_env(policy, num_envs=batch_size, device=device, seed=seed, randomize=randomize,
+                        episode_seconds=episode_seconds)
+    act = policy.make_act(env)
+    record_choice = policy.method == "ours"
+    batches = []
+    for start in range(0, episodes, batch_size):
+        count = min(batch_size, episodes - start)
+        batch = rollout_first_episodes(env, act, record_choice)
+        batches.append({k: v[:, :count] for k, v in batch.items()})
+        if progress is not None:
+            progress(start + count, episodes)
+    horizon = max(b["terminated"].shape[0] for b in batches)
+
+    def stacked(key):  # batches may stop at different steps: pad the later steps (they are not alive)
+        parts = []
+        for b in batches:
+            pad = horizon - b[key].shape[0]
+            parts.append(np.concatenate([b[key], np.zeros((pad,) + b[key].shape[1:], b[key].dtype)]) if pad else b[key])
+        return np.concatenate(parts, axis=1)
+
+    summary = summarize_episodes(stacked("com_error"), stacked("terminated"), stacked("truncated"),
+                                 stacked("rmp_choice") if record_choice else None)
+    return build_record(
+        summary, task=policy.train_config.task, method=policy.method, checkpoint=policy.checkpoint, seed=seed,
+        device=device, randomization=randomize, control_dt=env.control_dt,
+        max_episode_length=env.max_episode_length,
+        extra={"batch_size": batch_size, "train_samples": policy.samples, "train_seed": policy.train_config.seed,
+               "episode_seconds": env.max_episode_length * env.control_dt,
+               "episode_seconds_override": episode_seconds is not None},
+    )
+
+
+def default_output(policy: Policy, seed: int) -> Path:
+    """<run>/eval/<checkpoint>_seed<K>.json next to a run's checkpoints/, else ./eval_<task>_<method>_seed<K>.json."""
+    if policy.checkpoint is not None:
+        checkpoint = Path(policy.checkpoint)
+        run_dir = checkpoint.parent.parent if checkpoint.parent.name == "checkpoints" else checkpoint.parent
+        return run_dir / "eval" / f"{checkpoint.stem}_seed{seed}.json"
+    return Path(f"eval_{policy.train_config.task}_{policy.method}_seed{seed}.json")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[2],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("--checkpoint", metavar="CKPT", help="learner checkpoint (.pt) to evaluate")
+    source.add_argument("--policy", choices=SCRIPTED_POLICIES, help="scripted policy instead of a checkpoint")
+    parser.add_argument("--task", choices=TASKS, help="task of a scripted --policy (a checkpoint brings its own)")
+    parser.add_argument("--episodes", type=_positive_int, default=300, help="episodes, one per world (default 300)")
+    parser.add_argument("--device", help="cpu or cuda:N (default: cuda:0 if available, else cpu)")
+    parser.add_argument("--seed", type=_nonnegative_int, default=0, help="evaluation seed (default 0)")
+    parser.add_argument("--no-randomization", action="store_true", help="switch domain randomisation off")
+    parser.add_argument("--batch-size", type=_positive_int,
+                        help=f"worlds per batch (default: all episodes on CUDA, {CPU_BATCH} on the CPU)")
+    parser.add_argument("--episode-seconds", type=_positive_float,
+                        help="override the task's time limit (smoke tests only; Table 1 uses the task's)")
+    parser.add_argument("--out", metavar="FILE", help="evaluation JSON (default <run>/eval/<ckpt>_seed<K>.json)")
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    device = args.device or ("cuda:0" if torch.cuda.is_available() else "cpu")
+    try:
+        if args.checkpoint is not None:
+            policy = load_policy(args.checkpoint, device)
+            if args.task is not None and args.task != policy.train_config.task:
+                raise ValueError(f"--task {args.task} differs from the checkpoint's task "
+                                 f"{policy.train_config.task!r}; drop --task")
+        else:
+            policy = scripted_policy(args.policy, args.task or "walk4", device, seed=args.seed)
+        out = Path(args.out) if args.out else default_output(policy, args.seed)
+        record = evaluate(policy, episodes=args.episodes, device=device, seed=args.seed,
+                          randomize=not args.no_randomization, batch_size=args.batch_size,
+                          episode_seconds=args.episode_seconds,
+                          progress=lambda done, total: print(f"{done}/{total} episodes", file=sys.stderr))
+        write_json_atomic(out, record)
+    except (FileNotFoundError, CheckpointError, ConfigError, ValueError) as error:
+        print(f"{PROG}: error: {error}", file=sys.stderr)
+        return 2
+    print(DETAIL_HEADER)
+    print(detail_row(record))
+    print(f"\nwritten {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

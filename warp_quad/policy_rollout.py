@@ -1,0 +1,103 @@
+"""What evaluate and export_usd share: a policy to run (a trained checkpoint or a scripted one) and
+the environment it runs in.
+
+A checkpoint is loaded with the learner's own `policy_from_checkpoint` and its environment built with
+the trainer's own `make_env`, from the checkpoint's config, so evaluation sees the environment the
+policy was trained in (only the number of worlds, device, seed and randomisation change).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import torch
+
+from .learn.checkpoint import CheckpointError
+from .learn.config import TASKS, TrainConfig, for_device, update_from_dict
+
+SCRIPTED_POLICIES = ("zero", "random")
+
+# act(obs [N, 4, d], state [N, s]) -> (env action, RMP choice [N, 4] or None)
+ActFn = Callable[[torch.Tensor, torch.Tensor], tuple[object, torch.Tensor | None]]
+
+
+@dataclass
+class Policy:
+    """A runnable policy and what it is (for the evaluation record and the USD metadata)."""
+
+    method: str  # ours / mappo / ppo, or the scripted policy's name
+    train_config: TrainConfig  # the config the env is built from
+    checkpoint: str | None
+    samples: int | None  # environment samples the checkpoint was trained on
+    make_act: Callable[[object], ActFn]  # env -> act function
+
+
+def load_policy(checkpoint: str | Path, device: str) -> Policy:
+    """The deterministic policy of a learner checkpoint (mode of each head).
+
+    FileNotFoundError for a missing file, CheckpointError for a corrupt or foreign one.
+    """
+    from .learn.checkpoint import load_checkpoint
+    from .learn.runner import policy_from_checkpoint
+
+    path = Path(checkpoint)
+    policy, view, config = policy_from_checkpoint(path, device=device)
+    try:
+        train_config = update_from_dict(TrainConfig(), config, source=f"checkpoint {str(path)!r}")
+    except Exception as error:  # ConfigError and friends: the stored config does not fit this code
+        raise CheckpointError(f"checkpoint {str(path)!r} holds a config this version cannot use: {error}") from None
+    samples = int(load_checkpoint(path, map_location="cpu").get("samples", 0))
+
+    def make_act(env) -> ActFn:
+        def act(obs, state):
+            choice, continuous = policy.act_inference(view.actor_obs(obs, state))
+            return view.env_actions(choice, continuous), choice
+
+        return act
+
+    return Policy(view.method, train_config, str(path), samples, make_act)
+
+
+def scripted_policy(name: str, task: str, device: str, seed: int = 0) -> Policy:
+    """Policies without a checkpoint, for looking at the asset: zero joint offsets, or uniform random ones."""
+    if name not in SCRIPTED_POLICIES:
+        raise ValueError(f"unknown policy {name!r}; allowed: {', '.join(SCRIPTED_POLICIES)} (or a --checkpoint)")
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; allowed: {', '.join(TASKS)}")
+    train_config = dataclasses.replace(for_device(device), task=task, method="mappo", seed=seed)
+
+    def make_act(env) -> ActFn:
+        offsets = torch.zeros(env.num_envs, env.num_agents, 3, device=env.device)
+        generator = torch.Generator(device=env.device)
+        generator.manual_seed(seed)
+
+        def act(obs, state):
+            if name == "random":
+                offsets.uniform_(-1.0, 1.0, generator=generator)
+            return offsets, None
+
+        return act
+
+    return Policy(name, train_config, None, None, make_act)
+
+
+def make_eval_env(policy: Policy, *, num_envs: int, device: str, seed: int, randomize: bool,
+                  episode_seconds: float | None = None):
+    """The policy's training environment (the trainer's own make_env) with evaluation's world count,
+    device, seed and randomisation.
+
+    ``episode_seconds`` overrides the task's time limit (short smoke runs and docs examples only: Table 1
+    numbers use the task's own limit, which the evaluation record states).
+    """
+    from .config import merge
+    from .train import make_env
+
+    cfg = policy.train_config
+    settings = merge(cfg.env, {"randomization": {"enabled": bool(randomize)}})
+    if episode_seconds is not None:
+        settings = merge(settings, {"task": {"episode_seconds": float(episode_seconds)}})
+    cfg = dataclasses.replace(cfg, num_envs=int(num_envs), device=device, seed=int(seed), env=settings)
+    return make_env(cfg)
