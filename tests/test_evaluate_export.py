@@ -135,3 +135,22 @@ def test_export_cli_scripted_policy_writes_usdz_with_metadata(tmp_path, capsys):
     assert (data["task"], data["method"], data["checkpoint"], data["seed"]) == ("walk2", "random", "", 4)
     assert stage.GetEndTimeCode() == 4 and stage.GetPrimAtPath("/World/robot_1/base").IsValid()
     assert "robots: 2; bodies per robot: 13" in capsys.readouterr().out
+
+
+def test_ours_records_rmp_choices_and_repeats_exactly_with_the_same_seed(tmp_path):
+    from warp_quad.learn.runner import Runner
+    from warp_quad.train import make_env
+
+    cfg = dataclasses.replace(for_device("cpu"), task="walk3", method="ours", num_envs=2, seed=0,
+                              run_dir=str(tmp_path), progress=False)
+    path = Runner(make_env(cfg), cfg, run_dir=tmp_path).save(tmp_path / "ours.pt")
+    policy = load_policy(path, "cpu")
+    kwargs = dict(episodes=2, device="cpu", seed=2, randomize=True, episode_seconds=float(EPISODE_SECONDS))
+    first, second = evaluate_cli.evaluate(policy, **kwargs), evaluate_cli.evaluate(policy, **kwargs)
+    choice = first["rmp_choice"]
+    assert choice["names"] == ["target", "collision"] and sorted(choice["per_leg"]) == ["LF", "LH", "RF", "RH"]
+    steps = 2 * first["episode_length"]["mean"]  # alive steps over both episodes
+    for fractions in choice["per_leg"].values():
+        assert sum(fractions) == pytest.approx(1.0)
+        assert all(abs(f * steps - round(f * steps)) < 1e-6 for f in fractions)  # counts of alive steps
+    assert first["com_abs_dev"] == second["com_abs_dev"] and first["rmp_choice"] == second["rmp_choice"]
