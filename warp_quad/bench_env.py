@@ -1,4 +1,6 @@
-"""Environment throughput: env-steps/s of QuadrupedEnv and of a bare Newton SolverMuJoCo loop on the same asset.
+"""env-steps/s of our environment and of a bare Newton SolverMuJoCo loop, side by side
+
+Environment throughput: env-steps/s of QuadrupedEnv and of a bare Newton SolverMuJoCo loop on the same asset.
 
 The bare loop has the same worlds, solver settings and `decimation` physics substeps per control step, with a
 constant joint torque and no RMP / observation / reward / reset work, so ours / bare is the measured overhead of
@@ -7,7 +9,11 @@ our layer. One env-step is one control step of one world (policy steps x worlds)
 
 from __future__ import annotations
 
+import argparse
+import datetime
+import json
 import time
+from pathlib import Path
 
 import torch
 import warp as wp
@@ -114,7 +120,7 @@ def run(device: str, num_envs: list[int], steps: int, modes=("offsets", "ours"))
             ours["overhead_vs_bare"] = bare["env_steps_per_s"] / ours["env_steps_per_s"]
             row[mode] = ours
         rows.append(row)
-        print(format_row(row), flush=True)
+        print(format_row(row, modes), flush=True)
     return rows
 
 
@@ -129,3 +135,47 @@ def format_row(row: dict, modes=("offsets", "ours")) -> str:
         if m in row:
             cells.append(f"{row[m]['env_steps_per_s']:,.0f} ({row[m]['overhead_vs_bare']:.2f}x)")
     return "| " + " | ".join(cells) + " |"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--device", default="cpu", help="cpu or cuda:N")
+    parser.add_argument("--num-envs", default="16,64", help="comma-separated world counts (e.g. 256,1024,4096,16384)")
+    parser.add_argument("--steps", type=int, default=100, help="timed control steps per measurement")
+    parser.add_argument("--modes", default="offsets,ours", help="action modes of our env to time: offsets, ours")
+    parser.add_argument("--out", default=None, help="JSON output path (default runs/bench/env_<device>.json)")
+
+
+def main(args: argparse.Namespace) -> int:
+    from .atomic_io import write_json_atomic
+    from .bench_rmp import _device_name, _git_revision
+    from .config import ConfigError, validate_device
+
+    try:
+        device = validate_device(args.device)
+    except ConfigError as err:
+        raise SystemExit(f"bench env: {err}") from None
+    try:
+        sizes = [int(s) for s in args.num_envs.split(",") if s.strip()]
+    except ValueError:
+        raise SystemExit(f"bench env: --num-envs must be comma-separated integers, got {args.num_envs!r}") from None
+    if not sizes or min(sizes) < 1 or args.steps < 1:
+        raise SystemExit("bench env: world counts and --steps must be positive")
+    modes = tuple(m.strip() for m in args.modes.split(",") if m.strip())
+    bad = [m for m in modes if m not in ("offsets", "ours")]
+    if bad:
+        raise SystemExit(f"bench env: unknown mode(s) {bad}; allowed: offsets, ours")
+    wp.config.log_level = wp.LOG_WARNING
+    info = {
+        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "device": device, "device_name": _device_name(device), "warp_version": wp.__version__,
+        "newton_version": newton.__version__, "torch_version": torch.__version__, "git": _git_revision(),
+        "settings": {"steps": args.steps, "decimation": EnvConfig().sim.decimation, "dt": EnvConfig().sim.dt,
+                     "randomize": True, "actions": "zeros"},
+    }
+    print(f"env benchmark on {device} ({info['device_name']}); newton {info['newton_version']}, warp {info['warp_version']}")
+    print(format_header(modes))
+    rows = run(device, sizes, args.steps, modes=modes)
+    out = Path(args.out) if args.out else Path("runs") / "bench" / f"env_{device.replace(':', '')}.json"
+    write_json_atomic(out, {**info, "results": rows})
+    print(f"wrote {out}")
+    return 0
