@@ -46,7 +46,7 @@ def test_evaluate_cli_writes_a_valid_record_and_prints_its_row(checkpoint, tmp_p
     assert record["rmp_choice"] is None  # mappo has no RMP choice
     assert record["extra"]["train_seed"] == 3 and record["extra"]["episode_seconds_override"] is True
     printed = capsys.readouterr().out
-    assert "| walk4 | mappo | 5 | 3 |" in printed and str(out) in printed
+    assert "| walk4 | mappo | 3 | 5 | 3 |" in printed and str(out) in printed  # train seed 3, eval seed 5
 
 
 def test_batched_evaluation_equals_one_batch_without_randomization():

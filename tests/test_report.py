@@ -10,7 +10,7 @@ from warp_quad.metrics import summarize_episodes
 from warp_quad.report import TrainingRun, main, seed_band, table1_markdown, find_evaluations, write_report
 
 
-def _record(task="walk2", method="ours", seed=0, offset=(0.01, 0.02, 0.03), falls=0, episodes=10):
+def _record(task="walk2", method="ours", seed=0, offset=(0.01, 0.02, 0.03), falls=0, episodes=10, train_seed=0):
     horizon = 5
     com_error = np.broadcast_to(np.asarray(offset), (horizon, episodes, 3)).copy()
     terminated = np.zeros((horizon, episodes), bool)
@@ -22,7 +22,7 @@ def _record(task="walk2", method="ours", seed=0, offset=(0.01, 0.02, 0.03), fall
     summary = summarize_episodes(com_error, terminated, truncated, choice if method == "ours" else None)
     return build_record(summary, task=task, method=method, checkpoint=f"runs/{method}/model.pt", seed=seed,
                         device="cpu", randomization=True, control_dt=0.02, max_episode_length=horizon,
-                        revision="abc123")
+                        revision="abc123", extra={"train_seed": train_seed})
 
 
 def _write(path, obj):
@@ -48,7 +48,8 @@ def test_record_holds_the_summary_and_validates(tmp_path):
 
 def test_table1_pools_seeds_marks_missing_cells_and_shows_paper_numbers(tmp_path):
     _write(tmp_path / "a" / "eval_s0.json", _record(seed=0, offset=(0.01, 0.02, 0.03), falls=1))
-    _write(tmp_path / "a" / "eval_s1.json", _record(seed=1, offset=(0.03, 0.04, 0.05), falls=0))
+    # a second trained run (training seed 1) evaluated with the same evaluation seed: pooled, not a duplicate
+    _write(tmp_path / "a" / "eval_s1.json", _record(seed=0, train_seed=1, offset=(0.03, 0.04, 0.05), falls=0))
     _write(tmp_path / "b" / "ppo.json", _record(method="ppo", offset=(0.1, 0.1, 0.1), falls=10))
     _write(tmp_path / "b" / "unrelated.json", {"hello": 1})  # other JSON files are skipped
     evaluations = find_evaluations([tmp_path])
@@ -57,19 +58,22 @@ def test_table1_pools_seeds_marks_missing_cells_and_shows_paper_numbers(tmp_path
     walk2 = next(line for line in text.splitlines() if line.startswith("| walk2 |"))
     cells = [c.strip() for c in walk2.strip("|").split("|")]
     # task, ours, ours(paper), ppo, ppo(paper), mappo, mappo(paper), mpc, mpc(paper)
-    assert cells[1].startswith("2.00/3.00/4.00, 95.0% [") and "n=20, 2 seeds" in cells[1]
+    assert cells[1].startswith("2.00/3.00/4.00, 95.0% [") and "n=20, 2 runs" in cells[1]
     assert cells[2] == "1.15/1.13/0.62, 98.3%"
     assert cells[3].startswith("10.00/10.00/10.00, 0.0% [0.0, ")
     assert cells[5] == "—" and cells[7] == "—"
     walk1 = next(line for line in text.splitlines() if line.startswith("| walk1 |"))
     assert "17.4/14.2/6.7, failed" in walk1 and walk1.count("| — |") == 4
     assert text.count("| walk2 | ours |") == 2  # detail rows, one per evaluation
+    for table in text.split("\n\n"):  # every row of every markdown table has the header's column count
+        rows = [line for line in table.splitlines() if line.startswith("|")]
+        assert len({row.count("|") for row in rows}) <= 1, table
 
 
 def test_duplicate_seed_and_corrupt_json_are_refused_with_the_paths(tmp_path):
     _write(tmp_path / "x.json", _record(seed=3))
     _write(tmp_path / "y.json", _record(seed=3))
-    with pytest.raises(ValueError, match=r"seed=3.*x\.json.*y\.json"):
+    with pytest.raises(ValueError, match=r"evaluation seed=3.*x\.json.*y\.json"):
         table1_markdown(find_evaluations([tmp_path]))
     bad = tmp_path / "z" / "broken.json"
     bad.parent.mkdir()

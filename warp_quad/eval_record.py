@@ -22,7 +22,8 @@ Fields (all distances in metres, lengths in control steps unless a field says ot
     rmp_choice          null, or {"names": ["target", "collision"], "overall": [f0, f1],
                         "per_leg": {"LF": [f0, f1], "RF": ..., "LH": ..., "RH": ...}} (fractions of alive steps)
     created_utc         ISO 8601 time the record was written
-    extra               free-form dict (e.g. training samples of the checkpoint)
+    extra               free-form dict; evaluate writes train_seed (the report tells trained runs apart by it),
+                        train_samples, batch_size, episode_seconds, episode_seconds_override
 """
 
 from __future__ import annotations
@@ -170,9 +171,9 @@ def read_record(path: str | os.PathLike) -> dict | None:
     return validate_record(record, str(path))
 
 
-DETAIL_HEADER = ("| task | method | seed | episodes | COM |dev| X/Y/Z [cm] (std) | success [95% CI] | "
-                 "mean length [s] | RMP target/collision | rand. | checkpoint | revision |\n"
-                 "|---|---|---|---|---|---|---|---|---|---|---|")
+DETAIL_HEADER = ("| task | method | train seed | eval seed | episodes | COM abs. deviation X/Y/Z [cm] (std) | "
+                 "success [95% CI] | mean length [s] | RMP target/collision | rand. | checkpoint | revision |\n"
+                 "|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def format_percent_ci(count: int, episodes: int, ci95) -> str:
@@ -188,7 +189,9 @@ def detail_row(record: dict) -> str:
     choice = record["rmp_choice"]
     choice_text = "—" if choice is None else "/".join(f"{100 * v:.0f}%" for v in choice["overall"])
     checkpoint = record["checkpoint"] or "—"
-    return (f"| {record['task']} | {record['method']} | {record['seed']} | {record['episodes']} | {dev} | "
+    train_seed = record["extra"].get("train_seed")
+    train_seed = "—" if train_seed is None else train_seed
+    return (f"| {record['task']} | {record['method']} | {train_seed} | {record['seed']} | {record['episodes']} | {dev} | "
             f"{format_percent_ci(success['count'], record['episodes'], success['ci95'])} | "
             f"{record['episode_length']['mean_s']:.2f} | {choice_text} | "
             f"{'on' if record['randomization'] else 'off'} | {checkpoint} | {record['git_revision']} |")

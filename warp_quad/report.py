@@ -8,7 +8,7 @@ Searches every --runs directory recursively for
 - training runs: a directory with ``metrics.csv`` (columns ``samples`` and ``mean_episode_length``)
   and ``config.yaml`` (``task``, ``method``, ``seed``), -> OUT/figure4.png and OUT/figure4.svg.
 
-Several evaluations of one task and method (different seeds) are pooled: COM deviations are averaged
+Several evaluations of one task and method (different training or evaluation seeds) are pooled: COM deviations are averaged
 over the runs, successes are summed and their Wilson interval is taken over all pooled episodes.
 Several training seeds are drawn as their mean with a band of +-1 standard deviation; at each sample
 count only the seeds that reached it are averaged.
@@ -97,20 +97,24 @@ class Cell:
     def text(self) -> str:
         dev = "/".join(f"{100 * v:.2f}" for v in self.com_abs_dev_mean)
         ci95 = wilson_interval(self.successes, self.episodes)
-        seeds = f", {len(self.records)} seeds" if len(self.records) > 1 else ""
+        seeds = f", {len(self.records)} runs" if len(self.records) > 1 else ""
         return f"{dev}, {format_percent_ci(self.successes, self.episodes, ci95)} (n={self.episodes}{seeds})"
 
 
 def group_cells(evaluations) -> dict[tuple[str, str, bool], Cell]:
+    """Evaluations by (task, method, randomisation). Two evaluations of the same trained run (same
+    training seed) with the same evaluation seed would count one policy twice: refused."""
     cells: dict[tuple[str, str, bool], Cell] = {}
     owners: dict[tuple, Path] = {}
     for path, record in evaluations:
         key = (record["task"], record["method"], record["randomization"])
-        seed_key = key + (record["seed"],)
-        if seed_key in owners:
-            raise ValueError(f"two evaluations of task={key[0]} method={key[1]} seed={record['seed']} "
-                             f"randomization={key[2]}: {owners[seed_key]} and {path}; pass only one of them")
-        owners[seed_key] = path
+        train_seed = record["extra"].get("train_seed")
+        run_key = key + (train_seed, record["seed"])
+        if run_key in owners:
+            raise ValueError(f"two evaluations of task={key[0]} method={key[1]} training seed={train_seed} "
+                             f"evaluation seed={record['seed']} randomization={key[2]}: {owners[run_key]} and "
+                             f"{path}; pass only one of them")
+        owners[run_key] = path
         cell = cells.setdefault(key, Cell())
         cell.records.append(record)
         cell.paths.append(path)
@@ -153,8 +157,13 @@ def table1_markdown(evaluations) -> str:
     if evaluations:
         out.write(DETAIL_HEADER + "\n")
         order = {t: i for i, t in enumerate(tasks)} | {m: i for i, m in enumerate(methods)}
-        for path, record in sorted(evaluations, key=lambda pr: (order[pr[1]["task"]], order[pr[1]["method"]],
-                                                                pr[1]["seed"], str(pr[0]))):
+        def sort_key(item):
+            path, record = item
+            train_seed = record["extra"].get("train_seed")
+            return (order[record["task"]], order[record["method"]], -1 if train_seed is None else train_seed,
+                    record["seed"], str(path))
+
+        for path, record in sorted(evaluations, key=sort_key):
             out.write(detail_row(record) + "\n")
     else:
         out.write("No evaluation JSONs were found.\n")
