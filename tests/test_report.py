@@ -119,7 +119,7 @@ def test_report_cli_writes_table_and_figure_png_svg(tmp_path, capsys):
     svg = ElementTree.parse(out / "figure4.svg").getroot()
     assert svg.tag.endswith("svg")
     svg_text = (out / "figure4.svg").read_text()
-    for label in ("walk4", "walk2", "ours (2 seeds)", "ppo (1 seed)"):
+    for label in ("walk4", "walk2", "ours (2 seeds)", "ppo (1 seed)", "environment samples [k]"):
         assert label in svg_text  # matplotlib writes text as <!-- label --> comments in SVG
     assert "| walk2 | 1.00/2.00/3.00, 100.0%" in (out / "table1.md").read_text()
     assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporary files left

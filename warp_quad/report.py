@@ -272,6 +272,8 @@ def figure4(runs: list[TrainingRun]):
     from matplotlib.figure import Figure  # object API: no pyplot state, no display needed
 
     tasks = _ordered({r.task for r in runs}, TASK_ORDER)
+    largest = max(float(r.samples[-1]) for r in runs)
+    unit, scale = next((u, v) for u, v in (("M", 1e6), ("k", 1e3), ("", 1.0)) if largest >= v or v == 1.0)
     figure = Figure(figsize=(4.2 * len(tasks), 3.6), layout="constrained")
     axes = figure.subplots(1, len(tasks), squeeze=False)[0]
     for axis, task in zip(axes, tasks):
@@ -281,13 +283,13 @@ def figure4(runs: list[TrainingRun]):
             grid, mean, std, counted = seed_band(group)
             colour = METHOD_COLOURS.get(method)
             label = f"{method} ({len(group)} seed{'s' if len(group) > 1 else ''})"
-            axis.plot(grid / 1e6, mean, color=colour, label=label, linewidth=1.6)
+            axis.plot(grid / scale, mean, color=colour, label=label, linewidth=1.6)
             if len(group) > 1:
                 several = counted > 1
-                axis.fill_between(grid / 1e6, np.where(several, mean - std, np.nan),
+                axis.fill_between(grid / scale, np.where(several, np.maximum(mean - std, 0.0), np.nan),
                                   np.where(several, mean + std, np.nan), color=colour, alpha=0.25, linewidth=0)
         axis.set_title(task)
-        axis.set_xlabel("environment samples [M]")
+        axis.set_xlabel(f"environment samples [{unit}]" if unit else "environment samples")
         axis.grid(alpha=0.3)
         axis.legend(loc="best", fontsize="small")
     axes[0].set_ylabel("mean episode length [steps]")
