@@ -239,7 +239,8 @@ class _Batch:
             raise RMPInputError(f"{self.func}: {name} is on {t.device} but earlier arguments are on {self.device}")
         shape = tuple(t.shape)
         if len(shape) != 1 + len(tail) or any(want is not None and got != want for got, want in zip(shape[1:], tail)):
-            want = "(B, " + ", ".join("k" if w is None else str(w) for w in tail) + ")" if tail else "(B,)"
+            free = iter("kn")
+            want = "(B, " + ", ".join(next(free) if w is None else str(w) for w in tail) + ")" if tail else "(B,)"
             raise RMPInputError(f"{self.func}: {name} must have shape {want}, got {shape}")
         if self.batch is None:
             self.batch = shape[0]
