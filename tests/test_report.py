@@ -1,4 +1,5 @@
 import json
+import os
 import xml.etree.ElementTree as ElementTree
 
 import numpy as np
@@ -123,6 +124,9 @@ def test_report_cli_writes_table_and_figure_png_svg(tmp_path, capsys):
         assert label in svg_text  # matplotlib writes text as <!-- label --> comments in SVG
     assert "| walk2 | 1.00/2.00/3.00, 100.0%" in (out / "table1.md").read_text()
     assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporary files left
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (out / "table1.md").stat().st_mode & 0o777 == 0o666 & ~mask  # not mkstemp's 0600
 
 
 def test_report_refuses_empty_and_missing_inputs(tmp_path, capsys):

@@ -139,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--device", help="cpu or cuda:N (default: cuda:0 if available, else cpu)")
     parser.add_argument("--seconds", type=_positive(float), default=10.0, help="captured time (default 10 s)")
     parser.add_argument("--envs", type=_positive(int), default=1, help="robots side by side (default 1)")
-    parser.add_argument("--spacing", type=float, default=1.5, help="distance between robots along y [m]")
+    parser.add_argument("--spacing", type=float, default=2.0, help="distance between robots along y [m] (default 2)")
     parser.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     parser.add_argument("--no-randomization", action="store_true", help="switch domain randomisation off")
     parser.add_argument("--out", default="gait.usda", help="output .usda / .usdc / .usdz (default gait.usda)")
