@@ -19,7 +19,7 @@ MAX_ITERATIONS = 80  # the runs below solve it in ~15-40 iterations (0.1-0.3 s e
 def toy_config(method: str, tmp_path, **learner) -> TrainConfig:
     return TrainConfig(
         task="walk4", method=method, device="cpu", num_envs=NUM_ENVS, max_samples=NUM_ENVS * STEPS * MAX_ITERATIONS,
-        seed=0, run_dir=str(tmp_path / method), progress=False,
+        seed=0, run_dir=str(tmp_path / method), progress=False, episode_window=32,
         learner=LearnerConfig(num_steps_per_env=STEPS, actor_hidden_dims=[64, 64], critic_hidden_dims=[64, 64], **learner),
     )
 
@@ -52,3 +52,18 @@ def test_learner_solves_toy_team_task(method, learner, tmp_path):
     assert solved, f"{method} {learner} did not solve the toy task in {MAX_ITERATIONS} iterations: {summary}"
     # a random policy fails early: learning really happened
     assert first["mean_episode_length"] < 20.0 and not math.isnan(first["mean_episode_length"])
+
+
+def test_nan_from_the_environment_stops_training_with_a_clear_error(tmp_path):
+    env = ToyTeamEnv(num_envs=NUM_ENVS, seed=0)
+    runner = Runner(env, toy_config("mappo", tmp_path))
+    original_step = env.step
+
+    def step_with_nan_reward(actions):
+        out = original_step(actions)
+        env.reward[1, 2] = float("nan")
+        return out
+
+    env.step = step_with_nan_reward
+    with pytest.raises(FloatingPointError, match="NaN or infinite rewards"):
+        runner.iterate()

@@ -87,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--task", choices=TASKS, help="task (default walk4)")
     parser.add_argument("--method", choices=METHODS, help="learning method (default ours)")
     parser.add_argument("--device", type=device_arg, help="cpu or cuda:N (default: cuda:0 if available, else cpu)")
-    parser.add_argument("--num-envs", type=positive_count, help="number of worlds (default 4096 on CUDA, 64 on CPU)")
+    parser.add_argument("--num-envs", type=positive_count, help="number of worlds (default 4096 on CUDA, 128 on CPU)")
     parser.add_argument("--max-samples", type=positive_count, help="environment samples to train for")
     parser.add_argument("--seed", type=nonnegative_int, help="random seed (default 0)")
     parser.add_argument("--run-dir", help="output directory (default runs/<task>_<method>_seed<seed>)")

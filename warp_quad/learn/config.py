@@ -139,9 +139,9 @@ class TrainConfig:
     "ppo" (1 agent on the global state, 12 joint offsets, team reward)."""
     device: str = "cpu"
     """Torch/Warp device of environment and learner: "cpu" or "cuda:N"."""
-    num_envs: int = 64
+    num_envs: int = 128
     """Number of simulated worlds."""
-    max_samples: int = 1_000_000
+    max_samples: int = 230_400
     """Environment samples (world control steps, summed over worlds) to train for."""
     seed: int = 0
     """Seed of torch, numpy, python's random and the environment."""
@@ -150,6 +150,8 @@ class TrainConfig:
     empty: runs/<task>_<method>_seed<seed>."""
     progress: bool = True
     """Show a tqdm progress bar."""
+    episode_window: int = 100
+    """Episode statistics (length, return, success) are means over the last this many finished episodes (rsl_rl: 100)."""
     torch_threads: int = 1
     """torch CPU threads on device "cpu" (1 is fastest for these small networks, more so on shared cores;
     0 keeps torch's default)."""
@@ -162,7 +164,7 @@ class TrainConfig:
     def validate(self) -> None:
         _check_choice(self, "task", TASKS, prefix="")
         _check_choice(self, "method", METHODS, prefix="")
-        _check_positive_int(self, "num_envs", "max_samples", prefix="")
+        _check_positive_int(self, "num_envs", "max_samples", "episode_window", prefix="")
         if not isinstance(self.torch_threads, int) or isinstance(self.torch_threads, bool) or self.torch_threads < 0:
             raise ConfigError(f"torch_threads must be a non-negative integer, got {self.torch_threads!r}")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
@@ -201,17 +203,19 @@ def for_device(device: str) -> TrainConfig:
             max_samples=24 * 4096 * 1500,
             learner=LearnerConfig(),
         )
-    # CPU: few worlds and small networks (legged_gym's flat-terrain sizes) so the default run takes ~10 minutes.
+    # CPU: 128 worlds (env throughput on 2 cores grows up to ~128-256 worlds) and legged_gym's flat-terrain
+    # network sizes; 75 iterations (230k samples) take ~10 minutes on 2 shared cores and walk4's failure rate
+    # falls several-fold in them.
     return TrainConfig(
         device=device,
-        num_envs=64,
-        max_samples=24 * 64 * 200,
+        num_envs=128,
+        max_samples=24 * 128 * 75,
         learner=LearnerConfig(
             num_steps_per_env=24,
             num_mini_batches=4,
             actor_hidden_dims=[128, 64, 32],
             critic_hidden_dims=[128, 64, 32],
-            save_interval=50,
+            save_interval=25,
         ),
     )
 

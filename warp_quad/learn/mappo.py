@@ -17,6 +17,8 @@ followed by a global gradient-norm clip and Adam; the learning rate follows rsl_
 
 from __future__ import annotations
 
+import math
+
 import torch
 from torch import nn
 
@@ -191,6 +193,8 @@ class MAPPO:
                 totals[name] = totals.get(name, 0.0) + value.detach()
             num_updates += 1
         metrics = {name: (value / num_updates).item() for name, value in totals.items()}
+        if not math.isfinite(metrics["loss"]):
+            raise FloatingPointError(f"PPO update produced a non-finite loss ({metrics}); lower learner.learning_rate or check the rewards")
         metrics["learning_rate"] = self.learning_rate
         metrics["action_std"] = self.policy.actor.log_std.exp().mean().item()
         return metrics

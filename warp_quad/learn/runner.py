@@ -32,6 +32,7 @@ import yaml
 
 from .checkpoint import CheckpointError, capture_rng_state, load_checkpoint, restore_rng_state, save_checkpoint
 from .config import TrainConfig, config_to_yaml
+from .episodes import EpisodeTracker
 from .mappo import MAPPO
 from .methods import MethodView, method_view
 from .networks import ActorCritic, agent_id_column
@@ -113,8 +114,7 @@ class Runner:
         self.alg = MAPPO(self.policy, cfg.learner, self.num_envs, self.device)
 
         self.obs, self.state = obs, state  # env views; replaced every step
-        self.episode_length = torch.zeros(self.num_envs, dtype=torch.long, device=self.device)
-        self.episode_return = torch.zeros(self.num_envs, dtype=torch.float32, device=self.device)
+        self.episodes = EpisodeTracker(self.num_envs, cfg.episode_window, self.device)
         self.iteration = 0
         self.samples = 0
         self.wall_time = 0.0
@@ -149,41 +149,29 @@ class Runner:
 
     # ------------------------------------------------------------------------------ one iteration
 
-    def _zero_stats(self) -> dict[str, torch.Tensor]:
-        zero = lambda: torch.zeros((), dtype=torch.float64, device=self.device)  # noqa: E731
-        return {"finished": zero(), "length_sum": zero(), "return_sum": zero(), "success": zero(), "step_reward_sum": zero()}
-
-    def _track_episodes(self, stats, reward, terminated, truncated, info) -> None:
-        """Episode statistics on the device (no host sync per step)."""
-        done = terminated | truncated
-        self.episode_length += 1
-        self.episode_return += reward.sum(dim=-1)
-        stats["finished"] += done.sum()
-        stats["length_sum"] += torch.where(done, self.episode_length, 0).sum()
-        stats["return_sum"] += torch.where(done, self.episode_return, 0.0).sum()
-        stats["success"] += (truncated & ~terminated).sum()
-        stats["step_reward_sum"] += reward.sum()
-        for name, term in info.get("reward_terms", {}).items():
-            key = f"reward_{name}"
-            if key not in stats:
-                stats[key] = torch.zeros((), dtype=torch.float64, device=self.device)
-            stats[key] += term.sum()
-        self.episode_length.masked_fill_(done, 0)
-        self.episode_return.masked_fill_(done, 0.0)
+    def _track_step(self, sums: dict[str, torch.Tensor], reward, terminated, truncated, info) -> None:
+        """Episode and reward statistics on the device (no host sync per step)."""
+        team_reward = reward.sum(dim=-1)  # [N]
+        self.episodes.record_step(team_reward, terminated, truncated)
+        terms = {"mean_reward": team_reward, **{f"reward_{k}": v for k, v in info.get("reward_terms", {}).items()}}
+        for key, value in terms.items():
+            if key not in sums:
+                sums[key] = torch.zeros((), dtype=torch.float64, device=self.device)
+            sums[key] += value.sum()
 
     def rollout(self) -> dict[str, torch.Tensor]:
-        """Collect one rollout of T steps into the storage and compute its returns."""
-        stats = self._zero_stats()
+        """Collect one rollout of T steps into the storage and compute its returns; returns reward sums."""
+        sums: dict[str, torch.Tensor] = {}
         view = self.view
         with torch.inference_mode():
             for _ in range(self.cfg.learner.num_steps_per_env):
                 choice, action = self.alg.act(view.actor_obs(self.obs, self.state), self.state)
                 obs, state, reward, terminated, truncated, info = self.env.step(view.env_actions(choice, action))
                 self.alg.process_env_step(view.agent_rewards(reward), terminated, truncated, info.get("terminal_state"))
-                self._track_episodes(stats, reward, terminated, truncated, info)
+                self._track_step(sums, reward, terminated, truncated, info)
                 self.obs, self.state = obs, state
             self.alg.compute_returns(self.state)
-        return stats
+        return sums
 
     def _choice_fractions(self) -> dict[str, float]:
         choices = self.alg.storage.choices
@@ -202,21 +190,28 @@ class Runner:
     def iterate(self) -> dict[str, float]:
         """One rollout + update; returns this iteration's metrics row."""
         start = time.perf_counter()
-        stats = self.rollout()
-        if self.device.type == "cuda":
-            torch.cuda.synchronize(self.device)
+        reward_sums = self.rollout()
+        storage = self.alg.storage
+        reward_sums["nonfinite_inputs"] = (~torch.isfinite(storage.actor_inputs)).sum() + (~torch.isfinite(storage.critic_inputs)).sum()
+        reward_sums["nonfinite_rewards"] = (~torch.isfinite(storage.rewards)).sum()
+        names = list(reward_sums)
+        reward_values = dict(zip(names, torch.stack([reward_sums[n].double() for n in names]).tolist()))  # one host read
         rollout_time = time.perf_counter() - start
+        for name in ("nonfinite_inputs", "nonfinite_rewards"):
+            if reward_values.pop(name) > 0:
+                what = "observations/states" if name == "nonfinite_inputs" else "rewards"
+                raise FloatingPointError(
+                    f"iteration {self.iteration + 1}: the environment returned NaN or infinite {what}; "
+                    "the learner stops before they reach the networks"
+                )
         choice_fractions = self._choice_fractions()  # before update() clears the storage
         losses = self.alg.update()
         update_time = time.perf_counter() - start - rollout_time
 
-        names = list(stats)
-        values = dict(zip(names, torch.stack([stats[n] for n in names]).tolist()))  # one host sync
         self.iteration += 1
         self.samples += self.samples_per_iteration
         iteration_time = rollout_time + update_time
         self.wall_time += iteration_time
-        finished = values["finished"]
         steps = self.samples_per_iteration
         row: dict[str, float] = {
             "iteration": self.iteration,
@@ -225,15 +220,9 @@ class Runner:
             "samples_per_s": steps / iteration_time,
             "rollout_time": rollout_time,
             "update_time": update_time,
-            "episodes_finished": finished,
-            "mean_episode_length": values["length_sum"] / finished if finished > 0 else math.nan,
-            "mean_episode_return": values["return_sum"] / finished if finished > 0 else math.nan,
-            "success_fraction": values["success"] / finished if finished > 0 else math.nan,
-            "mean_reward": values["step_reward_sum"] / steps,
+            **self.episodes.summary(),
+            **{name: value / steps for name, value in reward_values.items()},
         }
-        for name in names:
-            if name.startswith("reward_"):
-                row[name] = values[name] / steps
         row.update(losses)
         row.update(choice_fractions)
         self.last_metrics = row
@@ -356,12 +345,7 @@ class Runner:
             "rng": capture_rng_state(),
             "env_state": env_state,
             "env_rng": env_rng,
-            "runner": {
-                "obs": self.obs.clone(),
-                "state": self.state.clone(),
-                "episode_length": self.episode_length.clone(),
-                "episode_return": self.episode_return.clone(),
-            },
+            "runner": {"obs": self.obs.clone(), "state": self.state.clone(), "episodes": self.episodes.state_dict()},
         }
 
     def save(self, path: str | os.PathLike | None = None) -> Path:
@@ -399,8 +383,7 @@ class Runner:
             self.env.set_state(payload["env_state"])
             self.obs = runner_state["obs"].to(self.device)
             self.state = runner_state["state"].to(self.device)
-            self.episode_length.copy_(runner_state["episode_length"])
-            self.episode_return.copy_(runner_state["episode_return"])
+            self.episodes.load_state_dict(runner_state["episodes"])
         else:
             if payload.get("env_rng") is not None and hasattr(self.env, "set_rng_state"):
                 self.env.set_rng_state(payload["env_rng"])
@@ -410,6 +393,6 @@ class Runner:
                 stacklevel=2,
             )
             self.obs, self.state = self.env.reset()
-            self.episode_length.zero_()
-            self.episode_return.zero_()
+            self.episodes.load_state_dict(runner_state["episodes"])
+            self.episodes.restart_episodes()
         restore_rng_state(payload["rng"])
