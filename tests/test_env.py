@@ -205,3 +205,21 @@ def test_time_limit_truncates():
     assert truncated.all() and not terminated.any()
     assert torch.all(info["episode_length"] == 10)
     assert torch.all(env.torch["episode_step"] == 0)  # auto-reset
+
+
+def test_state_snapshot_resumes_bit_exactly():
+    env = QuadrupedEnv(task="walk3", num_envs=N, device="cpu", seed=5, randomize=True)
+    env.reset()
+    gen = torch.Generator().manual_seed(1)
+    actions = [torch.randn(N, 4, 3, generator=gen) for _ in range(12)]
+    for a in actions[:6]:
+        env.step(a)
+    snapshot = env.get_state()
+    for a in actions[6:]:
+        obs, state, reward, *_ = env.step(a)
+    expected = (obs.clone(), state.clone(), reward.clone())
+    env.set_state(snapshot)
+    for a in actions[6:]:
+        obs, state, reward, *_ = env.step(a)
+    for got, want in zip((obs, state, reward), expected):
+        assert torch.equal(got, want)

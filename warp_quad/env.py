@@ -334,6 +334,32 @@ class QuadrupedEnv:
         """Worlds reset for diverging in the last step (reads the device counter: call it per log, not per step)."""
         return int(self.info["nan_resets"].item())
 
+    def get_state(self) -> dict:
+        """A host snapshot of everything that decides the next steps (for bit-exact checkpoint resume)."""
+        snapshot = {f"buffer/{k}": v.numpy().copy() for k, v in self.wp.items() if k not in ("done", "all_worlds")}
+        for name in ("joint_q", "joint_qd", "body_q", "body_qd"):
+            snapshot[f"sim/{name}"] = getattr(self.state_0, name).numpy().copy()
+        snapshot["sim/joint_f"] = self.control.joint_f.numpy().copy()
+        snapshot["solver/qacc_warmstart"] = self.solver.mjw_data.qacc_warmstart.numpy().copy()
+        snapshot["done_mask"] = self._done_mask.numpy().copy()
+        return snapshot
+
+    def set_state(self, snapshot: dict) -> None:
+        """Restore a `get_state` snapshot taken from an environment with the same config."""
+        targets = {f"buffer/{k}": v for k, v in self.wp.items() if k not in ("done", "all_worlds")}
+        targets.update({f"sim/{n}": getattr(self.state_0, n) for n in ("joint_q", "joint_qd", "body_q", "body_qd")})
+        targets["sim/joint_f"] = self.control.joint_f
+        targets["solver/qacc_warmstart"] = self.solver.mjw_data.qacc_warmstart
+        targets["done_mask"] = self._done_mask
+        missing = sorted(set(targets) - set(snapshot))
+        if missing:
+            raise ValueError(f"environment snapshot lacks {missing}")
+        for key, array in targets.items():
+            value = np.asarray(snapshot[key])
+            if value.shape != tuple(array.numpy().shape):
+                raise ValueError(f"environment snapshot {key} has shape {value.shape}, this env needs {array.shape}")
+            array.assign(value)
+
     def get_rng_state(self) -> dict:
         return {k: self.wp[k].numpy().copy() for k in ("episode_count", "step_counter")}
 
