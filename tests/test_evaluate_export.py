@@ -154,3 +154,14 @@ def test_ours_records_rmp_choices_and_repeats_exactly_with_the_same_seed(tmp_pat
         assert sum(fractions) == pytest.approx(1.0)
         assert all(abs(f * steps - round(f * steps)) < 1e-6 for f in fractions)  # counts of alive steps
     assert first["com_abs_dev"] == second["com_abs_dev"] and first["rmp_choice"] == second["rmp_choice"]
+
+
+def test_batched_evaluation_equals_one_batch_with_randomization():
+    # Randomisation is keyed by the global world index: batches of 2 see the worlds one batch of 3 sees.
+    policy = scripted_policy("zero", "walk4", "cpu")
+    kwargs = dict(episodes=3, device="cpu", seed=4, randomize=True, episode_seconds=float(EPISODE_SECONDS))
+    batched = evaluate_cli.evaluate(policy, batch_size=2, **kwargs)
+    single = evaluate_cli.evaluate(policy, batch_size=3, **kwargs)
+    assert batched["com_abs_dev"]["std"][0] > 1e-4  # the worlds do differ
+    assert batched["com_abs_dev"]["mean"] == pytest.approx(single["com_abs_dev"]["mean"], abs=1e-5)
+    assert batched["com_abs_dev"]["std"] == pytest.approx(single["com_abs_dev"]["std"], abs=1e-5)

@@ -221,7 +221,7 @@ class ActionConfig:
     rmp_clip: float = 0.5
     """Clip of the RMP correction per joint [rad]."""
     resolve_lambda: float = 1e-3
-    """Regularisation of the RMPflow resolve (M + lambda I)^-1 f, relative to the metric scale."""
+    """Regularisation lambda of the RMPflow resolve (M + lambda I)^-1 f, in metric units (absolute)."""
 
     def __post_init__(self):
         _require(self.mode in ACTION_MODES, f"unknown action.mode {self.mode!r}; allowed: {', '.join(ACTION_MODES)}")
@@ -250,6 +250,8 @@ class EnvConfig:
     device: str = "cpu"
     """'cpu' or 'cuda:N'."""
     seed: int = 0
+    world_offset: int = 0
+    """Global index of this env's first world, for batched evaluation (randomisation is keyed by world index)."""
     asset: str = ""
     """Path of the MJCF asset; empty means the packaged ANYmal C."""
     task: TaskConfig = field(default_factory=TaskConfig)
@@ -261,6 +263,8 @@ class EnvConfig:
         _require(isinstance(self.num_envs, int) and not isinstance(self.num_envs, bool) and self.num_envs >= 1,
                  f"num_envs must be a positive integer, got {self.num_envs!r}")
         _require(isinstance(self.seed, int), f"seed must be an integer, got {self.seed!r}")
+        _require(isinstance(self.world_offset, int) and self.world_offset >= 0,
+                 f"world_offset must be a non-negative integer, got {self.world_offset!r}")
         self.device = validate_device(self.device)
         if not self.asset:
             self.asset = str(default_asset_path())

@@ -146,47 +146,52 @@ class QuadrupedEnv:
         return (mass[:, None] * np.array(points)).sum(0) / mass.sum()
 
     def _randomize_model(self, r: RandomizationConfig) -> dict:
-        """Per-world model parameters (trunk mass and COM height, friction), drawn once before the solver exists.
+        """Per-world model parameters (trunk mass and COM height, friction), drawn on the host.
 
-        Changing model parameters needs the host, so it happens here (and in `randomize_model`), never inside a
-        step; per-episode terms (pose, PD gains, joint errors) are drawn by the reset kernel on the device.
+        Changing model parameters needs the host, so it happens at construction and in `set_world_offset`, never
+        inside a step; per-episode terms (pose, PD gains, joint errors) are drawn by the reset kernel on the device.
+        Draws are keyed by (seed, global world index), so a world gets the same parameters in any batch size.
         """
-        n, L = self.num_envs, self.layout
-        rng = np.random.default_rng(self.cfg.seed + 7_777)
-        drawn = {}
-        if not r.enabled:
-            return drawn
+        n, L, m = self.num_envs, self.layout, self.model
+        if not hasattr(self, "_nominal"):
+            self._nominal = {k: getattr(m, k).numpy().copy() for k in
+                             ("body_mass", "body_inertia", "body_inv_mass", "body_inv_inertia", "body_com", "shape_material_mu")}
+        nominal = self._nominal
+        draws = np.stack([np.random.default_rng([self.cfg.seed, 7_777, self.cfg.world_offset + w]).uniform(-1.0, 1.0, 3)
+                          for w in range(n)])  # [N, 3]: mass, com height, friction
+        on = r.enabled
+        mass_scale = 1.0 + (r.mass_error * draws[:, 0] if on and r.mass else 0.0) * np.ones(n)
+        com_dz = (r.com_height_error * draws[:, 1] if on and r.com_height else 0.0) * np.ones(n)
+        mu_scale = 1.0 + (r.friction_error * draws[:, 2] if on and r.friction else 0.0) * np.ones(n)
         base = np.arange(n) * L.bodies_per_world + L.base_body
-        if r.mass:
-            scale = 1.0 + rng.uniform(-r.mass_error, r.mass_error, n)
-            mass = self.model.body_mass.numpy()
-            inertia = self.model.body_inertia.numpy()
-            inv_mass = self.model.body_inv_mass.numpy()
-            inv_inertia = self.model.body_inv_inertia.numpy()
-            mass[base] *= scale
-            inertia[base] *= scale[:, None, None]
-            inv_mass[base] /= scale
-            inv_inertia[base] /= scale[:, None, None]
-            self.model.body_mass.assign(mass)
-            self.model.body_inertia.assign(inertia)
-            self.model.body_inv_mass.assign(inv_mass)
-            self.model.body_inv_inertia.assign(inv_inertia)
-            drawn["trunk_mass_scale"] = scale
-        if r.com_height:
-            dz = rng.uniform(-r.com_height_error, r.com_height_error, n)
-            com = self.model.body_com.numpy()
-            com[base, 2] += dz
-            self.model.body_com.assign(com)
-            drawn["trunk_com_dz"] = dz
-        if r.friction:
-            scale = 1.0 + rng.uniform(-r.friction_error, r.friction_error, n)
-            mu = self.model.shape_material_mu.numpy()
-            world = self.model.shape_world.numpy()
-            robot_shapes = world >= 0
-            mu[robot_shapes] *= scale[world[robot_shapes]]
-            self.model.shape_material_mu.assign(mu)
-            drawn["friction_scale"] = scale
-        return drawn
+        values = {k: v.copy() for k, v in nominal.items()}
+        values["body_mass"][base] *= mass_scale
+        values["body_inertia"][base] *= mass_scale[:, None, None]
+        values["body_inv_mass"][base] /= mass_scale
+        values["body_inv_inertia"][base] /= mass_scale[:, None, None]
+        values["body_com"][base, 2] += com_dz
+        world = m.shape_world.numpy()
+        robot_shapes = world >= 0
+        values["shape_material_mu"][robot_shapes] *= mu_scale[world[robot_shapes]]
+        for key, value in values.items():
+            getattr(m, key).assign(value)
+        return {"trunk_mass_scale": mass_scale, "trunk_com_dz": com_dz, "friction_scale": mu_scale}
+
+    def set_world_offset(self, offset: int) -> None:
+        """Make these worlds stand for worlds offset..offset+N-1 of a larger batch (batched evaluation).
+
+        Redraws the model parameters and restarts the per-world random streams, so the next `reset` gives every
+        world the same randomisation it would get in one environment of all the worlds. Host work: not in a rollout.
+        """
+        if not isinstance(offset, int) or offset < 0:
+            raise ValueError(f"world offset must be a non-negative integer, got {offset!r}")
+        self.cfg = dataclasses.replace(self.cfg, world_offset=offset)
+        self.model_randomization = self._randomize_model(self.cfg.randomization)
+        self.solver.notify_model_changed(newton.ModelFlags.BODY_INERTIAL_PROPERTIES | newton.ModelFlags.SHAPE_PROPERTIES)
+        self._reset_params = self._make_reset_params()
+        self.wp["episode_count"].zero_()
+        self.wp["step_counter"].zero_()
+        self._graph = None  # the reset parameters are baked into the captured launches
 
     def _allocate_buffers(self):
         n, task = self.num_envs, self.task
@@ -265,6 +270,7 @@ class QuadrupedEnv:
         on = r.enabled
         p = ResetParams()
         p.seed = self.cfg.seed
+        p.world_offset = self.cfg.world_offset
         p.spawn_height = self.standing_height + SPAWN_CLEARANCE
         p.position_radius = r.init_position_range if on and r.init_position else 0.0
         p.yaw_low, p.yaw_high = r.init_yaw_range
@@ -419,7 +425,7 @@ class QuadrupedEnv:
             joint_targets_from_offsets,
             dim=(n, 4, 3),
             inputs=[w["actions"], w["rmp_dq"], self._default_q_wp, cfg.sim.action_scale, cfg.sim.clip_actions, cfg.seed,
-                    w["step_counter"], w["joint_static_error"],
+                    cfg.world_offset, w["step_counter"], w["joint_static_error"],
                     cfg.randomization.joint_dynamic_error if cfg.randomization.enabled and cfg.randomization.joint_bias else 0.0],
             outputs=[w["joint_target"], w["last_action"], w["joint_error_scale"]],
         )

@@ -91,6 +91,7 @@ def evaluate(policy: Policy, *, episodes: int, device: str, seed: int, randomize
     batches = []
     for start in range(0, episodes, batch_size):
         count = min(batch_size, episodes - start)
+        env.set_world_offset(start)  # world k of the evaluation gets the same randomisation in any batch size
         batch = rollout_first_episodes(env, act, record_choice)
         batches.append({k: v[:, :count] for k, v in batch.items()})
         if progress is not None:

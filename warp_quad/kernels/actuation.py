@@ -11,6 +11,7 @@ def joint_targets_from_offsets(
     action_scale: float,
     clip_actions: float,
     seed: int,
+    world_offset: int,
     step_counter: wp.array(dtype=int),  # [1] control steps taken, seeds the dynamic joint error
     joint_static_error: wp.array3d(dtype=float),  # [N, 4, 3]
     joint_dynamic_error: float,
@@ -25,8 +26,8 @@ def joint_targets_from_offsets(
     joint_target[n, leg, j] = default_q[leg, j] + action_scale * a + rmp_dq[n, leg][j]
     dynamic = float(0.0)
     if joint_dynamic_error > 0.0:
-        flat = (n * 4 + leg) * 3 + j
-        rng = wp.rand_init(seed, flat + actions.shape[0] * 12 * step_counter[0])
+        flat = ((world_offset + n) * 4 + leg) * 3 + j
+        rng = wp.rand_init(seed + 104729 * step_counter[0], flat)
         dynamic = wp.randf(rng, -joint_dynamic_error, joint_dynamic_error)
     joint_error_scale[n, leg, j] = 1.0 + joint_static_error[n, leg, j] + dynamic
 

@@ -6,6 +6,7 @@ import warp as wp
 @wp.struct
 class ResetParams:
     seed: int
+    world_offset: int  # global index of world 0 (batched evaluation)
     spawn_height: float
     position_radius: float  # 0 disables
     yaw_low: float
@@ -50,7 +51,8 @@ def reset_worlds(
     count = episode_count[n]
     episode_count[n] = count + 1
     episode_step[n] = 0
-    rng = wp.rand_init(params.seed, n + mask.shape[0] * count)
+    # keyed by (seed, episode of this world, global world index): independent of the batch size
+    rng = wp.rand_init(params.seed + 7919 * count, params.world_offset + n)
 
     radius = params.position_radius * wp.sqrt(wp.randf(rng))
     bearing = wp.randf(rng, 0.0, 2.0 * wp.pi)
