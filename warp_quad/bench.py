@@ -14,6 +14,7 @@ import sys
 SUBCOMMANDS = {
     "rmp": ("warp_quad.bench_rmp", "legs/s of the RMP kernels (Warp) against the batched torch reference"),
     "env": ("warp_quad.bench_env", "env-steps/s of our environment against a bare Newton SolverMuJoCo loop"),
+    "train": ("warp_quad.bench_train", "end-to-end training samples/s of ours, mappo and ppo"),
 }
 
 

@@ -1,0 +1,94 @@
+"""end-to-end training samples/s of ours, mappo and ppo, with the rollout / update split
+
+Each method trains for a few iterations with its device defaults (`warp_quad.learn.config.for_device`); the first
+iteration (kernel compilation, graph capture) is left out of the timing. The environment's own stepping rate,
+measured in the same run, is the reference for "training reaches X % of the stepping rate".
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import tempfile
+from pathlib import Path
+
+import torch
+import warp as wp
+
+METHODS = ("ours", "mappo", "ppo")
+
+
+def time_training(method: str, device: str, num_envs: int, iterations: int, task: str = "walk4") -> dict:
+    from .learn.config import for_device, update_from_dict
+    from .learn.runner import Runner
+    from .train import make_env
+
+    cfg = for_device(device)
+    steps = cfg.learner.num_steps_per_env
+    with tempfile.TemporaryDirectory(prefix="wq_bench_train_") as run_dir:
+        cfg = update_from_dict(cfg, {"task": task, "method": method, "num_envs": num_envs, "run_dir": run_dir,
+                                     "max_samples": (iterations + 1) * steps * num_envs, "progress": False})
+        cfg.learner.save_interval = 10**9
+        cfg.validate()
+        env = make_env(cfg)
+        runner = Runner(env, cfg)
+        rows = [runner.iterate() for _ in range(iterations + 1)]
+    timed = rows[1:]
+    rollout = sum(r["rollout_time"] for r in timed)
+    update = sum(r["update_time"] for r in timed)
+    samples = len(timed) * steps * num_envs
+    return {"method": method, "num_envs": num_envs, "iterations": len(timed), "samples": samples,
+            "samples_per_s": samples / (rollout + update), "rollout_samples_per_s": samples / rollout,
+            "rollout_fraction": rollout / (rollout + update), "rollout_s": rollout, "update_s": update,
+            "peak_cuda_bytes": int(torch.cuda.max_memory_allocated()) if device.startswith("cuda") else None}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--device", default="cpu", help="cpu or cuda:N")
+    parser.add_argument("--num-envs", default="64", help="comma-separated world counts")
+    parser.add_argument("--iterations", type=int, default=3, help="timed iterations per method (after one warm-up)")
+    parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated: ours, mappo, ppo")
+    parser.add_argument("--out", default=None, help="JSON output path (default runs/bench/train_<device>.json)")
+
+
+def main(args: argparse.Namespace) -> int:
+    from .atomic_io import write_json_atomic
+    from .bench_env import time_env
+    from .bench_rmp import _device_name, _git_revision
+    from .config import ConfigError, validate_device
+
+    try:
+        device = validate_device(args.device)
+    except ConfigError as err:
+        raise SystemExit(f"bench train: {err}") from None
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    bad = [m for m in methods if m not in METHODS]
+    if bad:
+        raise SystemExit(f"bench train: unknown method(s) {bad}; allowed: {', '.join(METHODS)}")
+    try:
+        sizes = [int(s) for s in args.num_envs.split(",") if s.strip()]
+    except ValueError:
+        raise SystemExit(f"bench train: --num-envs must be comma-separated integers, got {args.num_envs!r}") from None
+    if not sizes or min(sizes) < 1 or args.iterations < 1:
+        raise SystemExit("bench train: world counts and --iterations must be positive")
+    wp.config.log_level = wp.LOG_WARNING
+    print(f"train benchmark on {device} ({_device_name(device)})")
+    print("| worlds | method | training samples/s | rollout share | env stepping env-steps/s | training / stepping |")
+    print("|---|---|---|---|---|---|")
+    rows = []
+    for n in sizes:
+        stepping = time_env(n, device, steps=50, mode="ours")["env_steps_per_s"]
+        for method in methods:
+            row = time_training(method, device, n, args.iterations)
+            row["env_steps_per_s"] = stepping
+            row["training_over_stepping"] = row["samples_per_s"] / stepping
+            rows.append(row)
+            print(f"| {n} | {method} | {row['samples_per_s']:,.0f} | {row['rollout_fraction']:.0%} | {stepping:,.0f} | "
+                  f"{row['training_over_stepping']:.0%} |", flush=True)
+    info = {"created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"), "device": device,
+            "device_name": _device_name(device), "warp_version": wp.__version__, "torch_version": torch.__version__,
+            "git": _git_revision()}
+    out = Path(args.out) if args.out else Path("runs") / "bench" / f"train_{device.replace(':', '')}.json"
+    write_json_atomic(out, {**info, "results": rows})
+    print(f"wrote {out}")
+    return 0
