@@ -129,3 +129,24 @@ def test_cli_runs_each_method_and_writes_its_run_dir(method, tmp_path, capsys):
     with open(run_dir / "metrics.csv", newline="") as f:
         assert [int(r["iteration"]) for r in csv.DictReader(f)] == [1, 2, 3]
     assert "resuming" in capsys.readouterr().err
+
+
+def test_cli_resume_continues_bit_exactly_on_the_real_env(tmp_path):
+    import torch
+
+    _needs("ours")
+    straight, split = tmp_path / "straight", tmp_path / "split"
+    assert main(["--method", "ours", "--run-dir", str(straight), *_TINY]) == 0  # 2 iterations
+    assert main(["--method", "ours", "--run-dir", str(split), *_TINY, "--max-samples", "8"]) == 0  # 1 iteration
+    assert main(["--resume", str(split / "checkpoints" / "latest.pt"), "--max-samples", "16", "--no-progress"]) == 0
+
+    timing = {"wall_time", "samples_per_s", "rollout_time", "update_time"}
+
+    def rows(run_dir):
+        with open(run_dir / "metrics.csv", newline="") as f:
+            return [{k: v for k, v in r.items() if k not in timing} for r in csv.DictReader(f)]
+
+    assert rows(straight) == rows(split)
+    a = torch.load(straight / "checkpoints" / "latest.pt", weights_only=True)["algorithm"]["policy"]
+    b = torch.load(split / "checkpoints" / "latest.pt", weights_only=True)["algorithm"]["policy"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
