@@ -380,7 +380,10 @@ class Runner:
         self.wall_time = float(payload.get("wall_time", 0.0))
         runner_state = payload["runner"]
         if payload.get("env_state") is not None and hasattr(self.env, "set_state"):
-            self.env.set_state(payload["env_state"])
+            try:
+                self.env.set_state(payload["env_state"])
+            except (ValueError, KeyError, TypeError) as e:
+                raise CheckpointError(f"checkpoint {str(path)!r}: the environment cannot restore its saved state: {e}") from None
             self.obs = runner_state["obs"].to(self.device)
             self.state = runner_state["state"].to(self.device)
             self.episodes.load_state_dict(runner_state["episodes"])
