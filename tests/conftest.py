@@ -3,7 +3,7 @@ import os
 import pytest
 import warp as wp
 
-wp.config.quiet = True
+wp.config.log_level = wp.LOG_WARNING  # no per-module load lines
 
 
 def cuda_available() -> bool:

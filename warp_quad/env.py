@@ -29,7 +29,7 @@ from .kernels.measurements import measure_worlds
 from .kernels.observations import OBS_DIM, STATE_DIM, compute_observations
 from .kernels.resets import ResetParams, reset_worlds
 from .kernels.rewards import rewards_and_terminations
-from .robot import RobotLayout, default_joint_q, load_robot_builder, standing_base_height
+from .robot import LEGS, RobotLayout, default_joint_q, load_robot_builder, standing_base_height
 from .tasks import make_task
 
 SPAWN_CLEARANCE = 0.02  # m above the standing height, so feet settle instead of starting in penetration
@@ -54,6 +54,8 @@ class QuadrupedEnv:
     """Batched ANYmal C environment over `num_envs` Newton worlds. See the module docstring."""
 
     num_agents = 4
+    agent_names = LEGS
+    choice_names = ("target", "collision")  # RMP chosen by the discrete action of `ours`
 
     def __init__(self, config: EnvConfig | None = None, *, task: str | TaskConfig | None = None, num_envs: int | None = None,
                  device: str | None = None, seed: int | None = None, randomize: bool | None = None, **config_fields):
