@@ -3,7 +3,6 @@
 import mujoco
 import numpy as np
 import pytest
-import warp as wp
 
 import newton
 from newton.solvers import SolverMuJoCo

@@ -5,7 +5,6 @@ import json
 
 import numpy as np
 import pytest
-import torch
 import warp as wp
 from pxr import Gf, Usd, UsdGeom
 

@@ -118,7 +118,7 @@ def test_cli_runs_each_method_and_writes_its_run_dir(method, tmp_path, capsys):
         rows = list(csv.DictReader(f))
     assert [int(r["iteration"]) for r in rows] == [1, 2] and [int(r["samples"]) for r in rows] == [8, 16]
     assert {"reward_gap", "reward_angle", "reward_contact_penalty", "kl", "samples_per_s"} <= set(rows[0])
-    assert ("rmp_frac_choice0" in rows[0]) == (method == "ours")
+    assert ("rmp_frac_target" in rows[0] and "rmp_frac_collision_LF" in rows[0]) == (method == "ours")
     assert list(run_dir.glob("events.out.tfevents.*"))
     assert (run_dir / "checkpoints" / "latest.pt").exists() and (run_dir / "checkpoints" / "iter_000002.pt").exists()
     info = yaml.safe_load((run_dir / "run_info.yaml").read_text())

@@ -96,8 +96,9 @@ class SimConfig:
     impratio: float = 100.0
     cuda_graph: bool = True
     """Capture the control step in a CUDA graph on cuda devices."""
-    max_joint_velocity: float = 100.0
-    """A world whose joint or trunk speed passes this [rad/s or m/s] is treated as diverged and reset."""
+    max_joint_velocity: float = 1000.0
+    """A world with a body moving faster than this [m/s or rad/s] is treated as diverged and reset. Random
+    policies legitimately reach ~120 rad/s on the light shanks (80 Nm, no motor speed limit), so it is set far above."""
 
     def __post_init__(self):
         _positive("sim.dt", self.dt)

@@ -15,7 +15,6 @@ prints a markdown row.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -23,11 +22,12 @@ import numpy as np
 import torch
 
 from .atomic_io import write_json_atomic
+from .cli_args import nonnegative_int, positive_float, positive_int
 from .eval_record import DETAIL_HEADER, build_record, detail_row
 from .learn.checkpoint import CheckpointError
 from .learn.config import ConfigError, TASKS
 from .metrics import summarize_episodes
-from .policy_rollout import SCRIPTED_POLICIES, Policy, load_policy, make_eval_env, scripted_policy
+from .policy_rollout import SCRIPTED_POLICIES, Policy, make_eval_env, policy_from_args
 
 PROG = "python -m warp_quad.evaluate"
 EXTRA_STEPS = 4  # steps past the time limit allowed for the env to report its time-outs
@@ -126,36 +126,6 @@ def default_output(policy: Policy, seed: int) -> Path:
     return Path(f"eval_{policy.train_config.task}_{policy.method}_seed{seed}.json")
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return value
-
-
-def _nonnegative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[2],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -163,13 +133,13 @@ def build_parser() -> argparse.ArgumentParser:
     source.add_argument("--checkpoint", metavar="CKPT", help="learner checkpoint (.pt) to evaluate")
     source.add_argument("--policy", choices=SCRIPTED_POLICIES, help="scripted policy instead of a checkpoint")
     parser.add_argument("--task", choices=TASKS, help="task of a scripted --policy (a checkpoint brings its own)")
-    parser.add_argument("--episodes", type=_positive_int, default=300, help="episodes, one per world (default 300)")
+    parser.add_argument("--episodes", type=positive_int, default=300, help="episodes, one per world (default 300)")
     parser.add_argument("--device", help="cpu or cuda:N (default: cuda:0 if available, else cpu)")
-    parser.add_argument("--seed", type=_nonnegative_int, default=0, help="evaluation seed (default 0)")
+    parser.add_argument("--seed", type=nonnegative_int, default=0, help="evaluation seed (default 0)")
     parser.add_argument("--no-randomization", action="store_true", help="switch domain randomisation off")
-    parser.add_argument("--batch-size", type=_positive_int,
+    parser.add_argument("--batch-size", type=positive_int,
                         help=f"worlds per batch (default: all episodes on CUDA, {CPU_BATCH} on the CPU)")
-    parser.add_argument("--episode-seconds", type=_positive_float,
+    parser.add_argument("--episode-seconds", type=positive_float,
                         help="override the task's time limit (smoke tests only; Table 1 uses the task's)")
     parser.add_argument("--out", metavar="FILE", help="evaluation JSON (default <run>/eval/<ckpt>_seed<K>.json)")
     return parser
@@ -179,13 +149,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     device = args.device or ("cuda:0" if torch.cuda.is_available() else "cpu")
     try:
-        if args.checkpoint is not None:
-            policy = load_policy(args.checkpoint, device)
-            if args.task is not None and args.task != policy.train_config.task:
-                raise ValueError(f"--task {args.task} differs from the checkpoint's task "
-                                 f"{policy.train_config.task!r}; drop --task")
-        else:
-            policy = scripted_policy(args.policy, args.task or "walk4", device, seed=args.seed)
+        policy = policy_from_args(args.checkpoint, args.policy, args.task, device, args.seed)
         out = Path(args.out) if args.out else default_output(policy, args.seed)
         record = evaluate(policy, episodes=args.episodes, device=device, seed=args.seed,
                           randomize=not args.no_randomization, batch_size=args.batch_size,

@@ -14,7 +14,6 @@ Nothing is written unless the whole capture succeeds.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -22,10 +21,11 @@ import numpy as np
 import torch
 import warp as wp
 
+from .cli_args import positive_float, positive_int
 from .eval_record import git_revision
 from .learn.checkpoint import CheckpointError
 from .learn.config import ConfigError, TASKS
-from .policy_rollout import SCRIPTED_POLICIES, Policy, load_policy, make_eval_env, scripted_policy
+from .policy_rollout import SCRIPTED_POLICIES, Policy, make_eval_env, policy_from_args
 from .robot import LEGS
 from .usd_stage import FORMATS, BoxShape, CapsuleShape, FootMarker, SphereShape, stage_summary, write_stage
 
@@ -116,19 +116,6 @@ def export(policy: Policy, out: str | Path, *, device: str, seconds: float, envs
                        foot_markers=markers, capture_rate=1.0 / env.control_dt, metadata=metadata, spacing=spacing)
 
 
-def _positive(kind):
-    def parse(text: str):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be a positive {kind.__name__}, got {text!r}") from None
-        if not (math.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(f"must be a positive {kind.__name__}, got {text!r}")
-        return value
-
-    return parse
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[2],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -137,8 +124,8 @@ def build_parser() -> argparse.ArgumentParser:
     source.add_argument("--policy", choices=SCRIPTED_POLICIES, help="scripted policy, for looking at the asset")
     parser.add_argument("--task", choices=TASKS, help="task (default: the checkpoint's, or walk4)")
     parser.add_argument("--device", help="cpu or cuda:N (default: cuda:0 if available, else cpu)")
-    parser.add_argument("--seconds", type=_positive(float), default=10.0, help="captured time (default 10 s)")
-    parser.add_argument("--envs", type=_positive(int), default=1, help="robots side by side (default 1)")
+    parser.add_argument("--seconds", type=positive_float, default=10.0, help="captured time (default 10 s)")
+    parser.add_argument("--envs", type=positive_int, default=1, help="robots side by side (default 1)")
     parser.add_argument("--spacing", type=float, default=2.0, help="distance between robots along y [m] (default 2)")
     parser.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     parser.add_argument("--no-randomization", action="store_true", help="switch domain randomisation off")
@@ -150,13 +137,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     device = args.device or ("cuda:0" if torch.cuda.is_available() else "cpu")
     try:
-        if args.checkpoint is not None:
-            policy = load_policy(args.checkpoint, device)
-            if args.task is not None and args.task != policy.train_config.task:
-                raise ValueError(f"--task {args.task} differs from the checkpoint's task "
-                                 f"{policy.train_config.task!r}; drop --task")
-        else:
-            policy = scripted_policy(args.policy, args.task or "walk4", device, seed=args.seed)
+        policy = policy_from_args(args.checkpoint, args.policy, args.task, device, args.seed)
         path = export(policy, args.out, device=device, seconds=args.seconds, envs=args.envs, seed=args.seed,
                       randomize=not args.no_randomization, spacing=args.spacing)
     except (FileNotFoundError, CheckpointError, ConfigError, ValueError) as error:

@@ -84,6 +84,16 @@ def scripted_policy(name: str, task: str, device: str, seed: int = 0) -> Policy:
     return Policy(name, train_config, None, None, make_act)
 
 
+def policy_from_args(checkpoint: str | None, scripted: str | None, task: str | None, device: str, seed: int) -> Policy:
+    """The policy a command line names: a checkpoint (whose task --task may only repeat) or a scripted policy."""
+    if checkpoint is not None:
+        policy = load_policy(checkpoint, device)
+        if task is not None and task != policy.train_config.task:
+            raise ValueError(f"--task {task} differs from the checkpoint's task {policy.train_config.task!r}; drop --task")
+        return policy
+    return scripted_policy(scripted, task or "walk4", device, seed=seed)
+
+
 def make_eval_env(policy: Policy, *, num_envs: int, device: str, seed: int, randomize: bool,
                   episode_seconds: float | None = None):
     """The policy's training environment (the trainer's own make_env) with evaluation's world count,

@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import re
 import sys
 from pathlib import Path
 
 import torch
 
+from .cli_args import nonnegative_int, positive_count
 from .learn.checkpoint import CheckpointError, load_checkpoint
 from .learn.config import (
     METHODS,
@@ -36,37 +36,6 @@ from .learn.config import (
 )
 
 PROG = "python -m warp_quad.train"
-
-
-def _count(text: str) -> int:
-    """Integer with optional k/M/G suffix or scientific notation: 2000, 2e6, 1.5M."""
-    match = re.fullmatch(r"\s*([0-9]*\.?[0-9]+(?:[eE][+-]?[0-9]+)?)\s*([kKmMgG]?)\s*", text)
-    if not match:
-        raise ValueError(text)
-    value = float(match.group(1)) * {"": 1, "k": 1e3, "m": 1e6, "g": 1e9}[match.group(2).lower()]
-    if value != int(value):
-        raise ValueError(text)
-    return int(value)
-
-
-def positive_count(text: str) -> int:
-    try:
-        value = _count(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer (e.g. 64, 2e6, 1.5M), got {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return value
-
-
-def nonnegative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}")
-    return value
 
 
 def device_arg(text: str) -> str:

@@ -2,6 +2,8 @@
 
 import warp as wp
 
+from .rewards import com_target_at
+
 
 @wp.kernel
 def joint_targets_from_offsets(
@@ -94,6 +96,6 @@ def gather_leg_rmp_inputs(
         leg_q[n, leg] = wp.vec3(joint_q[c + leg_coord[leg, 0]], joint_q[c + leg_coord[leg, 1]], joint_q[c + leg_coord[leg, 2]])
         leg_qd[n, leg] = wp.vec3(joint_qd[d + leg_dof[leg, 0]], joint_qd[d + leg_dof[leg, 1]], joint_qd[d + leg_dof[leg, 2]])
     X = body_q[n * bodies_per_world + base_body]
-    target = target_origin[n] + target_heading[n] * (target_speed * float(episode_step[n]) * control_dt)
+    target = com_target_at(target_origin[n], target_heading[n], target_speed, float(episode_step[n]) * control_dt)
     com_trunk[n] = wp.transform_point(wp.transform_inverse(X), com[n])
     com_target_trunk[n] = wp.transform_point(wp.transform_inverse(X), target)

@@ -18,6 +18,8 @@ velocities, the 12 last continuous actions, the 4 last RMP choices, the 4 foot c
 
 import warp as wp
 
+from .rewards import com_target_at
+
 TRUNK_DIM = wp.constant(19)
 OBS_DIM = 36
 STATE_DIM = 68
@@ -100,7 +102,7 @@ def compute_observations(
     X = body_q[n * bodies_per_world + base_body]
     twist = body_qd[n * bodies_per_world + base_body]
     seconds = float(episode_step[n]) * control_dt
-    target = target_origin[n] + target_heading[n] * (target_speed * seconds)
+    target = com_target_at(target_origin[n], target_heading[n], target_speed, seconds)
     target_velocity = target_heading[n] * target_speed
     phase = float(episode_step[n]) / float(max_episode_steps)
 
