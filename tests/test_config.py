@@ -77,5 +77,5 @@ def test_override_and_yaml_errors(tmp_path):
     bad.write_text("num_envs: [1, 2\n")
     with pytest.raises(ConfigError, match="not valid YAML"):
         load_yaml(bad)
-    with pytest.raises(ConfigError, match="config file not found"):
+    with pytest.raises(ConfigError, match="does not exist"):
         load_yaml(tmp_path / "none.yaml")

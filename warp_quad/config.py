@@ -319,7 +319,7 @@ def load_yaml(path: str | os.PathLike) -> dict:
     """Read a YAML mapping, with errors that name the file."""
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(f"config file not found: {str(path)!r}")
+        raise ConfigError(f"config file {str(path)!r} does not exist")
     try:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as err:

@@ -22,18 +22,9 @@ from pathlib import Path
 import torch
 
 from .cli_args import nonnegative_int, positive_count
+from .config import TASKS, ConfigError, load_yaml
 from .learn.checkpoint import CheckpointError, load_checkpoint
-from .learn.config import (
-    METHODS,
-    TASKS,
-    ConfigError,
-    TrainConfig,
-    check_device,
-    for_device,
-    load_yaml,
-    parse_overrides,
-    update_from_dict,
-)
+from .learn.config import METHODS, TrainConfig, check_device, for_device, parse_overrides, update_from_dict
 
 PROG = "python -m warp_quad.train"
 
@@ -137,7 +128,6 @@ ENV_ACTION_MODE = {"ours": "ours", "mappo": "offsets", "ppo": "offsets"}
 
 def env_config(cfg: TrainConfig):
     """The environment's EnvConfig: cfg.env merged over what the run fixes (task, scale, device, seed, action mode)."""
-    from .config import ConfigError as EnvConfigError
     from .config import EnvConfig, from_dict, merge
 
     settings = cfg.env
@@ -156,7 +146,7 @@ def env_config(cfg: TrainConfig):
     fixed = {"num_envs": cfg.num_envs, "device": cfg.device, "seed": cfg.seed, "task": {"name": cfg.task}, "action": {"mode": mode}}
     try:
         return from_dict(EnvConfig, merge(fixed, settings))
-    except EnvConfigError as e:
+    except ConfigError as e:
         raise ConfigError(f"bad environment settings: {e}") from None
     except TypeError as e:
         raise ConfigError(f"bad environment settings {settings!r}: {e}") from None

@@ -14,16 +14,14 @@ from typing import Any
 
 import yaml
 
+from ..config import TASKS, ConfigError
+from ..config import merge as deep_merge
+
 METHODS = ("ours", "mappo", "ppo")
-TASKS = ("walk4", "walk3", "walk2", "walk1")
 SCHEDULES = ("adaptive", "fixed")
 ACTIVATIONS = ("elu", "relu", "tanh", "selu", "lrelu")
 AGENT_ID_MODES = ("auto", "always", "never")
 REWARD_MODES = ("team", "agent")
-
-
-class ConfigError(ValueError):
-    """A config value, key or file is invalid; the message names it and the allowed values."""
 
 
 @dataclass
@@ -271,22 +269,6 @@ def _coerce(current: Any, value: Any, name: str, source: str) -> Any:
     return value
 
 
-def load_yaml(path: str) -> dict[str, Any]:
-    """Read a config YAML file (e.g. a run's config.yaml) into a mapping; errors name the file."""
-    try:
-        with open(path, encoding="utf-8") as f:
-            data = yaml.safe_load(f)
-    except FileNotFoundError:
-        raise ConfigError(f"config file {path!r} does not exist") from None
-    except yaml.YAMLError as e:
-        raise ConfigError(f"config file {path!r} is not valid YAML: {e}") from None
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"config file {path!r} must hold a mapping of config keys, got {type(data).__name__}")
-    return data
-
-
 def parse_overrides(overrides: list[str]) -> dict[str, Any]:
     """Turn ["learner.gamma=0.98", "num_envs=8", "env.randomize=false"] into a nested mapping.
 
@@ -328,17 +310,6 @@ def parse_overrides(overrides: list[str]) -> dict[str, Any]:
                 f"override {item!r}: unknown key {key!r}; use <field>, learner.<field> or env.<section>.<field>"
             )
     return nested
-
-
-def deep_merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
-    """Recursive dict merge; `update` wins."""
-    out = dict(base)
-    for key, value in update.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = deep_merge(out[key], value)
-        else:
-            out[key] = value
-    return out
 
 
 def config_to_yaml(cfg: TrainConfig) -> str:
