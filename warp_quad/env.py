@@ -384,11 +384,17 @@ class QuadrupedEnv:
             if not self.wp_device.is_cuda:
                 yield
                 return
-            torch_stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
+            torch_stream = self._warp_view_of_torch_stream()
             warp_stream = wp.get_stream(self.wp_device)
             warp_stream.wait_stream(torch_stream)
             yield
             torch_stream.wait_stream(warp_stream)
+
+    def _warp_view_of_torch_stream(self):
+        current = torch.cuda.current_stream(self.device)
+        if getattr(self, "_torch_stream", (None, None))[0] != current.cuda_stream:
+            self._torch_stream = (current.cuda_stream, wp.stream_from_torch(current))
+        return self._torch_stream[1]
 
     def _parse_actions(self, actions):
         n = self.num_envs
