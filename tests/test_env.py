@@ -83,6 +83,7 @@ def test_reward_terms_on_hand_set_states():
     err = info["com_error"].numpy()
     np.testing.assert_allclose(err[0], 0.0, atol=1e-5)
     np.testing.assert_allclose(err[1], [0.1, 0.0, 0.0], atol=1e-5)
+    np.testing.assert_allclose(info["com_target"].numpy(), origin, atol=1e-6)  # t = 0: the target is at its origin
     gap = info["reward_terms"]["gap"].numpy()
     angle = info["reward_terms"]["angle"].numpy()
     expected_gap = 4.0 * np.exp(-np.abs(err).sum(1))

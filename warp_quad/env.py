@@ -228,6 +228,7 @@ class QuadrupedEnv:
             "angle_term": f32(n),
             "contact_term": f32(n),
             "com_error": wp.zeros(n, dtype=wp.vec3),
+            "com_target": wp.zeros(n, dtype=wp.vec3),
             "foot_contact_out": f32(n, 4),
             "terminated": wp.zeros(n, dtype=bool),
             "truncated": wp.zeros(n, dtype=bool),
@@ -258,6 +259,7 @@ class QuadrupedEnv:
         self.info = {
             "reward_terms": {"gap": t["gap_term"], "angle": t["angle_term"], "contact_penalty": t["contact_term"]},
             "com_error": t["com_error"],
+            "com_target": t["com_target"],
             "foot_contact": t["foot_contact_out"],
             "episode_length": t["episode_length"],
             "terminal_obs": t["terminal_obs"],
@@ -483,7 +485,8 @@ class QuadrupedEnv:
                     w["trunk_lowest"], w["diverged"], w["target_origin"], w["target_heading"], task.target_speed,
                     self.control_dt, self._posture_axis, self._penalised, task.gap_decay, task.contact_weight,
                     task.contact_height, task.min_base_height, task.max_tilt, self.max_episode_length, w["episode_step"]],
-            outputs=[w["reward"], w["gap_term"], w["angle_term"], w["contact_term"], w["com_error"], w["foot_contact_out"],
+            outputs=[w["reward"], w["gap_term"], w["angle_term"], w["contact_term"], w["com_error"], w["com_target"],
+                     w["foot_contact_out"],
                      w["terminated"], w["truncated"], w["done"], w["episode_length"], w["diverged_count"]],
         )
 

@@ -89,7 +89,7 @@ def capture(env, act, samples: int) -> dict[str, np.ndarray]:
             action, _choice = act(obs, state)
             obs, state, _reward, terminated, truncated, info = env.step(action)
             poses[t].copy_(wp.to_torch(env.state_0.body_q).view(n, bodies, 7))
-            com_targets[t].copy_(env.torch["com"] - info["com_error"])  # com_error = COM - target
+            com_targets[t].copy_(info["com_target"])
             contact[t].copy_(info["foot_contact"] > 0.5)
             done[t].copy_(terminated | truncated)
     return {"body_poses": poses.cpu().numpy(), "com_targets": com_targets.cpu().numpy(),

@@ -50,6 +50,7 @@ def rewards_and_terminations(
     angle_term: wp.array(dtype=float),
     contact_term: wp.array(dtype=float),
     com_error: wp.array(dtype=wp.vec3),  # centre of mass minus target, world frame
+    com_target: wp.array(dtype=wp.vec3),  # the target, world frame
     foot_contact_out: wp.array2d(dtype=float),
     terminated: wp.array(dtype=bool),
     truncated: wp.array(dtype=bool),
@@ -71,6 +72,7 @@ def rewards_and_terminations(
         angle_term[n] = 0.0
         contact_term[n] = 0.0
         com_error[n] = wp.vec3(0.0)
+        com_target[n] = wp.vec3(0.0)
         terminated[n] = True
         truncated[n] = False
         done[n] = True
@@ -83,6 +85,7 @@ def rewards_and_terminations(
     target = com_target_at(target_origin[n], target_heading[n], target_speed, float(t) * control_dt)
     err = com[n] - target
     com_error[n] = err
+    com_target[n] = target
     gap = wp.exp(-(wp.abs(err[0]) + wp.abs(err[1]) + wp.abs(err[2])))
     psi = posture_angle(wp.transform_get_rotation(X), posture_axis)
     angle = wp.exp(-psi)
