@@ -32,6 +32,7 @@ from .kernels.rewards import rewards_and_terminations
 from .robot import LEGS, RobotLayout, default_joint_q, load_robot_builder, standing_base_height
 from .tasks import make_task
 
+GROUND_FRICTION = 0.5
 SPAWN_CLEARANCE = 0.02  # m above the standing height, so feet settle instead of starting in penetration
 
 
@@ -108,7 +109,10 @@ class QuadrupedEnv:
         builder = newton.ModelBuilder()
         SolverMuJoCo.register_custom_attributes(builder)
         builder.replicate(robot, cfg.num_envs)
-        builder.add_ground_plane()
+        # MuJoCo uses the larger friction of a contact pair: keep the ground below the robot's so that the robot's
+        # (randomised) friction is the one that acts
+        ground = newton.ModelBuilder.ShapeConfig(mu=GROUND_FRICTION)
+        builder.add_ground_plane(cfg=ground)
         self.model = builder.finalize(device=self.wp_device)
         self.layout = RobotLayout(self.model)
         self.geometry = self.layout.leg_geometry(self.model)
