@@ -271,7 +271,6 @@ class QuadrupedEnv:
             "diverged": t["diverged"],
             "nan_resets": t["diverged_count"],
         }
-        self.total_diverged_resets = 0
 
     def _make_reset_params(self) -> ResetParams:
         r, task = self.cfg.randomization, self.task
@@ -344,10 +343,6 @@ class QuadrupedEnv:
             self._observe(mask=self.wp["all_worlds"], only_masked=False, measure=False)
         return self.reward, self.terminated, self.truncated, self.info
 
-    def diverged_resets(self) -> int:
-        """Worlds reset for diverging in the last step (reads the device counter: call it per log, not per step)."""
-        return int(self.info["nan_resets"].item())
-
     def get_state(self) -> dict:
         """A host snapshot of everything that decides the next steps (for bit-exact checkpoint resume)."""
         snapshot = {f"buffer/{k}": v.numpy().copy() for k, v in self.wp.items() if k not in ("done", "all_worlds")}
@@ -373,13 +368,6 @@ class QuadrupedEnv:
             if value.shape != tuple(array.numpy().shape):
                 raise ValueError(f"environment snapshot {key} has shape {value.shape}, this env needs {array.shape}")
             array.assign(value)
-
-    def get_rng_state(self) -> dict:
-        return {k: self.wp[k].numpy().copy() for k in ("episode_count", "step_counter")}
-
-    def set_rng_state(self, rng_state: dict) -> None:
-        for k in ("episode_count", "step_counter"):
-            self.wp[k].assign(np.asarray(rng_state[k], dtype=np.int32))
 
     # ------------------------------------------------------------------------------------------------ internals
 
