@@ -38,6 +38,8 @@ from .methods import MethodView, method_view
 from .networks import ActorCritic, agent_id_column
 
 CSV_NAME = "metrics.csv"
+# step sums reported as totals per iteration; every other sum is reported as a mean per sample
+ITERATION_TOTALS = ("diverged_resets",)
 
 
 def seed_everything(seed: int) -> None:
@@ -223,7 +225,7 @@ class Runner:
             "rollout_time": rollout_time,
             "update_time": update_time,
             **self.episodes.summary(),
-            **{name: value if name == "diverged_resets" else value / steps for name, value in reward_values.items()},
+            **{name: value if name in ITERATION_TOTALS else value / steps for name, value in reward_values.items()},
         }
         row.update(losses)
         row.update(choice_fractions)
