@@ -22,6 +22,7 @@ from newton.solvers import SolverMuJoCo
 
 from .config import ActionConfig, EnvConfig
 from .env import QuadrupedEnv, quiet_iteration_warnings
+from .robot import RobotLayout, default_joint_q, load_robot_builder
 
 
 def _sync(device: wp.context.Device):
@@ -47,8 +48,6 @@ def time_env(num_envs: int, device: str, steps: int, mode: str = "offsets", warm
 
 def time_bare_newton(num_envs: int, device: str, steps: int, warmup: int = 5) -> dict:
     """The same physics with nothing of ours: SolverMuJoCo.step x decimation per control step."""
-    from .robot import default_joint_q, load_robot_builder
-
     cfg = EnvConfig(num_envs=num_envs, device=device)
     dev = wp.get_device(cfg.device)
     with wp.ScopedDevice(dev):
@@ -63,8 +62,6 @@ def time_bare_newton(num_envs: int, device: str, steps: int, warmup: int = 5) ->
         builder.replicate(robot, num_envs)
         builder.add_ground_plane()
         model = builder.finalize(device=dev)
-        from .robot import RobotLayout
-
         layout = RobotLayout(model)
         q = model.joint_q.numpy().reshape(num_envs, layout.coords_per_world)
         q[:, layout.root_coord + 2] = 0.57
@@ -146,7 +143,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from .atomic_io import write_json_atomic
-    from .bench_rmp import _device_name, _git_revision
+    from .provenance import device_name, git_commit
     from .config import ConfigError, validate_device
 
     try:
@@ -166,8 +163,8 @@ def main(args: argparse.Namespace) -> int:
     wp.config.log_level = wp.LOG_WARNING
     info = {
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "device": device, "device_name": _device_name(device), "warp_version": wp.__version__,
-        "newton_version": newton.__version__, "torch_version": torch.__version__, "git": _git_revision(),
+        "device": device, "device_name": device_name(device), "warp_version": wp.__version__,
+        "newton_version": newton.__version__, "torch_version": torch.__version__, "git": git_commit(),
         "settings": {"steps": args.steps, "decimation": EnvConfig().sim.decimation, "dt": EnvConfig().sim.dt,
                      "randomize": True, "actions": "zeros"},
     }

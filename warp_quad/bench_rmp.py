@@ -19,9 +19,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import platform
 import statistics
-import subprocess
 import time
 from pathlib import Path
 
@@ -31,6 +29,7 @@ import warp as wp
 from warp_quad import rmp
 from warp_quad import rmp_reference as ref
 from warp_quad.atomic_io import write_json_atomic
+from warp_quad.provenance import device_name, git_commit
 from warp_quad.kernels.rmp_batched import closest_points_kernel, collision_rmp_kernel, target_rmp_kernel
 
 CASES = ("composite", "composite_blend", "target_leaf", "collision_leaf", "closest_points")
@@ -74,26 +73,6 @@ def _cuda_device_exists(device: str) -> bool:
     if not index:
         return True
     return index.isdigit() and int(index) < torch.cuda.device_count()
-
-
-def _device_name(device: str) -> str:
-    if device.startswith("cuda"):
-        return torch.cuda.get_device_name(torch.device(device))
-    cpuinfo = Path("/proc/cpuinfo")
-    lines = cpuinfo.read_text().splitlines() if cpuinfo.is_file() else []
-    names = [line.split(":", 1)[1].strip() for line in lines if line.startswith("model name")]
-    return names[0] if names else (platform.processor() or platform.machine())
-
-
-def _git_revision() -> dict:
-    root = Path(__file__).resolve().parent.parent
-    try:
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "warp_quad"], cwd=root,
-                               capture_output=True, text=True, check=True)
-        return {"revision": rev.stdout.strip(), "dirty": bool(dirty.stdout.strip())}
-    except (OSError, subprocess.CalledProcessError):
-        return {"revision": None, "dirty": None}
 
 
 def _timer(device: str):
@@ -264,12 +243,12 @@ def main(args: argparse.Namespace) -> int:
         "schema": SCHEMA,
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "device": device,
-        "device_name": _device_name(device),
+        "device_name": device_name(device),
         "warp_version": wp.__version__,
         "torch_version": torch.__version__,
         "torch_threads": torch.get_num_threads(),
         "warp_cpu_threads": 1,
-        "git": _git_revision(),
+        "git": git_commit(),
         "settings": {"min_time_s": args.min_time, "seed": args.seed, "dt": DT, "geometry": "FACTS.md ANYmal C",
                      "params": "TargetRMPParams() / CollisionRMPParams() defaults"},
     }

@@ -54,7 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from .atomic_io import write_json_atomic
     from .bench_env import time_env
-    from .bench_rmp import _device_name, _git_revision
+    from .provenance import device_name, git_commit
     from .config import ConfigError, validate_device
 
     try:
@@ -72,7 +72,7 @@ def main(args: argparse.Namespace) -> int:
     if not sizes or min(sizes) < 1 or args.iterations < 1:
         raise SystemExit("bench train: world counts and --iterations must be positive")
     wp.config.log_level = wp.LOG_WARNING
-    print(f"train benchmark on {device} ({_device_name(device)})")
+    print(f"train benchmark on {device} ({device_name(device)})")
     print("| worlds | method | training samples/s | rollout share | env stepping env-steps/s | training / stepping |")
     print("|---|---|---|---|---|---|")
     rows = []
@@ -86,8 +86,8 @@ def main(args: argparse.Namespace) -> int:
             print(f"| {n} | {method} | {row['samples_per_s']:,.0f} | {row['rollout_fraction']:.0%} | {stepping:,.0f} | "
                   f"{row['training_over_stepping']:.0%} |", flush=True)
     info = {"created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"), "device": device,
-            "device_name": _device_name(device), "warp_version": wp.__version__, "torch_version": torch.__version__,
-            "git": _git_revision()}
+            "device_name": device_name(device), "warp_version": wp.__version__, "torch_version": torch.__version__,
+            "git": git_commit()}
     out = Path(args.out) if args.out else Path("runs") / "bench" / f"train_{device.replace(':', '')}.json"
     write_json_atomic(out, {**info, "results": rows})
     print(f"wrote {out}")

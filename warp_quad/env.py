@@ -254,6 +254,8 @@ class QuadrupedEnv:
         self._penalised = wp.array(task.penalised_mask, dtype=float)
         self._posture_axis = wp.vec3(*task.posture_axis)
         self._reset_params = self._make_reset_params()
+        self._obs_flat = wp_bufs["obs"].flatten()  # the observation kernel writes through flat views
+        self._state_flat = wp_bufs["state"].flatten()
 
         t = {k: wp.to_torch(v) for k, v in wp_bufs.items()}
         self.torch = t
@@ -494,7 +496,7 @@ class QuadrupedEnv:
                     L.base_body, w["com"], w["foot_contact"], w["diverged"], w["target_origin"], w["target_heading"],
                     self.task.target_speed, self.control_dt, self._posture_axis, self._penalised, w["episode_step"],
                     self.max_episode_length, w["last_action"], w["choice"], mask, int(only_masked), OBS_DIM, STATE_DIM],
-            outputs=[w["obs"].flatten(), w["state"].flatten()],
+            outputs=[self._obs_flat, self._state_flat],
         )
 
     def _reset_masked(self, mask, solver_mask):

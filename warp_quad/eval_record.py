@@ -32,10 +32,10 @@ import datetime as _dt
 import json
 import math
 import os
-import subprocess
 from pathlib import Path
 
 from warp_quad.metrics import LEGS, RMP_NAMES, EpisodeSummary
+from warp_quad.provenance import git_revision
 
 SCHEMA = "warp_quad.evaluation/1"
 SCHEMA_PREFIX = "warp_quad.evaluation/"
@@ -46,17 +46,6 @@ _REQUIRED = {
     "episodes": int, "com_abs_dev": dict, "success": dict, "falls": int, "episode_length": dict,
     "rmp_choice": (dict, type(None)), "created_utc": str, "extra": dict,
 }
-
-
-def git_revision(directory: str | os.PathLike | None = None) -> str:
-    """`git describe --always --dirty` of the repository holding this package, or "unknown" outside git."""
-    directory = Path(directory) if directory is not None else Path(__file__).resolve().parent
-    try:
-        result = subprocess.run(["git", "describe", "--always", "--dirty", "--abbrev=12"], cwd=directory,
-                                capture_output=True, text=True, timeout=10, check=True)
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return result.stdout.strip() or "unknown"
 
 
 def build_record(summary: EpisodeSummary, *, task: str, method: str, checkpoint: str | None, seed: int,

@@ -22,7 +22,7 @@ import torch
 import warp as wp
 
 from .cli_args import positive_float, positive_int
-from .eval_record import git_revision
+from .provenance import git_revision
 from .learn.checkpoint import CheckpointError
 from .learn.config import ConfigError, TASKS
 from .policy_rollout import SCRIPTED_POLICIES, Policy, make_eval_env, policy_from_args
