@@ -6,6 +6,8 @@ import argparse
 import math
 import re
 
+import torch
+
 
 def _count(text: str) -> int:
     """Integer with optional k/M/G suffix or scientific notation: 2000, 2e6, 1.5M."""
@@ -57,3 +59,8 @@ def positive_float(text: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
     return value
+
+
+def default_device() -> str:
+    """cuda:0 where torch sees a GPU, else cpu: the default of every command's --device."""
+    return "cuda:0" if torch.cuda.is_available() else "cpu"

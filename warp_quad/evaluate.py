@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from .atomic_io import write_json_atomic
-from .cli_args import nonnegative_int, positive_float, positive_int
+from .cli_args import default_device, nonnegative_int, positive_float, positive_int
 from .eval_record import DETAIL_HEADER, build_record, detail_row
 from .learn.checkpoint import CheckpointError
 from .learn.config import ConfigError, TASKS
@@ -147,7 +147,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    device = args.device or ("cuda:0" if torch.cuda.is_available() else "cpu")
+    device = args.device or default_device()
     try:
         policy = policy_from_args(args.checkpoint, args.policy, args.task, device, args.seed)
         out = Path(args.out) if args.out else default_output(policy, args.seed)

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 import warp as wp
 
-from .cli_args import positive_float, positive_int
+from .cli_args import default_device, positive_float, positive_int
 from .provenance import git_revision
 from .learn.checkpoint import CheckpointError
 from .learn.config import ConfigError, TASKS
@@ -135,7 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    device = args.device or ("cuda:0" if torch.cuda.is_available() else "cpu")
+    device = args.device or default_device()
     try:
         policy = policy_from_args(args.checkpoint, args.policy, args.task, device, args.seed)
         path = export(policy, args.out, device=device, seconds=args.seconds, envs=args.envs, seed=args.seed,

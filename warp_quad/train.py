@@ -21,7 +21,7 @@ from pathlib import Path
 
 import torch
 
-from .cli_args import nonnegative_int, positive_count
+from .cli_args import default_device, nonnegative_int, positive_count
 from .config import TASKS, ConfigError, load_yaml
 from .learn.checkpoint import CheckpointError, load_checkpoint
 from .learn.config import METHODS, TrainConfig, check_device, for_device, parse_overrides, update_from_dict
@@ -56,10 +56,6 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides, e.g. learner.gamma=0.98")
     return parser
-
-
-def default_device() -> str:
-    return "cuda:0" if torch.cuda.is_available() else "cpu"
 
 
 def resolve_config(args: argparse.Namespace) -> TrainConfig:
