@@ -118,7 +118,7 @@ def test_collision_rmp_pushes_crossing_front_legs_apart():
     qd[0, 0, 0], qd[0, 1, 0] = -0.5, 0.5  # and still closing
     _, qdd = rmp.leg_rmp(q, qd, COM[None], COM[None], torch.ones(1, 4, dtype=torch.int32), GEOM, dt=DT)
     assert qdd[0, 0, 0] > 1.0 and qdd[0, 1, 0] < -1.0  # +HAA moves a foot to +y on every leg
-    assert qdd[0, 0, 0] == pytest.approx(-qdd[0, 1, 0], rel=1e-4)  # mirror symmetry
+    assert qdd[0, 0, 0].item() == pytest.approx(-qdd[0, 1, 0].item(), rel=1e-4)  # mirror symmetry
     assert torch.equal(qdd[0, 2:], torch.zeros(2, 3))  # hind legs have nothing within the radius
 
 
