@@ -21,7 +21,7 @@ def pytest_collection_modifyitems(config, items):
 
 @pytest.fixture(scope="session")
 def asset_path():
-    from warp_quad.config import default_asset_path
+    from warp_quad.env.config import default_asset_path
 
     return str(default_asset_path())
 

@@ -6,7 +6,7 @@ import pytest
 
 import newton
 from newton.solvers import SolverMuJoCo
-from warp_quad.robot import BODY_NAMES, JOINT_NAMES, AssetError, RobotLayout, load_robot_builder, standing_base_height
+from warp_quad.env.robot import BODY_NAMES, JOINT_NAMES, AssetError, RobotLayout, load_robot_builder, standing_base_height
 
 URDF_TOTAL_MASS = 52.13485  # FACTS.md 5.1
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from warp_quad.config import (
+from warp_quad.env.config import (
     ConfigError,
     EnvConfig,
     SimConfig,
@@ -12,7 +12,7 @@ from warp_quad.config import (
     load_yaml,
     to_dict,
 )
-from warp_quad.env import QuadrupedEnv
+from warp_quad.env.quadruped import QuadrupedEnv
 
 
 def test_unknown_task_names_the_allowed_ones():

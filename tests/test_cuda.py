@@ -3,8 +3,8 @@
 import pytest
 import torch
 
-from warp_quad.config import ActionConfig, EnvConfig
-from warp_quad.env import QuadrupedEnv
+from warp_quad.env.config import ActionConfig, EnvConfig
+from warp_quad.env.quadruped import QuadrupedEnv
 
 pytestmark = pytest.mark.cuda
 

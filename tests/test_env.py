@@ -7,8 +7,8 @@ import pytest
 import torch
 import warp as wp
 
-from warp_quad.env import QuadrupedEnv
-from warp_quad.kernels.observations import OBS_DIM, STATE_DIM
+from warp_quad.env.quadruped import QuadrupedEnv
+from warp_quad.kernels.env.observations import OBS_DIM, STATE_DIM
 
 N = 4
 
@@ -196,7 +196,7 @@ def test_bad_action_shapes_raise(env):
 
 
 def test_time_limit_truncates():
-    from warp_quad.config import EnvConfig, TaskConfig
+    from warp_quad.env.config import EnvConfig, TaskConfig
 
     env = QuadrupedEnv(EnvConfig(num_envs=2, task=TaskConfig(name="walk4", episode_seconds=0.2)), randomize=False)
     env.reset()

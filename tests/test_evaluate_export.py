@@ -10,10 +10,10 @@ from pxr import Gf, Usd, UsdGeom
 
 from warp_quad import evaluate as evaluate_cli
 from warp_quad import export_usd
-from warp_quad.eval_record import validate_record
+from warp_quad.eval.record import validate_record
 from warp_quad.learn.config import for_device
-from warp_quad.policy_rollout import load_policy, make_eval_env, scripted_policy
-from warp_quad.usd_stage import CONTACT_COLOR, NO_CONTACT_COLOR, validation_errors, write_stage
+from warp_quad.eval.rollout import load_policy, make_eval_env, scripted_policy
+from warp_quad.usd.stage import CONTACT_COLOR, NO_CONTACT_COLOR, validation_errors, write_stage
 
 EPISODE_SECONDS = "0.2"  # 10 control steps at 50 Hz
 
@@ -22,7 +22,7 @@ EPISODE_SECONDS = "0.2"  # 10 control steps at 50 Hz
 def checkpoint(tmp_path_factory):
     """An untrained mappo checkpoint written by the learner's own Runner (the format evaluate must read)."""
     from warp_quad.learn.runner import Runner
-    from warp_quad.train import make_env
+    from warp_quad.learn.env_factory import make_env
 
     run_dir = tmp_path_factory.mktemp("run")
     cfg = dataclasses.replace(for_device("cpu"), task="walk4", method="mappo", num_envs=2, seed=3,
@@ -138,7 +138,7 @@ def test_export_cli_scripted_policy_writes_usdz_with_metadata(tmp_path, capsys):
 
 def test_ours_records_rmp_choices_and_repeats_exactly_with_the_same_seed(tmp_path):
     from warp_quad.learn.runner import Runner
-    from warp_quad.train import make_env
+    from warp_quad.learn.env_factory import make_env
 
     cfg = dataclasses.replace(for_device("cpu"), task="walk3", method="ours", num_envs=2, seed=0,
                               run_dir=str(tmp_path), progress=False)

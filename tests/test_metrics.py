@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from warp_quad.metrics import (
+from warp_quad.eval.metrics import (
     alive_mask,
     com_abs_deviation,
     first_episode_outcome,

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import yaml
 
-from warp_quad.eval_record import SCHEMA, build_record, read_record, validate_record
-from warp_quad.metrics import summarize_episodes
+from warp_quad.eval.record import SCHEMA, build_record, read_record, validate_record
+from warp_quad.eval.metrics import summarize_episodes
 from warp_quad.report import TrainingRun, main, seed_band, table1_markdown, find_evaluations, write_report
 
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import torch
 
-from warp_quad.config import ActionConfig, EnvConfig
-from warp_quad.env import QuadrupedEnv
+from warp_quad.env.config import ActionConfig, EnvConfig
+from warp_quad.env.quadruped import QuadrupedEnv
 from warp_quad.rmp import leg_rmp
 
 N = 3

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from warp_quad import rmp
-from warp_quad import rmp_reference as ref
+from warp_quad.rmp import reference as ref
 
 DIMS = [(k, n) for k in (1, 2, 3) for n in (1, 2, 3)]
 

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from warp_quad import bench
-from warp_quad.bench_rmp import CASES, SCHEMA
+from warp_quad.bench.rmp import CASES, SCHEMA
 
 
 def test_bench_rmp_writes_a_record_of_every_case(tmp_path, capsys):

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from warp_quad import rmp
-from warp_quad import rmp_reference as ref
+from warp_quad.rmp import reference as ref
 
 GEOM = ref.anymal_c_geometry()
 DEFAULT_Q = torch.tensor([[0.0, 0.4, -0.8], [0.0, 0.4, -0.8], [0.0, -0.4, 0.8], [0.0, -0.4, 0.8]])
@@ -84,8 +84,8 @@ def test_fk_rejects_bad_input():
 @pytest.fixture(scope="module")
 def newton_robot():
     newton = pytest.importorskip("newton")
-    from warp_quad import robot
-    from warp_quad.config import default_asset_path
+    from warp_quad.env import robot
+    from warp_quad.env.config import default_asset_path
 
     builder = newton.ModelBuilder()
     builder.replicate(robot.load_robot_builder(default_asset_path()), 1)

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from warp_quad import rmp
-from warp_quad import rmp_reference as ref
+from warp_quad.rmp import reference as ref
 
 TP = rmp.TargetRMPParams()
 CP = rmp.CollisionRMPParams()

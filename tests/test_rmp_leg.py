@@ -8,7 +8,7 @@ import torch
 import warp as wp
 
 from warp_quad import rmp
-from warp_quad import rmp_reference as ref
+from warp_quad.rmp import reference as ref
 
 GEOM = ref.anymal_c_geometry()
 G64 = ref.geometry_tensors(GEOM, torch.float64)

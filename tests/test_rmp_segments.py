@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from warp_quad import rmp
-from warp_quad import rmp_reference as ref
+from warp_quad.rmp import reference as ref
 
 
 def _one(p1, q1, p2, q2):

@@ -1,7 +1,6 @@
 """python -m warp_quad.train: bad flags and checkpoints give clear errors; each method runs and writes its run dir."""
 
 import csv
-import importlib.util
 import subprocess
 import sys
 
@@ -102,14 +101,8 @@ _TINY = ["--device", "cpu", "--num-envs", "2", "--max-samples", "16", "--seed", 
          "learner.actor_hidden_dims=[16]", "learner.critic_hidden_dims=[16]", "env.randomization.enabled=false"]
 
 
-def _needs(method):
-    if method == "ours" and importlib.util.find_spec("warp_quad.rmp_actions") is None:
-        pytest.skip("the RMP action layer (warp_quad.rmp_actions) is not in the tree yet")
-
-
 @pytest.mark.parametrize("method", ["ours", "mappo", "ppo"])
 def test_cli_runs_each_method_and_writes_its_run_dir(method, tmp_path, capsys):
-    _needs(method)
     run_dir = tmp_path / method
     assert main(["--task", "walk4", "--method", method, "--run-dir", str(run_dir), *_TINY]) == 0
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
@@ -134,7 +127,6 @@ def test_cli_runs_each_method_and_writes_its_run_dir(method, tmp_path, capsys):
 def test_cli_resume_continues_bit_exactly_on_the_real_env(tmp_path):
     import torch
 
-    _needs("ours")
     straight, split = tmp_path / "straight", tmp_path / "split"
     assert main(["--method", "ours", "--run-dir", str(straight), *_TINY]) == 0  # 2 iterations
     assert main(["--method", "ours", "--run-dir", str(split), *_TINY, "--max-samples", "8"]) == 0  # 1 iteration

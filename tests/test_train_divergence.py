@@ -5,7 +5,7 @@ import torch
 
 from warp_quad.learn.config import for_device, update_from_dict
 from warp_quad.learn.runner import Runner
-from warp_quad.train import make_env
+from warp_quad.learn.env_factory import make_env
 
 
 def test_diverged_world_is_counted_and_training_goes_on(tmp_path):

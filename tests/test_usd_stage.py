@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from pxr import Gf, Usd, UsdGeom
 
-from warp_quad.usd_stage import (
+from warp_quad.usd.stage import (
     CONTACT_COLOR,
     NO_CONTACT_COLOR,
     BoxShape,

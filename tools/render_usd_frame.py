@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 from pxr import Gf, Usd, UsdGeom
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from warp_quad.atomic_io import atomic_path  # noqa: E402
+from warp_quad.utils.atomic_io import atomic_path  # noqa: E402
 
 
 def _color(gprim, time):

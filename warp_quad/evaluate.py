@@ -8,7 +8,7 @@ Runs the policy deterministically (the mode of each head) in batched worlds, one
 (all episodes at once on a GPU, in batches of --batch-size worlds on the CPU), and reports the mean
 absolute deviation of the centre of mass from its target in x, y, z, the success rate (episodes that
 reach the time limit without falling) with its 95% Wilson interval, the mean episode length and how
-often each RMP was chosen. Writes the evaluation JSON (schema in warp_quad.eval_record) atomically and
+often each RMP was chosen. Writes the evaluation JSON (schema in warp_quad.eval.record) atomically and
 prints a markdown row.
 """
 
@@ -21,13 +21,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .atomic_io import write_json_atomic
-from .cli_args import default_device, nonnegative_int, positive_float, positive_int
-from .eval_record import DETAIL_HEADER, build_record, detail_row
-from .learn.checkpoint import CheckpointError
-from .learn.config import ConfigError, TASKS
-from .metrics import summarize_episodes
-from .policy_rollout import SCRIPTED_POLICIES, Policy, make_eval_env, policy_from_args
+from warp_quad.utils.atomic_io import write_json_atomic
+from warp_quad.utils.cli_args import default_device, nonnegative_int, positive_float, positive_int
+from warp_quad.eval.record import DETAIL_HEADER, build_record, detail_row
+from warp_quad.learn.checkpoint import CheckpointError
+from warp_quad.learn.config import ConfigError, TASKS
+from warp_quad.eval.metrics import summarize_episodes
+from warp_quad.eval.rollout import SCRIPTED_POLICIES, Policy, make_eval_env, policy_from_args
 
 PROG = "python -m warp_quad.evaluate"
 EXTRA_STEPS = 4  # steps past the time limit allowed for the env to report its time-outs

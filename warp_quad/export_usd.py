@@ -21,13 +21,13 @@ import numpy as np
 import torch
 import warp as wp
 
-from .cli_args import default_device, positive_float, positive_int
-from .provenance import git_revision
-from .learn.checkpoint import CheckpointError
-from .learn.config import ConfigError, TASKS
-from .policy_rollout import SCRIPTED_POLICIES, Policy, make_eval_env, policy_from_args
-from .robot import LEGS
-from .usd_stage import FORMATS, BoxShape, CapsuleShape, FootMarker, SphereShape, stage_summary, write_stage
+from warp_quad.utils.cli_args import default_device, positive_float, positive_int
+from warp_quad.utils.provenance import git_revision
+from warp_quad.learn.checkpoint import CheckpointError
+from warp_quad.learn.config import ConfigError, TASKS
+from warp_quad.eval.rollout import SCRIPTED_POLICIES, Policy, make_eval_env, policy_from_args
+from warp_quad.env.robot import LEGS
+from warp_quad.usd.stage import FORMATS, BoxShape, CapsuleShape, FootMarker, SphereShape, stage_summary, write_stage
 
 PROG = "python -m warp_quad.export_usd"
 CONTACT_MARKER_SCALE = 1.2  # marker radius relative to the foot sphere, so it shows around the foot

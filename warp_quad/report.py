@@ -4,7 +4,7 @@
 
 Searches every --runs directory recursively for
 
-- evaluation JSONs (schema ``warp_quad.evaluation/1``, see warp_quad.eval_record), -> OUT/table1.md
+- evaluation JSONs (schema ``warp_quad.evaluation/1``, see warp_quad.eval.record), -> OUT/table1.md
 - training runs: a directory with ``metrics.csv`` (columns ``samples`` and ``mean_episode_length``)
   and ``config.yaml`` (``task``, ``method``, ``seed``), -> OUT/figure4.png and OUT/figure4.svg.
 
@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from warp_quad.atomic_io import atomic_path, write_text_atomic
-from warp_quad.eval_record import DETAIL_HEADER, detail_row, format_percent_ci, read_record
-from warp_quad.metrics import wilson_interval
+from warp_quad.utils.atomic_io import atomic_path, write_text_atomic
+from warp_quad.eval.record import DETAIL_HEADER, detail_row, format_percent_ci, read_record
+from warp_quad.eval.metrics import wilson_interval
 
 TASK_ORDER = ("walk4", "walk3", "walk2", "walk1")
 METHOD_ORDER = ("ours", "ppo", "mappo", "mpc")

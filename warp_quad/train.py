@@ -21,10 +21,11 @@ from pathlib import Path
 
 import torch
 
-from .cli_args import default_device, nonnegative_int, positive_count
-from .config import TASKS, ConfigError, load_yaml
-from .learn.checkpoint import CheckpointError, load_checkpoint
-from .learn.config import METHODS, TrainConfig, check_device, for_device, parse_overrides, update_from_dict
+from warp_quad.utils.cli_args import default_device, nonnegative_int, positive_count
+from warp_quad.env.config import TASKS, ConfigError, load_yaml
+from warp_quad.learn.checkpoint import CheckpointError, load_checkpoint
+from warp_quad.learn.env_factory import make_env
+from warp_quad.learn.config import METHODS, TrainConfig, check_device, for_device, parse_overrides, update_from_dict
 
 PROG = "python -m warp_quad.train"
 
@@ -119,51 +120,10 @@ def check_device_available(device: str) -> None:
         raise ConfigError(f"device {device!r} does not exist: torch sees {torch.cuda.device_count()} CUDA device(s)")
 
 
-ENV_ACTION_MODE = {"ours": "ours", "mappo": "offsets", "ppo": "offsets"}
-
-
-def env_config(cfg: TrainConfig):
-    """The environment's EnvConfig: cfg.env merged over what the run fixes (task, scale, device, seed, action mode)."""
-    from .config import EnvConfig, from_dict, merge
-
-    settings = cfg.env
-    for key in ("num_envs", "device", "seed"):
-        if key in settings:
-            raise ConfigError(f"env.{key} is set by the run; use --{key.replace('_', '-')} instead")
-    task_settings = settings.get("task", {})
-    if not isinstance(task_settings, dict):
-        raise ConfigError(f"env.task must be a mapping of task settings, got {task_settings!r}")
-    if task_settings.get("name", cfg.task) != cfg.task:
-        raise ConfigError(f"env.task.name={task_settings['name']!r} contradicts --task {cfg.task}")
-    mode = ENV_ACTION_MODE[cfg.method]
-    action_settings = settings.get("action", {})
-    if isinstance(action_settings, dict) and action_settings.get("mode", mode) != mode:
-        raise ConfigError(f"env.action.mode={action_settings['mode']!r} contradicts --method {cfg.method} (which needs {mode!r})")
-    fixed = {"num_envs": cfg.num_envs, "device": cfg.device, "seed": cfg.seed, "task": {"name": cfg.task}, "action": {"mode": mode}}
-    try:
-        return from_dict(EnvConfig, merge(fixed, settings))
-    except ConfigError as e:
-        raise ConfigError(f"bad environment settings: {e}") from None
-    except TypeError as e:
-        raise ConfigError(f"bad environment settings {settings!r}: {e}") from None
-
-
-def make_env(cfg: TrainConfig):
-    """The quadruped environment for cfg (imported here: the learner itself does not depend on it)."""
-    import warp as wp
-
-    wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)  # no per-module load lines on the console
-    try:
-        from .env import QuadrupedEnv
-    except ImportError as e:
-        raise ConfigError(f"the quadruped environment (warp_quad.env) cannot be imported: {e}") from None
-    return QuadrupedEnv(env_config(cfg))
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from .learn.runner import Runner
+    from warp_quad.learn.runner import Runner
 
     try:
         if args.resume:

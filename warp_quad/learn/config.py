@@ -14,8 +14,8 @@ from typing import Any
 
 import yaml
 
-from ..config import TASKS, ConfigError
-from ..config import merge as deep_merge
+from warp_quad.env.config import TASKS, ConfigError
+from warp_quad.env.config import merge as deep_merge
 
 METHODS = ("ours", "mappo", "ppo")
 SCHEDULES = ("adaptive", "fixed")

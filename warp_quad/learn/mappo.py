@@ -22,10 +22,10 @@ import math
 import torch
 from torch import nn
 
-from .config import LearnerConfig
-from .networks import ActorCritic
-from .normalization import ValueNormalizer
-from .storage import RolloutStorage
+from warp_quad.learn.config import LearnerConfig
+from warp_quad.learn.networks import ActorCritic
+from warp_quad.learn.normalization import ValueNormalizer
+from warp_quad.learn.storage import RolloutStorage
 
 
 class MAPPO:

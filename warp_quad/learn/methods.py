@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import torch
 
-from .config import METHODS, REWARD_MODES
+from warp_quad.learn.config import METHODS, REWARD_MODES
 
 
 @dataclass(frozen=True)

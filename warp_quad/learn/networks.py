@@ -23,8 +23,8 @@ import math
 import torch
 from torch import nn
 
-from .distributions import HybridDistribution
-from .normalization import RunningMeanStd
+from warp_quad.learn.distributions import HybridDistribution
+from warp_quad.learn.normalization import RunningMeanStd
 
 _ACTIVATIONS = {"elu": nn.ELU, "relu": nn.ReLU, "tanh": nn.Tanh, "selu": nn.SELU, "lrelu": nn.LeakyReLU}
 

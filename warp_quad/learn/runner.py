@@ -30,12 +30,12 @@ import numpy as np
 import torch
 import yaml
 
-from .checkpoint import CheckpointError, capture_rng_state, load_checkpoint, restore_rng_state, save_checkpoint
-from .config import TrainConfig, config_to_yaml
-from .episodes import EpisodeTracker
-from .mappo import MAPPO
-from .methods import MethodView, method_view
-from .networks import ActorCritic, agent_id_column
+from warp_quad.learn.checkpoint import CheckpointError, capture_rng_state, load_checkpoint, restore_rng_state, save_checkpoint
+from warp_quad.learn.config import TrainConfig, config_to_yaml
+from warp_quad.learn.episodes import EpisodeTracker
+from warp_quad.learn.mappo import MAPPO
+from warp_quad.learn.methods import MethodView, method_view
+from warp_quad.learn.networks import ActorCritic, agent_id_column
 
 CSV_NAME = "metrics.csv"
 # step sums reported as totals per iteration; every other sum is reported as a mean per sample

@@ -20,9 +20,9 @@ import warp as wp
 import newton
 from newton.solvers import SolverMuJoCo
 
-from .config import ActionConfig, EnvConfig
-from .env import QuadrupedEnv, quiet_iteration_warnings
-from .robot import RobotLayout, default_joint_q, load_robot_builder
+from warp_quad.env.config import ActionConfig, EnvConfig
+from warp_quad.env.quadruped import QuadrupedEnv, quiet_iteration_warnings
+from warp_quad.env.robot import RobotLayout, default_joint_q, load_robot_builder
 
 
 def _sync(device: wp.context.Device):
@@ -142,9 +142,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from .atomic_io import write_json_atomic
-    from .provenance import device_name, git_commit
-    from .config import ConfigError, validate_device
+    from warp_quad.utils.atomic_io import write_json_atomic
+    from warp_quad.utils.provenance import device_name, git_commit
+    from warp_quad.env.config import ConfigError, validate_device
 
     try:
         device = validate_device(args.device)

@@ -2,7 +2,7 @@
 
 import warp as wp
 
-from .rewards import com_target_at
+from warp_quad.kernels.env.rewards import com_target_at
 
 
 @wp.kernel

@@ -2,10 +2,10 @@
 
 import warp as wp
 
-from warp_quad.kernels.leg_kinematics import LegGeometry, foot_kinematics, leg_frames, shank_point, thigh_point
-from warp_quad.kernels.rmp_leaves import CollisionLeafParams, TargetLeafParams, collision_rmp, target_rmp
-from warp_quad.kernels.rmpflow import pullback_vector, resolve_regularised
-from warp_quad.kernels.segments import closest_points_segment_segment
+from warp_quad.kernels.rmp.leg_kinematics import LegGeometry, foot_kinematics, leg_frames, shank_point, thigh_point
+from warp_quad.kernels.rmp.leaves import CollisionLeafParams, TargetLeafParams, collision_rmp, target_rmp
+from warp_quad.kernels.rmp.rmpflow import pullback_vector, resolve_regularised
+from warp_quad.kernels.rmp.segments import closest_points_segment_segment
 
 wp.set_module_options({"enable_backward": False})
 

@@ -185,7 +185,7 @@ def resolve_cholesky(f, M, reg):
 
 def anymal_c_geometry() -> dict:
     """ANYmal C leg geometry from the mirror table of FACTS.md s.3.1 / s.6 (as in ENV_API.md), numpy float32 in the
-    field layout of `warp_quad.robot.LegGeometry`. For tests and benchmarks that need no Newton model; a test
+    field layout of `warp_quad.env.robot.LegGeometry`. For tests and benchmarks that need no Newton model; a test
     checks it against the geometry read from assets/anymal_c.xml."""
     import numpy as np
 

@@ -34,8 +34,8 @@ import math
 import os
 from pathlib import Path
 
-from warp_quad.metrics import LEGS, RMP_NAMES, EpisodeSummary
-from warp_quad.provenance import git_revision
+from warp_quad.eval.metrics import LEGS, RMP_NAMES, EpisodeSummary
+from warp_quad.utils.provenance import git_revision
 
 SCHEMA = "warp_quad.evaluation/1"
 SCHEMA_PREFIX = "warp_quad.evaluation/"

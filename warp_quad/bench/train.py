@@ -19,9 +19,9 @@ METHODS = ("ours", "mappo", "ppo")
 
 
 def time_training(method: str, device: str, num_envs: int, iterations: int, task: str = "walk4") -> dict:
-    from .learn.config import for_device, update_from_dict
-    from .learn.runner import Runner
-    from .train import make_env
+    from warp_quad.learn.config import for_device, update_from_dict
+    from warp_quad.learn.runner import Runner
+    from warp_quad.learn.env_factory import make_env
 
     cfg = for_device(device)
     steps = cfg.learner.num_steps_per_env
@@ -52,10 +52,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from .atomic_io import write_json_atomic
-    from .bench_env import time_env
-    from .provenance import device_name, git_commit
-    from .config import ConfigError, validate_device
+    from warp_quad.utils.atomic_io import write_json_atomic
+    from warp_quad.bench.env import time_env
+    from warp_quad.utils.provenance import device_name, git_commit
+    from warp_quad.env.config import ConfigError, validate_device
 
     try:
         device = validate_device(args.device)

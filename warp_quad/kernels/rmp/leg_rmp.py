@@ -15,16 +15,16 @@ Task maps (trunk frame, DESIGN.md):
 
 import warp as wp
 
-from warp_quad.kernels.leg_kinematics import (
+from warp_quad.kernels.rmp.leg_kinematics import (
     LegGeometry,
     foot_kinematics,
     leg_capsules,
     trunk_capsule,
     without_jacobian,
 )
-from warp_quad.kernels.rmp_leaves import CollisionLeafParams, TargetLeafParams, collision_rmp, target_rmp
-from warp_quad.kernels.rmpflow import pullback_scalar, pullback_vector, resolve_regularised
-from warp_quad.kernels.segments import Capsule, capsule_clearance
+from warp_quad.kernels.rmp.leaves import CollisionLeafParams, TargetLeafParams, collision_rmp, target_rmp
+from warp_quad.kernels.rmp.rmpflow import pullback_scalar, pullback_vector, resolve_regularised
+from warp_quad.kernels.rmp.segments import Capsule, capsule_clearance
 
 wp.set_module_options({"enable_backward": False})
 

@@ -22,15 +22,15 @@ import warp as wp
 import newton
 from newton.solvers import SolverMuJoCo
 
-from .actions import ActionLayer, make_action_layer
-from .config import EnvConfig, RandomizationConfig, TaskConfig
-from .kernels.actuation import advance_counter, joint_targets_from_offsets, pd_torques
-from .kernels.measurements import measure_worlds
-from .kernels.observations import OBS_DIM, STATE_DIM, compute_observations
-from .kernels.resets import ResetParams, reset_worlds
-from .kernels.rewards import rewards_and_terminations
-from .robot import LEGS, RobotLayout, default_joint_q, load_robot_builder, standing_base_height
-from .tasks import make_task
+from warp_quad.env.actions import ActionLayer, make_action_layer
+from warp_quad.env.config import EnvConfig, RandomizationConfig, TaskConfig
+from warp_quad.kernels.env.actuation import advance_counter, joint_targets_from_offsets, pd_torques
+from warp_quad.kernels.env.measurements import measure_worlds
+from warp_quad.kernels.env.observations import OBS_DIM, STATE_DIM, compute_observations
+from warp_quad.kernels.env.resets import ResetParams, reset_worlds
+from warp_quad.kernels.env.rewards import rewards_and_terminations
+from warp_quad.env.robot import LEGS, RobotLayout, default_joint_q, load_robot_builder, standing_base_height
+from warp_quad.env.tasks import make_task
 
 GROUND_FRICTION = 0.5
 SPAWN_CLEARANCE = 0.02  # m above the standing height, so feet settle instead of starting in penetration

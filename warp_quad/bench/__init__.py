@@ -12,9 +12,9 @@ import importlib
 import sys
 
 SUBCOMMANDS = {
-    "rmp": ("warp_quad.bench_rmp", "legs/s of the RMP kernels (Warp) against the batched torch reference"),
-    "env": ("warp_quad.bench_env", "env-steps/s of our environment against a bare Newton SolverMuJoCo loop"),
-    "train": ("warp_quad.bench_train", "end-to-end training samples/s of ours, mappo and ppo"),
+    "rmp": ("warp_quad.bench.rmp", "legs/s of the RMP kernels (Warp) against the batched torch reference"),
+    "env": ("warp_quad.bench.env", "env-steps/s of our environment against a bare Newton SolverMuJoCo loop"),
+    "train": ("warp_quad.bench.train", "end-to-end training samples/s of ours, mappo and ppo"),
 }
 
 
@@ -38,6 +38,3 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser(command).parse_args(argv)
     return importlib.import_module(SUBCOMMANDS[args.command][0]).main(args)
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -7,7 +7,7 @@ Cases (B = legs, or leaf evaluations for the leaves):
   collision_leaf   the collision RMP on B clearances
   closest_points   segment-segment closest points on B pairs (the collision task map's core)
 
-The torch side is `warp_quad.rmp_reference` in float32 on the same device and inputs. It evaluates both leaves for
+The torch side is `warp_quad.rmp.reference` in float32 on the same device and inputs. It evaluates both leaves for
 every leg and masks by the choice (the batched-torch way; Warp branches per thread), so for `composite` it does
 more work by design, and the same work for `composite_blend`. Timings are medians over repeated calls after a
 warm-up call, with the device synchronised around each call (wp.synchronize_device / torch.cuda.synchronize).
@@ -27,10 +27,10 @@ import torch
 import warp as wp
 
 from warp_quad import rmp
-from warp_quad import rmp_reference as ref
-from warp_quad.atomic_io import write_json_atomic
-from warp_quad.provenance import device_name, git_commit
-from warp_quad.kernels.rmp_batched import closest_points_kernel, collision_rmp_kernel, target_rmp_kernel
+from warp_quad.rmp import reference as ref
+from warp_quad.utils.atomic_io import write_json_atomic
+from warp_quad.utils.provenance import device_name, git_commit
+from warp_quad.kernels.rmp.batched import closest_points_kernel, collision_rmp_kernel, target_rmp_kernel
 
 CASES = ("composite", "composite_blend", "target_leaf", "collision_leaf", "closest_points")
 SCHEMA = "warp_quad.bench.rmp/1"

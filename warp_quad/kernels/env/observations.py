@@ -18,7 +18,7 @@ velocities, the 12 last continuous actions, the 4 last RMP choices, the 4 foot c
 
 import warp as wp
 
-from .rewards import com_target_at
+from warp_quad.kernels.env.rewards import com_target_at
 
 TRUNK_DIM = wp.constant(19)
 OBS_DIM = 36

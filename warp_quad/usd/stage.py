@@ -219,7 +219,7 @@ def build_stage(*, body_names: Sequence[str], shapes: Sequence[Shape], body_pose
     stage.SetFramesPerSecond(float(capture_rate))
     world = UsdGeom.Xform.Define(stage, "/World")
     stage.SetDefaultPrim(world.GetPrim())
-    layer_data = {"generator": "warp_quad.usd_stage", "capture_rate_hz": float(capture_rate),
+    layer_data = {"generator": "warp_quad.usd.stage", "capture_rate_hz": float(capture_rate),
                   "robots": int(robots), "samples": int(horizon)}
     for key, value in (metadata or {}).items():
         layer_data[str(key)] = "" if value is None else value if isinstance(value, (bool, int, float, str)) else str(value)

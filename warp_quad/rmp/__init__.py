@@ -1,4 +1,4 @@
-"""Riemannian motion policies for ANYmal C legs: the Python face of the Warp kernels in `warp_quad.kernels`.
+"""Riemannian motion policies for ANYmal C legs: the Python face of the Warp kernels in `warp_quad.kernels.rmp`.
 
 Every function is batched over a leading dimension B, takes torch tensors (CPU or CUDA) or numpy arrays and
 returns the same kind on the same device. Torch inputs reach the kernels zero-copy through `wp.from_torch`
@@ -23,9 +23,9 @@ import numpy as np
 import torch
 import warp as wp
 
-from warp_quad.kernels.leg_kinematics import LegGeometry
-from warp_quad.kernels.leg_rmp import LegRMPSettings, leg_rmp_kernel
-from warp_quad.kernels.rmp_batched import (
+from warp_quad.kernels.rmp.leg_kinematics import LegGeometry
+from warp_quad.kernels.rmp.leg_rmp import LegRMPSettings, leg_rmp_kernel
+from warp_quad.kernels.rmp.batched import (
     closest_points_kernel,
     collision_rmp_kernel,
     leg_kinematics_kernel,
@@ -33,7 +33,7 @@ from warp_quad.kernels.rmp_batched import (
     resolve_kernel,
     target_rmp_kernel,
 )
-from warp_quad.kernels.rmp_leaves import CollisionLeafParams, TargetLeafParams
+from warp_quad.kernels.rmp.leaves import CollisionLeafParams, TargetLeafParams
 
 NUM_LEGS = 4
 DAMPING_MODES = ("linear", "quadratic")
@@ -370,7 +370,7 @@ GEOMETRY_FIELDS = {
     "trunk_b": (2, 3),
     "trunk_radius": (2,),
 }
-"""Fields of `warp_quad.robot.LegGeometry` the kernels read (frames documented there)."""
+"""Fields of `warp_quad.env.robot.LegGeometry` the kernels read (frames documented there)."""
 
 _GEOMETRY_CACHE: dict = {}
 
@@ -481,7 +481,7 @@ class LegRMP:
     For every world n and leg i: the target RMP (choice 0) or the summed collision RMPs (choice 1), or both summed
     by their metrics when `blend`, pulled back to the leg's joints, resolved to qdd and turned into the
     joint-target correction dq = correction_scale * clip(qd dt + qdd dt^2 / 2, +-correction_clip).
-    See `warp_quad.kernels.leg_rmp` for the task maps and curvature terms.
+    See `warp_quad.kernels.rmp.leg_rmp` for the task maps and curvature terms.
 
     `launch` takes Warp arrays and only launches (graph-capturable, no host sync); `__call__` takes torch tensors.
     Outputs live in `dq` / `qdd` (Warp, (N, 4) vec3) and `dq_torch` / `qdd_torch` (torch views, (N, 4, 3)),

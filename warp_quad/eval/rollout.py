@@ -15,8 +15,8 @@ from typing import Callable
 
 import torch
 
-from .learn.checkpoint import CheckpointError
-from .learn.config import TASKS, TrainConfig, for_device, update_from_dict
+from warp_quad.learn.checkpoint import CheckpointError
+from warp_quad.learn.config import TASKS, TrainConfig, for_device, update_from_dict
 
 SCRIPTED_POLICIES = ("zero", "random")
 
@@ -40,8 +40,8 @@ def load_policy(checkpoint: str | Path, device: str) -> Policy:
 
     FileNotFoundError for a missing file, CheckpointError for a corrupt or foreign one.
     """
-    from .learn.checkpoint import load_checkpoint
-    from .learn.runner import policy_from_checkpoint
+    from warp_quad.learn.checkpoint import load_checkpoint
+    from warp_quad.learn.runner import policy_from_checkpoint
 
     path = Path(checkpoint)
     policy, view, config = policy_from_checkpoint(path, device=device)
@@ -102,8 +102,8 @@ def make_eval_env(policy: Policy, *, num_envs: int, device: str, seed: int, rand
     ``episode_seconds`` overrides the task's time limit (short smoke runs and docs examples only: Table 1
     numbers use the task's own limit, which the evaluation record states).
     """
-    from .config import merge
-    from .train import make_env
+    from warp_quad.env.config import merge
+    from warp_quad.learn.env_factory import make_env
 
     cfg = policy.train_config
     settings = merge(cfg.env, {"randomization": {"enabled": bool(randomize)}})

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import LEGS, TASKS, TaskConfig
+from warp_quad.env.config import LEGS, TASKS, TaskConfig
 
 __all__ = ["Task", "make_task", "TASKS"]
 

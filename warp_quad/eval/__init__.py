@@ -1,0 +1,1 @@
+"""Evaluation: episode metrics (Table 1), the evaluation record (JSON schema), policy loading and rollouts."""

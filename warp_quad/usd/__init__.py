@@ -1,0 +1,1 @@
+"""OpenUSD stages of gaits: shapes, time-sampled transforms and contact markers."""
