@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 import torch
 
-from warp_quad.learn.checkpoint import CheckpointError, from_saveable, load_checkpoint, save_checkpoint, to_saveable
+from warp_quad.learn.checkpoint import (
+    CheckpointError, from_saveable, load_checkpoint, policy_from_checkpoint, save_checkpoint, to_saveable,
+)
 from warp_quad.learn.config import LearnerConfig, TrainConfig
-from warp_quad.learn.runner import Runner, policy_from_checkpoint
+from warp_quad.learn.runner import Runner
 
 sys.path.insert(0, str(Path(__file__).parent))
 from toy_env import ToyTeamEnv  # noqa: E402

@@ -40,8 +40,7 @@ def load_policy(checkpoint: str | Path, device: str) -> Policy:
 
     FileNotFoundError for a missing file, CheckpointError for a corrupt or foreign one.
     """
-    from warp_quad.learn.checkpoint import load_checkpoint
-    from warp_quad.learn.runner import policy_from_checkpoint
+    from warp_quad.learn.checkpoint import load_checkpoint, policy_from_checkpoint
 
     path = Path(checkpoint)
     policy, view, config = policy_from_checkpoint(path, device=device)

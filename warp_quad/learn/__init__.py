@@ -4,5 +4,6 @@ Modules (docs/LEARNER.md has the environment protocol and the design choices):
 config (LearnerConfig, TrainConfig), distributions (HybridDistribution), networks (MultiHeadActor,
 CentralisedCritic, ActorCritic), normalization, storage (RolloutStorage, GAE), mappo (MAPPO),
 methods (ours / mappo / ppo views of an env), episodes (device-side episode statistics),
-checkpoint (files), runner (Runner: learn loop, logging, checkpoints, resume).
+checkpoint (files, policy_from_checkpoint), logger (metrics.csv, TensorBoard, progress bar),
+runner (Runner: learn loop, checkpoints, resume), env_factory (make_env: the quadruped env of a TrainConfig).
 """

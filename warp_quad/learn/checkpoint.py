@@ -1,4 +1,5 @@
-"""Checkpoint files: atomic writes, safe loading (torch.load(weights_only=True)), clear errors.
+"""Checkpoint files: atomic writes, safe loading (torch.load(weights_only=True)), clear errors, and the
+trained policy of a checkpoint (`policy_from_checkpoint`) for evaluation and export.
 
 A checkpoint is a dict of tensors and plain Python values only, so it loads without unpickling
 arbitrary objects. numpy arrays (e.g. numpy's RNG state, or an environment's state) are converted to
@@ -17,6 +18,10 @@ from typing import Any
 import numpy as np
 import torch
 
+from warp_quad.learn.methods import MethodView
+from warp_quad.learn.networks import ActorCritic, build_policy
+from warp_quad.utils.atomic_io import atomic_path
+
 CHECKPOINT_FORMAT = "warp_quad.learn.checkpoint/1"
 REQUIRED_KEYS = ("format", "config", "iteration", "samples", "algorithm", "rng", "runner")
 
@@ -27,17 +32,10 @@ class CheckpointError(RuntimeError):
 
 def save_checkpoint(path: str | os.PathLike, payload: dict[str, Any]) -> Path:
     """Write `payload` to `path` atomically (temp file in the same directory + os.replace)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     payload = {"format": CHECKPOINT_FORMAT, **payload}
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        torch.save(to_saveable(payload), tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    with atomic_path(path) as temp:
+        torch.save(to_saveable(payload), temp)
+    return Path(path)
 
 
 def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> dict[str, Any]:
@@ -62,6 +60,20 @@ def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device = 
     if missing:
         raise CheckpointError(f"checkpoint {str(path)!r} is incomplete: missing {', '.join(missing)}")
     return from_saveable(payload)
+
+
+def policy_from_checkpoint(path: str | os.PathLike, device: torch.device | str = "cpu") -> tuple[ActorCritic, MethodView, dict]:
+    """Load a trained policy: (policy in eval mode, its MethodView, the checkpoint's config dict).
+
+    Deterministic env action: view.env_actions(*policy.act_inference(view.actor_obs(obs, state))).
+    """
+    payload = load_checkpoint(path, map_location=device)
+    if "policy_spec" not in payload or "method_view" not in payload:
+        raise CheckpointError(f"checkpoint {str(path)!r} has no policy_spec / method_view")
+    policy = build_policy(payload["policy_spec"], device)
+    policy.load_state_dict(payload["algorithm"]["policy"])
+    policy.eval()
+    return policy, MethodView(**payload["method_view"]), payload["config"]
 
 
 # ------------------------------------------------------------------------------------- RNG states

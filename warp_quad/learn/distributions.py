@@ -34,10 +34,6 @@ class HybridDistribution:
         # log-softmax once; every categorical quantity below is in terms of it
         self.choice_log_probs = None if logits is None else logits - torch.logsumexp(logits, dim=-1, keepdim=True)
 
-    @property
-    def has_choice(self) -> bool:
-        return self.logits is not None
-
     def sample(self) -> tuple[torch.Tensor | None, torch.Tensor]:
         """Draw (choice [...] int64 or None, continuous [..., C]) from the global torch RNG."""
         choice = None

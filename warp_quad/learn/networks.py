@@ -207,6 +207,11 @@ class ActorCritic(nn.Module):
         return self.actor(self.actor_input(actor_obs)).mode()
 
 
+def build_policy(spec: dict, device: torch.device | str) -> ActorCritic:
+    """An ActorCritic from its constructor arguments (the `policy_spec` the runner stores in checkpoints)."""
+    return ActorCritic(**spec).to(device)
+
+
 def agent_id_column(actor_obs: torch.Tensor) -> int | None:
     """First column of a one-hot agent-id block in every agent's observation [N, A, d], or None.
 

@@ -1,4 +1,4 @@
-"""The learn loop: rollouts, updates, metrics (CSV + TensorBoard + progress bar), checkpoints, resume.
+"""The learn loop: rollouts, updates, checkpoints, resume; the metrics rows go to `learn.logger`.
 
 Run directory layout:
 
@@ -14,10 +14,7 @@ the x-axis of the paper's Figure 4.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
-import math
 import os
 import platform
 import random
@@ -28,16 +25,15 @@ from typing import Any
 
 import numpy as np
 import torch
-import yaml
 
 from warp_quad.learn.checkpoint import CheckpointError, capture_rng_state, load_checkpoint, restore_rng_state, save_checkpoint
 from warp_quad.learn.config import TrainConfig, config_to_yaml
 from warp_quad.learn.episodes import EpisodeTracker
+from warp_quad.learn.logger import TrainingLogger, write_run_files
 from warp_quad.learn.mappo import MAPPO
-from warp_quad.learn.methods import MethodView, method_view
-from warp_quad.learn.networks import ActorCritic, agent_id_column
+from warp_quad.learn.methods import method_view
+from warp_quad.learn.networks import agent_id_column, build_policy
 
-CSV_NAME = "metrics.csv"
 # step sums reported as totals per iteration; every other sum is reported as a mean per sample
 ITERATION_TOTALS = ("diverged_resets",)
 
@@ -47,31 +43,6 @@ def seed_everything(seed: int) -> None:
     random.seed(seed)
     np.random.seed(seed)
     torch.manual_seed(seed)
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
-def build_policy(spec: dict[str, Any], device: torch.device | str) -> ActorCritic:
-    """An ActorCritic from the `policy_spec` a checkpoint stores (for evaluation / export)."""
-    return ActorCritic(**spec).to(device)
-
-
-def policy_from_checkpoint(path: str | os.PathLike, device: torch.device | str = "cpu") -> tuple[ActorCritic, MethodView, dict]:
-    """Load a trained policy: (policy in eval mode, its MethodView, the checkpoint's config dict).
-
-    Deterministic env action: view.env_actions(*policy.act_inference(view.actor_obs(obs, state))).
-    """
-    payload = load_checkpoint(path, map_location=device)
-    if "policy_spec" not in payload or "method_view" not in payload:
-        raise CheckpointError(f"checkpoint {str(path)!r} has no policy_spec / method_view")
-    policy = build_policy(payload["policy_spec"], device)
-    policy.load_state_dict(payload["algorithm"]["policy"])
-    policy.eval()
-    return policy, MethodView(**payload["method_view"]), payload["config"]
 
 
 class Runner:
@@ -123,8 +94,6 @@ class Runner:
         self.last_metrics: dict[str, float] = {}
         self.choice_names = list(getattr(env, "choice_names", [f"choice{k}" for k in range(self.view.num_choices)]))
         self.agent_names = list(getattr(env, "agent_names", [f"agent{a}" for a in range(int(env.num_agents))]))
-        self._writer = None
-        self._csv_columns: list[str] | None = None
 
     # ------------------------------------------------------------------------------ setup helpers
 
@@ -237,50 +206,21 @@ class Runner:
     def learn(self, max_samples: int | None = None) -> dict[str, float]:
         """Train until `max_samples` environment samples (default cfg.max_samples); returns the last row."""
         max_samples = self.cfg.max_samples if max_samples is None else max_samples
-        self._open_logs()
-        from tqdm import tqdm
-
-        bar = tqdm(
-            total=max_samples, initial=min(self.samples, max_samples), unit="samples", unit_scale=True,
-            dynamic_ncols=True, disable=not self.cfg.progress, desc=f"{self.cfg.task}/{self.cfg.method}",
-        )
-        last_episode_length = math.nan
+        write_run_files(self.run_dir, config_to_yaml(self.cfg), self.run_info())
         saved_at = -1
-        try:
+        with TrainingLogger(self.run_dir, iteration=self.iteration, samples=self.samples, max_samples=max_samples,
+                            progress=self.cfg.progress, description=f"{self.cfg.task}/{self.cfg.method}") as logger:
             while self.samples < max_samples:
-                row = self.iterate()
-                self._log_row(row)
-                if not math.isnan(row["mean_episode_length"]):
-                    last_episode_length = row["mean_episode_length"]
-                bar.update(min(self.samples, max_samples) - bar.n)
-                bar.set_postfix(sps=f"{row['samples_per_s']:.0f}", ep_len=f"{last_episode_length:.1f}", refresh=False)
+                logger.log(self.iterate())
                 if self.iteration % self.cfg.learner.save_interval == 0:
                     self.save()
                     saved_at = self.iteration
             if saved_at != self.iteration:
                 self.save()
-        finally:
-            bar.close()
-            self._close_logs()
         return self.last_metrics
 
-    # ------------------------------------------------------------------------------ logging
-
-    def _open_logs(self) -> None:
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(self.run_dir / "config.yaml", config_to_yaml(self.cfg))
-        write_text_atomic(self.run_dir / "run_info.yaml", yaml.safe_dump(self.run_info(), sort_keys=False))
-        self._truncate_csv(self.iteration)
-        from torch.utils.tensorboard import SummaryWriter
-
-        self._writer = SummaryWriter(log_dir=str(self.run_dir), purge_step=self.iteration + 1 if self.iteration else None)
-
-    def _close_logs(self) -> None:
-        if self._writer is not None:
-            self._writer.close()
-            self._writer = None
-
     def run_info(self) -> dict[str, Any]:
+        """Facts derived from the config and the env, written to run_info.yaml beside config.yaml."""
         return {
             "env": type(self.env).__name__,
             "env_num_agents": int(self.env.num_agents),
@@ -299,45 +239,10 @@ class Runner:
             "python": platform.python_version(),
         }
 
-    def _truncate_csv(self, iteration: int) -> None:
-        """Keep rows up to `iteration` (a resumed run continues the same file without duplicates)."""
-        path = self.run_dir / CSV_NAME
-        if iteration == 0 or not path.exists():
-            if path.exists():
-                path.unlink()
-            self._csv_columns = None
-            return
-        with open(path, newline="", encoding="utf-8") as f:
-            reader = csv.DictReader(f)
-            columns = reader.fieldnames
-            rows = [r for r in reader if int(float(r["iteration"])) <= iteration]
-        buffer = io.StringIO()
-        writer = csv.DictWriter(buffer, fieldnames=columns, lineterminator="\n")
-        writer.writeheader()
-        writer.writerows(rows)
-        write_text_atomic(path, buffer.getvalue())
-        self._csv_columns = list(columns) if columns else None
-
-    def _log_row(self, row: dict[str, float]) -> None:
-        path = self.run_dir / CSV_NAME
-        new_file = self._csv_columns is None
-        if new_file:
-            self._csv_columns = list(row)
-        with open(path, "a", newline="", encoding="utf-8") as f:
-            writer = csv.DictWriter(f, fieldnames=self._csv_columns, extrasaction="ignore", lineterminator="\n")
-            if new_file:
-                writer.writeheader()
-            writer.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
-        if self._writer is not None:
-            for name, value in row.items():
-                if name not in ("iteration", "samples") and not math.isnan(value):
-                    self._writer.add_scalar(f"train/{name}", value, self.samples)
-
     # ------------------------------------------------------------------------------ checkpoints
 
     def checkpoint_payload(self) -> dict[str, Any]:
         env_state = self.env.get_state() if hasattr(self.env, "get_state") else None
-        env_rng = self.env.get_rng_state() if env_state is None and hasattr(self.env, "get_rng_state") else None
         return {
             "config": self.cfg.to_dict(),
             "iteration": self.iteration,
@@ -348,7 +253,6 @@ class Runner:
             "algorithm": self.alg.state_dict(),
             "rng": capture_rng_state(),
             "env_state": env_state,
-            "env_rng": env_rng,
             "runner": {"obs": self.obs.clone(), "state": self.state.clone(), "episodes": self.episodes.state_dict()},
         }
 
@@ -365,8 +269,8 @@ class Runner:
     def load(self, path: str | os.PathLike) -> None:
         """Continue from a checkpoint: learner, RNGs, counters, and the env's state when it can be restored.
 
-        With env.get_state()/set_state() the run continues bit-exactly. With only env RNG access the
-        envs are reset after restoring their RNG (episodes in progress restart), with a warning.
+        With env.get_state()/set_state() the run continues bit-exactly; without them the envs are reset
+        (episodes in progress restart), with a warning.
         """
         payload = load_checkpoint(path, map_location=self.device)
         if payload.get("policy_spec") != self.policy_spec:
@@ -392,8 +296,6 @@ class Runner:
             self.state = runner_state["state"].to(self.device)
             self.episodes.load_state_dict(runner_state["episodes"])
         else:
-            if payload.get("env_rng") is not None and hasattr(self.env, "set_rng_state"):
-                self.env.set_rng_state(payload["env_rng"])
             warnings.warn(
                 "the environment cannot restore its state (no get_state/set_state): resuming with freshly reset "
                 "worlds, so the run continues from the checkpoint's learner but not bit-exactly",
