@@ -1,5 +1,6 @@
 """Multi-head actor (shared and per-agent parameters), centralised critic, agent-id input."""
 
+import pytest
 import torch
 
 from warp_quad.learn.networks import ActorCritic, MultiHeadActor, StackedLinear, agent_id_column
@@ -28,7 +29,7 @@ def test_per_agent_actor_agents_are_independent():
     for a in (0, 1, 3):
         assert torch.equal(before.mean[:, a], after.mean[:, a]) and torch.equal(before.logits[:, a], after.logits[:, a])
     assert not torch.allclose(before.mean[:, 2], after.mean[:, 2])
-    assert actor.log_std.shape == (4, 3)
+    assert actor.log_std().shape == (4, 3)
 
 
 def test_shared_actor_shapes_and_parameters_shared():
@@ -77,3 +78,47 @@ def test_actor_input_normalises_with_running_statistics():
     count = policy.obs_normalizer.count.item()
     policy.actor_input(obs * 10)
     assert policy.obs_normalizer.count.item() == count
+
+
+def _push_std(actor: MultiHeadActor, direction: float, steps: int = 300) -> torch.Tensor:
+    """Adam on +-entropy of the Gaussian head alone: the gradient a runaway entropy bonus (or a collapse) gives."""
+    optimizer = torch.optim.Adam([actor.std_param], lr=0.1)
+    obs = torch.randn(8, 4, 6)
+    for _ in range(steps):
+        loss = -direction * actor(obs).continuous_entropy().mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    return actor(obs).std
+
+
+@pytest.mark.parametrize("shared", [True, False])
+def test_bounded_std_starts_at_its_initial_value_and_never_leaves_its_bounds(shared):
+    torch.manual_seed(0)
+    actor = MultiHeadActor(4, in_dim=6, num_choices=2, action_dim=3, hidden_dims=[16], shared=shared,
+                           init_noise_std=1.0, std_mode="bounded", min_std=0.05, max_std=1.2)
+    torch.testing.assert_close(actor(torch.randn(2, 4, 6)).std, torch.ones(2, 4, 3))
+    up = _push_std(actor, +1.0)
+    assert up.max() <= 1.2 + 1e-6 and up.min() > 1.15  # pushed to the top bound, not past it
+    down = _push_std(actor, -1.0, steps=600)
+    assert down.min() >= 0.05 - 1e-7 and down.max() < 0.06
+
+
+def test_free_std_runs_away_under_the_same_gradient():
+    torch.manual_seed(0)
+    actor = MultiHeadActor(4, in_dim=6, num_choices=2, action_dim=3, hidden_dims=[16], std_mode="free")
+    assert _push_std(actor, +1.0).min() > 100.0  # the behaviour the bound removes (std 1 -> e^30)
+
+
+def test_legacy_log_std_parameter_loads_into_a_free_actor():
+    old = MultiHeadActor(4, in_dim=6, num_choices=2, action_dim=3, hidden_dims=[16], std_mode="free")
+    state = old.state_dict()
+    state["log_std"] = state.pop("std_param").fill_(0.3)  # what checkpoints before the std modes held
+    new = MultiHeadActor(4, in_dim=6, num_choices=2, action_dim=3, hidden_dims=[16], std_mode="free")
+    new.load_state_dict(state)
+    torch.testing.assert_close(new.log_std(), torch.full((1, 3), 0.3))
+
+
+def test_bounded_std_rejects_an_initial_std_outside_its_bounds():
+    with pytest.raises(ValueError, match="min_std < init_noise_std < max_std"):
+        MultiHeadActor(4, in_dim=6, num_choices=2, action_dim=3, hidden_dims=[16], init_noise_std=2.0, max_std=1.2)

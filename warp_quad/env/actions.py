@@ -10,6 +10,7 @@ from __future__ import annotations
 import warp as wp
 
 from warp_quad.kernels.env.actuation import gather_leg_rmp_inputs
+from warp_quad.kernels.env.choice import CHOICE_MODE_CODES, apply_choice_mode
 from warp_quad.rmp import LegRMP
 
 
@@ -54,9 +55,13 @@ class RMPActionLayer(ActionLayer):
             keep_qdd=False,
         )
         env.wp["rmp_dq"] = self.rmp.dq
+        self.choice_mode = CHOICE_MODE_CODES[cfg.choice]
 
     def apply(self) -> None:
         env, w, L = self.env, self.env.wp, self.env.layout
+        wp.launch(apply_choice_mode, dim=(env.num_envs, 4),
+                  inputs=[self.choice_mode, env.cfg.seed, env.cfg.world_offset, w["step_counter"]],
+                  outputs=[w["choice"], w["applied_choice"]])
         wp.launch(
             gather_leg_rmp_inputs,
             dim=env.num_envs,

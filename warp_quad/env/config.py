@@ -21,6 +21,7 @@ TASKS = ("walk4", "walk3", "walk2", "walk1")
 LEGS = ("LF", "RF", "LH", "RH")
 ACTION_MODES = ("ours", "offsets")
 RMP_COMPOSITIONS = ("select", "blend")
+CHOICE_MODES = ("learned", "target", "collision", "random")
 POSTURE_AXES = ("z", "x")
 
 
@@ -223,10 +224,16 @@ class ActionConfig:
     """Clip of the RMP correction per joint [rad]."""
     resolve_lambda: float = 1e-3
     """Regularisation lambda of the RMPflow resolve (M + lambda I)^-1 f, in metric units (absolute)."""
+    choice: str = "learned"
+    """RMP each leg runs (mode 'ours', composition 'select'): 'learned' (the policy's discrete action), or an
+    ablation that overrides it on the device: 'target', 'collision', or 'random' (a fair coin per leg and step)."""
 
     def __post_init__(self):
         _require(self.mode in ACTION_MODES, f"unknown action.mode {self.mode!r}; allowed: {', '.join(ACTION_MODES)}")
         _require(self.rmp_composition in RMP_COMPOSITIONS, f"unknown action.rmp_composition {self.rmp_composition!r}; allowed: {', '.join(RMP_COMPOSITIONS)}")
+        _require(self.choice in CHOICE_MODES, f"unknown action.choice {self.choice!r}; allowed: {', '.join(CHOICE_MODES)}")
+        _require(self.choice == "learned" or self.rmp_composition == "select",
+                 f"action.choice={self.choice!r} overrides the selected RMP; it needs action.rmp_composition='select'")
         _require(self.rmp_scale >= 0, f"action.rmp_scale must be >= 0, got {self.rmp_scale!r}")
         _positive("action.rmp_clip", self.rmp_clip)
         _positive("action.resolve_lambda", self.resolve_lambda)

@@ -205,6 +205,7 @@ class QuadrupedEnv:
         self.wp = wp_bufs = {
             "actions": f32(n, 4, 3),
             "choice": wp.zeros((n, 4), dtype=int),
+            "applied_choice": wp.zeros((n, 4), dtype=int),
             "rmp_dq": wp.zeros((n, 4), dtype=wp.vec3),
             "joint_target": f32(n, 4, 3),
             "last_action": f32(n, 4, 3),
@@ -267,6 +268,7 @@ class QuadrupedEnv:
             "com_error": t["com_error"],
             "com_target": t["com_target"],
             "foot_contact": t["foot_contact_out"],
+            "rmp_choice": t["applied_choice"],
             "episode_length": t["episode_length"],
             "terminal_obs": t["terminal_obs"],
             "terminal_state": t["terminal_state"],

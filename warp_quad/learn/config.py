@@ -22,6 +22,7 @@ SCHEDULES = ("adaptive", "fixed")
 ACTIVATIONS = ("elu", "relu", "tanh", "selu", "lrelu")
 AGENT_ID_MODES = ("auto", "always", "never")
 REWARD_MODES = ("team", "agent")
+STD_MODES = ("bounded", "free")
 
 
 @dataclass
@@ -70,6 +71,13 @@ class LearnerConfig:
     """Hidden activation."""
     init_noise_std: float = 1.0
     """Initial standard deviation of the Gaussian head (learned, state independent)."""
+    std_mode: str = "bounded"
+    """"bounded": the learned std is squashed into [min_std, max_std] (a sigmoid of the parameter, in log space);
+    "free": rsl_rl's unbounded log-std (it ran away to std 188 under the entropy bonus at 4096 worlds)."""
+    min_std: float = 0.05
+    """Lower bound of the Gaussian head's std with std_mode=bounded."""
+    max_std: float = 1.2
+    """Upper bound of the Gaussian head's std with std_mode=bounded (just above init_noise_std)."""
     share_actor_parameters: bool = True
     """One actor network for all agents (agent id as input) instead of one parameter set per agent."""
     agent_id_input: str = "auto"
@@ -102,6 +110,11 @@ class LearnerConfig:
         _check_choice(self, "activation", ACTIVATIONS)
         _check_choice(self, "agent_id_input", AGENT_ID_MODES)
         _check_choice(self, "reward_mode", REWARD_MODES)
+        _check_choice(self, "std_mode", STD_MODES)
+        _check_positive_float(self, "min_std", "max_std")
+        if self.std_mode == "bounded" and not self.min_std < self.init_noise_std < self.max_std:
+            raise ConfigError(f"learner.std_mode=bounded needs min_std < init_noise_std < max_std, got "
+                              f"{self.min_std} < {self.init_noise_std} < {self.max_std}")
         for name in ("gamma", "lam", "value_norm_beta"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or isinstance(value, bool) or not 0.0 <= value <= 1.0:

@@ -196,7 +196,7 @@ class MAPPO:
         if not math.isfinite(metrics["loss"]):
             raise FloatingPointError(f"PPO update produced a non-finite loss ({metrics}); lower learner.learning_rate or check the rewards")
         metrics["learning_rate"] = self.learning_rate
-        metrics["action_std"] = self.policy.actor.log_std.exp().mean().item()
+        metrics["action_std"] = self.policy.actor.log_std().exp().mean().item()
         return metrics
 
     # ---------------------------------------------------------------------------- checkpoints

@@ -3,7 +3,8 @@
 Actor, per agent i: features = MLP(o_i [, one-hot i]) shared by two heads,
   - a categorical head: logits over the K discrete choices (the RMP that drives the leg),
   - a Gaussian head: the mean of the C continuous outputs (the leg's joint offsets), with a learned,
-    state-independent log-std (as rsl_rl).
+    state-independent std: squashed into [min_std, max_std] (`std_mode="bounded"`, default) or rsl_rl's free
+    log-std (`std_mode="free"`); docs/LEARNER.md says why the bound.
 With num_choices = 0 the actor is continuous only (the mappo / ppo baselines).
 
 Parameter sharing. Default: one parameter set for all agents (`shared=True`); the legs are the
@@ -76,8 +77,16 @@ def agent_mlp(num_agents: int, shared: bool, in_features: int, hidden_dims: list
     return nn.Sequential(*layers)
 
 
+STD_MODES = ("bounded", "free")
+
+
 class MultiHeadActor(nn.Module):
-    """Decentralised actor for A agents: obs [..., A, in_dim] -> HybridDistribution over [..., A]."""
+    """Decentralised actor for A agents: obs [..., A, in_dim] -> HybridDistribution over [..., A].
+
+    std_mode "bounded": log std = log min_std + (log max_std - log min_std) * sigmoid(std_param), so no
+    gradient (an entropy bonus over actions the env clips included) can move the std out of [min_std, max_std];
+    "free": std_param is the log std itself (rsl_rl), unbounded.
+    """
 
     def __init__(
         self,
@@ -89,8 +98,15 @@ class MultiHeadActor(nn.Module):
         activation: str = "elu",
         shared: bool = True,
         init_noise_std: float = 1.0,
+        std_mode: str = "bounded",
+        min_std: float = 0.05,
+        max_std: float = 1.2,
     ):
         super().__init__()
+        if std_mode not in STD_MODES:
+            raise ValueError(f"unknown std_mode {std_mode!r}; allowed: {', '.join(STD_MODES)}")
+        if std_mode == "bounded" and not 0.0 < min_std < init_noise_std < max_std:
+            raise ValueError(f"bounded std needs 0 < min_std < init_noise_std < max_std, got {min_std}, {init_noise_std}, {max_std}")
         self.num_agents = num_agents
         self.in_dim = in_dim
         self.num_choices = num_choices
@@ -103,13 +119,33 @@ class MultiHeadActor(nn.Module):
         )
         self.mean_head = agent_layer(num_agents, shared, hidden_dims[-1], action_dim, 0.01)
         std_rows = 1 if shared else num_agents
-        self.log_std = nn.Parameter(torch.full((std_rows, action_dim), math.log(init_noise_std)))
+        self.std_mode = std_mode
+        self.log_min_std, self.log_max_std = math.log(min_std), math.log(max_std)
+        if std_mode == "bounded":
+            fraction = (math.log(init_noise_std) - self.log_min_std) / (self.log_max_std - self.log_min_std)
+            initial = math.log(fraction / (1.0 - fraction))  # sigmoid^-1: the std starts at init_noise_std
+        else:
+            initial = math.log(init_noise_std)
+        self.std_param = nn.Parameter(torch.full((std_rows, action_dim), initial))
+
+    def log_std(self) -> torch.Tensor:
+        """[1 or A, C] log standard deviation of the Gaussian head."""
+        if self.std_mode == "free":
+            return self.std_param
+        return self.log_min_std + (self.log_max_std - self.log_min_std) * torch.sigmoid(self.std_param)
 
     def forward(self, actor_obs: torch.Tensor) -> HybridDistribution:
         features = self.features(actor_obs)  # [..., A, H]
         logits = None if self.choice_head is None else self.choice_head(features)  # [..., A, K]
         mean = self.mean_head(features)  # [..., A, C]
-        return HybridDistribution(logits, mean, self.log_std.exp().expand_as(mean))
+        return HybridDistribution(logits, mean, self.log_std().exp().expand_as(mean))
+
+    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
+        # checkpoints from before the std modes stored the free log std as `log_std`
+        legacy = state_dict.pop(prefix + "log_std", None)
+        if legacy is not None and prefix + "std_param" not in state_dict:
+            state_dict[prefix + "std_param"] = legacy
+        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
 
 
 class CentralisedCritic(nn.Module):
@@ -151,6 +187,9 @@ class ActorCritic(nn.Module):
         share_actor_parameters: bool = True,
         append_agent_id: bool = False,
         init_noise_std: float = 1.0,
+        std_mode: str = "bounded",
+        min_std: float = 0.05,
+        max_std: float = 1.2,
         normalize_observations: bool = True,
         observation_clip: float = 10.0,
     ):
@@ -176,6 +215,9 @@ class ActorCritic(nn.Module):
             activation,
             share_actor_parameters,
             init_noise_std,
+            std_mode,
+            min_std,
+            max_std,
         )
         self.critic = CentralisedCritic(state_dim, num_values, critic_hidden_dims, activation)
 
@@ -209,6 +251,7 @@ class ActorCritic(nn.Module):
 
 def build_policy(spec: dict, device: torch.device | str) -> ActorCritic:
     """An ActorCritic from its constructor arguments (the `policy_spec` the runner stores in checkpoints)."""
+    spec = {"std_mode": "free", **spec}  # specs without a std mode predate the bound: they were trained free
     return ActorCritic(**spec).to(device)
 
 

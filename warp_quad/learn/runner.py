@@ -80,6 +80,9 @@ class Runner:
             share_actor_parameters=cfg.learner.share_actor_parameters,
             append_agent_id=self.append_agent_id,
             init_noise_std=cfg.learner.init_noise_std,
+            std_mode=cfg.learner.std_mode,
+            min_std=cfg.learner.min_std,
+            max_std=cfg.learner.max_std,
             normalize_observations=cfg.learner.normalize_observations,
             observation_clip=cfg.learner.observation_clip,
         )

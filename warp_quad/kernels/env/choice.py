@@ -1,0 +1,32 @@
+"""The RMP each leg runs this control step: the policy's choice, or an override for the choice ablation."""
+
+import warp as wp
+
+# env.action.choice -> the code the kernel reads; RMP indices are 0 = target, 1 = collision
+CHOICE_MODE_CODES = {"learned": 0, "target": 1, "collision": 2, "random": 3}
+RANDOM_CHOICE_STREAM = 1 << 30  # keeps the choice draws apart from the joint-error draws of the same step
+
+
+@wp.kernel
+def apply_choice_mode(
+    mode: int,  # CHOICE_MODE_CODES
+    seed: int,
+    world_offset: int,
+    step_counter: wp.array(dtype=int),  # [1] control steps taken
+    # in/out
+    choice: wp.array2d(dtype=int),  # [N, 4] the policy's choice in, the applied one out (what the agents observe)
+    # output
+    applied_choice: wp.array2d(dtype=int),  # [N, 4] the applied choice, kept through resets (for evaluation)
+):
+    n, leg = wp.tid()
+    k = choice[n, leg]
+    if mode == 1:
+        k = 0
+    elif mode == 2:
+        k = 1
+    elif mode == 3:
+        # keyed by (seed, global world, leg, step): the same draws in any batch size, no host involved
+        rng = wp.rand_init(seed + 104729 * step_counter[0], RANDOM_CHOICE_STREAM + (world_offset + n) * 4 + leg)
+        k = int(wp.randf(rng) < 0.5)
+    choice[n, leg] = k
+    applied_choice[n, leg] = k
