@@ -224,3 +224,31 @@ def test_state_snapshot_resumes_bit_exactly():
         obs, state, reward, *_ = env.step(a)
     for got, want in zip((obs, state, reward), expected):
         assert torch.equal(got, want)
+
+
+def _standing_with_lf_folded(env):
+    """Standing pose with the LF leg folded up (hip flexed, knee bent) so its foot clears the ground."""
+    q = standing_pose(env)
+    L = env.layout
+    hfe, kfe = L.joint_coord[0, 1], L.joint_coord[0, 2]
+    q[:, hfe] += 0.9 if env.default_q[0, 1] > 0 else -0.9
+    q[:, kfe] += -1.2 if env.default_q[0, 2] < 0 else 1.2
+    return q
+
+
+@pytest.mark.parametrize("end_on_contact", [False, True])
+def test_penalised_contact_ends_the_episode_only_when_asked(end_on_contact):
+    from warp_quad.env.config import TaskConfig
+
+    task = TaskConfig(name="walk3", end_on_penalised_contact=end_on_contact)
+    env = QuadrupedEnv(task=task, num_envs=N, device="cpu", seed=0, randomize=False)
+    env.reset()
+    zero = np.zeros((N, env.layout.dofs_per_world))
+    env.set_joint_state(standing_pose(env), zero)  # all four feet down: LF is penalised
+    _, terminated, truncated, info = env.score_current_state()
+    assert torch.all(info["leg_contact"] == 1.0)
+    assert torch.all(terminated == end_on_contact) and not truncated.any()
+    env.set_joint_state(_standing_with_lf_folded(env), zero)  # only the allowed legs touch
+    _, terminated, _, info = env.score_current_state()
+    assert torch.all(info["leg_contact"][:, 0] == 0.0) and torch.all(info["leg_contact"][:, 1:] == 1.0)
+    assert not terminated.any()

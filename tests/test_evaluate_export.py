@@ -153,6 +153,22 @@ def test_ours_records_rmp_choices_and_repeats_exactly_with_the_same_seed(tmp_pat
         assert sum(fractions) == pytest.approx(1.0)
         assert all(abs(f * steps - round(f * steps)) < 1e-6 for f in fractions)  # counts of alive steps
     assert first["com_abs_dev"] == second["com_abs_dev"] and first["rmp_choice"] == second["rmp_choice"]
+    # walk3 penalises LF; an untrained policy stands on all feet at first, so LF is down on some steps
+    contact = first["leg_contact"]
+    assert contact["penalised_legs"] == ["LF"] and contact["penalised_any"] == contact["per_leg"]["LF"] > 0.0
+
+
+def test_evaluation_records_the_rmp_the_env_applied_under_a_choice_override(tmp_path):
+    from warp_quad.learn.runner import Runner
+    from warp_quad.learn.env_factory import make_env
+
+    cfg = dataclasses.replace(for_device("cpu"), task="walk4", method="ours", num_envs=2, seed=0, run_dir=str(tmp_path),
+                              progress=False, env={"action": {"choice": "collision"}})
+    path = Runner(make_env(cfg), cfg, run_dir=tmp_path).save(tmp_path / "ours_collision.pt")
+    record = evaluate_cli.evaluate(load_policy(path, "cpu"), episodes=2, device="cpu", seed=0, randomize=False,
+                                   episode_seconds=float(EPISODE_SECONDS))
+    assert record["rmp_choice"]["overall"] == [0.0, 1.0]  # the untrained policy picks both; the env ran collision
+    assert record["leg_contact"]["penalised_legs"] == [] and record["leg_contact"]["penalised_any"] is None
 
 
 def test_batched_evaluation_equals_one_batch_with_randomization():

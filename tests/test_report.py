@@ -11,7 +11,9 @@ from warp_quad.eval.metrics import summarize_episodes
 from warp_quad.report import TrainingRun, main, seed_band, table1_markdown, find_evaluations, write_report
 
 
-def _record(task="walk2", method="ours", seed=0, offset=(0.01, 0.02, 0.03), falls=0, episodes=10, train_seed=0):
+def _record(task="walk2", method="ours", seed=0, offset=(0.01, 0.02, 0.03), falls=0, episodes=10, train_seed=0,
+            contact_steps=None):
+    """contact_steps: steps (of the 5) on which every episode's LF leg is down, all other legs always down."""
     horizon = 5
     com_error = np.broadcast_to(np.asarray(offset), (horizon, episodes, 3)).copy()
     terminated = np.zeros((horizon, episodes), bool)
@@ -20,7 +22,13 @@ def _record(task="walk2", method="ours", seed=0, offset=(0.01, 0.02, 0.03), fall
     truncated[-1] = True
     choice = np.zeros((horizon, episodes, 4), np.int64)
     choice[:, :, 0] = 1
-    summary = summarize_episodes(com_error, terminated, truncated, choice if method == "ours" else None)
+    contact = None
+    if contact_steps is not None:
+        contact = np.ones((horizon, episodes, 4), bool)
+        contact[contact_steps:, :, 0] = False
+    penalised = {"walk2": ("LF", "RF"), "walk1": ("LF", "RF", "RH")}.get(task, ())
+    summary = summarize_episodes(com_error, terminated, truncated, choice if method == "ours" else None,
+                                 leg_contact=contact, penalised_legs=penalised)
     return build_record(summary, task=task, method=method, checkpoint=f"runs/{method}/model.pt", seed=seed,
                         device="cpu", randomization=True, control_dt=0.02, max_episode_length=horizon,
                         revision="abc123", extra={"train_seed": train_seed})
@@ -58,17 +66,42 @@ def test_table1_pools_seeds_marks_missing_cells_and_shows_paper_numbers(tmp_path
     text = table1_markdown(evaluations)
     walk2 = next(line for line in text.splitlines() if line.startswith("| walk2 |"))
     cells = [c.strip() for c in walk2.strip("|").split("|")]
-    # task, ours, ours(paper), ppo, ppo(paper), mappo, mappo(paper), mpc, mpc(paper)
+    # task, then per method (ours, ppo, mappo, mpc): ours, paper, penalised contact
     assert cells[1].startswith("2.00/3.00/4.00, 95.0% [") and "n=20, 2 runs" in cells[1]
     assert cells[2] == "1.15/1.13/0.62, 98.3%"
-    assert cells[3].startswith("10.00/10.00/10.00, 0.0% [0.0, ")
-    assert cells[5] == "—" and cells[7] == "—"
+    assert cells[3] == "—"  # these records hold no contact fractions (as schema /1 records)
+    assert cells[4].startswith("10.00/10.00/10.00, 0.0% [0.0, ")
+    assert cells[7] == "—" and cells[10] == "—"
     walk1 = next(line for line in text.splitlines() if line.startswith("| walk1 |"))
-    assert "17.4/14.2/6.7, failed" in walk1 and walk1.count("| — |") == 4
+    walk1_cells = [c.strip() for c in walk1.strip("|").split("|")]
+    assert walk1_cells[5] == "17.4/14.2/6.7, failed" and walk1_cells[1::3] == ["—"] * 4
     assert text.count("| walk2 | ours |") == 2  # detail rows, one per evaluation
     for table in text.split("\n\n"):  # every row of every markdown table has the header's column count
         rows = [line for line in table.splitlines() if line.startswith("|")]
         assert len({row.count("|") for row in rows}) <= 1, table
+
+
+def test_penalised_contact_fraction_reaches_the_record_table_and_detail_row(tmp_path):
+    # LF down on the first 2 of 5 steps; falls end episodes at step 2, so fallen episodes count 2 of 2 steps
+    record = _record(task="walk2", falls=4, contact_steps=2)
+    contact = record["leg_contact"]
+    assert contact["penalised_legs"] == ["LF", "RF"] and contact["per_leg"]["RF"] == 1.0
+    assert contact["per_leg"]["LF"] == pytest.approx((4 * 2 + 6 * 2) / (4 * 2 + 6 * 5))
+    assert contact["penalised_any"] == 1.0  # RF is always down
+    lifted = _record(task="walk4", contact_steps=0)
+    assert lifted["leg_contact"]["penalised_legs"] == [] and lifted["leg_contact"]["penalised_any"] is None
+    one_leg = _record(task="walk1", method="ppo", contact_steps=5)
+    _write(tmp_path / "walk2.json", record)
+    _write(tmp_path / "walk1.json", one_leg)
+    text = table1_markdown(find_evaluations([tmp_path]))
+    walk2 = [c.strip() for c in next(l for l in text.splitlines() if l.startswith("| walk2 |")).strip("|").split("|")]
+    assert walk2[3] == "100.0%"
+    assert "| 100.0% (LF 52.6%, RF 100.0%) |" in text  # detail row of the walk2 evaluation
+    # a schema /1 record (no contact field) still reads, with no contact fractions
+    old = {k: v for k, v in record.items() if k != "leg_contact"} | {"schema": "warp_quad.evaluation/1"}
+    assert read_record(_write(tmp_path / "old" / "v1.json", old))["leg_contact"] is None
+    with pytest.raises(ValueError, match="penalised_any"):
+        validate_record(dict(record, leg_contact=dict(contact, penalised_any=1.5)), "x.json")
 
 
 def test_duplicate_seed_and_corrupt_json_are_refused_with_the_paths(tmp_path):

@@ -38,6 +38,9 @@ CPU_BATCH = 32
 def rollout_first_episodes(env, act, record_choice: bool) -> dict[str, np.ndarray]:
     """Run every world until its first episode ends; per-step records [T, N, ...] as numpy arrays.
 
+    The RMP choice recorded is the one the env applied (`info["rmp_choice"]`, which differs from the policy's
+    under an `action.choice` override) when the env reports it; leg contacts are recorded when it reports them.
+
     Records stay on the env's device during the rollout (preallocated, one device copy per step);
     the host syncs only every CHECK_EVERY steps and from the time limit on, to see whether every
     world's first episode has ended.
@@ -49,17 +52,22 @@ def rollout_first_episodes(env, act, record_choice: bool) -> dict[str, np.ndarra
     terminated = torch.zeros(horizon, n, dtype=torch.bool, device=device)
     truncated = torch.zeros(horizon, n, dtype=torch.bool, device=device)
     choice = torch.zeros(horizon, n, env.num_agents, dtype=torch.int8, device=device) if record_choice else None
+    leg_contact = None
     ended = torch.zeros(n, dtype=torch.bool, device=device)
     obs, state = env.reset()
     steps = 0
     with torch.inference_mode():
         while steps < horizon:
             action, rmp_choice = act(obs, state)
-            if choice is not None:
-                if rmp_choice is None:
-                    raise ValueError("the policy returned no RMP choice but the method records one")
-                choice[steps].copy_(rmp_choice)
+            if choice is not None and rmp_choice is None:
+                raise ValueError("the policy returned no RMP choice but the method records one")
             obs, state, _reward, term, trunc, info = env.step(action)
+            if choice is not None:
+                choice[steps].copy_(info.get("rmp_choice", rmp_choice))
+            if "leg_contact" in info:
+                if leg_contact is None:
+                    leg_contact = torch.zeros(horizon, n, info["leg_contact"].shape[-1], dtype=torch.bool, device=device)
+                leg_contact[steps].copy_(info["leg_contact"] > 0.5)
             com_error[steps].copy_(info["com_error"])
             terminated[steps].copy_(term)
             truncated[steps].copy_(trunc)
@@ -70,6 +78,8 @@ def rollout_first_episodes(env, act, record_choice: bool) -> dict[str, np.ndarra
     out = {"com_error": com_error[:steps], "terminated": terminated[:steps], "truncated": truncated[:steps]}
     if choice is not None:
         out["rmp_choice"] = choice[:steps]
+    if leg_contact is not None:
+        out["leg_contact"] = leg_contact[:steps]
     return {k: v.cpu().numpy() for k, v in out.items()}
 
 
@@ -105,8 +115,11 @@ def evaluate(policy: Policy, *, episodes: int, device: str, seed: int, randomize
             parts.append(np.concatenate([b[key], np.zeros((pad,) + b[key].shape[1:], b[key].dtype)]) if pad else b[key])
         return np.concatenate(parts, axis=1)
 
+    has_contact = all("leg_contact" in b for b in batches)
     summary = summarize_episodes(stacked("com_error"), stacked("terminated"), stacked("truncated"),
-                                 stacked("rmp_choice") if record_choice else None)
+                                 stacked("rmp_choice") if record_choice else None,
+                                 leg_contact=stacked("leg_contact") if has_contact else None,
+                                 penalised_legs=tuple(getattr(getattr(env, "task", None), "penalised_legs", ())))
     return build_record(
         summary, task=policy.train_config.task, method=policy.method, checkpoint=policy.checkpoint, seed=seed,
         device=device, randomization=randomize, control_dt=env.control_dt,

@@ -4,7 +4,7 @@
 
 Searches every --runs directory recursively for
 
-- evaluation JSONs (schema ``warp_quad.evaluation/1``, see warp_quad.eval.record), -> OUT/table1.md
+- evaluation JSONs (schema ``warp_quad.evaluation/1`` or ``/2``, see warp_quad.eval.record), -> OUT/table1.md
 - training runs: a directory with ``metrics.csv`` (columns ``samples`` and ``mean_episode_length``)
   and ``config.yaml`` (``task``, ``method``, ``seed``), -> OUT/figure4.png and OUT/figure4.svg.
 
@@ -94,6 +94,17 @@ class Cell:
     def com_abs_dev_mean(self) -> np.ndarray:
         return np.mean([r["com_abs_dev"]["mean"] for r in self.records], axis=0)
 
+    @property
+    def penalised_contact(self) -> float | None:
+        """Mean over the pooled runs of the fraction of steps with a penalised leg down (None: not recorded)."""
+        values = [r["leg_contact"]["penalised_any"] for r in self.records
+                  if r.get("leg_contact") and r["leg_contact"]["penalised_legs"]]
+        return float(np.mean(values)) if values else None
+
+    def contact_text(self) -> str:
+        value = self.penalised_contact
+        return MISSING if value is None else f"{100 * value:.1f}%"
+
     def text(self) -> str:
         dev = "/".join(f"{100 * v:.2f}" for v in self.com_abs_dev_mean)
         ci95 = wilson_interval(self.successes, self.episodes)
@@ -139,19 +150,21 @@ def table1_markdown(evaluations) -> str:
     out.write("# Table 1: centre-of-mass deviation and success rate\n\n")
     out.write("Our cells: mean absolute COM deviation from its target X/Y/Z in **cm** (mean over episodes), "
               "success rate with its 95% Wilson interval, number of episodes. Paper cells: the values of "
-              "Wang et al. (2024), Table 1, whose units are not stated. "
-              f"{MISSING} = not evaluated.\n")
+              "Wang et al. (2024), Table 1, whose units are not stated. Penalised-contact cells (beyond the paper): "
+              "fraction of the evaluated steps on which at least one of the task's penalised legs touched the "
+              f"ground. {MISSING} = not evaluated (or no penalised leg).\n")
     for randomization in conditions:
         out.write(f"\n## Domain randomisation {'on' if randomization else 'off'}\n\n")
         header = ["task"]
         for method in methods:
-            header += [method, f"{method} (paper)"]
+            header += [method, f"{method} (paper)", f"{method} penalised contact"]
         out.write("| " + " | ".join(header) + " |\n|" + "---|" * len(header) + "\n")
         for task in tasks:
             row = [task]
             for method in methods:
                 cell = cells.get((task, method, randomization))
-                row += [MISSING if cell is None else cell.text(), paper_text(task, method)]
+                row += [MISSING if cell is None else cell.text(), paper_text(task, method),
+                        MISSING if cell is None else cell.contact_text()]
             out.write("| " + " | ".join(row) + " |\n")
     out.write("\n## Evaluations\n\n")
     if evaluations:

@@ -147,6 +147,9 @@ class TaskConfig:
     """Episode ends when the trunk origin drops below this [m]."""
     contact_height: float = 0.01
     """A shape counts as touching the ground when its lowest point is below this [m]."""
+    end_on_penalised_contact: bool = False
+    """End the episode as a fall when a penalised leg touches the ground (not in the paper, whose reward only
+    penalises it: off by default)."""
 
     def __post_init__(self):
         _require(self.name in TASKS, f"unknown task {self.name!r}; allowed: {', '.join(TASKS)}")
@@ -167,6 +170,8 @@ class TaskConfig:
         _require(self.contact_weight >= 0, f"task.contact_weight must be >= 0, got {self.contact_weight!r}")
         _positive("task.min_base_height", self.min_base_height)
         _positive("task.contact_height", self.contact_height)
+        _require(isinstance(self.end_on_penalised_contact, bool),
+                 f"task.end_on_penalised_contact must be true or false, got {self.end_on_penalised_contact!r}")
 
 
 @dataclass

@@ -235,6 +235,7 @@ class QuadrupedEnv:
             "com_error": wp.zeros(n, dtype=wp.vec3),
             "com_target": wp.zeros(n, dtype=wp.vec3),
             "foot_contact_out": f32(n, 4),
+            "leg_contact_out": f32(n, 4),
             "terminated": wp.zeros(n, dtype=bool),
             "truncated": wp.zeros(n, dtype=bool),
             "episode_length": wp.zeros(n, dtype=int),
@@ -268,6 +269,7 @@ class QuadrupedEnv:
             "com_error": t["com_error"],
             "com_target": t["com_target"],
             "foot_contact": t["foot_contact_out"],
+            "leg_contact": t["leg_contact_out"],
             "rmp_choice": t["applied_choice"],
             "episode_length": t["episode_length"],
             "terminal_obs": t["terminal_obs"],
@@ -480,9 +482,10 @@ class QuadrupedEnv:
             inputs=[self.state_0.body_q, L.bodies_per_world, L.base_body, w["com"], w["leg_contact"], w["foot_contact"],
                     w["trunk_lowest"], w["diverged"], w["target_origin"], w["target_heading"], task.target_speed,
                     self.control_dt, self._posture_axis, self._penalised, task.gap_decay, task.contact_weight,
-                    task.contact_height, task.min_base_height, task.max_tilt, self.max_episode_length, w["episode_step"]],
+                    task.contact_height, task.min_base_height, task.max_tilt, int(task.end_on_penalised_contact),
+                    self.max_episode_length, w["episode_step"]],
             outputs=[w["reward"], w["gap_term"], w["angle_term"], w["contact_term"], w["com_error"], w["com_target"],
-                     w["foot_contact_out"],
+                     w["foot_contact_out"], w["leg_contact_out"],
                      w["terminated"], w["truncated"], w["done"], w["episode_length"], w["diverged_count"]],
         )
 

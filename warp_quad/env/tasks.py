@@ -39,6 +39,7 @@ class Task:
     contact_weight: float
     min_base_height: float
     contact_height: float
+    end_on_penalised_contact: bool
 
 
 def make_task(cfg: TaskConfig) -> Task:
@@ -56,4 +57,5 @@ def make_task(cfg: TaskConfig) -> Task:
         contact_weight=float(cfg.contact_weight),
         min_base_height=float(cfg.min_base_height),
         contact_height=float(cfg.contact_height),
+        end_on_penalised_contact=bool(cfg.end_on_penalised_contact),
     )

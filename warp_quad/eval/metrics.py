@@ -1,7 +1,8 @@
 """Evaluation metrics of the paper's Table 1 on batched trajectories.
 
 Inputs are recorded evaluation rollouts of N worlds over T control steps, time-major:
-``com_error [T, N, 3]``, ``terminated [T, N]``, ``truncated [T, N]``, optionally ``rmp_choice [T, N, 4]``.
+``com_error [T, N, 3]``, ``terminated [T, N]``, ``truncated [T, N]``, optionally ``rmp_choice [T, N, 4]`` and
+``leg_contact [T, N, 4]`` (1 where any part of the leg touches the ground).
 Each world contributes one episode: its *first* episode, from step 0 up to and including the first step
 where it is done (the environment auto-resets afterwards, and later steps belong to a new episode that
 is not counted). Arrays may be numpy arrays or torch tensors (any device); results are numpy / Python
@@ -154,6 +155,32 @@ def rmp_choice_fractions(rmp_choice, alive, num_rmps: int = len(RMP_NAMES)) -> n
     return counts / counted.shape[0]
 
 
+def leg_contact_fractions(leg_contact, alive) -> np.ndarray:
+    """Fraction of the alive steps [L] on which each leg touched the ground."""
+    leg_contact = _to_numpy(leg_contact, "leg_contact")
+    alive = _check_flags(alive, "alive", None)
+    if leg_contact.ndim != 3 or leg_contact.shape[:2] != alive.shape:
+        raise ValueError(f"leg_contact: expected shape [T, N, legs] with [T, N] = {list(alive.shape)}, "
+                         f"got {list(leg_contact.shape)}")
+    counted = leg_contact[alive] > 0.5  # [steps, L]
+    if counted.shape[0] == 0:
+        raise ValueError("alive: no alive step to count leg contacts over")
+    return counted.mean(axis=0)
+
+
+def any_leg_contact_fraction(leg_contact, alive, legs) -> float:
+    """Fraction of the alive steps on which at least one of the legs (indices) touched the ground."""
+    leg_contact = _to_numpy(leg_contact, "leg_contact")
+    alive = _check_flags(alive, "alive", None)
+    legs = list(legs)
+    if not legs:
+        raise ValueError("legs: need at least one leg index")
+    counted = leg_contact[alive][:, legs] > 0.5  # [steps, len(legs)]
+    if counted.shape[0] == 0:
+        raise ValueError("alive: no alive step to count leg contacts over")
+    return float(counted.any(axis=1).mean())
+
+
 @dataclass(frozen=True)
 class EpisodeSummary:
     """Table 1 numbers of one evaluation (all lengths in control steps, distances in metres)."""
@@ -168,10 +195,13 @@ class EpisodeSummary:
     mean_episode_length: float
     std_episode_length: float
     rmp_choice_per_leg: np.ndarray | None  # [4, num_rmps] or None (methods without an RMP choice)
+    leg_contact_per_leg: np.ndarray | None = None  # [4] fraction of alive steps each leg touched the ground
+    penalised_legs: tuple[str, ...] = ()  # the task's penalised legs (names in LEGS)
+    penalised_contact_any: float | None = None  # fraction of alive steps with any penalised leg down; None: none
 
 
-def summarize_episodes(com_error, terminated, truncated, rmp_choice=None, *,
-                       allow_incomplete: bool = False) -> EpisodeSummary:
+def summarize_episodes(com_error, terminated, truncated, rmp_choice=None, *, leg_contact=None,
+                       penalised_legs=(), allow_incomplete: bool = False) -> EpisodeSummary:
     """All Table 1 metrics of one batched evaluation rollout (see the module docstring for conventions)."""
     outcome = first_episode_outcome(terminated, truncated)
     if not allow_incomplete and not outcome.complete.all():
@@ -185,6 +215,13 @@ def summarize_episodes(com_error, terminated, truncated, rmp_choice=None, *,
     ddof = 1 if outcome.num_episodes > 1 else 0
     successes = int(outcome.timed_out.sum())
     lengths = outcome.length.astype(np.float64)
+    unknown = [leg for leg in penalised_legs if leg not in LEGS]
+    if unknown:
+        raise ValueError(f"penalised_legs: unknown legs {unknown}; allowed: {', '.join(LEGS)}")
+    contact_per_leg = None if leg_contact is None else leg_contact_fractions(leg_contact, alive)
+    penalised_any = None
+    if leg_contact is not None and penalised_legs:
+        penalised_any = any_leg_contact_fraction(leg_contact, alive, [LEGS.index(leg) for leg in penalised_legs])
     return EpisodeSummary(
         episodes=outcome.num_episodes,
         com_abs_dev_mean=tuple(float(v) for v in per_episode.mean(axis=0)),
@@ -196,4 +233,7 @@ def summarize_episodes(com_error, terminated, truncated, rmp_choice=None, *,
         mean_episode_length=float(lengths.mean()),
         std_episode_length=float(lengths.std(ddof=ddof)),
         rmp_choice_per_leg=None if rmp_choice is None else rmp_choice_fractions(rmp_choice, alive),
+        leg_contact_per_leg=contact_per_leg,
+        penalised_legs=tuple(penalised_legs),
+        penalised_contact_any=penalised_any,
     )

@@ -1,9 +1,9 @@
-"""The evaluation JSON (schema ``warp_quad.evaluation/1``): what ``warp_quad.evaluate`` writes and
+"""The evaluation JSON (schema ``warp_quad.evaluation/2``): what ``warp_quad.evaluate`` writes and
 ``warp_quad.report`` reads. Any method (ours, ppo, mappo, mpc, ...) that writes this record joins Table 1.
 
 Fields (all distances in metres, lengths in control steps unless a field says otherwise)::
 
-    schema              "warp_quad.evaluation/1"
+    schema              "warp_quad.evaluation/2" (/1 records, which lack leg_contact, are still read)
     task                task name ("walk4", "walk3", "walk2", "walk1", ...)
     method              method name ("ours", "ppo", "mappo", "mpc", ...)
     checkpoint          path of the evaluated checkpoint, or null (a controller without one)
@@ -21,6 +21,9 @@ Fields (all distances in metres, lengths in control steps unless a field says ot
     episode_length      {"unit": "steps", "mean": m, "std": s, "mean_s": m * control_dt}
     rmp_choice          null, or {"names": ["target", "collision"], "overall": [f0, f1],
                         "per_leg": {"LF": [f0, f1], "RF": ..., "LH": ..., "RH": ...}} (fractions of alive steps)
+    leg_contact         null (not recorded), or {"per_leg": {"LF": f, ...}: fraction of alive steps each leg touched
+                        the ground, "penalised_legs": [...] (the task's), "penalised_any": fraction of alive steps
+                        with at least one penalised leg down, null when the task penalises none}   (new in /2)
     created_utc         ISO 8601 time the record was written
     extra               free-form dict; evaluate writes train_seed (the report tells trained runs apart by it),
                         train_samples, batch_size, episode_seconds, episode_seconds_override
@@ -37,14 +40,15 @@ from pathlib import Path
 from warp_quad.eval.metrics import LEGS, RMP_NAMES, EpisodeSummary
 from warp_quad.utils.provenance import git_revision
 
-SCHEMA = "warp_quad.evaluation/1"
+SCHEMA = "warp_quad.evaluation/2"
 SCHEMA_PREFIX = "warp_quad.evaluation/"
+READABLE_SCHEMAS = ("warp_quad.evaluation/1", SCHEMA)
 
 _REQUIRED = {
     "schema": str, "task": str, "method": str, "checkpoint": (str, type(None)), "seed": int, "device": str,
     "git_revision": str, "randomization": bool, "control_dt": (int, float), "max_episode_length": int,
     "episodes": int, "com_abs_dev": dict, "success": dict, "falls": int, "episode_length": dict,
-    "rmp_choice": (dict, type(None)), "created_utc": str, "extra": dict,
+    "rmp_choice": (dict, type(None)), "leg_contact": (dict, type(None)), "created_utc": str, "extra": dict,
 }
 
 
@@ -59,6 +63,13 @@ def build_record(summary: EpisodeSummary, *, task: str, method: str, checkpoint:
             "names": list(RMP_NAMES[: per_leg.shape[1]]),
             "overall": [float(v) for v in per_leg.mean(axis=0)],
             "per_leg": {leg: [float(v) for v in per_leg[i]] for i, leg in enumerate(LEGS[: per_leg.shape[0]])},
+        }
+    leg_contact = None
+    if summary.leg_contact_per_leg is not None:
+        leg_contact = {
+            "per_leg": {leg: float(v) for leg, v in zip(LEGS, summary.leg_contact_per_leg)},
+            "penalised_legs": list(summary.penalised_legs),
+            "penalised_any": summary.penalised_contact_any,
         }
     record = {
         "schema": SCHEMA,
@@ -80,6 +91,7 @@ def build_record(summary: EpisodeSummary, *, task: str, method: str, checkpoint:
                            "std": summary.std_episode_length,
                            "mean_s": summary.mean_episode_length * float(control_dt)},
         "rmp_choice": rmp_choice,
+        "leg_contact": leg_contact,
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "extra": dict(extra or {}),
     }
@@ -100,8 +112,10 @@ def validate_record(record: dict, where: str) -> dict:
     """Check an evaluation record; raise ValueError naming ``where`` and the bad field."""
     if not isinstance(record, dict):
         raise ValueError(f"{where}: expected a JSON object, got {type(record).__name__}")
-    if record.get("schema") != SCHEMA:
-        raise ValueError(f"{where}: schema must be {SCHEMA!r}, got {record.get('schema')!r}")
+    if record.get("schema") not in READABLE_SCHEMAS:
+        raise ValueError(f"{where}: schema must be one of {', '.join(READABLE_SCHEMAS)}, got {record.get('schema')!r}")
+    if record["schema"] != SCHEMA:
+        record.setdefault("leg_contact", None)  # /1 had no contact fractions
     for field, kind in _REQUIRED.items():
         if field not in record:
             raise ValueError(f"{where}: missing field {field!r} (required: {', '.join(_REQUIRED)})")
@@ -145,6 +159,15 @@ def validate_record(record: dict, where: str) -> dict:
             raise ValueError(f"{where}: rmp_choice needs 'names' and 'overall' lists of equal length, got {choice!r}")
         if abs(sum(overall) - 1.0) > 1e-6 or min(overall) < 0:
             raise ValueError(f"{where}: rmp_choice.overall must be fractions summing to 1, got {overall!r}")
+    contact = record["leg_contact"]
+    if contact is not None:
+        per_leg, legs, any_down = contact.get("per_leg"), contact.get("penalised_legs"), contact.get("penalised_any")
+        if not (isinstance(per_leg, dict) and all(isinstance(v, (int, float)) and 0.0 <= v <= 1.0 for v in per_leg.values())):
+            raise ValueError(f"{where}: leg_contact.per_leg must map legs to fractions in [0, 1], got {per_leg!r}")
+        if not (isinstance(legs, list) and all(leg in per_leg for leg in legs)):
+            raise ValueError(f"{where}: leg_contact.penalised_legs must list legs of per_leg, got {legs!r}")
+        if legs and not (isinstance(any_down, (int, float)) and 0.0 <= any_down <= 1.0):
+            raise ValueError(f"{where}: leg_contact.penalised_any must be a fraction in [0, 1], got {any_down!r}")
     return record
 
 
@@ -161,12 +184,22 @@ def read_record(path: str | os.PathLike) -> dict | None:
 
 
 DETAIL_HEADER = ("| task | method | train seed | eval seed | episodes | COM abs. deviation X/Y/Z [cm] (std) | "
-                 "success [95% CI] | mean length [s] | RMP target/collision | rand. | checkpoint | revision |\n"
-                 "|---|---|---|---|---|---|---|---|---|---|---|---|")
+                 "success [95% CI] | mean length [s] | RMP target/collision | penalised contact (per leg) | rand. | checkpoint | "
+                 "revision |\n"
+                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def format_percent_ci(count: int, episodes: int, ci95) -> str:
     return f"{100 * count / episodes:.1f}% [{100 * ci95[0]:.1f}, {100 * ci95[1]:.1f}]"
+
+
+def penalised_contact_text(record: dict) -> str:
+    """'12.3% (LF 0.0%, RH 12.3%)': alive steps with a penalised leg down, then per penalised leg; '—' if none."""
+    contact = record.get("leg_contact")
+    if contact is None or not contact["penalised_legs"]:
+        return "—"
+    per_leg = ", ".join(f"{leg} {100 * contact['per_leg'][leg]:.1f}%" for leg in contact["penalised_legs"])
+    return f"{100 * contact['penalised_any']:.1f}% ({per_leg})"
 
 
 def detail_row(record: dict) -> str:
@@ -182,5 +215,5 @@ def detail_row(record: dict) -> str:
     train_seed = "—" if train_seed is None else train_seed
     return (f"| {record['task']} | {record['method']} | {train_seed} | {record['seed']} | {record['episodes']} | {dev} | "
             f"{format_percent_ci(success['count'], record['episodes'], success['ci95'])} | "
-            f"{record['episode_length']['mean_s']:.2f} | {choice_text} | "
+            f"{record['episode_length']['mean_s']:.2f} | {choice_text} | {penalised_contact_text(record)} | "
             f"{'on' if record['randomization'] else 'off'} | {checkpoint} | {record['git_revision']} |")

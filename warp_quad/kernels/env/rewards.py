@@ -41,6 +41,7 @@ def rewards_and_terminations(
     contact_height: float,
     min_base_height: float,
     max_tilt: float,
+    end_on_penalised_contact: int,  # 1: a penalised leg touching the ground ends the episode as a fall
     max_episode_steps: int,
     # in/out
     episode_step: wp.array(dtype=int),
@@ -52,6 +53,7 @@ def rewards_and_terminations(
     com_error: wp.array(dtype=wp.vec3),  # centre of mass minus target, world frame
     com_target: wp.array(dtype=wp.vec3),  # the target, world frame
     foot_contact_out: wp.array2d(dtype=float),
+    leg_contact_out: wp.array2d(dtype=float),  # [N, 4] this step's leg contact, kept through the reset
     terminated: wp.array(dtype=bool),
     truncated: wp.array(dtype=bool),
     done: wp.array(dtype=bool),
@@ -63,6 +65,7 @@ def rewards_and_terminations(
     episode_step[n] = t
     for leg in range(4):
         foot_contact_out[n, leg] = foot_contact[n, leg]
+        leg_contact_out[n, leg] = leg_contact[n, leg]
 
     if diverged[n]:
         # A diverging world ends here with no reward; nothing of it reaches the learner.
@@ -102,6 +105,8 @@ def rewards_and_terminations(
 
     fell = trunk_lowest[n] < contact_height or base_pos[2] < min_base_height
     if max_tilt > 0.0 and psi > max_tilt:
+        fell = True
+    if end_on_penalised_contact != 0 and penalty_sum > 0.0:
         fell = True
     timed_out = t >= max_episode_steps
     terminated[n] = fell
