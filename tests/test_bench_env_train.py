@@ -1,4 +1,4 @@
-"""`python -m warp_quad.bench env|train`: run tiny cases and write their JSON records (no timing asserts)."""
+"""`python -m warp_quad.bench env|train|profile`: run tiny cases and write their JSON records (no timing asserts)."""
 
 import json
 
@@ -29,6 +29,43 @@ def test_bench_train_records_each_method(tmp_path):
     for r in rows:
         assert r["samples"] == r["iterations"] * 24 * 2 and 0 < r["rollout_fraction"] < 1
         assert r["training_over_stepping"] > 0
+
+
+def test_bench_profile_times_every_phase_of_the_control_step(tmp_path, capsys):
+    out = tmp_path / "profile.json"
+    assert bench.main(["profile", "--device", "cpu", "--num-envs", "2", "--steps", "2", "--out", str(out)]) == 0
+    (result,) = json.loads(out.read_text())["results"]
+    phases = result["ms_per_control_step"]
+    assert list(phases) == ["policy inference", "rmp", "joint targets", "pd", "physics", "measurements", "rewards",
+                            "observations", "resets", "ppo update"]
+    assert all(value > 0 for value in phases.values())
+    assert sum(result["share"].values()) == pytest.approx(1.0)
+    assert result["env_phases_uncaptured_ms"] == pytest.approx(sum(
+        v for k, v in phases.items() if k not in ("policy inference", "ppo update")))
+    assert "| physics |" in capsys.readouterr().out
+
+
+def test_control_step_phases_in_order_are_one_step():
+    import torch
+
+    from warp_quad.env.config import ActionConfig, EnvConfig
+    from warp_quad.env.quadruped import QuadrupedEnv
+
+    def make():
+        env = QuadrupedEnv(EnvConfig(num_envs=2, seed=3, action=ActionConfig(mode="ours")), randomize=True)
+        env.reset()
+        return env
+
+    stepped, phased = make(), make()
+    actions = (torch.tensor([[0, 1, 0, 1], [1, 0, 1, 0]]), 0.3 * torch.ones(2, 4, 3))
+    names = [name for name, _ in phased.control_step_phases()]
+    assert names.count("pd") == names.count("physics") - 1 == phased.cfg.sim.decimation
+    for _ in range(3):
+        stepped.step(actions)
+        phased.load_actions(actions)
+        for _name, launch in phased.control_step_phases():
+            launch()
+    assert torch.equal(stepped.obs, phased.obs) and torch.equal(stepped.reward, phased.reward)
 
 
 @pytest.mark.parametrize("argv, message", [

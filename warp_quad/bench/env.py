@@ -30,6 +30,7 @@ def _sync(device: wp.context.Device):
 
 
 def time_env(num_envs: int, device: str, steps: int, mode: str = "offsets", warmup: int = 5) -> dict:
+    memory = _MemoryProbe(device)
     env = QuadrupedEnv(EnvConfig(num_envs=num_envs, device=device, action=ActionConfig(mode=mode)), randomize=True)
     env.reset()
     offsets = torch.zeros(num_envs, 4, 3, device=env.device)
@@ -43,13 +44,14 @@ def time_env(num_envs: int, device: str, steps: int, mode: str = "offsets", warm
     _sync(env.wp_device)
     seconds = time.perf_counter() - start
     return {"env_steps_per_s": steps * num_envs / seconds, "ms_per_step": 1e3 * seconds / steps,
-            "graph": bool(env._graph is not None), "memory": _cuda_memory(env.wp_device)}
+            "graph": bool(env._graph is not None), "memory": memory.read(num_envs)}
 
 
 def time_bare_newton(num_envs: int, device: str, steps: int, warmup: int = 5) -> dict:
     """The same physics with nothing of ours: SolverMuJoCo.step x decimation per control step."""
     cfg = EnvConfig(num_envs=num_envs, device=device)
     dev = wp.get_device(cfg.device)
+    memory = _MemoryProbe(device)
     with wp.ScopedDevice(dev):
         robot = load_robot_builder(cfg.asset, cfg.sim.self_collisions)
         # the bare loop holds the standing pose with Newton's own position drives (same gains as our PD law)
@@ -96,14 +98,40 @@ def time_bare_newton(num_envs: int, device: str, steps: int, warmup: int = 5) ->
         _sync(dev)
         seconds = time.perf_counter() - start
     return {"env_steps_per_s": steps * num_envs / seconds, "ms_per_step": 1e3 * seconds / steps, "graph": graph is not None,
-            "memory": _cuda_memory(dev)}
+            "memory": memory.read(num_envs)}
 
 
-def _cuda_memory(dev) -> dict | None:
-    if not dev.is_cuda:
-        return None
-    return {"torch_peak_bytes": int(torch.cuda.max_memory_allocated(torch.device(str(dev)))),
-            "warp_mempool_used_bytes": int(wp.get_mempool_used_mem_current(dev)) if hasattr(wp, "get_mempool_used_mem_current") else None}
+class _MemoryProbe:
+    """GPU memory one measurement holds: made before the env is built, read after its timed steps.
+
+    Warp allocates the env's buffers, Newton's model and the MuJoCo Warp solver from its memory pool, so their size is
+    the growth of `wp.get_mempool_used_mem_current` (live bytes); torch's part (the views are Warp's, so only what
+    torch allocates itself) is `torch.cuda.max_memory_allocated` after a peak reset. `device_used_bytes` is what the
+    driver reports in use on the whole card at the end (`torch.cuda.mem_get_info`, as nvidia-smi shows it): an upper
+    bound that also holds the CUDA context, graphs and memory the pools keep reserved.
+    """
+
+    def __init__(self, device: str):
+        self.device = wp.get_device(device)
+        if not self.device.is_cuda:
+            return
+        import gc
+
+        gc.collect()  # the previous measurement's env is garbage: do not count it
+        wp.synchronize_device(self.device)
+        torch.cuda.reset_peak_memory_stats(torch.device(str(self.device)))
+        self.warp_before = int(wp.get_mempool_used_mem_current(self.device))
+
+    def read(self, num_envs: int) -> dict | None:
+        if not self.device.is_cuda:
+            return None
+        torch_device = torch.device(str(self.device))
+        warp_live = int(wp.get_mempool_used_mem_current(self.device)) - self.warp_before
+        torch_peak = int(torch.cuda.max_memory_allocated(torch_device))
+        free, total = torch.cuda.mem_get_info(torch_device)
+        return {"warp_live_bytes": warp_live, "torch_peak_bytes": torch_peak,
+                "bytes_per_world": (warp_live + torch_peak) / num_envs, "device_used_bytes": int(total - free),
+                "device_total_bytes": int(total)}
 
 
 def run(device: str, num_envs: list[int], steps: int, modes=("offsets", "ours")) -> list[dict]:
@@ -121,8 +149,14 @@ def run(device: str, num_envs: list[int], steps: int, modes=("offsets", "ours"))
 
 
 def format_header(modes=("offsets", "ours")) -> str:
-    cols = ["worlds", "bare Newton env-steps/s"] + [f"{m} env-steps/s (x bare cost)" for m in modes]
+    cols = (["worlds", "bare Newton env-steps/s"] + [f"{m} env-steps/s (x bare cost)" for m in modes]
+            + ["GPU memory per world (bare / " + " / ".join(modes) + ")"])
     return "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols)
+
+
+def _per_world_text(result: dict) -> str:
+    memory = result.get("memory")
+    return "—" if memory is None else f"{memory['bytes_per_world'] / 1024:,.0f} KiB"
 
 
 def format_row(row: dict, modes=("offsets", "ours")) -> str:
@@ -130,6 +164,7 @@ def format_row(row: dict, modes=("offsets", "ours")) -> str:
     for m in modes:
         if m in row:
             cells.append(f"{row[m]['env_steps_per_s']:,.0f} ({row[m]['overhead_vs_bare']:.2f}x)")
+    cells.append(" / ".join(_per_world_text(row[k]) for k in ("bare_newton", *modes) if k in row))
     return "| " + " | ".join(cells) + " |"
 
 

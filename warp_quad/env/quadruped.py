@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+from typing import Callable
 
 import numpy as np
 import torch
@@ -75,6 +76,7 @@ class QuadrupedEnv:
             self._build_model()
             self._allocate_buffers()
             self.action_layer: ActionLayer = make_action_layer(self)
+            self._phases = self.control_step_phases()
             self._graph = None
             self._use_graph = self.wp_device.is_cuda and cfg.sim.cuda_graph
 
@@ -299,7 +301,7 @@ class QuadrupedEnv:
 
     def reset(self):
         """Reset every world; returns (obs [N, 4, obs_dim], state [N, state_dim])."""
-        with self._ordered_with_torch():
+        with self.ordered_with_torch():
             self._reset_masked(self.wp["all_worlds"], self._all_worlds_mask)
             self.wp["diverged"].zero_()
             self._observe(mask=self.wp["all_worlds"], only_masked=False)
@@ -310,11 +312,8 @@ class QuadrupedEnv:
 
         Plain offsets are always valid; in an `ours` environment they keep each leg's last RMP choice.
         """
-        choice, offsets = self._parse_actions(actions)
-        self.torch["actions"].copy_(offsets)
-        if choice is not None:
-            self.torch["choice"].copy_(choice)
-        with self._ordered_with_torch():
+        self.load_actions(actions)
+        with self.ordered_with_torch():
             if self._use_graph:
                 if self._graph is None:
                     self._capture()
@@ -322,6 +321,13 @@ class QuadrupedEnv:
             else:
                 self._control_step()
         return self.obs, self.state, self.reward, self.terminated, self.truncated, self.info
+
+    def load_actions(self, actions) -> None:
+        """Check `actions` (the formats of `step`) and copy them into the env's action buffers (a device copy)."""
+        choice, offsets = self._parse_actions(actions)
+        self.torch["actions"].copy_(offsets)
+        if choice is not None:
+            self.torch["choice"].copy_(choice)
 
     def set_joint_state(self, joint_q, joint_qd=None) -> None:
         """Overwrite the simulated joint coordinates [N, coords_per_world] (and velocities) from the host.
@@ -342,7 +348,7 @@ class QuadrupedEnv:
 
         Advances the episode clock by one step, like `step`. Returns (reward, terminated, truncated, info).
         """
-        with self._ordered_with_torch():
+        with self.ordered_with_torch():
             self.wp["diverged_count"].zero_()
             self._measure(mask=self.wp["all_worlds"], only_masked=False)
             self._rewards()
@@ -378,7 +384,7 @@ class QuadrupedEnv:
     # ------------------------------------------------------------------------------------------------ internals
 
     @contextlib.contextmanager
-    def _ordered_with_torch(self):
+    def ordered_with_torch(self):
         """Run Warp work after what torch queued before, and let torch's later work wait for it (events, no sync)."""
         with wp.ScopedDevice(self.wp_device):
             if not self.wp_device.is_cuda:
@@ -425,43 +431,69 @@ class QuadrupedEnv:
             self._control_step()
         self._graph = capture.graph
 
+    def control_step_phases(self) -> list[tuple[str, Callable[[], None]]]:
+        """The control step as (phase name, launch function) pairs in the order `step` runs them (captured on CUDA).
+
+        Names: rmp, joint targets, pd, physics (once per substep each), measurements, rewards, observations, resets.
+        `bench profile` times them one by one; run in order after `load_actions`, they are one `step` without the graph.
+        """
+        phases = [("rmp", self.action_layer.apply), ("joint targets", self._joint_targets)]
+        for _ in range(self.cfg.sim.decimation):
+            phases += [("pd", self._pd_torques), ("physics", self._physics_substep)]
+        phases += [("physics", self._end_substeps), ("measurements", self._measure_all), ("rewards", self._rewards),
+                   ("observations", self._observe_all), ("resets", self._reset_done)]
+        return phases
+
     def _control_step(self):
-        w, cfg, L = self.wp, self.cfg, self.layout
-        n = self.num_envs
-        self.action_layer.apply()
+        for _name, launch in self._phases:
+            launch()
+
+    def _joint_targets(self):
+        w, cfg = self.wp, self.cfg
         wp.launch(
             joint_targets_from_offsets,
-            dim=(n, 4, 3),
+            dim=(self.num_envs, 4, 3),
             inputs=[w["actions"], w["rmp_dq"], self._default_q_wp, cfg.sim.action_scale, cfg.sim.clip_actions, cfg.seed,
                     cfg.world_offset, w["step_counter"], w["joint_static_error"],
                     cfg.randomization.joint_dynamic_error if cfg.randomization.enabled and cfg.randomization.joint_bias else 0.0],
             outputs=[w["joint_target"], w["last_action"], w["joint_error_scale"]],
         )
-        for _ in range(cfg.sim.decimation):
-            wp.launch(
-                pd_torques,
-                dim=(n, 4, 3),
-                inputs=[self.state_0.joint_q, self.state_0.joint_qd, self._leg_coord, self._leg_dof, L.coords_per_world,
-                        L.dofs_per_world, w["joint_target"], w["joint_error_scale"], cfg.sim.stiffness, cfg.sim.damping,
-                        w["stiffness_scale"], w["damping_scale"], cfg.sim.effort_limit],
-                outputs=[self.control.joint_f],
-            )
-            self.solver.step(self.state_0, self.state_1, self.control, None, cfg.sim.dt)
-            self.state_0, self.state_1 = self.state_1, self.state_0
-        if cfg.sim.decimation % 2:
+
+    def _pd_torques(self):
+        w, cfg, L = self.wp, self.cfg, self.layout
+        wp.launch(
+            pd_torques,
+            dim=(self.num_envs, 4, 3),
+            inputs=[self.state_0.joint_q, self.state_0.joint_qd, self._leg_coord, self._leg_dof, L.coords_per_world,
+                    L.dofs_per_world, w["joint_target"], w["joint_error_scale"], cfg.sim.stiffness, cfg.sim.damping,
+                    w["stiffness_scale"], w["damping_scale"], cfg.sim.effort_limit],
+            outputs=[self.control.joint_f],
+        )
+
+    def _physics_substep(self):
+        self.solver.step(self.state_0, self.state_1, self.control, None, self.cfg.sim.dt)
+        self.state_0, self.state_1 = self.state_1, self.state_0
+
+    def _end_substeps(self):
+        if self.cfg.sim.decimation % 2:
             # keep state_0 the same buffer every step, so a captured graph replays on fixed memory
             self.state_1.assign(self.state_0)
             self.state_0, self.state_1 = self.state_1, self.state_0
-        wp.launch(advance_counter, dim=1, inputs=[w["step_counter"]])
+        wp.launch(advance_counter, dim=1, inputs=[self.wp["step_counter"]])
 
-        w["diverged_count"].zero_()
-        self._measure(mask=w["all_worlds"], only_masked=False)
-        self._rewards()
+    def _measure_all(self):
+        self.wp["diverged_count"].zero_()
+        self._measure(mask=self.wp["all_worlds"], only_masked=False)
+
+    def _observe_all(self):
+        w = self.wp
         self._observe(mask=w["all_worlds"], only_masked=False, measure=False)
         wp.copy(w["terminal_obs"], w["obs"])
         wp.copy(w["terminal_state"], w["state"])
-        self._reset_masked(w["done"], self._done_mask)
-        self._observe(mask=w["done"], only_masked=True)
+
+    def _reset_done(self):
+        self._reset_masked(self.wp["done"], self._done_mask)
+        self._observe(mask=self.wp["done"], only_masked=True)
 
     def _measure(self, mask, only_masked: bool):
         w, L, m = self.wp, self.layout, self.model
