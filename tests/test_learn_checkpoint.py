@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from warp_quad.learn.checkpoint import (
-    CheckpointError, from_saveable, load_checkpoint, policy_from_checkpoint, save_checkpoint, to_saveable,
+    CheckpointError, export_policy, from_saveable, load_checkpoint, policy_from_checkpoint, save_checkpoint, to_saveable,
 )
 from warp_quad.learn.config import LearnerConfig, TrainConfig
 from warp_quad.learn.runner import Runner
@@ -76,6 +76,22 @@ def test_policy_from_checkpoint_reproduces_the_trained_policy(tmp_path):
     choice, move = policy.act_inference(view.actor_obs(obs, state))
     expected_choice, expected_move = runner.policy.act_inference(view.actor_obs(obs, state))
     assert torch.equal(choice, expected_choice) and torch.equal(move, expected_move)
+
+
+def test_exported_policy_is_small_acts_like_the_checkpoint_and_cannot_be_resumed(tmp_path):
+    runner = Runner(ToyTeamEnv(num_envs=N, seed=1), _config(tmp_path / "run", 2))
+    runner.learn()
+    full = runner.save(tmp_path / "full.pt")
+    exported = export_policy(full, tmp_path / "policy.pt")
+    assert exported.stat().st_size < full.stat().st_size / 2
+    (policy_a, view_a, _), (policy_b, view_b, config) = policy_from_checkpoint(full), policy_from_checkpoint(exported)
+    obs = torch.randn(5, 4, policy_a.obs_dim)
+    choice_a, action_a = policy_a.act_inference(obs)
+    choice_b, action_b = policy_b.act_inference(obs)
+    assert torch.equal(choice_a, choice_b) and torch.equal(action_a, action_b) and vars(view_a) == vars(view_b)
+    assert config["seed"] == 3 and load_checkpoint(exported)["samples"] == runner.samples
+    with pytest.raises(CheckpointError, match="exported policy"):
+        Runner(ToyTeamEnv(num_envs=N, seed=1), _config(tmp_path / "again", 4)).load(exported)
 
 
 def test_missing_checkpoint_names_the_path(tmp_path):

@@ -131,3 +131,19 @@ def from_saveable(obj: Any) -> Any:
         converted = [from_saveable(value) for value in obj]
         return converted if isinstance(obj, list) else tuple(converted)
     return obj
+
+
+def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike) -> Path:
+    """Write the trained policy of `checkpoint` alone (networks + normalisers, config, counters) to `out`.
+
+    The result is a checkpoint without optimiser, RNG, runner or environment state (about 1.5 MB for the GPU
+    network sizes instead of 21 MB at 4096 worlds): `policy_from_checkpoint` and `evaluate --checkpoint` read it,
+    `--resume` cannot continue from it.
+    """
+    payload = load_checkpoint(checkpoint, map_location="cpu")
+    if "policy_spec" not in payload or "method_view" not in payload:
+        raise CheckpointError(f"checkpoint {str(checkpoint)!r} has no policy_spec / method_view")
+    slim = {key: payload[key] for key in ("config", "iteration", "samples", "policy_spec", "method_view")}
+    slim.update(wall_time=payload.get("wall_time", 0.0), algorithm={"policy": payload["algorithm"]["policy"]},
+                rng={}, runner={}, exported_from=str(checkpoint))
+    return save_checkpoint(out, slim)

@@ -276,6 +276,9 @@ class Runner:
         (episodes in progress restart), with a warning.
         """
         payload = load_checkpoint(path, map_location=self.device)
+        if "exported_from" in payload:
+            raise CheckpointError(f"checkpoint {str(path)!r} is an exported policy (no optimiser or run state): evaluate "
+                                  f"it, or resume from the checkpoint it came from, {payload['exported_from']!r}")
         if payload.get("policy_spec") != self.policy_spec:
             raise CheckpointError(
                 f"checkpoint {str(path)!r} holds a different policy ({payload.get('policy_spec')}) than this run builds ({self.policy_spec})"
