@@ -2,17 +2,9 @@
 
 import pytest
 
-from warp_quad.env.config import (
-    ConfigError,
-    EnvConfig,
-    SimConfig,
-    TaskConfig,
-    apply_overrides,
-    from_dict,
-    load_yaml,
-    to_dict,
-)
+from warp_quad.env.config import EnvConfig, SimConfig, TaskConfig
 from warp_quad.env.quadruped import QuadrupedEnv
+from warp_quad.utils.config import ConfigError, apply_overrides, from_dict, load_yaml, to_dict
 
 
 def test_unknown_task_names_the_allowed_ones():
@@ -69,7 +61,7 @@ def test_yaml_and_overrides_round_trip(tmp_path):
 
 
 def test_override_and_yaml_errors(tmp_path):
-    with pytest.raises(ConfigError, match=r"unknown key\(s\) \['dtt'\] for SimConfig"):
+    with pytest.raises(ConfigError, match=r"unknown key 'sim.dtt' for SimConfig"):
         apply_overrides(EnvConfig(), ["sim.dtt=0.1"])
     with pytest.raises(ConfigError, match="must look like key.sub=value"):
         apply_overrides(EnvConfig(), ["num_envs"])

@@ -7,10 +7,12 @@ from warp_quad.learn.config import (
     ConfigError,
     TrainConfig,
     config_to_yaml,
+    env_config,
     for_device,
     parse_overrides,
     update_from_dict,
 )
+from warp_quad.utils.config import to_dict
 
 
 def test_device_defaults_are_valid_and_scaled():
@@ -26,7 +28,7 @@ def test_device_defaults_are_valid_and_scaled():
 def test_resolved_yaml_round_trips_to_the_same_config():
     cfg = update_from_dict(for_device("cpu"), parse_overrides(["learner.gamma=0.98", "env.sim.decimation=11", "seed=4"]))
     again = update_from_dict(TrainConfig(), yaml.safe_load(config_to_yaml(cfg)))
-    assert again == cfg and again.learner.gamma == 0.98 and again.env == {"sim": {"decimation": 11}}
+    assert again == cfg and again.learner.gamma == 0.98 and to_dict(again.env) == {"sim": {"decimation": 11}}
 
 
 def test_overrides_nest_and_accept_bare_learner_fields():
@@ -38,7 +40,7 @@ def test_overrides_nest_and_accept_bare_learner_fields():
         "env": {"randomization": {"enabled": False}, "task": {"penalised_legs": ["RH"]}},
     }
     merged = update_from_dict(TrainConfig(env={"randomization": {"mass": False}}), {"env": nested["env"]})
-    assert merged.env["randomization"] == {"mass": False, "enabled": False}  # deep merge keeps the other keys
+    assert to_dict(merged.env)["randomization"] == {"mass": False, "enabled": False}  # deep merge keeps the other keys
 
 
 @pytest.mark.parametrize(
@@ -67,3 +69,39 @@ def test_wrong_types_and_unknown_keys_are_rejected():
         update_from_dict(TrainConfig(), {"lerner": {}})
     with pytest.raises(ConfigError, match="learner.<field>"):
         parse_overrides(["warp_speed=9"])
+
+
+def test_env_settings_are_typed_and_validated_at_construction():
+    cfg = TrainConfig(env={"sim": {"decimation": 11}})
+    assert cfg.env.sim.decimation == 11 and cfg.env.sim.dt is None  # None: the env's default
+    assert env_config(cfg).sim.decimation == 11 and env_config(cfg).sim.dt == 0.005
+    with pytest.raises(ConfigError, match="bad environment settings: sim.dt must be > 0"):
+        TrainConfig(env={"sim": {"dt": -1.0}})
+    with pytest.raises(ConfigError, match="unknown key 'env.sim.dtt'"):
+        update_from_dict(TrainConfig(), {"env": {"sim": {"dtt": 1}}})
+    with pytest.raises(ConfigError, match="env.randomization.enabled must be true or false"):
+        update_from_dict(TrainConfig(), {"env": {"randomization": {"enabled": "no"}}})
+    with pytest.raises(ConfigError, match="env.seed is set by the run; use --seed"):
+        TrainConfig(env={"seed": 3})
+    with pytest.raises(ConfigError, match="env.task.name='walk2' contradicts --task walk4"):
+        TrainConfig(env={"task": {"name": "walk2"}})
+
+
+def test_run_fixed_env_fields_come_from_the_run():
+    cfg = update_from_dict(for_device("cpu"), {"task": "walk2", "method": "mappo", "num_envs": 3, "seed": 5,
+                                               "env": {"task": {"episode_seconds": 2.0}}})
+    env = env_config(cfg)
+    assert (env.task.name, env.action.mode, env.num_envs, env.seed) == ("walk2", "offsets", 3, 5)
+    assert env.task.target_height == 0.75 and env.task.episode_seconds == 2.0  # walk2's default, the override
+    portable = TrainConfig(device="cuda:99")  # a config may name a GPU this machine lacks; the env may not
+    with pytest.raises(ConfigError, match="unknown device 'cuda:99'"):
+        env_config(portable)
+
+
+def test_config_dicts_written_by_the_previous_code_still_load():
+    # the previous TrainConfig.to_dict (dataclasses.asdict) stored env as a plain dict, learner in full
+    stored = {**for_device("cpu").to_dict(), "env": {"randomization": {"enabled": False}, "sim": {"decimation": 11}}}
+    cfg = update_from_dict(TrainConfig(), stored, source="checkpoint 'old.pt'")
+    assert cfg.env.randomization.enabled is False and env_config(cfg).sim.decimation == 11
+    with pytest.raises(ConfigError, match="checkpoint 'old.pt': unknown key 'env.sim.frame_skip'"):
+        update_from_dict(TrainConfig(), {**stored, "env": {"sim": {"frame_skip": 2}}}, source="checkpoint 'old.pt'")

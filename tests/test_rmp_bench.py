@@ -28,7 +28,7 @@ def test_bench_rmp_writes_a_record_of_every_case(tmp_path, capsys):
 @pytest.mark.parametrize("argv, message", [
     (["rmp", "--batch", "6"], "multiples of 4"),
     (["rmp", "--cases", "composite,bogus"], "unknown case 'bogus'"),
-    (["rmp", "--device", "cuda:7"], "not available"),
+    (["rmp", "--device", "cuda:7"], "unknown device 'cuda:7': this machine has cpu"),
 ])
 def test_bench_rmp_rejects_bad_arguments(argv, message):
     with pytest.raises(SystemExit, match=message):

@@ -25,7 +25,9 @@ from warp_quad.utils.atomic_io import write_json_atomic
 from warp_quad.utils.cli_args import default_device, nonnegative_int, positive_float, positive_int
 from warp_quad.eval.record import DETAIL_HEADER, build_record, detail_row
 from warp_quad.learn.checkpoint import CheckpointError
-from warp_quad.learn.config import ConfigError, TASKS
+from warp_quad.env.config import TASKS
+from warp_quad.utils.config import ConfigError
+from warp_quad.utils.devices import check_device
 from warp_quad.eval.metrics import summarize_episodes
 from warp_quad.eval.rollout import SCRIPTED_POLICIES, Policy, make_eval_env, policy_from_args
 
@@ -160,8 +162,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    device = args.device or default_device()
     try:
+        device = check_device(args.device or default_device())
         policy = policy_from_args(args.checkpoint, args.policy, args.task, device, args.seed)
         out = Path(args.out) if args.out else default_output(policy, args.seed)
         record = evaluate(policy, episodes=args.episodes, device=device, seed=args.seed,

@@ -24,7 +24,9 @@ import warp as wp
 from warp_quad.utils.cli_args import default_device, positive_float, positive_int
 from warp_quad.utils.provenance import git_revision
 from warp_quad.learn.checkpoint import CheckpointError
-from warp_quad.learn.config import ConfigError, TASKS
+from warp_quad.env.config import TASKS
+from warp_quad.utils.config import ConfigError
+from warp_quad.utils.devices import check_device
 from warp_quad.eval.rollout import SCRIPTED_POLICIES, Policy, make_eval_env, policy_from_args
 from warp_quad.env.robot import LEGS
 from warp_quad.usd.stage import FORMATS, BoxShape, CapsuleShape, FootMarker, SphereShape, stage_summary, write_stage
@@ -135,8 +137,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    device = args.device or default_device()
     try:
+        device = check_device(args.device or default_device())
         policy = policy_from_args(args.checkpoint, args.policy, args.task, device, args.seed)
         path = export(policy, args.out, device=device, seconds=args.seconds, envs=args.envs, seed=args.seed,
                       randomize=not args.no_randomization, spacing=args.spacing)

@@ -4,11 +4,11 @@
     python -m warp_quad.train --task walk2 --method ppo --device cuda:0 --seed 3
     python -m warp_quad.train --config runs/walk4_ours_seed0/config.yaml      # repeat a run
     python -m warp_quad.train --resume runs/walk4_ours_seed0/checkpoints/latest.pt --max-samples 2e6
-    python -m warp_quad.train learner.entropy_coef_discrete=0.005 env.randomize=false
+    python -m warp_quad.train learner.entropy_coef_discrete=0.005 env.randomization.enabled=false
 
 Config precedence: device defaults (warp_quad.learn.config.for_device) < --config FILE < flags <
-key=value overrides (a TrainConfig field, learner.<field>, a bare learner field name, or env.<field>,
-passed to the environment's constructor). --resume takes the whole config from the checkpoint; only
+key=value overrides (a TrainConfig field, learner.<field>, a bare learner field name, or
+env.<section>.<field>, a change to the environment's EnvConfig). --resume takes the whole config from the checkpoint; only
 --max-samples, --run-dir and --no-progress may be given with it.
 """
 
@@ -19,13 +19,14 @@ import dataclasses
 import sys
 from pathlib import Path
 
-import torch
-
-from warp_quad.utils.cli_args import default_device, nonnegative_int, positive_count
-from warp_quad.env.config import TASKS, ConfigError, load_yaml
+from warp_quad.env.config import TASKS
 from warp_quad.learn.checkpoint import CheckpointError, load_checkpoint
-from warp_quad.learn.env_factory import make_env
 from warp_quad.learn.config import METHODS, TrainConfig, check_device, for_device, parse_overrides, update_from_dict
+from warp_quad.learn.env_factory import make_env
+from warp_quad.utils.cli_args import default_device, nonnegative_int, positive_count
+from warp_quad.utils.config import ConfigError, load_yaml
+from warp_quad.utils.devices import DEVICE_FORMAT
+from warp_quad.utils.devices import check_device as check_device_available
 
 PROG = "python -m warp_quad.train"
 
@@ -34,7 +35,7 @@ def device_arg(text: str) -> str:
     try:
         check_device(text)
     except ConfigError:
-        raise argparse.ArgumentTypeError(f"must be 'cpu', 'cuda' or 'cuda:N', got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"must be {DEVICE_FORMAT}, got {text!r}") from None
     return text
 
 
@@ -78,8 +79,7 @@ def resolve_config(args: argparse.Namespace) -> TrainConfig:
     cfg = update_from_dict(cfg, {k: v for k, v in flags.items() if v is not None}, source="command line")
     cfg = update_from_dict(cfg, override_values, source="overrides")
     if args.no_progress:
-        cfg.progress = False
-    cfg.validate()
+        cfg = dataclasses.replace(cfg, progress=False)
     return cfg
 
 
@@ -106,18 +106,10 @@ def resume_config(args: argparse.Namespace) -> tuple[TrainConfig, str]:
     run_dir = args.run_dir or (str(ckpt.parent.parent) if ckpt.parent.name == "checkpoints" else cfg.resolved_run_dir())
     cfg = dataclasses.replace(cfg, run_dir=run_dir)
     if args.max_samples is not None:
-        cfg.max_samples = args.max_samples
+        cfg = dataclasses.replace(cfg, max_samples=args.max_samples)
     if args.no_progress:
-        cfg.progress = False
-    cfg.validate()
+        cfg = dataclasses.replace(cfg, progress=False)
     return cfg, args.resume
-
-
-def check_device_available(device: str) -> None:
-    if device.startswith("cuda") and not torch.cuda.is_available():
-        raise ConfigError(f"device {device!r} requested but torch sees no CUDA device (torch {torch.__version__}); use --device cpu")
-    if device.startswith("cuda:") and int(device[5:]) >= torch.cuda.device_count():
-        raise ConfigError(f"device {device!r} does not exist: torch sees {torch.cuda.device_count()} CUDA device(s)")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -29,6 +29,8 @@ import warp as wp
 from warp_quad import rmp
 from warp_quad.rmp import reference as ref
 from warp_quad.utils.atomic_io import write_json_atomic
+from warp_quad.utils.config import ConfigError
+from warp_quad.utils.devices import check_device
 from warp_quad.utils.provenance import device_name, git_commit
 from warp_quad.kernels.rmp.batched import closest_points_kernel, collision_rmp_kernel, target_rmp_kernel
 
@@ -64,15 +66,6 @@ def _parse_list(text: str, name: str, allowed=None, cast=str) -> list:
             raise SystemExit(f"bench rmp: unknown case {item!r}; allowed: {', '.join(allowed)}")
         out.append(value)
     return out
-
-
-def _cuda_device_exists(device: str) -> bool:
-    head, _, index = device.partition(":")
-    if head != "cuda" or not torch.cuda.is_available():
-        return False
-    if not index:
-        return True
-    return index.isdigit() and int(index) < torch.cuda.device_count()
 
 
 def _timer(device: str):
@@ -221,10 +214,10 @@ def format_row(row: dict) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
-    device = args.device
-    if device != "cpu" and not _cuda_device_exists(device):
-        raise SystemExit(f"bench rmp: device {device!r} is not available; use cpu or cuda:N with a CUDA build of torch"
-                         f" ({torch.cuda.device_count()} CUDA device(s) visible)")
+    try:
+        device = check_device(args.device)
+    except ConfigError as err:
+        raise SystemExit(f"bench rmp: {err}") from None
     batches = _parse_list(args.batch, "batch", cast=int)
     bad = [b for b in batches if b < 4 or b % 4]
     if bad:

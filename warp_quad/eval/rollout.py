@@ -101,12 +101,11 @@ def make_eval_env(policy: Policy, *, num_envs: int, device: str, seed: int, rand
     ``episode_seconds`` overrides the task's time limit (short smoke runs and docs examples only: Table 1
     numbers use the task's own limit, which the evaluation record states).
     """
-    from warp_quad.env.config import merge
     from warp_quad.learn.env_factory import make_env
 
-    cfg = policy.train_config
-    settings = merge(cfg.env, {"randomization": {"enabled": bool(randomize)}})
+    env_changes = {"randomization": {"enabled": bool(randomize)}}
     if episode_seconds is not None:
-        settings = merge(settings, {"task": {"episode_seconds": float(episode_seconds)}})
-    cfg = dataclasses.replace(cfg, num_envs=int(num_envs), device=device, seed=int(seed), env=settings)
+        env_changes["task"] = {"episode_seconds": float(episode_seconds)}
+    cfg = update_from_dict(policy.train_config, {"num_envs": int(num_envs), "device": device, "seed": int(seed),
+                                                 "env": env_changes}, source="evaluation")
     return make_env(cfg)

@@ -1,9 +1,11 @@
-"""Learner and training-run configuration: dataclasses with defaults, validation and overrides.
+"""Learner and training-run configuration: dataclasses with defaults, validated on construction.
 
 Defaults follow rsl_rl / legged_gym's ANYmal C PPO settings for 4096 worlds on a GPU
 (`for_device("cuda:0")`) and a scaled-down variant for the 2-core CPU (`for_device("cpu")`).
 A run's resolved config is written to `<run_dir>/config.yaml` and can be passed back with
-`--config` to repeat the run.
+`--config` to repeat the run. Dicts, YAML and `key=value` overrides go through the one config mechanism
+(`warp_quad.utils.config`) that the env's configs use too; `TrainConfig.env` is a typed override of the
+env's `EnvConfig`, and `env_config(cfg)` the EnvConfig a run builds its env from.
 """
 
 from __future__ import annotations
@@ -14,8 +16,12 @@ from typing import Any
 
 import yaml
 
-from warp_quad.env.config import TASKS, ConfigError
-from warp_quad.env.config import merge as deep_merge
+from warp_quad.env.config import TASKS, EnvConfig, EnvConfigOverride
+from warp_quad.utils.config import (
+    ConfigError, apply_overrides, check_choice, check_nonnegative, check_positive, check_positive_int, from_dict,
+    is_integer, is_number, merge, nest, parse_override, require, to_dict,
+)
+from warp_quad.utils.devices import DEVICE_FORMAT, canonical_device
 
 METHODS = ("ours", "mappo", "ppo")
 SCHEDULES = ("adaptive", "fixed")
@@ -99,44 +105,42 @@ class LearnerConfig:
     save_interval: int = 50
     """Write a checkpoint every this many iterations (and always at the end)."""
 
+    def __post_init__(self):
+        self.validate()
+
     def validate(self) -> None:
-        _check_positive_int(self, "num_steps_per_env", "num_learning_epochs", "num_mini_batches", "save_interval")
-        _check_positive_float(
-            self, "learning_rate", "desired_kl", "min_learning_rate", "max_learning_rate", "clip_param",
-            "max_grad_norm", "init_noise_std", "observation_clip",
-        )
-        _check_nonnegative_float(self, "value_loss_coef", "entropy_coef_continuous", "entropy_coef_discrete")
-        _check_choice(self, "schedule", SCHEDULES)
-        _check_choice(self, "activation", ACTIVATIONS)
-        _check_choice(self, "agent_id_input", AGENT_ID_MODES)
-        _check_choice(self, "reward_mode", REWARD_MODES)
-        _check_choice(self, "std_mode", STD_MODES)
-        _check_positive_float(self, "min_std", "max_std")
-        if self.std_mode == "bounded" and not self.min_std < self.init_noise_std < self.max_std:
-            raise ConfigError(f"learner.std_mode=bounded needs min_std < init_noise_std < max_std, got "
-                              f"{self.min_std} < {self.init_noise_std} < {self.max_std}")
+        """Raise ConfigError naming the first bad field (run on construction; again by the runner)."""
+        for name in ("num_steps_per_env", "num_learning_epochs", "num_mini_batches", "save_interval"):
+            check_positive_int(f"learner.{name}", getattr(self, name))
+        for name in ("learning_rate", "desired_kl", "min_learning_rate", "max_learning_rate", "clip_param",
+                     "max_grad_norm", "init_noise_std", "observation_clip"):
+            check_positive(f"learner.{name}", getattr(self, name))
+        for name in ("value_loss_coef", "entropy_coef_continuous", "entropy_coef_discrete"):
+            check_nonnegative(f"learner.{name}", getattr(self, name))
+        check_choice("learner.schedule", self.schedule, SCHEDULES)
+        check_choice("learner.activation", self.activation, ACTIVATIONS)
+        check_choice("learner.agent_id_input", self.agent_id_input, AGENT_ID_MODES)
+        check_choice("learner.reward_mode", self.reward_mode, REWARD_MODES)
+        check_choice("learner.std_mode", self.std_mode, STD_MODES)
+        for name in ("min_std", "max_std"):
+            check_positive(f"learner.{name}", getattr(self, name))
+        require(self.std_mode != "bounded" or self.min_std < self.init_noise_std < self.max_std,
+                f"learner.std_mode=bounded needs min_std < init_noise_std < max_std, got "
+                f"{self.min_std} < {self.init_noise_std} < {self.max_std}")
         for name in ("gamma", "lam", "value_norm_beta"):
             value = getattr(self, name)
-            if not isinstance(value, (int, float)) or isinstance(value, bool) or not 0.0 <= value <= 1.0:
-                raise ConfigError(f"learner.{name} must be a number in [0, 1], got {value!r}")
-        if self.min_learning_rate > self.max_learning_rate:
-            raise ConfigError(
-                f"learner.min_learning_rate ({self.min_learning_rate}) exceeds max_learning_rate ({self.max_learning_rate})"
-            )
-        if not isinstance(self.num_choices, int) or isinstance(self.num_choices, bool) or self.num_choices < 2:
-            raise ConfigError(f"learner.num_choices must be an integer >= 2, got {self.num_choices!r}")
+            require(is_number(value) and 0.0 <= value <= 1.0, f"learner.{name} must be a number in [0, 1], got {value!r}")
+        require(self.min_learning_rate <= self.max_learning_rate,
+                f"learner.min_learning_rate ({self.min_learning_rate}) exceeds max_learning_rate ({self.max_learning_rate})")
+        require(is_integer(self.num_choices) and self.num_choices >= 2,
+                f"learner.num_choices must be an integer >= 2, got {self.num_choices!r}")
         for name in ("actor_hidden_dims", "critic_hidden_dims"):
             dims = getattr(self, name)
-            if (
-                not isinstance(dims, (list, tuple))
-                or len(dims) == 0
-                or not all(isinstance(d, int) and not isinstance(d, bool) and d > 0 for d in dims)
-            ):
-                raise ConfigError(f"learner.{name} must be a non-empty list of positive integers, got {dims!r}")
+            require(isinstance(dims, (list, tuple)) and len(dims) > 0 and all(is_integer(d) and d > 0 for d in dims),
+                    f"learner.{name} must be a non-empty list of positive integers, got {dims!r}")
         for name in ("use_clipped_value_loss", "normalize_advantages", "share_actor_parameters",
                      "normalize_observations", "normalize_values"):
-            if not isinstance(getattr(self, name), bool):
-                raise ConfigError(f"learner.{name} must be true or false, got {getattr(self, name)!r}")
+            require(isinstance(getattr(self, name), bool), f"learner.{name} must be true or false, got {getattr(self, name)!r}")
 
 
 @dataclass
@@ -166,41 +170,77 @@ class TrainConfig:
     torch_threads: int = 1
     """torch CPU threads on device "cpu" (1 is fastest for these small networks, more so on shared cores;
     0 keeps torch's default)."""
-    env: dict[str, Any] = field(default_factory=dict)
-    """Environment settings merged into its config (e.g. {"sim": {"decimation": 11}, "randomization":
-    {"enabled": False}}); task name, num_envs, device, seed and the action mode come from this config."""
+    env: EnvConfigOverride = field(default_factory=EnvConfigOverride)
+    """Changes to the environment's EnvConfig (e.g. env.sim.decimation=11, env.randomization.enabled=false);
+    task name, num_envs, device, seed and the action mode come from this config (see `env_config`)."""
     learner: LearnerConfig = field(default_factory=LearnerConfig)
     """PPO / MAPPO hyper-parameters."""
 
+    def __post_init__(self):
+        if isinstance(self.learner, dict):
+            self.learner = from_dict(LearnerConfig, self.learner, where="learner")
+        if isinstance(self.env, dict):
+            self.env = from_dict(EnvConfigOverride, self.env, where="env")
+        self.validate()
+
     def validate(self) -> None:
-        _check_choice(self, "task", TASKS, prefix="")
-        _check_choice(self, "method", METHODS, prefix="")
-        _check_positive_int(self, "num_envs", "max_samples", "episode_window", prefix="")
-        if not isinstance(self.torch_threads, int) or isinstance(self.torch_threads, bool) or self.torch_threads < 0:
-            raise ConfigError(f"torch_threads must be a non-negative integer, got {self.torch_threads!r}")
-        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
-            raise ConfigError(f"seed must be a non-negative integer, got {self.seed!r}")
+        """Raise ConfigError naming the first bad field (run on construction; again by the runner)."""
+        check_choice("task", self.task, TASKS)
+        check_choice("method", self.method, METHODS)
+        for name in ("num_envs", "max_samples", "episode_window"):
+            check_positive_int(name, getattr(self, name))
+        require(is_integer(self.torch_threads) and self.torch_threads >= 0,
+                f"torch_threads must be a non-negative integer, got {self.torch_threads!r}")
+        require(is_integer(self.seed) and self.seed >= 0, f"seed must be a non-negative integer, got {self.seed!r}")
         check_device(self.device)
-        if not isinstance(self.run_dir, str):
-            raise ConfigError(f"run_dir must be a path, got {self.run_dir!r}")
-        if not isinstance(self.env, dict):
-            raise ConfigError(f"env must be a mapping of environment settings, got {self.env!r}")
+        require(isinstance(self.run_dir, str), f"run_dir must be a path, got {self.run_dir!r}")
+        require(isinstance(self.learner, LearnerConfig), f"learner must be a LearnerConfig, got {self.learner!r}")
         self.learner.validate()
+        require(isinstance(self.env, EnvConfigOverride), f"env must be a mapping of environment settings, got {self.env!r}")
+        _build_env_config(self, device="cpu")  # the env settings, in full; whether the device exists is the env's check
 
     def resolved_run_dir(self) -> str:
         return self.run_dir or f"runs/{self.task}_{self.method}_seed{self.seed}"
 
     def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        return to_dict(self)
 
 
 def check_device(device: str) -> None:
-    """Raise ConfigError unless `device` is "cpu", "cuda" or "cuda:N"."""
-    ok = isinstance(device, str) and (
-        device in ("cpu", "cuda") or (device.startswith("cuda:") and device[5:].isdigit())
-    )
-    if not ok:
-        raise ConfigError(f"device must be 'cpu', 'cuda' or 'cuda:N', got {device!r}")
+    """Raise ConfigError unless `device` is "cpu", "cuda" or "cuda:N" (a run's config may name a GPU this machine lacks)."""
+    try:
+        canonical_device(device)
+    except ConfigError:
+        raise ConfigError(f"device must be {DEVICE_FORMAT}, got {device!r}") from None
+
+
+# the env's action mode for each learning method
+ENV_ACTION_MODE = {"ours": "ours", "mappo": "offsets", "ppo": "offsets"}
+RUN_FIXED_ENV_FIELDS = ("num_envs", "device", "seed")
+
+
+def env_config(cfg: TrainConfig) -> EnvConfig:
+    """The environment's EnvConfig: cfg.env over what the run fixes (task, num_envs, device, seed, action mode)."""
+    return _build_env_config(cfg, cfg.device)
+
+
+def _build_env_config(cfg: TrainConfig, device: str) -> EnvConfig:
+    settings = to_dict(cfg.env)
+    for key in RUN_FIXED_ENV_FIELDS:
+        if key in settings:
+            raise ConfigError(f"env.{key} is set by the run; use --{key.replace('_', '-')} instead")
+    task_name = settings.get("task", {}).get("name", cfg.task)
+    if task_name != cfg.task:
+        raise ConfigError(f"env.task.name={task_name!r} contradicts --task {cfg.task}")
+    mode = ENV_ACTION_MODE[cfg.method]
+    action_mode = settings.get("action", {}).get("mode", mode)
+    if action_mode != mode:
+        raise ConfigError(f"env.action.mode={action_mode!r} contradicts --method {cfg.method} (which needs {mode!r})")
+    fixed = {"num_envs": cfg.num_envs, "device": device, "seed": cfg.seed, "task": {"name": cfg.task}, "action": {"mode": mode}}
+    try:
+        return from_dict(EnvConfig, merge(fixed, settings))
+    except ConfigError as e:
+        raise ConfigError(f"bad environment settings: {e}") from None
 
 
 def for_device(device: str) -> TrainConfig:
@@ -235,126 +275,31 @@ def for_device(device: str) -> TrainConfig:
 # dict / YAML / key=value overrides
 
 
-def _field_names(cls) -> list[str]:
-    return [f.name for f in dataclasses.fields(cls)]
-
-
 def update_from_dict(cfg: TrainConfig, values: dict[str, Any], source: str = "config") -> TrainConfig:
-    """Return a copy of `cfg` with the (nested) mapping `values` applied; unknown keys are errors."""
-    if not isinstance(values, dict):
-        raise ConfigError(f"{source}: expected a mapping of config keys, got {type(values).__name__}")
-    cfg = dataclasses.replace(cfg, learner=dataclasses.replace(cfg.learner), env=dict(cfg.env))
-    allowed = _field_names(TrainConfig)
-    for key, value in values.items():
-        if key not in allowed:
-            raise ConfigError(f"{source}: unknown key {key!r}; allowed: {', '.join(allowed)}")
-        if key == "learner":
-            if not isinstance(value, dict):
-                raise ConfigError(f"{source}: 'learner' must be a mapping, got {value!r}")
-            learner_allowed = _field_names(LearnerConfig)
-            for lkey, lvalue in value.items():
-                if lkey not in learner_allowed:
-                    raise ConfigError(
-                        f"{source}: unknown key 'learner.{lkey}'; allowed: {', '.join(learner_allowed)}"
-                    )
-                setattr(cfg.learner, lkey, _coerce(getattr(cfg.learner, lkey), lvalue, f"learner.{lkey}", source))
-        elif key == "env":
-            if not isinstance(value, dict):
-                raise ConfigError(f"{source}: 'env' must be a mapping, got {value!r}")
-            cfg.env = deep_merge(cfg.env, value)
-        else:
-            setattr(cfg, key, _coerce(getattr(cfg, key), value, key, source))
-    return cfg
-
-
-def _coerce(current: Any, value: Any, name: str, source: str) -> Any:
-    """Accept ints for float fields and tuples for lists; reject values of another type."""
-    if isinstance(current, bool):
-        if not isinstance(value, bool):
-            raise ConfigError(f"{source}: {name} must be true or false, got {value!r}")
-        return value
-    if isinstance(current, float) and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
-    if isinstance(current, list) and isinstance(value, tuple):
-        value = list(value)
-    if type(value) is not type(current):
-        raise ConfigError(f"{source}: {name} must be of type {type(current).__name__}, got {value!r}")
-    return value
+    """A validated copy of `cfg` with the nested mapping `values` merged in; errors name `source` and the key."""
+    return apply_overrides(cfg, values, source=source)
 
 
 def parse_overrides(overrides: list[str]) -> dict[str, Any]:
-    """Turn ["learner.gamma=0.98", "num_envs=8", "env.randomize=false"] into a nested mapping.
+    """Turn ["learner.gamma=0.98", "num_envs=8", "env.randomization.enabled=false"] into a nested mapping.
 
     Values are parsed as YAML scalars/lists. A bare learner field name (gamma=0.98) is accepted too.
     """
-    learner_fields = set(_field_names(LearnerConfig))
-    top_fields = set(_field_names(TrainConfig))
-    nested: dict[str, Any] = {}
+    learner_fields = {f.name for f in dataclasses.fields(LearnerConfig)}
+    top_fields = {f.name for f in dataclasses.fields(TrainConfig)}
+    parsed = []
     for item in overrides:
-        if "=" not in item:
-            raise ConfigError(f"override {item!r} must look like key=value (e.g. learner.gamma=0.98)")
-        key, raw = item.split("=", 1)
-        key = key.strip()
-        try:
-            value = yaml.safe_load(raw) if raw.strip() else ""
-        except yaml.YAMLError as e:
-            raise ConfigError(f"override {item!r}: cannot parse value {raw!r}: {e}") from None
-        parts = key.split(".")
+        parts, value = parse_override(item)
         if len(parts) == 1 and parts[0] not in top_fields and parts[0] in learner_fields:
             parts = ["learner", parts[0]]
-        if len(parts) == 1:
-            if parts[0] in ("learner", "env") or parts[0] not in top_fields:
-                raise ConfigError(
-                    f"override {item!r}: unknown key {key!r}; allowed: {', '.join(sorted(top_fields - {'learner', 'env'}))}, "
-                    f"learner.<field> ({', '.join(sorted(learner_fields))}) or env.<field>"
-                )
-            nested[parts[0]] = value
-        elif len(parts) == 2 and parts[0] == "learner":
-            nested.setdefault("learner", {})[parts[1]] = value
-        elif len(parts) >= 2 and parts[0] == "env" and all(parts[1:]):
-            node = nested.setdefault("env", {})
-            for part in parts[1:-1]:
-                node = node.setdefault(part, {})
-                if not isinstance(node, dict):
-                    raise ConfigError(f"override {item!r} conflicts with another override of {part!r}")
-            node[parts[-1]] = value
-        else:
+        if len(parts) == 1 and (parts[0] in ("learner", "env") or parts[0] not in top_fields):
             raise ConfigError(
-                f"override {item!r}: unknown key {key!r}; use <field>, learner.<field> or env.<section>.<field>"
+                f"override {item!r}: unknown key {parts[0]!r}; allowed: {', '.join(sorted(top_fields - {'learner', 'env'}))}, "
+                f"learner.<field> ({', '.join(sorted(learner_fields))}) or env.<section>.<field>"
             )
-    return nested
+        parsed.append((parts, value))
+    return nest(parsed)
 
 
 def config_to_yaml(cfg: TrainConfig) -> str:
     return yaml.safe_dump(cfg.to_dict(), sort_keys=False)
-
-
-# ---------------------------------------------------------------------------------------------
-# validation helpers (messages name the field and what is allowed)
-
-
-def _check_positive_int(obj, *names: str, prefix: str = "learner.") -> None:
-    for name in names:
-        value = getattr(obj, name)
-        if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
-            raise ConfigError(f"{prefix}{name} must be a positive integer, got {value!r}")
-
-
-def _check_positive_float(obj, *names: str, prefix: str = "learner.") -> None:
-    for name in names:
-        value = getattr(obj, name)
-        if not isinstance(value, (int, float)) or isinstance(value, bool) or not value > 0.0 or value != value:
-            raise ConfigError(f"{prefix}{name} must be a positive number, got {value!r}")
-
-
-def _check_nonnegative_float(obj, *names: str, prefix: str = "learner.") -> None:
-    for name in names:
-        value = getattr(obj, name)
-        if not isinstance(value, (int, float)) or isinstance(value, bool) or not value >= 0.0:
-            raise ConfigError(f"{prefix}{name} must be a non-negative number, got {value!r}")
-
-
-def _check_choice(obj, name: str, allowed: tuple[str, ...], prefix: str = "learner.") -> None:
-    value = getattr(obj, name)
-    if value not in allowed:
-        raise ConfigError(f"{prefix}{name} must be one of {', '.join(allowed)}; got {value!r}")

@@ -1,0 +1,256 @@
+"""The config mechanism of every warp_quad config: dataclasses built from nested dicts, YAML and `key=value` overrides.
+
+A config is a dataclass with a default and a docstring for every field; its `__post_init__` validates it, so a
+config that exists is valid, and errors name the field (`sim.dt must be > 0, got -1`). Around that:
+
+- `from_dict(cls, data)` builds one from a nested mapping (YAML, a checkpoint, overrides): unknown keys and values
+  of the wrong type are errors naming the dotted key; ints are accepted for floats, lists for tuples.
+- `to_dict(cfg)` is the way back (tuples become lists, for YAML).
+- `parse_overrides(["sim.dt=0.004"])` turns command-line items into a nested mapping (values parsed as YAML);
+  `apply_overrides(cfg, items_or_mapping)` returns a new, validated config with them merged in.
+- `override_of(cls)` is the typed "changes to a cls" config: every field None (keep cls's value) unless set, nested
+  sections nest; `to_dict` of it holds only what was set. TrainConfig.env is the override of the env's EnvConfig.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import types
+import typing
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+
+class ConfigError(ValueError):
+    """A configuration value is out of range, of the wrong type, or unknown; the message names it."""
+
+
+# --------------------------------------------------------------------------------------- validation helpers
+
+
+def require(ok: bool, message: str) -> None:
+    if not ok:
+        raise ConfigError(message)
+
+
+def is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def is_integer(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def check_positive(name: str, value) -> None:
+    require(is_number(value) and value > 0, f"{name} must be > 0, got {value!r}")
+
+
+def check_positive_int(name: str, value) -> None:
+    require(is_integer(value) and value > 0, f"{name} must be a positive integer, got {value!r}")
+
+
+def check_nonnegative(name: str, value) -> None:
+    require(is_number(value) and value >= 0, f"{name} must be >= 0, got {value!r}")
+
+
+def check_choice(name: str, value, allowed: tuple[str, ...]) -> None:
+    require(value in allowed, f"{name} must be one of {', '.join(allowed)}; got {value!r}")
+
+
+def check_range_pair(name: str, value, lo_bound: float | None = None) -> None:
+    require(isinstance(value, (tuple, list)) and len(value) == 2 and all(is_number(v) for v in value),
+            f"{name} must be a pair [low, high], got {value!r}")
+    require(value[0] <= value[1], f"{name} must have low <= high, got {list(value)}")
+    if lo_bound is not None:
+        require(value[0] >= lo_bound, f"{name} must be >= {lo_bound}, got {list(value)}")
+
+
+# --------------------------------------------------------------------------------------- dicts and types
+
+_OVERRIDE_OF = "__override_of__"  # set on classes made by override_of: the config class they change
+
+
+def to_dict(cfg) -> dict:
+    """Plain nested dict of a config dataclass (tuples become lists); an override keeps only its set fields."""
+
+    def plain(value):
+        if dataclasses.is_dataclass(value):
+            skip_unset = hasattr(type(value), _OVERRIDE_OF)
+            out = {}
+            for f in dataclasses.fields(value):
+                item = plain(getattr(value, f.name))
+                if skip_unset and (item is None or item == {}):
+                    continue
+                out[f.name] = item
+            return out
+        if isinstance(value, (tuple, list)):
+            return [plain(v) for v in value]
+        if isinstance(value, dict):
+            return {k: plain(v) for k, v in value.items()}
+        return value
+
+    return plain(cfg)
+
+
+def _coerce(value, hint, name: str):
+    """`value` as the field type `hint`, or a ConfigError naming the field."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        options = [a for a in args if a is not type(None)]
+        return _coerce(value, options[0] if len(options) == 1 else Any, name)
+    if hint is Any:
+        return value
+    if dataclasses.is_dataclass(hint):
+        if isinstance(value, hint):
+            return value
+        require(isinstance(value, dict), f"{name} must be a mapping of {hint.__name__} fields, got {value!r}")
+        return from_dict(hint, value, where=name)
+    base = origin or hint
+    if base is bool:
+        require(isinstance(value, bool), f"{name} must be true or false, got {value!r}")
+    elif base is int:
+        require(is_integer(value), f"{name} must be of type int, got {value!r}")
+    elif base is float:
+        require(isinstance(value, (int, float)) and not isinstance(value, bool), f"{name} must be of type float, got {value!r}")
+        return float(value)
+    elif base is str:
+        require(isinstance(value, str), f"{name} must be of type str, got {value!r}")
+    elif base in (tuple, list):
+        require(isinstance(value, (tuple, list)), f"{name} must be a list, got {value!r}")
+        if base is list and args:
+            return [_coerce(v, args[0], f"{name}[{i}]") for i, v in enumerate(value)]
+        return base(value)
+    elif base is dict:
+        require(isinstance(value, dict), f"{name} must be a mapping, got {value!r}")
+    return value
+
+
+def from_dict(cls, data: dict | None, where: str = ""):
+    """A validated `cls` from a nested mapping; `where` is the dotted prefix errors name keys with."""
+    data = {} if data is None else data
+    prefix = f"{where}." if where else ""
+    require(isinstance(data, dict), f"{where or cls.__name__} must be a mapping, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls) if f.init]
+    unknown = [key for key in data if key not in names]
+    if unknown:
+        raise ConfigError(f"unknown key {prefix + str(unknown[0])!r} for {cls.__name__}; allowed: {', '.join(names)}")
+    return cls(**{key: _coerce(value, hints[key], prefix + key) for key, value in data.items()})
+
+
+def merge(base: dict, update: dict) -> dict:
+    """Recursive dict merge; `update` wins."""
+    out = dict(base)
+    for key, value in update.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def override_of(cls, doc: str | None = None):
+    """The dataclass of changes to a `cls`: each field of `cls`, None unless set; nested config sections nest."""
+    hints = typing.get_type_hints(cls)
+    fields = []
+    for f in dataclasses.fields(cls):
+        hint = hints[f.name]
+        if dataclasses.is_dataclass(hint):
+            section = override_of(hint)
+            fields.append((f.name, section, dataclasses.field(default_factory=section)))
+        else:
+            fields.append((f.name, typing.Optional[hint], dataclasses.field(default=None)))
+
+    def __post_init__(self):  # a section given as a dict (TrainConfig(env={"sim": {...}})) becomes its override
+        for name, section_hint, _ in fields:
+            if dataclasses.is_dataclass(section_hint) and isinstance(getattr(self, name), dict):
+                setattr(self, name, from_dict(section_hint, getattr(self, name), where=name))
+
+    override = dataclasses.make_dataclass(f"{cls.__name__}Override", fields, namespace={"__post_init__": __post_init__})
+    override.__doc__ = doc or f"Changes to a {cls.__name__}: fields left None keep its value."
+    override.__module__ = cls.__module__
+    setattr(override, _OVERRIDE_OF, cls)
+    return override
+
+
+# --------------------------------------------------------------------------------------- YAML and overrides
+
+
+def load_yaml(path: str | os.PathLike) -> dict:
+    """Read a YAML mapping, with errors that name the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file {str(path)!r} does not exist")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        raise ConfigError(f"config file {str(path)!r} is not valid YAML: {err}") from err
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"config file {str(path)!r} must hold a mapping at the top level, got {type(data).__name__}")
+    return data
+
+
+def parse_override(item: str) -> tuple[list[str], Any]:
+    """'sim.dt=0.004' -> (['sim', 'dt'], 0.004); the value is parsed as a YAML scalar or list."""
+    key, sep, raw = item.partition("=")
+    parts = key.strip().split(".")
+    if not sep or not all(parts):
+        raise ConfigError(f"override {item!r} must look like key.sub=value or key=value (e.g. sim.dt=0.004)")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError as err:
+        raise ConfigError(f"override {item!r}: cannot parse value {raw!r}: {err}") from None
+    return parts, value
+
+
+def nest(items: list[tuple[list[str], Any]]) -> dict:
+    """[(['sim', 'dt'], 0.004), (['seed'], 3)] -> {'sim': {'dt': 0.004}, 'seed': 3}."""
+    nested: dict = {}
+    for parts, value in items:
+        node = nested
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise ConfigError(f"override of {'.'.join(parts)!r} conflicts with another override of {part!r}")
+        node[parts[-1]] = value
+    return nested
+
+
+def parse_overrides(items: list[str]) -> dict:
+    """['sim.dt=0.004', 'task.name=walk2'] -> {'sim': {'dt': 0.004}, 'task': {'name': 'walk2'}}."""
+    return nest([parse_override(item) for item in items])
+
+
+def apply_overrides(cfg, overrides: list[str] | dict, source: str = ""):
+    """A new config of cfg's class with `key=value` items (or a nested mapping) merged in, validated.
+
+    A config class may define `override_base(self, update) -> dict` for the dict the update is merged onto (the
+    task config drops the old task's defaults when the task changes); otherwise it is `to_dict(cfg)`.
+    """
+    update = parse_overrides(overrides) if isinstance(overrides, list) else overrides
+    require(isinstance(update, dict), f"{source or 'overrides'}: expected a mapping of config keys, got {update!r}")
+    try:
+        return from_dict(type(cfg), merge(_override_base(cfg, update), update))
+    except ConfigError as err:
+        if source:
+            raise ConfigError(f"{source}: {err}") from None
+        raise
+
+
+def _override_base(cfg, update: dict) -> dict:
+    if hasattr(cfg, "override_base"):
+        return cfg.override_base(update)
+    base = to_dict(cfg)
+    for f in dataclasses.fields(cfg):
+        section = getattr(cfg, f.name)
+        if dataclasses.is_dataclass(section) and isinstance(update.get(f.name), dict):
+            base[f.name] = _override_base(section, update[f.name])
+    return base
