@@ -121,12 +121,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from warp_quad.env.config import ConfigError, validate_device
+    from warp_quad.utils.config import ConfigError
+    from warp_quad.utils.devices import check_device
     from warp_quad.utils.atomic_io import write_json_atomic
     from warp_quad.utils.provenance import device_name, git_commit
 
     try:
-        device = validate_device(args.device)
+        device = check_device(args.device)
     except ConfigError as err:
         raise SystemExit(f"bench profile: {err}") from None
     if args.num_envs < 1 or args.steps < 1:
