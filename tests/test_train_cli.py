@@ -76,11 +76,6 @@ def test_corrupt_checkpoint_is_reported(capsys, tmp_path):
     assert "corrupt.pt" in err and "corrupt" in err
 
 
-def test_resume_rejects_flags_that_would_change_the_run(capsys, tmp_path):
-    err = _returned_error(capsys, ["--resume", str(tmp_path / "x.pt"), "--task", "walk2", "learner.gamma=0.9"])
-    assert "--task" in err and "overrides" in err and "--max-samples" in err
-
-
 def test_config_file_with_unknown_key(capsys, tmp_path):
     path = tmp_path / "c.yaml"
     path.write_text("learner:\n  epochs: 3\n")

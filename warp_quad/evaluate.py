@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from warp_quad.utils.atomic_io import write_json_atomic
+from warp_quad.utils.atomic_io import check_output_file, write_json_atomic
 from warp_quad.utils.cli_args import default_device, nonnegative_int, positive_float, positive_int
 from warp_quad.eval.record import DETAIL_HEADER, build_record, detail_row
 from warp_quad.learn.checkpoint import CheckpointError
@@ -165,7 +165,7 @@ def main(argv=None) -> int:
     try:
         device = check_device(args.device or default_device())
         policy = policy_from_args(args.checkpoint, args.policy, args.task, device, args.seed)
-        out = Path(args.out) if args.out else default_output(policy, args.seed)
+        out = check_output_file(Path(args.out) if args.out else default_output(policy, args.seed), "--out")
         record = evaluate(policy, episodes=args.episodes, device=device, seed=args.seed,
                           randomize=not args.no_randomization, batch_size=args.batch_size,
                           episode_seconds=args.episode_seconds,

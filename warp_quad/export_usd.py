@@ -14,6 +14,7 @@ Nothing is written unless the whole capture succeeds.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -21,7 +22,8 @@ import numpy as np
 import torch
 import warp as wp
 
-from warp_quad.utils.cli_args import default_device, positive_float, positive_int
+from warp_quad.utils.atomic_io import check_output_file
+from warp_quad.utils.cli_args import default_device, finite_float, nonnegative_int, positive_float, positive_int
 from warp_quad.utils.provenance import git_revision
 from warp_quad.learn.checkpoint import CheckpointError
 from warp_quad.env.config import TASKS
@@ -100,7 +102,9 @@ def capture(env, act, samples: int) -> dict[str, np.ndarray]:
 
 def export(policy: Policy, out: str | Path, *, device: str, seconds: float, envs: int, seed: int,
            randomize: bool, spacing: float) -> Path:
-    out = Path(out)
+    out = check_output_file(out, "--out")
+    if not math.isfinite(spacing):
+        raise ValueError(f"spacing must be a finite distance [m], got {spacing!r}")
     if out.suffix.lower() not in FORMATS:
         raise ValueError(f"--out {str(out)!r}: unknown USD extension {out.suffix!r}; use one of {', '.join(FORMATS)}")
     torch.manual_seed(seed)
@@ -128,8 +132,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--device", help="cpu or cuda:N (default: cuda:0 if available, else cpu)")
     parser.add_argument("--seconds", type=positive_float, default=10.0, help="captured time (default 10 s)")
     parser.add_argument("--envs", type=positive_int, default=1, help="robots side by side (default 1)")
-    parser.add_argument("--spacing", type=float, default=2.0, help="distance between robots along y [m] (default 2)")
-    parser.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    parser.add_argument("--spacing", type=finite_float, default=2.0, help="distance between robots along y [m] (default 2)")
+    parser.add_argument("--seed", type=nonnegative_int, default=0, help="seed (default 0)")
     parser.add_argument("--no-randomization", action="store_true", help="switch domain randomisation off")
     parser.add_argument("--out", default="gait.usda", help="output .usda / .usdc / .usdz (default gait.usda)")
     return parser

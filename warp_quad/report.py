@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from warp_quad.utils.atomic_io import atomic_path, write_text_atomic
+from warp_quad.utils.atomic_io import atomic_path, check_output_directory, write_text_atomic
 from warp_quad.eval.record import DETAIL_HEADER, detail_row, format_percent_ci, read_record
 from warp_quad.eval.metrics import wilson_interval
 
@@ -208,6 +208,20 @@ def _config_value(config: dict, key: str):
     return None
 
 
+def _check_row(csv_path: Path, line: int, samples: float, length: float, num_envs: int) -> None:
+    """Refuse values no training run can produce, instead of plotting them."""
+    if not (math.isfinite(samples) and samples >= 0):
+        raise ValueError(f"{csv_path}:{line}: samples must be a finite count >= 0, got {samples!r}")
+    if math.isnan(length):  # no episode finished in that iteration
+        return
+    if not (math.isfinite(length) and length >= 0):
+        raise ValueError(f"{csv_path}:{line}: mean_episode_length must be a finite length >= 0 (or nan), got {length!r}")
+    steps_per_world = samples / num_envs  # no episode can be longer than the steps its world has taken
+    if length > steps_per_world + 1e-6:
+        raise ValueError(f"{csv_path}:{line}: mean_episode_length {length!r} exceeds the {steps_per_world:g} control "
+                         f"steps each of the {num_envs} worlds had taken ({samples:g} samples); the file is damaged")
+
+
 def read_training_run(directory: str | Path) -> TrainingRun:
     directory = Path(directory)
     config_path, csv_path = directory / "config.yaml", directory / "metrics.csv"
@@ -228,6 +242,8 @@ def read_training_run(directory: str | Path) -> TrainingRun:
     if not rows or not {"samples", "mean_episode_length"} <= set(rows[0]):
         columns = sorted(rows[0]) if rows else []
         raise ValueError(f"{csv_path}: needs columns 'samples' and 'mean_episode_length', has {columns}")
+    num_envs = _config_value(config, "num_envs")
+    num_envs = num_envs if isinstance(num_envs, int) and not isinstance(num_envs, bool) and num_envs > 0 else 1
     samples, lengths = [], []
     for line, row in enumerate(rows, start=2):
         try:
@@ -235,6 +251,7 @@ def read_training_run(directory: str | Path) -> TrainingRun:
             length = float(row["mean_episode_length"]) if row["mean_episode_length"] not in ("", None) else math.nan
         except (TypeError, ValueError) as error:
             raise ValueError(f"{csv_path}:{line}: bad number ({error})") from error
+        _check_row(csv_path, line, sample_count, length, num_envs)
         if math.isfinite(length):  # no episode ended yet in that iteration: no point
             samples.append(sample_count)
             lengths.append(length)
@@ -323,7 +340,7 @@ def write_report(roots, out_dir: str | Path) -> list[Path]:
     for root in roots:
         if not root.exists():
             raise FileNotFoundError(f"--runs {root}: no such file or directory")
-    out_dir = Path(out_dir)
+    out_dir = check_output_directory(out_dir, "--out")
     evaluations = find_evaluations(roots)
     skipped: list[str] = []
     runs = find_training_runs(roots, skipped)
@@ -347,7 +364,7 @@ def main(argv=None) -> int:
     try:
         written = write_report(args.runs, args.out)
     except (ValueError, FileNotFoundError) as error:
-        print(f"error: {error}", file=sys.stderr)
+        print(f"python -m warp_quad.report: error: {error}", file=sys.stderr)
         return 2
     for path in written:
         print(path)

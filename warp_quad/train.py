@@ -8,23 +8,28 @@
 
 Config precedence: device defaults (warp_quad.learn.config.for_device) < --config FILE < flags <
 key=value overrides (a TrainConfig field, learner.<field>, a bare learner field name, or
-env.<section>.<field>, a change to the environment's EnvConfig). --resume takes the whole config from the checkpoint; only
---max-samples, --run-dir and --no-progress may be given with it.
+env.<section>.<field>, a change to the environment's EnvConfig). --resume takes the whole config from the
+checkpoint: the original command line plus --resume is accepted, values that differ from the checkpoint's are
+refused; only --max-samples, --run-dir and --no-progress may change. A new run never goes into a directory that
+holds a run. Ctrl-C (or SIGTERM) stops after the current iteration with a checkpoint; a second Ctrl-C aborts.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import signal
 import sys
-from pathlib import Path
 
 from warp_quad.env.config import TASKS
 from warp_quad.learn.checkpoint import CheckpointError, load_checkpoint
-from warp_quad.learn.config import METHODS, TrainConfig, check_device, for_device, parse_overrides, update_from_dict
+from warp_quad.learn.config import (METHODS, TrainConfig, check_device, env_config, for_device, parse_overrides,
+                                    update_from_dict)
 from warp_quad.learn.env_factory import make_env
+from warp_quad.learn.run_dir import check_run_dir, checkpoint_run_dir
 from warp_quad.utils.cli_args import default_device, nonnegative_int, positive_count
-from warp_quad.utils.config import ConfigError, load_yaml
+from warp_quad.utils.config import ConfigError, load_yaml, to_dict
 from warp_quad.utils.devices import DEVICE_FORMAT
 from warp_quad.utils.devices import check_device as check_device_available
 
@@ -83,46 +88,122 @@ def resolve_config(args: argparse.Namespace) -> TrainConfig:
     return cfg
 
 
-def resume_config(args: argparse.Namespace) -> tuple[TrainConfig, str]:
-    """The checkpoint's config, with only max_samples / run_dir / progress changeable."""
-    conflicting = [
-        flag
-        for flag, value in (
-            ("--task", args.task), ("--method", args.method), ("--device", args.device),
-            ("--num-envs", args.num_envs), ("--seed", args.seed), ("--config", args.config),
-        )
-        if value is not None
-    ]
-    if args.overrides:
-        conflicting.append("key=value overrides")
-    if conflicting:
-        raise ConfigError(
-            f"--resume continues the checkpoint's run with its own config; drop {', '.join(conflicting)} "
-            "(only --max-samples, --run-dir and --no-progress may change)"
-        )
+# flag -> TrainConfig field, for naming a value by how the user gave it
+FLAG_FIELDS = {"--task": "task", "--method": "method", "--device": "device", "--num-envs": "num_envs",
+               "--max-samples": "max_samples", "--seed": "seed", "--run-dir": "run_dir"}
+CHANGEABLE_ON_RESUME = ("max_samples", "run_dir", "progress")
+
+
+def _flat(values: dict, prefix: str = "") -> dict[str, object]:
+    out = {}
+    for key, value in values.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def _resolved_env_settings(cfg: TrainConfig) -> dict[str, object]:
+    return _flat(to_dict(env_config(dataclasses.replace(cfg, device="cpu"))), "env.")  # settings, not the machine
+
+
+def resume_differences(saved: TrainConfig, requested: TrainConfig) -> list[tuple[str, object, object]]:
+    """(key, requested value, checkpoint value) of every setting that would change the checkpoint's run."""
+    skip = set(CHANGEABLE_ON_RESUME) | {"env"}
+    ours = {k: v for k, v in _flat(requested.to_dict()).items() if k.split(".")[0] not in skip}
+    theirs = {k: v for k, v in _flat(saved.to_dict()).items() if k.split(".")[0] not in skip}
+    differences = [(key, ours[key], theirs[key]) for key in ours if ours[key] != theirs[key]]
+    if requested.env != saved.env:  # the same env unless the resolved settings differ
+        ours, theirs = _resolved_env_settings(requested), _resolved_env_settings(saved)
+        differences += [(key, ours[key], theirs[key]) for key in ours if ours[key] != theirs[key]]
+    return differences
+
+
+def resume_config(args: argparse.Namespace) -> tuple[TrainConfig, str, int]:
+    """The checkpoint's config, with max_samples / run_dir / progress changeable; (config, checkpoint, samples).
+
+    Flags, a --config file and key=value overrides are accepted when they repeat the checkpoint's values (the
+    original command line with --resume added); values that differ are refused, each named with its checkpoint value.
+    """
     payload = load_checkpoint(args.resume)
-    cfg = update_from_dict(TrainConfig(), payload["config"], source=f"checkpoint {args.resume!r}")
-    ckpt = Path(args.resume)
-    run_dir = args.run_dir or (str(ckpt.parent.parent) if ckpt.parent.name == "checkpoints" else cfg.resolved_run_dir())
-    cfg = dataclasses.replace(cfg, run_dir=run_dir)
-    if args.max_samples is not None:
-        cfg = dataclasses.replace(cfg, max_samples=args.max_samples)
-    if args.no_progress:
-        cfg = dataclasses.replace(cfg, progress=False)
-    return cfg, args.resume
+    source = f"checkpoint {args.resume!r}"
+    saved = update_from_dict(TrainConfig(), payload["config"], source=source)
+    file_values = load_yaml(args.config) if args.config else {}
+    override_values = parse_overrides(args.overrides)
+    flags = {field: getattr(args, field) for field in FLAG_FIELDS.values() if getattr(args, field) is not None}
+    requested = update_from_dict(saved, file_values, source=f"config file {args.config!r}")
+    requested = update_from_dict(requested, flags, source="command line")
+    requested = update_from_dict(requested, override_values, source="overrides")
+    differences = resume_differences(saved, requested)
+    if differences:
+        flag_of = {field: flag for flag, field in FLAG_FIELDS.items() if field in flags}
+        named = [f"{flag_of[key]} {value}" if key in flag_of else f"{key}={value!r}" for key, value, _ in differences]
+        listed = "; ".join(f"{name} (checkpoint: {saved_value!r})" for name, (_, _, saved_value) in zip(named, differences))
+        raise ConfigError(
+            f"--resume continues the checkpoint's run with its own config, but the command line changes it: {listed}; "
+            "drop these (only --max-samples, --run-dir and --no-progress may change) or start a new run"
+        )
+    run_dir_given = "run_dir" in flags or "run_dir" in override_values or bool(file_values.get("run_dir"))
+    own_run = checkpoint_run_dir(args.resume)
+    if run_dir_given and requested.run_dir:
+        run_dir = requested.run_dir
+    elif own_run is not None:
+        run_dir = str(own_run)
+    else:
+        raise ConfigError(
+            f"checkpoint {args.resume!r} is not inside a run's checkpoints/ directory, so the continued run has no "
+            "directory of its own; pass --run-dir NEW_DIR"
+        )
+    cfg = dataclasses.replace(requested, run_dir=run_dir, progress=requested.progress and not args.no_progress)
+    return cfg, args.resume, int(payload["samples"])
+
+
+@contextlib.contextmanager
+def stop_on_signals(runner):
+    """First Ctrl-C / SIGTERM: finish the iteration, write a checkpoint, close the logs. A second one aborts."""
+
+    def abort(signum, frame):
+        raise KeyboardInterrupt
+
+    def stop(signum, frame):
+        name = signal.Signals(signum).name
+        runner.request_stop(name)
+        print(f"\n{PROG}: {name}: stopping after this iteration and writing a checkpoint (again to abort)",
+              file=sys.stderr)
+        for sig in STOP_SIGNALS:
+            signal.signal(sig, abort)
+
+    previous = {sig: signal.getsignal(sig) for sig in STOP_SIGNALS}
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, stop)
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+EXIT_STOPPED = {"SIGINT": 128 + signal.SIGINT, "SIGTERM": 128 + signal.SIGTERM}
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_intermixed_args(argv)  # key=value overrides may stand between flags
     from warp_quad.learn.runner import Runner
 
     try:
         if args.resume:
-            cfg, checkpoint = resume_config(args)
+            cfg, checkpoint, samples_done = resume_config(args)
+            if samples_done >= cfg.max_samples:
+                print(f"{PROG}: nothing to do: checkpoint {checkpoint} already has {samples_done} samples and the run "
+                      f"stops at {cfg.max_samples}; pass a larger --max-samples to train further", file=sys.stderr)
+                return 0
         else:
             cfg, checkpoint = resolve_config(args), None
         check_device_available(cfg.device)
+        check_run_dir(cfg.resolved_run_dir(), checkpoint)
         env = make_env(cfg)
         runner = Runner(env, cfg)
         if checkpoint:
@@ -131,7 +212,21 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, CheckpointError, FileNotFoundError) as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
-    last = runner.learn()
+    latest = runner.run_dir / "checkpoints" / "latest.pt"
+    try:
+        with stop_on_signals(runner):
+            last = runner.learn()
+    except KeyboardInterrupt:
+        print(f"{PROG}: aborted during iteration {runner.iteration + 1}; the last checkpoint is the one written "
+              f"before ({latest}, if any); logs are closed", file=sys.stderr)
+        return EXIT_STOPPED["SIGINT"]
+    except FloatingPointError as e:
+        print(f"{PROG}: error: {e}; the last good checkpoint is {latest}", file=sys.stderr)
+        return 1
+    if runner.stop_reason is not None:
+        print(f"{PROG}: stopped by {runner.stop_reason} at iteration {runner.iteration} ({runner.samples} samples); "
+              f"checkpoint {latest}; continue with: {PROG} --resume {latest}", file=sys.stderr)
+        return EXIT_STOPPED.get(runner.stop_reason, 1)
     if last:
         print(
             f"{cfg.task}/{cfg.method}: {runner.samples} samples in {runner.wall_time:.0f} s "

@@ -14,7 +14,8 @@ from pathlib import Path
 from typing import Any
 
 from warp_quad.utils.config import (
-    ConfigError, check_positive, check_positive_int, check_range_pair, is_integer, override_of, require, to_dict,
+    ConfigError, check_positive, check_positive_int, check_range_pair, from_dict, is_integer, override_of, require,
+    to_dict,
 )
 from warp_quad.utils.devices import check_device
 
@@ -242,13 +243,29 @@ class EnvConfig:
 
     def __post_init__(self):
         check_positive_int("num_envs", self.num_envs)
-        require(is_integer(self.seed), f"seed must be an integer, got {self.seed!r}")
+        # the seed feeds numpy's SeedSequence (non-negative) and Warp's 32-bit kernel RNG
+        require(is_integer(self.seed) and 0 <= self.seed < 2**31, f"seed must be an integer in [0, 2**31), got {self.seed!r}")
+        for name, cls in (("task", TaskConfig), ("sim", SimConfig), ("randomization", RandomizationConfig),
+                          ("action", ActionConfig)):
+            setattr(self, name, _as_config(name, cls, getattr(self, name)))
         require(is_integer(self.world_offset) and self.world_offset >= 0,
                 f"world_offset must be a non-negative integer, got {self.world_offset!r}")
         self.device = check_device(self.device)
         if not self.asset:
             self.asset = str(default_asset_path())
         require(os.path.isfile(self.asset), f"asset file not found: {self.asset!r} (expected an MJCF file, e.g. {default_asset_path()})")
+
+
+def _as_config(name: str, cls: type, value):
+    """A section given as its dataclass or as a mapping of its fields (QuadrupedEnv(sim={...})); a task also by name."""
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, dict):
+        return from_dict(cls, value, where=name)
+    if cls is TaskConfig and isinstance(value, str):
+        return TaskConfig(name=value)
+    raise TypeError(f"{name} must be an instance of {cls.__name__} or a mapping of its fields, "
+                    f"got {type(value).__name__} {value!r}")
 
 
 EnvConfigOverride = override_of(EnvConfig, doc="""Changes to the env's EnvConfig, as a run stores them (TrainConfig.env):

@@ -32,6 +32,7 @@ from warp_quad.kernels.env.resets import ResetParams, reset_worlds
 from warp_quad.kernels.env.rewards import rewards_and_terminations
 from warp_quad.env.robot import LEGS, RobotLayout, default_joint_q, load_robot_builder, standing_base_height
 from warp_quad.env.tasks import make_task
+from warp_quad.utils.warp_log import quiet_warp_module_log
 
 GROUND_FRICTION = 0.5
 SPAWN_CLEARANCE = 0.02  # m above the standing height, so feet settle instead of starting in penetration
@@ -62,6 +63,7 @@ class QuadrupedEnv:
     def __init__(self, config: EnvConfig | None = None, *, task: str | TaskConfig | None = None, num_envs: int | None = None,
                  device: str | None = None, seed: int | None = None, randomize: bool | None = None, **config_fields):
         self.cfg = self._resolve_config(config, task, num_envs, device, seed, randomize, config_fields)
+        quiet_warp_module_log()
         cfg = self.cfg
         self.task = make_task(cfg.task)
         self.num_envs = cfg.num_envs
@@ -94,7 +96,7 @@ class QuadrupedEnv:
             cfg = config
         changes = {}
         if task is not None:
-            changes["task"] = task if isinstance(task, TaskConfig) else TaskConfig(name=task)
+            changes["task"] = task  # a name, a mapping of TaskConfig fields or a TaskConfig (EnvConfig converts)
         if num_envs is not None:
             changes["num_envs"] = num_envs
         if device is not None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import pickle
 import random
+import warnings
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -45,12 +46,23 @@ def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device = 
         raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
     if not path.is_file():
         raise CheckpointError(f"checkpoint {str(path)!r} is not a file")
+    if torch.device(map_location).type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"cannot load {str(path)!r} onto {str(map_location)!r}: this machine has no CUDA device torch can use")
+    if not _looks_like_torch_file(path):
+        raise CheckpointError(f"checkpoint {str(path)!r} is corrupt or not a torch checkpoint (not a zip archive: "
+                              "a text, YAML or truncated file?)")
     try:
-        payload = torch.load(path, map_location=map_location, weights_only=True)
-    except (RuntimeError, EOFError, OSError, ValueError, pickle.UnpicklingError, zipfile.BadZipFile) as e:
-        raise CheckpointError(
-            f"checkpoint {str(path)!r} is corrupt or not a torch checkpoint ({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''})"
-        ) from None
+        with warnings.catch_warnings():  # torch warns about odd pickle bytes before failing on them: the error says it
+            warnings.simplefilter("ignore")
+            payload = torch.load(path, map_location=map_location, weights_only=True)
+    except pickle.UnpicklingError as e:
+        # torch's own message suggests weights_only=False, i.e. running whatever the file holds: never pass that on
+        if "weights only" in str(e).lower():
+            raise CheckpointError(f"checkpoint {str(path)!r} holds objects other than tensors and plain values; "
+                                  "it was not written by warp_quad and is not loaded") from None
+        raise CheckpointError(f"checkpoint {str(path)!r} is corrupt (UnpicklingError while reading it)") from None
+    except Exception as e:  # torch.load raises many types on damaged archives (IndexError, KeyError, RuntimeError...)
+        raise CheckpointError(f"checkpoint {str(path)!r} is corrupt ({type(e).__name__} while reading it)") from None
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
         found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
         raise CheckpointError(
@@ -60,6 +72,14 @@ def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device = 
     if missing:
         raise CheckpointError(f"checkpoint {str(path)!r} is incomplete: missing {', '.join(missing)}")
     return from_saveable(payload)
+
+
+def _looks_like_torch_file(path: Path) -> bool:
+    """torch.save writes a zip archive (the legacy format starts with a pickle protocol byte)."""
+    if zipfile.is_zipfile(path):
+        return True
+    with open(path, "rb") as stream:
+        return stream.read(1) == b"\x80"
 
 
 def policy_from_checkpoint(path: str | os.PathLike, device: torch.device | str = "cpu") -> tuple[ActorCritic, MethodView, dict]:

@@ -197,6 +197,11 @@ class TrainConfig:
         require(isinstance(self.learner, LearnerConfig), f"learner must be a LearnerConfig, got {self.learner!r}")
         self.learner.validate()
         require(isinstance(self.env, EnvConfigOverride), f"env must be a mapping of environment settings, got {self.env!r}")
+        rollout = self.num_envs * self.learner.num_steps_per_env
+        require(self.learner.num_mini_batches <= rollout,
+                f"learner.num_mini_batches={self.learner.num_mini_batches} exceeds the rollout's num_envs * "
+                f"num_steps_per_env = {self.num_envs} * {self.learner.num_steps_per_env} = {rollout} env-steps")
+        require(self.max_samples < 2**63, f"max_samples must be below 2**63, got {self.max_samples}")
         _build_env_config(self, device="cpu")  # the env settings, in full; whether the device exists is the env's check
 
     def resolved_run_dir(self) -> str:

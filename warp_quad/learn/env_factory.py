@@ -6,13 +6,10 @@ module is the one place that builds the quadruped env from a TrainConfig, for tr
 
 from __future__ import annotations
 
-import warp as wp
-
 from warp_quad.env.quadruped import QuadrupedEnv
 from warp_quad.learn.config import TrainConfig, env_config
 
 
 def make_env(cfg: TrainConfig) -> QuadrupedEnv:
     """The quadruped environment of a training config: what train, evaluate, export and bench all build."""
-    wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)  # no per-module load lines on the console
     return QuadrupedEnv(env_config(cfg))

@@ -33,6 +33,8 @@ from warp_quad.learn.logger import TrainingLogger, write_run_files
 from warp_quad.learn.mappo import MAPPO
 from warp_quad.learn.methods import method_view
 from warp_quad.learn.networks import agent_id_column, build_policy
+from warp_quad.learn.run_dir import check_run_dir
+from warp_quad.utils.atomic_io import remove_orphaned_temp_files
 
 # step sums reported as totals per iteration; every other sum is reported as a mean per sample
 ITERATION_TOTALS = ("diverged_resets",)
@@ -97,6 +99,8 @@ class Runner:
         self.last_metrics: dict[str, float] = {}
         self.choice_names = list(getattr(env, "choice_names", [f"choice{k}" for k in range(self.view.num_choices)]))
         self.agent_names = list(getattr(env, "agent_names", [f"agent{a}" for a in range(int(env.num_agents))]))
+        self.resumed_from: Path | None = None  # the checkpoint `load` continued from
+        self.stop_reason: str | None = None  # set by request_stop: learn() ends after the current iteration
 
     # ------------------------------------------------------------------------------ setup helpers
 
@@ -206,14 +210,23 @@ class Runner:
 
     # ------------------------------------------------------------------------------ learn loop
 
+    def request_stop(self, reason: str) -> None:
+        """Make learn() end after the iteration in progress, with a checkpoint (safe to call from a signal handler)."""
+        self.stop_reason = reason
+
     def learn(self, max_samples: int | None = None) -> dict[str, float]:
-        """Train until `max_samples` environment samples (default cfg.max_samples); returns the last row."""
+        """Train until `max_samples` environment samples (default cfg.max_samples) or a request_stop; returns the
+        last row. A checkpoint is always written at the end."""
         max_samples = self.cfg.max_samples if max_samples is None else max_samples
+        check_run_dir(self.run_dir, self.resumed_from)
+        for directory in (self.run_dir, self.run_dir / "checkpoints"):
+            for orphan in remove_orphaned_temp_files(directory):
+                warnings.warn(f"removed {orphan}, left behind by a killed training process", stacklevel=2)
         write_run_files(self.run_dir, config_to_yaml(self.cfg), self.run_info())
         saved_at = -1
         with TrainingLogger(self.run_dir, iteration=self.iteration, samples=self.samples, max_samples=max_samples,
                             progress=self.cfg.progress, description=f"{self.cfg.task}/{self.cfg.method}") as logger:
-            while self.samples < max_samples:
+            while self.samples < max_samples and self.stop_reason is None:
                 logger.log(self.iterate())
                 if self.iteration % self.cfg.learner.save_interval == 0:
                     self.save()
@@ -311,3 +324,4 @@ class Runner:
             self.episodes.load_state_dict(runner_state["episodes"])
             self.episodes.restart_episodes()
         restore_rng_state(payload["rng"])
+        self.resumed_from = Path(path)

@@ -8,9 +8,50 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Iterator
+
+
+class OutputPathError(ValueError):
+    """An output path cannot be written; the message names the path and the reason."""
+
+
+def _first_existing_ancestor(path: Path) -> Path:
+    ancestor = path.absolute()
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    return ancestor
+
+
+def check_output_file(path: str | os.PathLike, what: str = "output") -> Path:
+    """Fail now, before any work, if ``path`` cannot become a file: it is a directory, a parent is a file, or the
+    nearest existing directory is not writable. Creates nothing."""
+    target = Path(path)
+    if target.is_dir():
+        raise OutputPathError(f"{what} {str(target)!r} is a directory; give a file name inside it")
+    ancestor = _first_existing_ancestor(target.parent)
+    if not ancestor.is_dir():
+        raise OutputPathError(f"{what} {str(target)!r} cannot be created: {str(ancestor)!r} is a file, not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise OutputPathError(f"{what} {str(target)!r} cannot be created: directory {str(ancestor)!r} is not writable")
+    if target.exists() and not os.access(target, os.W_OK):
+        raise OutputPathError(f"{what} {str(target)!r} exists and is not writable")
+    return target
+
+
+def check_output_directory(path: str | os.PathLike, what: str = "output directory") -> Path:
+    """Fail now if ``path`` cannot be (or become) a writable directory. Creates nothing."""
+    target = Path(path)
+    if target.exists() and not target.is_dir():
+        raise OutputPathError(f"{what} {str(target)!r} is a file, expected a directory")
+    ancestor = _first_existing_ancestor(target)
+    if not ancestor.is_dir():
+        raise OutputPathError(f"{what} {str(target)!r} cannot be created: {str(ancestor)!r} is a file, not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise OutputPathError(f"{what} {str(target)!r} cannot be created: directory {str(ancestor)!r} is not writable")
+    return target
 
 
 def _umask() -> int:
@@ -30,8 +71,9 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     if target.is_dir():
         raise IsADirectoryError(f"output path {str(target)!r} is a directory, expected a file name")
     target.parent.mkdir(parents=True, exist_ok=True)
-    handle, temp_name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=".tmp" + "".join(target.suffixes[-1:]),
-                                         dir=target.parent)
+    # the pid in the name tells remove_orphaned_temp_files whether the writer still runs
+    handle, temp_name = tempfile.mkstemp(prefix=f".{target.stem}.{os.getpid()}.",
+                                         suffix=".tmp" + "".join(target.suffixes[-1:]), dir=target.parent)
     os.close(handle)
     temp = Path(temp_name)
     try:
@@ -43,6 +85,36 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     finally:
         if temp.exists():
             temp.unlink()
+
+
+# .<stem>.<pid>.<random>.tmp<suffix> (atomic_path) and .<name>.<pid>.tmp (earlier versions)
+_TEMP_NAME = re.compile(r"^\..+?\.(?P<pid>[0-9]+)\.(?:[A-Za-z0-9_]+\.tmp(?:\.[^.]+)?|tmp)$")
+
+
+def remove_orphaned_temp_files(directory: str | os.PathLike) -> list[Path]:
+    """Delete the temporary files of atomic writes whose process no longer runs (killed by SIGKILL mid-write)."""
+    directory = Path(directory)
+    removed = []
+    if not directory.is_dir():
+        return removed
+    for temp in directory.glob(".*tmp*"):
+        match = _TEMP_NAME.match(temp.name)
+        if match and temp.is_file() and not _process_alive(int(match["pid"])):
+            temp.unlink(missing_ok=True)
+            removed.append(temp)
+    return removed
+
+
+def _process_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):  # another user's live process / not a pid at all: leave the file
+        return True
+    return True
 
 
 def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> Path:

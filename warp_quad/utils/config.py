@@ -46,7 +46,7 @@ def is_integer(value) -> bool:
 
 
 def check_positive(name: str, value) -> None:
-    require(is_number(value) and value > 0, f"{name} must be > 0, got {value!r}")
+    require(is_number(value) and value > 0, f"{name} must be > 0 and finite, got {value!r}")
 
 
 def check_positive_int(name: str, value) -> None:
@@ -54,7 +54,7 @@ def check_positive_int(name: str, value) -> None:
 
 
 def check_nonnegative(name: str, value) -> None:
-    require(is_number(value) and value >= 0, f"{name} must be >= 0, got {value!r}")
+    require(is_number(value) and value >= 0, f"{name} must be >= 0 and finite, got {value!r}")
 
 
 def check_choice(name: str, value, allowed: tuple[str, ...]) -> None:
@@ -185,12 +185,18 @@ def override_of(cls, doc: str | None = None):
 def load_yaml(path: str | os.PathLike) -> dict:
     """Read a YAML mapping, with errors that name the file."""
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"config file {str(path)!r} is a directory, expected a YAML file")
     if not path.is_file():
         raise ConfigError(f"config file {str(path)!r} does not exist")
     try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as err:
-        raise ConfigError(f"config file {str(path)!r} is not valid YAML: {err}") from err
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise ConfigError(f"config file {str(path)!r} is not a text file (not UTF-8): expected YAML") from None
+    except OSError as err:
+        raise ConfigError(f"config file {str(path)!r} cannot be read: {err.strerror}") from None
+    except yaml.YAMLError as err:  # one line: the file, the line and the problem
+        raise ConfigError(f"config file {str(path)!r} is not valid YAML: {' '.join(str(err).split())}") from None
     if data is None:
         return {}
     if not isinstance(data, dict):
