@@ -123,7 +123,8 @@ def test_resume_refuses_a_changed_environment_setting(capsys, run_copy):
 
 def test_orphaned_temp_files_of_a_killed_run_are_removed_on_resume(run_copy):
     checkpoints = run_copy / "checkpoints"
-    orphans = [checkpoints / f".iter_000004.pt.{DEAD_PID}.tmp", run_copy / f".config.yaml.{DEAD_PID}.tmp"]
+    orphans = [checkpoints / f".iter_000004.pt.{DEAD_PID}.tmp", checkpoints / f".latest.{DEAD_PID}.k2j3l_x.tmp.pt",
+               run_copy / f".config.{DEAD_PID}.a1b2c3.tmp.yaml"]
     live = checkpoints / f".iter_000004.pt.{os.getppid()}.tmp"  # a running process's file stays
     for path in (*orphans, live):
         path.write_bytes(b"half a checkpoint")
