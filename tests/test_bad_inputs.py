@@ -179,7 +179,7 @@ def test_env_config_takes_plain_mappings_for_its_sections():
     assert cfg.task.name == "walk2" and cfg.task.target_height == 0.75 and cfg.randomization.enabled is False
     with pytest.raises(TypeError, match="action must be an instance of ActionConfig or a mapping"):
         EnvConfig(action="ours")
-    with pytest.raises(ConfigError, match="unknown key.*'dtt'.*SimConfig"):
+    with pytest.raises(ConfigError, match="unknown key 'sim.dtt' for SimConfig"):
         EnvConfig(sim={"dtt": 0.01})
 
 
