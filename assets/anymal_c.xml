@@ -1,5 +1,5 @@
 <!--
-  ANYmal C, mesh-free, written by warp_quad's tools/make_asset.py from the figures gathered in FACTS.md
+  ANYmal C, mesh-free, written by warp_quad's tools/make_asset.py from the figures gathered in docs/ROBOT.md
   (ANYbotics anymal_c_simple_description: masses, centres of mass, inertias, kinematics and limits).
   13 bodies, 12 hinges; base-aligned body frames (HAA about x, HFE and KFE about y on every leg).
   Collision: trunk box + two side capsules, a capsule per thigh and shank, a sphere per foot.

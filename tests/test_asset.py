@@ -8,7 +8,7 @@ import newton
 from newton.solvers import SolverMuJoCo
 from warp_quad.env.robot import BODY_NAMES, JOINT_NAMES, AssetError, RobotLayout, load_robot_builder, standing_base_height
 
-URDF_TOTAL_MASS = 52.13485  # FACTS.md 5.1
+URDF_TOTAL_MASS = 52.13485  # docs/ROBOT.md, "Mass"
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +51,7 @@ def test_layout_maps_joints_and_shapes_by_name(newton_model):
 
 def test_standing_height_matches_facts(newton_model):
     geometry = RobotLayout(newton_model).leg_geometry(newton_model)
-    assert standing_base_height(geometry) == pytest.approx(0.5488, abs=5e-4)  # FACTS.md 7
+    assert standing_base_height(geometry) == pytest.approx(0.5488, abs=5e-4)  # docs/ROBOT.md, "Standing pose and heights"
 
 
 def test_newton_and_mujoco_agree_on_leg_mass_matrix(asset_path, newton_model):

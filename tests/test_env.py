@@ -57,7 +57,7 @@ def test_zero_actions_keep_robots_standing(env):
         assert not terminated.any()
         heights.append(state[:, 15].clone())
     final = heights[-1]
-    # PD sag with the paper's gains: the trunk settles ~3 cm below the nominal 0.549 m (NEWTON_NOTES.md)
+    # PD sag with the paper's gains: the trunk settles ~3 cm below the nominal 0.549 m (docs/ENVIRONMENT.md, "Tasks")
     assert torch.all((final > 0.48) & (final < 0.56)), final
     assert torch.all((heights[-1] - heights[-50]).abs() < 5e-3)  # settled, not sinking
     assert torch.all(info["foot_contact"] == 1.0)

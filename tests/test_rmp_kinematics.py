@@ -1,4 +1,4 @@
-"""Leg forward kinematics in the trunk frame: FACTS.md figures, finite differences, the reference, Newton's eval_fk."""
+"""Leg forward kinematics in the trunk frame: the figures of docs/ROBOT.md, finite differences, the reference, Newton's eval_fk."""
 
 import numpy as np
 import pytest
@@ -18,7 +18,7 @@ def _random_q(N, seed, spread=0.8):
 
 
 def test_fk_reproduces_the_facts_figures():
-    """FACTS.md s.3.1 (q = 0) and s.7 (default stance), mirrored per leg."""
+    """docs/ROBOT.md, "Joints" (q = 0) and "Standing pose and heights", mirrored per leg."""
     kin = rmp.leg_forward_kinematics(torch.stack((torch.zeros(4, 3), DEFAULT_Q)), GEOM)
     zero, stance = 0, 1
     torch.testing.assert_close(kin.hfe_position[zero], SIGNS * torch.tensor([0.3598, 0.18781, 0.0]), atol=1e-5, rtol=0)

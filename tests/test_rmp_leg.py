@@ -15,7 +15,7 @@ G64 = ref.geometry_tensors(GEOM, torch.float64)
 TP, CP = rmp.TargetRMPParams(), rmp.CollisionRMPParams()
 DT = 0.02
 DEFAULT_Q = torch.tensor([[0.0, 0.4, -0.8], [0.0, 0.4, -0.8], [0.0, -0.4, 0.8], [0.0, -0.4, 0.8]])
-COM = torch.tensor([-0.009, 0.0, -0.063])  # whole-robot COM in the base frame, default stance (FACTS.md s.5)
+COM = torch.tensor([-0.009, 0.0, -0.063])  # whole-robot COM in the base frame, default stance (docs/ROBOT.md, "Mass")
 
 
 def _state(N, seed, spread=0.35, speed=1.5):

@@ -1,8 +1,9 @@
-"""Write assets/anymal_c.xml, our mesh-free ANYmal C, from the figures in shared/anymal_c/FACTS.md.
+"""Write assets/anymal_c.xml, our mesh-free ANYmal C, from the figures in docs/ROBOT.md.
 
-Every number below is a figure of FACTS.md (sections 3, 5, 6.1, 9); legs are mirrored with the sign rule of its
-section 1 (sx = +1 front / -1 hind, sy = +1 left / -1 right). Body frames are base-aligned, so every joint has
-zero rpy and the axes are HAA = +x, HFE = +y, KFE = +y on all legs.
+Every number below comes from ANYbotics' anymal_c_simple_description URDF, merged into base-aligned bodies as
+docs/ROBOT.md describes (that page lists the kinematics, masses and centres of mass; the inertias are only here).
+Legs are mirrored with its sign rule (sx = +1 front / -1 hind, sy = +1 left / -1 right). Body frames are
+base-aligned, so every joint has zero rpy and the axes are HAA = +x, HFE = +y, KFE = +y on all legs.
 
     python tools/make_asset.py            # rewrites assets/anymal_c.xml
 """
@@ -19,7 +20,7 @@ BASE_MASS = 26.37317
 BASE_COM = (-0.01779, -0.00018, 0.0085)
 BASE_INERTIA = (0.216712, 1.785162, 1.833699, 0.009224, 0.058933, -0.000164)  # Ixx Iyy Izz Ixy Ixz Iyz
 
-# FACTS.md 5.1 per leg: mass, COM, (Ixx, Iyy, Izz, Ixy, Ixz, Iyz); the table lists every leg explicitly.
+# per leg, as published (docs/ROBOT.md, "Mass"): mass, COM, (Ixx, Iyy, Izz, Ixy, Ixz, Iyz); the table lists every leg explicitly.
 LEG_INERTIALS = {
     "LF": {
         "HIP": (2.781, (0.05666, 0.01739, -0.00046), (0.003296, 0.004938, 0.005833, -0.000045, -0.000098, 0.000136)),
@@ -43,7 +44,7 @@ LEG_INERTIALS = {
     },
 }
 
-HAA_RANGE = {1: (-0.72, 0.49), -1: (-0.49, 0.72)}  # by sy: left legs, right legs (FACTS 3.3)
+HAA_RANGE = {1: (-0.72, 0.49), -1: (-0.49, 0.72)}  # by sy: left legs, right legs (docs/ROBOT.md, "Joints")
 FLEX_RANGE = (-9.42478, 9.42478)
 EFFORT = 80.0
 FOOT_RADIUS = 0.03
@@ -88,7 +89,7 @@ def asset_xml() -> str:
     )
     excludes = "\n".join(f'    <exclude body1="base" body2="{leg}_THIGH"/>' for leg in LEGS)
     return f"""<!--
-  ANYmal C, mesh-free, written by warp_quad's tools/make_asset.py from the figures gathered in FACTS.md
+  ANYmal C, mesh-free, written by warp_quad's tools/make_asset.py from the figures gathered in docs/ROBOT.md
   (ANYbotics anymal_c_simple_description: masses, centres of mass, inertias, kinematics and limits).
   13 bodies, 12 hinges; base-aligned body frames (HAA about x, HFE and KFE about y on every leg).
   Collision: trunk box + two side capsules, a capsule per thigh and shank, a sphere per foot.

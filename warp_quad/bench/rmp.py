@@ -242,7 +242,7 @@ def main(args: argparse.Namespace) -> int:
         "torch_threads": torch.get_num_threads(),
         "warp_cpu_threads": 1,
         "git": git_commit(),
-        "settings": {"min_time_s": args.min_time, "seed": args.seed, "dt": DT, "geometry": "FACTS.md ANYmal C",
+        "settings": {"min_time_s": args.min_time, "seed": args.seed, "dt": DT, "geometry": "ANYmal C (docs/ROBOT.md)",
                      "params": "TargetRMPParams() / CollisionRMPParams() defaults"},
     }
     print(f"RMP benchmark on {device} ({info['device_name']}); warp {info['warp_version']}, torch "

@@ -73,7 +73,7 @@ class SimConfig:
             require(is_integer(value) and value >= 1, f"sim.{name} must be an integer >= 1, got {value!r}")
 
 
-# Per-task defaults, see docs/TASKS.md for why these numbers.
+# Per-task defaults; docs/ENVIRONMENT.md ("Tasks") says why these numbers.
 TASK_DEFAULTS: dict[str, dict[str, Any]] = {
     "walk4": dict(penalised_legs=(), target_height=0.45, target_speed=0.3, posture_axis="z", max_tilt=1.0),
     "walk3": dict(penalised_legs=("LF",), target_height=0.45, target_speed=0.2, posture_axis="z", max_tilt=1.0),

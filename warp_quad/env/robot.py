@@ -23,13 +23,12 @@ BODY_NAMES = ("base",) + tuple(f"{leg}_{part}" for leg in LEGS for part in ("HIP
 TRUNK_SHAPES = ("base_box", "base_capsule_left", "base_capsule_right")
 TRUNK_CAPSULES = ("base_capsule_left", "base_capsule_right")
 
-# legged_gym / Isaac Lab standing pose (FACTS.md section 7): HFE +-0.4, KFE -+0.8, front/hind.
+# legged_gym / Isaac Lab standing pose (docs/ROBOT.md, "Standing pose and heights"): HFE +-0.4, KFE -+0.8, front/hind.
 DEFAULT_JOINT_Q = {
     "HAA": {"F": 0.0, "H": 0.0},
     "HFE": {"F": 0.4, "H": -0.4},
     "KFE": {"F": -0.8, "H": 0.8},
 }
-VELOCITY_LIMIT = 7.5  # rad/s, ANYdrive (FACTS.md 3.3)
 
 
 class AssetError(ValueError):

@@ -1,6 +1,6 @@
 """walk4 / walk3 / walk2 / walk1: which legs are penalised, where the centre-of-mass target goes, which way is up.
 
-The task table of DESIGN.md, with metric numbers chosen for our asset (see docs/TASKS.md):
+The paper's four tasks, with metric numbers chosen for our asset (docs/ENVIRONMENT.md, "Tasks", says why):
 
 | task  | penalised legs | COM target height | target speed | posture axis    |
 |-------|----------------|-------------------|--------------|-----------------|

@@ -5,7 +5,7 @@ returns the same kind on the same device. Torch inputs reach the kernels zero-co
 (float64 inputs are cast to float32 first, which copies); numpy inputs run on Warp's CPU device. Shapes, dtypes and
 finiteness are checked with errors that name the bad argument.
 
-Maths: `../shared/spec/RMP.md`. Resolve: the regularised solve qdd = (M + lambda I)^-1 f (see
+Maths and sources: docs/RMP.md. Resolve: the regularised solve qdd = (M + lambda I)^-1 f (see
 `warp_quad.kernels.rmpflow` for why; lambda is `reg`, absolute, in metric units).
 
 The environment's action layer uses `LegRMP`, which launches the composite kernel on buffers allocated once.
@@ -69,7 +69,7 @@ def _check_params(owner: str, values: dict, positive=(), nonnegative=(), unit=()
 
 @dataclass(frozen=True)
 class TargetRMPParams:
-    """Target RMP (spec/RMP.md s.2) on the trunk centre of mass relative to the foot, scaled for ANYmal C.
+    """Target RMP (docs/RMP.md) on the trunk centre of mass relative to the foot, scaled for ANYmal C.
 
     Sources: Lula RMPflow template (L) and RMP2 (R), see the spec's table. Lengths are for COM errors of a
     0.55 m tall robot (centimetres to a decimetre), metric scales are RMP2's (float32-friendly resolve).
@@ -121,7 +121,7 @@ class TargetRMPParams:
 
 @dataclass(frozen=True)
 class CollisionRMPParams:
-    """Collision-avoidance RMP (spec/RMP.md s.3) on a capsule clearance, scaled for ANYmal C.
+    """Collision-avoidance RMP (docs/RMP.md) on a capsule clearance, scaled for ANYmal C.
 
     Lula template (L) and RMP2 (R) agree on every value except metric_scalar; the lengths are already in the
     centimetre range of leg-capsule clearances except the modulation radius, which is scaled down.

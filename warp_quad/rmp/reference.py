@@ -1,4 +1,4 @@
-"""Plain batched torch implementation of the RMP maths of `warp_quad.rmp` (spec/RMP.md).
+"""Plain batched torch implementation of the RMP maths of `warp_quad.rmp` (docs/RMP.md).
 
 Used by the tests (as the independent second implementation, in float32 and float64) and by the benchmark (as
 the torch baseline doing the same work). Vectorised over the batch with `torch.where` for the branches; no
@@ -184,7 +184,7 @@ def resolve_cholesky(f, M, reg):
 
 
 def anymal_c_geometry() -> dict:
-    """ANYmal C leg geometry from the mirror table of FACTS.md s.3.1 / s.6 (as in ENV_API.md), numpy float32 in the
+    """ANYmal C leg geometry from the mirror tables of docs/ROBOT.md ("Joints", "Collision shapes"), numpy float32 in the
     field layout of `warp_quad.env.robot.LegGeometry`. For tests and benchmarks that need no Newton model; a test
     checks it against the geometry read from assets/anymal_c.xml."""
     import numpy as np
@@ -302,7 +302,7 @@ def _leg_capsules(kin: dict, geom: dict, with_jacobian: bool):
 
 
 def collision_leaves_pullback(q, qd, geom, params, fd_step):
-    """Sum over the collision leaves of every leg (N, 4): (f (N, 4, 3), M (N, 4, 3, 3)); see kernels/leg_rmp.py."""
+    """Sum over the collision leaves of every leg (N, 4): (f (N, 4, 3), M (N, 4, 3, 3)); see kernels/rmp/leg_rmp.py."""
     lat = torch.tensor(LATERAL_LEG, device=q.device)
     fa = torch.tensor(FORE_AFT_LEG, device=q.device)
     vmax_leg = qd.abs().amax(dim=-1)  # (N, 4)

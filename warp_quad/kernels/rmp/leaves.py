@@ -1,4 +1,4 @@
-"""Leaf RMPs as `@wp.func`s: the target RMP (spec/RMP.md s.2) and the collision-avoidance RMP (s.3).
+"""Leaf RMPs as `@wp.func`s: the target RMP and the collision-avoidance RMP (docs/RMP.md, "The maths").
 
 Parameter structs mirror the dataclasses of `warp_quad.rmp` (which documents the defaults).
 """

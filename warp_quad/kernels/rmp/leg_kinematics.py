@@ -1,6 +1,6 @@
 """Per-leg forward kinematics in the trunk (base) frame, with Jacobians wrt (HAA, HFE, KFE).
 
-Base-aligned body frames (FACTS.md s.1): HAA about +x, HFE and KFE about +y, zero joint rpy, so
+Base-aligned body frames (docs/ROBOT.md, "Frames, legs and signs"): HAA about +x, HFE and KFE about +y, zero joint rpy, so
 R_hip = Rx(q_haa), R_thigh = R_hip Ry(q_hfe), R_shank = R_hip Ry(q_hfe + q_kfe). The geometry (joint origins,
 capsule end points, foot centre) comes in as `LegGeometry` arrays read from the asset, never as constants here.
 """

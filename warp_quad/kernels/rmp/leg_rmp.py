@@ -1,7 +1,7 @@
 """The composite leg RMP: for every world and leg, the chosen leaf RMP(s), pulled back to the leg's 3 joints,
-resolved to a joint acceleration and turned into the joint-target correction of DESIGN.md ("action model").
+resolved to a joint acceleration and turned into the joint-target correction of docs/RMP.md ("On a leg").
 
-Task maps (trunk frame, DESIGN.md):
+Task maps (trunk frame, docs/RMP.md "On a leg"):
 - target RMP: x = com_trunk - foot(q), J = -J_foot(q) (the foot is held; com_trunk is an input, not a function of
   this leg's q), x0 = com_target_trunk - foot(q), xd = J qd, curvature Jdot qd = -(foot bias acceleration), analytic.
 - collision RMPs, summed: clearances of this leg's thigh and shank capsules to the thigh and shank capsules of the
@@ -163,7 +163,7 @@ def collision_leaves_pullback(
 
 @wp.func
 def joint_target_correction(qd: wp.vec3, qdd: wp.vec3, s: LegRMPSettings):
-    """dq = scale * clip(qd dt + qdd dt^2 / 2, -clip, clip) per joint (DESIGN.md, action model)."""
+    """dq = scale * clip(qd dt + qdd dt^2 / 2, -clip, clip) per joint (docs/RMP.md, "On a leg")."""
     step = qd * s.dt + 0.5 * s.dt * s.dt * qdd
     c = s.correction_clip
     clipped = wp.vec3(wp.clamp(step[0], -c, c), wp.clamp(step[1], -c, c), wp.clamp(step[2], -c, c))

@@ -1,4 +1,4 @@
-"""RMPflow algebra as `@wp.func`s (spec/RMP.md s.1): pullback of a leaf to a 3-DOF root and the resolve.
+"""RMPflow algebra as `@wp.func`s (docs/RMP.md, "Algebra"): pullback of a leaf to a 3-DOF root and the resolve.
 
 Resolve choice: the regularised solve qdd = (M + lambda I)^-1 f, by a 3x3 Cholesky factorisation.
 It is the exact minimiser of  sum_i |J_i qdd + Jdot_i qd - a_i|^2_{M_i} + lambda |qdd|^2, i.e. an extra

@@ -1,6 +1,6 @@
-"""Segment and capsule geometry: closest points (Ericson 5.1.9) and the capsule clearance task map (spec/RMP.md s.4).
+"""Segment and capsule geometry: closest points (Ericson 5.1.9) and the capsule clearance task map (docs/RMP.md).
 
-Everything here is a `@wp.func`; the batched kernels that call them live in `rmp_batched.py` and `leg_rmp.py`.
+Everything here is a `@wp.func`; the batched kernels that call them live in `batched.py` and `leg_rmp.py`.
 """
 
 import warp as wp
