@@ -1,6 +1,6 @@
 """The package's layers: no module imports a layer above its own, and the module import graph has no cycles.
 
-Layers, low to high (docs/ARCHITECTURE.md): utils < kernels < rmp < env < learn < eval / usd / bench / mpc <
+Layers, low to high: utils < kernels < rmp < env < learn < eval / usd / bench / mpc <
 the command modules (warp_quad/<name>.py). Every import counts, those inside functions too.
 """
 
@@ -39,7 +39,7 @@ def layer_of(module: str) -> int:
         return LAYERS[parts[1]]
     if len(parts) == 2 and (PACKAGE / f"{parts[1]}.py").is_file():
         return COMMAND_LAYER
-    raise AssertionError(f"{module} is in no layer: add its folder to LAYERS here and to docs/ARCHITECTURE.md")
+    raise AssertionError(f"{module} is in no layer: add its folder to LAYERS here")
 
 
 def resolve(importer: str, node: ast.ImportFrom | ast.Import) -> list[str]:
