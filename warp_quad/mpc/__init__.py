@@ -1,0 +1,1 @@
+"""Sampling-based model-predictive control on the batched simulator (docs/MPC.md)."""

@@ -1,0 +1,125 @@
+"""Settings of the sampling MPC planner, with defaults per device and the checks that stop bad ones early.
+
+    cfg = for_device("cpu")                                   # tiny: works on 2 CPU cores
+    cfg = apply_overrides(for_device("cuda:0"), ["samples=512", "horizon=25"])
+
+docs/MPC.md says why each default is what it is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from dataclasses import dataclass
+
+from warp_quad.env.config import ConfigError, apply_overrides as _apply_overrides
+
+UPDATES = ("mppi", "best")
+# Host memory one planning world took on the CPU (RSS growth building 1,024 worlds, Newton + MuJoCo Warp + env
+# buffers: ~143 KB), rounded up; the GPU holds the same arrays.
+BYTES_PER_PLANNING_WORLD = 160_000
+MEMORY_SHARE = 0.8  # of the free memory the planning worlds may take
+
+
+@dataclass
+class PlannerConfig:
+    """Predictive sampling / MPPI over joint-offset knot sequences (one planner per evaluated robot)."""
+
+    samples: int = 8
+    """K: candidate sequences per robot and iteration, the nominal one included; each is one planning world."""
+    horizon: int = 8
+    """H: control steps each candidate is rolled out for."""
+    knots: int = 3
+    """Spline knots spread evenly over the horizon (linear interpolation between them)."""
+    noise: float = 0.3
+    """Standard deviation of the Gaussian knot noise, in action units (x action_scale 0.5 = rad)."""
+    noise_decay: float = 0.5
+    """Noise factor from one iteration to the next within a replan (annealing, as DIAL-MPC)."""
+    iterations: int = 1
+    """Sample-rollout-update rounds per replan."""
+    update: str = "mppi"
+    """'mppi': softmax-weighted mean of the candidates; 'best': the best candidate (predictive sampling)."""
+    temperature: float = 0.1
+    """MPPI temperature on returns normalised by their spread across one robot's candidates."""
+    replan_every: int = 2
+    """R: control steps between replans; the nominal sequence is shifted by R steps (warm start)."""
+    action_limit: float = 1.0
+    """Knots are clipped to +-this (action units)."""
+    rmp: bool = False
+    """Plan through the RMP layer: every leg runs the target RMP, the planner adds joint offsets on top."""
+    max_planning_worlds: int = 16_384
+    """Refuse to build more planning worlds than this (evaluated robots x samples)."""
+
+    def __post_init__(self):
+        def integer_at_least(name, low):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ConfigError(f"mpc.{name} must be an integer >= {low}, got {value!r}")
+
+        for name in ("samples", "horizon", "knots", "iterations", "replan_every", "max_planning_worlds"):
+            integer_at_least(name, 1)
+        if self.knots > self.horizon:
+            raise ConfigError(f"mpc.knots={self.knots} exceeds mpc.horizon={self.horizon}; use at most one knot per step")
+        if self.replan_every > self.horizon:
+            raise ConfigError(f"mpc.replan_every={self.replan_every} exceeds mpc.horizon={self.horizon}: "
+                              "the plan would run out before the next replan")
+        for name in ("noise", "temperature", "action_limit"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+                raise ConfigError(f"mpc.{name} must be a number > 0, got {value!r}")
+        if not (isinstance(self.noise_decay, (int, float)) and 0 < self.noise_decay <= 1):
+            raise ConfigError(f"mpc.noise_decay must be in (0, 1], got {self.noise_decay!r}")
+        if self.update not in UPDATES:
+            raise ConfigError(f"unknown mpc.update {self.update!r}; allowed: {', '.join(UPDATES)}")
+        if not isinstance(self.rmp, bool):
+            raise ConfigError(f"mpc.rmp must be true or false, got {self.rmp!r}")
+
+    def env_steps_per_control_step(self) -> float:
+        """Planning env-steps (one world, one control step) spent per evaluated robot and control step."""
+        return self.samples * self.horizon * self.iterations / self.replan_every
+
+
+def for_device(device: str) -> PlannerConfig:
+    """Tiny on the CPU (64 env-steps per control step); DIAL-MPC scale on CUDA (K=512, H=25)."""
+    if str(device).startswith("cuda"):
+        # DIAL-MPC plans 2048 samples x 25 steps per robot; 512 x 25 with two annealed rounds every 4 steps keeps
+        # 6,400 env-steps per robot and control step, so tens of robots fit one GPU's evaluation batch.
+        return PlannerConfig(samples=512, horizon=25, knots=5, noise=0.3, iterations=2, replan_every=4,
+                             max_planning_worlds=131_072)
+    return PlannerConfig()
+
+
+def apply_overrides(cfg: PlannerConfig, overrides: list[str]) -> PlannerConfig:
+    """`key=value` strings (the command line's --mpc) over ``cfg``; unknown keys list the known ones."""
+    try:
+        return _apply_overrides(cfg, list(overrides))
+    except ConfigError as error:
+        raise ConfigError(f"bad --mpc setting: {error}") from None
+
+
+def free_memory_bytes(device: str) -> int:
+    """Free memory of the device the planning worlds live on (a host query, made once before building them)."""
+    if str(device).startswith("cuda"):
+        import torch
+
+        free, _total = torch.cuda.mem_get_info(torch.device(device))
+        return int(free)
+    return int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+
+
+def check_planning_budget(cfg: PlannerConfig, robots: int, device: str, free_bytes: int | None = None) -> int:
+    """The number of planning worlds robots x samples, or a ConfigError if it exceeds the budget or the memory."""
+    worlds = robots * cfg.samples
+    if worlds > cfg.max_planning_worlds:
+        raise ConfigError(f"MPC needs {robots} robots x {cfg.samples} samples = {worlds} planning worlds, more than "
+                          f"mpc.max_planning_worlds={cfg.max_planning_worlds}; lower --batch-size or mpc.samples")
+    need = worlds * (BYTES_PER_PLANNING_WORLD + cfg.horizon * 12 * 4)
+    free = free_memory_bytes(device) if free_bytes is None else free_bytes
+    if need > MEMORY_SHARE * free:
+        raise ConfigError(f"MPC needs {worlds} planning worlds (~{need / 2**30:.1f} GiB) but {device} has "
+                          f"{free / 2**30:.1f} GiB free; lower --batch-size or mpc.samples")
+    return worlds
+
+
+def to_record(cfg: PlannerConfig) -> dict:
+    return dataclasses.asdict(cfg)

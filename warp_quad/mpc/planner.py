@@ -1,0 +1,154 @@
+"""The sampling planner: K candidate knot sequences per evaluated robot, each rolled out in its own planning world.
+
+One replan, for all E evaluated robots at once (P = E x K planning worlds in one QuadrupedEnv):
+
+1. candidates = nominal + noise (candidate 0 of every robot is the nominal itself), clipped;
+2. every planning world is cloned from its robot's current state and runs its candidate for H control steps
+   through the env's own control step, so its return is the paper's reward R summed until the episode would end;
+3. the robot's new nominal is the MPPI (or best-of) combination of its candidates;
+repeated `iterations` times with the noise shrinking by `noise_decay`. Between replans the robot plays the
+nominal's first R actions, then the nominal is shifted R steps on (warm start).
+
+The planning worlds share the evaluated worlds' model parameters (cloned) but not the per-step actuator noise:
+the planner's model is the robot as built, and its rollouts are deterministic, so candidates compare fairly. On
+CUDA step 2 (clone + H control steps + return sums) is one captured graph; steps 1 and 3 are a few torch kernels;
+nothing syncs the host.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import torch
+import warp as wp
+
+from warp_quad.env.quadruped import QuadrupedEnv
+from warp_quad.kernels.env.cloning import accumulate_return
+from warp_quad.mpc.cloning import WorldCloner
+from warp_quad.mpc.config import PlannerConfig, check_planning_budget
+from warp_quad.mpc.spline import spline_basis, spline_shift
+from warp_quad.mpc.update import candidate_weights, combine_candidates
+
+ACTION_DIM = 12  # 4 legs x 3 joint offsets
+
+
+def planning_env_config(env_cfg, worlds: int):
+    """The evaluated env's config with `worlds` worlds and no per-step actuator noise (see the module docstring)."""
+    randomization = dataclasses.replace(env_cfg.randomization, joint_dynamic_error=0.0)
+    return dataclasses.replace(env_cfg, num_envs=worlds, world_offset=0, randomization=randomization)
+
+
+class SamplingPlanner:
+    """Plans for every world of `env` (the evaluated env). See the module docstring."""
+
+    def __init__(self, env: QuadrupedEnv, cfg: PlannerConfig, seed: int = 0):
+        self.env, self.cfg = env, cfg
+        robots, samples, horizon, knots = env.num_envs, cfg.samples, cfg.horizon, cfg.knots
+        self.planning_worlds = check_planning_budget(cfg, robots, str(env.device))
+        self.planning = QuadrupedEnv(planning_env_config(env.cfg, self.planning_worlds))
+        self.planning.reset()
+        self.cloner = WorldCloner(env, self.planning, samples)
+        self._model_offset = None  # world offset of the evaluated env whose model the planning worlds hold
+        self._graph = None
+        self._torch_stream = None
+        device = env.device
+
+        with wp.ScopedDevice(env.wp_device):
+            self._actions = wp.zeros((horizon, self.planning_worlds, 4, 3), dtype=float)  # candidate actions per step
+            self._alive = wp.zeros(self.planning_worlds, dtype=int)
+            self._returns = wp.zeros(self.planning_worlds, dtype=float)
+        self.actions_torch = wp.to_torch(self._actions).view(horizon, self.planning_worlds, ACTION_DIM)
+        self.returns_torch = wp.to_torch(self._returns)
+        self.basis = spline_basis(horizon, knots).to(device=device, dtype=torch.float32)  # [H, knots]
+        self.shift_matrix = spline_shift(horizon, knots, cfg.replan_every).to(device=device, dtype=torch.float32)
+        self.nominal = torch.zeros(robots, knots, ACTION_DIM, device=device)
+        self.candidates = torch.zeros(robots, samples, knots, ACTION_DIM, device=device)
+        self._noise = torch.zeros_like(self.candidates)
+        self._generator = torch.Generator(device=device)
+        self._generator.manual_seed(seed)
+        self._episode_step = wp.to_torch(env.wp["episode_step"])
+        self.env_steps = 0  # planning env-steps (worlds x control steps) spent so far
+
+    # ------------------------------------------------------------------------------------------------ planning
+
+    def plan(self) -> None:
+        """Replan every robot from its current state: `iterations` rounds of sample, roll out, update."""
+        self.sync_model()
+        # a robot whose episode just (re)started plans from scratch
+        self.nominal.mul_((self._episode_step != 0).to(self.nominal.dtype).view(-1, 1, 1))
+        for iteration in range(self.cfg.iterations):
+            self.sample_candidates(self.cfg.noise * self.cfg.noise_decay ** iteration)
+            returns = self.rollout_returns(self.candidates)
+            weights = candidate_weights(returns, self.cfg.update, self.cfg.temperature)
+            self.nominal.copy_(combine_candidates(weights, self.candidates))
+
+    def sample_candidates(self, noise_std: float) -> None:
+        self._noise.normal_(generator=self._generator)
+        self._noise[:, 0].zero_()
+        torch.add(self.nominal.unsqueeze(1), self._noise, alpha=noise_std, out=self.candidates)
+        self.candidates.clamp_(-self.cfg.action_limit, self.cfg.action_limit)
+
+    def rollout_returns(self, candidates: torch.Tensor) -> torch.Tensor:
+        """Returns [E, K] of candidate knot sequences [E, K, knots, 12], each from its robot's current state."""
+        flat = candidates.reshape(self.planning_worlds, self.cfg.knots, ACTION_DIM)
+        self.actions_torch.copy_(torch.einsum("hk,pkd->hpd", self.basis, flat))
+        self._launch_rollout()
+        self.env_steps += self.planning_worlds * self.cfg.horizon
+        return self.returns_torch.view(self.env.num_envs, self.cfg.samples)
+
+    def sync_model(self) -> None:
+        """Copy the evaluated worlds' model parameters when they changed (a new batch: `set_world_offset`)."""
+        offset = self.env.cfg.world_offset
+        if offset != self._model_offset:
+            with wp.ScopedDevice(self.env.wp_device):
+                self.cloner.clone_model()
+            self._model_offset = offset
+            self._graph = None  # the solver's model arrays may have moved
+
+    # ------------------------------------------------------------------------------------------------ control
+
+    def action(self, phase: int) -> torch.Tensor:
+        """Joint offsets [E, 4, 3] of the nominal sequence `phase` control steps after the last replan."""
+        return torch.einsum("k,ekd->ed", self.basis[phase], self.nominal).view(-1, 4, 3)
+
+    def shift(self) -> None:
+        """Move the nominal sequence replan_every steps on (warm start of the next replan)."""
+        self.nominal.copy_(torch.einsum("jk,ekd->ejd", self.shift_matrix, self.nominal))
+
+    # ------------------------------------------------------------------------------------------------ device work
+
+    def _rollout_launches(self) -> None:
+        """Clone, then H control steps of every planning world with its candidate's actions, summing R."""
+        planning = self.planning
+        self.cloner.clone_state()
+        self._returns.zero_()
+        self._alive.fill_(1)
+        for step in range(self.cfg.horizon):
+            wp.copy(planning.wp["actions"], self._actions[step])
+            planning._control_step()
+            wp.launch(accumulate_return, dim=self.planning_worlds,
+                      inputs=[planning.wp["reward"], planning.wp["done"], self._alive, self._returns])
+
+    def _launch_rollout(self) -> None:
+        device = self.env.wp_device
+        with wp.ScopedDevice(device):
+            if not device.is_cuda:
+                self._rollout_launches()
+                return
+            # order against torch's stream with events: the candidates are written by torch, the returns read by it
+            torch_stream = self._warp_view_of_torch_stream()
+            warp_stream = wp.get_stream(device)
+            warp_stream.wait_stream(torch_stream)
+            if self._graph is None:
+                self._rollout_launches()  # warm up: kernels compiled, the solver's lazy buffers allocated
+                with wp.ScopedCapture(device=device) as capture:
+                    self._rollout_launches()
+                self._graph = capture.graph
+            wp.capture_launch(self._graph)
+            torch_stream.wait_stream(warp_stream)
+
+    def _warp_view_of_torch_stream(self):
+        current = torch.cuda.current_stream(self.env.device)
+        if self._torch_stream is None or self._torch_stream[0] != current.cuda_stream:
+            self._torch_stream = (current.cuda_stream, wp.stream_from_torch(current))
+        return self._torch_stream[1]
