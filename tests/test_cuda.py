@@ -42,3 +42,31 @@ def test_cuda_and_cpu_agree_on_first_steps():
             obs, *_ = env.step(torch.zeros(4, 4, 3, device=device))
         results.append(obs.cpu().clone())
     torch.testing.assert_close(results[0], results[1], atol=2e-3, rtol=1e-3)
+
+
+def test_mpc_planning_loop_has_no_host_sync_and_its_rollout_is_one_graph():
+    from warp_quad.mpc.config import PlannerConfig
+    from warp_quad.mpc.controller import MPCController
+
+    n = 4
+    env = QuadrupedEnv(EnvConfig(num_envs=n, device="cuda:0"), randomize=True)
+    cfg = PlannerConfig(samples=32, horizon=8, knots=3, replan_every=2, iterations=2)
+    controller = MPCController(env, cfg, seed=0)
+    obs, state = env.reset()
+    for _ in range(2):  # first replan: model clone, warm-up rollout and graph capture, all outside the check
+        actions, _ = controller(obs, state)
+        obs, state, *_ = env.step(actions)
+    planner = controller.planner
+    assert planner._graph is not None and planner.planning_worlds == n * cfg.samples
+    torch.cuda.synchronize()
+    torch.cuda.set_sync_debug_mode("error")
+    try:
+        for _ in range(20):
+            actions, _ = controller(obs, state)
+            obs, state, reward, terminated, truncated, info = env.step(actions)
+    finally:
+        torch.cuda.set_sync_debug_mode("default")
+    returns = planner.returns_torch.view(n, cfg.samples)
+    assert torch.isfinite(returns).all() and (returns > 0).all()
+    assert torch.isfinite(obs).all() and actions.abs().sum() > 0  # the nominal moved off zero
+    assert planner.env_steps == 11 * cfg.iterations * n * cfg.samples * cfg.horizon  # 11 replans in 22 steps

@@ -3,19 +3,23 @@
     python -m warp_quad.evaluate --checkpoint CKPT [--episodes 300] [--device cuda:0] [--seed K]
                                  [--no-randomization] [--out FILE] [--batch-size B]
     python -m warp_quad.evaluate --policy zero --task walk4 ...        # a scripted baseline, no checkpoint
+    python -m warp_quad.evaluate --policy mpc --task walk2 [--mpc samples=512 --mpc horizon=25 ...]
 
 Runs the policy deterministically (the mode of each head) in batched worlds, one episode per world
 (all episodes at once on a GPU, in batches of --batch-size worlds on the CPU), and reports the mean
 absolute deviation of the centre of mass from its target in x, y, z, the success rate (episodes that
 reach the time limit without falling) with its 95% Wilson interval, the mean episode length and how
 often each RMP was chosen. Writes the evaluation JSON (schema in warp_quad.eval.record) atomically and
-prints a markdown row.
+prints a markdown row. `--policy mpc` is the sampling MPC baseline (docs/MPC.md): it needs no checkpoint,
+plans on copies of the evaluated worlds, and its JSON also holds the planner's settings and cost.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +34,8 @@ from warp_quad.utils.config import ConfigError
 from warp_quad.utils.devices import check_device
 from warp_quad.eval.metrics import summarize_episodes
 from warp_quad.eval.rollout import SCRIPTED_POLICIES, Policy, make_eval_env, policy_from_args
+from warp_quad.mpc.config import apply_overrides as planner_overrides, for_device as planner_defaults
+from warp_quad.mpc.controller import MPCController, mpc_train_config
 
 PROG = "python -m warp_quad.evaluate"
 EXTRA_STEPS = 4  # steps past the time limit allowed for the env to report its time-outs
@@ -92,6 +98,8 @@ def evaluate(policy: Policy, *, episodes: int, device: str, seed: int, randomize
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     if batch_size is None:
         batch_size = episodes if device.startswith("cuda") else min(episodes, CPU_BATCH)
+        if policy.max_batch_size is not None:
+            batch_size = min(batch_size, policy.max_batch_size)
     if batch_size < 1:
         raise ValueError(f"batch size must be >= 1, got {batch_size}")
     batch_size = min(batch_size, episodes)
@@ -101,10 +109,14 @@ def evaluate(policy: Policy, *, episodes: int, device: str, seed: int, randomize
     act = policy.make_act(env)
     record_choice = policy.method == "ours"
     batches = []
+    rollout_seconds, control_steps = 0.0, 0
     for start in range(0, episodes, batch_size):
         count = min(batch_size, episodes - start)
         env.set_world_offset(start)  # world k of the evaluation gets the same randomisation in any batch size
-        batch = rollout_first_episodes(env, act, record_choice)
+        started = time.perf_counter()
+        batch = rollout_first_episodes(env, act, record_choice)  # ends with a copy to the host: the time is complete
+        rollout_seconds += time.perf_counter() - started
+        control_steps += batch["terminated"].shape[0]
         batches.append({k: v[:, :count] for k, v in batch.items()})
         if progress is not None:
             progress(start + count, episodes)
@@ -128,8 +140,27 @@ def evaluate(policy: Policy, *, episodes: int, device: str, seed: int, randomize
         max_episode_length=env.max_episode_length,
         extra={"batch_size": batch_size, "train_samples": policy.samples, "train_seed": policy.train_config.seed,
                "episode_seconds": env.max_episode_length * env.control_dt,
-               "episode_seconds_override": episode_seconds is not None},
+               "episode_seconds_override": episode_seconds is not None,
+               "rollout_seconds": rollout_seconds, "control_steps": control_steps,
+               "wall_s_per_control_step": rollout_seconds / control_steps,
+               **(policy.record_extra() if policy.record_extra is not None else {})},
     )
+
+
+def mpc_policy(task: str, device: str, seed: int, overrides: list[str]) -> Policy:
+    """The sampling MPC as an evaluation policy; its record adds the planner settings and cost."""
+    cfg = planner_overrides(planner_defaults(device), overrides)
+    controllers = []
+
+    def make_act(env):
+        controllers.append(MPCController(env, cfg, seed=seed))
+        return controllers[-1]
+
+    def record_extra() -> dict:
+        return {"planner": dataclasses.asdict(cfg), "planner_cost": controllers[-1].cost()}
+
+    return Policy("mpc", mpc_train_config(task, device, seed, cfg), None, None, make_act, record_extra,
+                  max_batch_size=max(1, cfg.max_planning_worlds // cfg.samples))
 
 
 def default_output(policy: Policy, seed: int) -> Path:
@@ -146,7 +177,8 @@ def build_parser() -> argparse.ArgumentParser:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--checkpoint", metavar="CKPT", help="learner checkpoint (.pt) to evaluate")
-    source.add_argument("--policy", choices=SCRIPTED_POLICIES, help="scripted policy instead of a checkpoint")
+    source.add_argument("--policy", choices=(*SCRIPTED_POLICIES, "mpc"),
+                        help="scripted policy, or the sampling MPC baseline, instead of a checkpoint")
     parser.add_argument("--task", choices=TASKS, help="task of a scripted --policy (a checkpoint brings its own)")
     parser.add_argument("--episodes", type=positive_int, default=300, help="episodes, one per world (default 300)")
     parser.add_argument("--device", help="cpu or cuda:N (default: cuda:0 if available, else cpu)")
@@ -156,6 +188,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"worlds per batch (default: all episodes on CUDA, {CPU_BATCH} on the CPU)")
     parser.add_argument("--episode-seconds", type=positive_float,
                         help="override the task's time limit (smoke tests only; Table 1 uses the task's)")
+    parser.add_argument("--mpc", action="append", default=[], metavar="KEY=VALUE",
+                        help="planner setting of --policy mpc, repeatable (samples, horizon, knots, noise, "
+                             "replan_every, ...; docs/MPC.md)")
     parser.add_argument("--out", metavar="FILE", help="evaluation JSON (default <run>/eval/<ckpt>_seed<K>.json)")
     return parser
 
@@ -164,7 +199,12 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         device = check_device(args.device or default_device())
-        policy = policy_from_args(args.checkpoint, args.policy, args.task, device, args.seed)
+        if args.mpc and args.policy != "mpc":
+            raise ValueError("--mpc settings need --policy mpc")
+        if args.policy == "mpc":
+            policy = mpc_policy(args.task or "walk4", device, args.seed, args.mpc)
+        else:
+            policy = policy_from_args(args.checkpoint, args.policy, args.task, device, args.seed)
         out = check_output_file(Path(args.out) if args.out else default_output(policy, args.seed), "--out")
         record = evaluate(policy, episodes=args.episodes, device=device, seed=args.seed,
                           randomize=not args.no_randomization, batch_size=args.batch_size,

@@ -33,6 +33,8 @@ class Policy:
     checkpoint: str | None
     samples: int | None  # environment samples the checkpoint was trained on
     make_act: Callable[[object], ActFn]  # env -> act function
+    record_extra: Callable[[], dict] | None = None  # what the evaluation record's `extra` should add (after the run)
+    max_batch_size: int | None = None  # most worlds one batch may hold (the default batch size never exceeds it)
 
 
 def load_policy(checkpoint: str | Path, device: str) -> Policy:

@@ -73,7 +73,6 @@ class SamplingPlanner:
 
     def plan(self) -> None:
         """Replan every robot from its current state: `iterations` rounds of sample, roll out, update."""
-        self.sync_model()
         # a robot whose episode just (re)started plans from scratch
         self.nominal.mul_((self._episode_step != 0).to(self.nominal.dtype).view(-1, 1, 1))
         for iteration in range(self.cfg.iterations):
@@ -90,6 +89,7 @@ class SamplingPlanner:
 
     def rollout_returns(self, candidates: torch.Tensor) -> torch.Tensor:
         """Returns [E, K] of candidate knot sequences [E, K, knots, 12], each from its robot's current state."""
+        self.sync_model()
         flat = candidates.reshape(self.planning_worlds, self.cfg.knots, ACTION_DIM)
         self.actions_torch.copy_(torch.einsum("hk,pkd->hpd", self.basis, flat))
         self._launch_rollout()

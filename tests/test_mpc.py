@@ -1,0 +1,187 @@
+"""The sampling MPC baseline on the CPU: spline and update maths, world cloning, the planner, evaluate and report."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from warp_quad import evaluate as evaluate_cli
+from warp_quad.env.config import ActionConfig, ConfigError, EnvConfig, RandomizationConfig, TaskConfig
+from warp_quad.env.quadruped import QuadrupedEnv
+from warp_quad.eval.record import validate_record
+from warp_quad.eval.rollout import scripted_policy
+from warp_quad.mpc.cloning import WorldCloner
+from warp_quad.mpc.config import PlannerConfig, apply_overrides, check_planning_budget, for_device
+from warp_quad.mpc.controller import MPCController
+from warp_quad.mpc.planner import SamplingPlanner
+from warp_quad.mpc.spline import spline_basis, spline_shift
+from warp_quad.mpc.update import candidate_weights, combine_candidates
+from warp_quad.report import table1_markdown
+
+TINY = dict(samples=6, horizon=6, knots=3, replan_every=2)
+
+
+# ------------------------------------------------------------------------------------------------ maths
+
+def test_spline_passes_through_its_knots_and_shift_moves_a_ramp_on():
+    basis = spline_basis(9, 3)  # knots at steps 0, 4, 8
+    assert basis.shape == (9, 3)
+    assert torch.equal(basis[[0, 4, 8]], torch.eye(3, dtype=basis.dtype))
+    assert torch.allclose(basis.sum(1), torch.ones(9, dtype=basis.dtype))
+    ramp = torch.tensor([0.0, 4.0, 8.0], dtype=basis.dtype)  # value = step
+    assert torch.allclose(basis @ ramp, torch.arange(9, dtype=basis.dtype))
+    shifted = spline_shift(9, 3, 3) @ ramp
+    assert torch.allclose(shifted, torch.tensor([3.0, 7.0, 8.0], dtype=basis.dtype))  # past the end: held
+    assert torch.equal(spline_basis(5, 1), torch.ones(5, 1, dtype=basis.dtype))  # one knot: a constant
+
+
+def test_mppi_weights_favour_high_returns_and_best_of_picks_the_argmax():
+    returns = torch.tensor([[1.0, 3.0, 2.0, 0.0], [5.0, 5.0, 5.0, 5.0]])
+    weights = candidate_weights(returns, "mppi", temperature=0.5)
+    assert torch.allclose(weights.sum(1), torch.ones(2))
+    assert weights[0].argmax() == 1 and (weights[0, 1] > weights[0, 2] > weights[0, 0] > weights[0, 3])
+    assert torch.allclose(weights[1], torch.full((4,), 0.25))  # equal returns: equal weights, no division by zero
+    sharp = candidate_weights(returns, "mppi", temperature=1e-3)
+    assert sharp[0, 1] > 0.999
+    best = candidate_weights(returns, "best", temperature=0.5)
+    assert torch.equal(best[0], torch.tensor([0.0, 1.0, 0.0, 0.0]))
+    candidates = torch.arange(2 * 4 * 2 * 3, dtype=torch.float32).view(2, 4, 2, 3)
+    assert torch.equal(combine_candidates(best, candidates)[0], candidates[0, 1])
+
+
+def test_bad_planner_settings_are_clear_errors():
+    for fields, words in [({"samples": 0}, "mpc.samples"), ({"horizon": 0}, "mpc.horizon"),
+                          ({"horizon": 4, "replan_every": 5}, "exceeds mpc.horizon"),
+                          ({"horizon": 4, "knots": 5}, "mpc.knots=5"), ({"update": "cem"}, "mppi, best"),
+                          ({"noise": -1.0}, "mpc.noise"), ({"noise_decay": 0.0}, "noise_decay")]:
+        with pytest.raises(ConfigError, match=words):
+            PlannerConfig(**fields)
+    with pytest.raises(ConfigError, match="samples"):
+        apply_overrides(for_device("cpu"), ["sample=8"])  # unknown key: the known ones are listed
+    cfg = PlannerConfig(samples=64, max_planning_worlds=256)
+    assert check_planning_budget(cfg, robots=4, device="cpu", free_bytes=2**40) == 256
+    with pytest.raises(ConfigError, match="5 robots x 64 samples = 320 planning worlds"):
+        check_planning_budget(cfg, robots=5, device="cpu", free_bytes=2**40)
+    with pytest.raises(ConfigError, match="GiB free"):
+        check_planning_budget(cfg, robots=4, device="cpu", free_bytes=2**20)
+
+
+def test_defaults_per_device_are_tiny_on_cpu_and_dial_mpc_scale_on_cuda():
+    cpu, cuda = for_device("cpu"), for_device("cuda:0")
+    assert cpu.samples * cpu.horizon <= 128
+    assert cuda.samples >= 256 and cuda.horizon == 25
+    assert cuda.env_steps_per_control_step() == cuda.samples * 25 * cuda.iterations / cuda.replan_every
+
+
+# ------------------------------------------------------------------------------------------------ cloning
+
+@pytest.mark.parametrize("mode", ["offsets", "ours"])
+def test_cloned_world_reproduces_the_source_steps_bit_for_bit(mode):
+    # randomised model, gains and joint static errors; the per-step actuator noise is what the planner leaves out
+    cfg = EnvConfig(task=TaskConfig(name="walk3"), num_envs=2, device="cpu", seed=3, action=ActionConfig(mode=mode),
+                    randomization=RandomizationConfig(joint_dynamic_error=0.0))
+    source = QuadrupedEnv(cfg)
+    planning = QuadrupedEnv(dataclasses.replace(cfg, num_envs=6))
+    source.reset()
+    planning.reset()
+    generator = torch.Generator().manual_seed(0)
+
+    def actions(n_src):
+        offsets = 0.5 * torch.randn(n_src, 4, 3, generator=generator)
+        choice = torch.randint(0, 2, (n_src, 4), generator=generator)
+        return (choice, offsets) if mode == "ours" else offsets
+
+    def repeat(action):
+        if mode == "ours":
+            return tuple(a.repeat_interleave(3, 0) for a in action)
+        return action.repeat_interleave(3, 0)
+
+    for _ in range(5):
+        source.step(actions(2))
+    mass_src = source.model.body_mass.numpy().reshape(2, -1)
+    assert not np.array_equal(np.repeat(mass_src, 3, 0), planning.model.body_mass.numpy().reshape(6, -1))
+    cloner = WorldCloner(source, planning, copies=3)
+    cloner.clone_model()
+    cloner.clone_state()
+    assert np.array_equal(np.repeat(mass_src, 3, 0), planning.model.body_mass.numpy().reshape(6, -1))
+    for _ in range(6):
+        action = actions(2)
+        _, _, reward_src, term_src, *_ = source.step(action)
+        _, _, reward_plan, term_plan, _, info = planning.step(repeat(action))
+        for name in ("joint_q", "joint_qd", "body_q"):
+            src = getattr(source.state_0, name).numpy().reshape(2, -1)
+            dst = getattr(planning.state_0, name).numpy().reshape(6, -1)
+            assert np.array_equal(np.repeat(src, 3, 0), dst), name
+        assert torch.equal(reward_src.repeat_interleave(3, 0), reward_plan)
+        assert torch.equal(term_src.repeat_interleave(3, 0), term_plan)
+    assert reward_src.abs().sum() > 0
+
+
+# ------------------------------------------------------------------------------------------------ planner
+
+@pytest.mark.parametrize("update", ["mppi", "best"])
+def test_planner_improves_the_objective_over_its_nominal_sequence(update):
+    env = QuadrupedEnv(task="walk4", num_envs=2, device="cpu", seed=1, randomize=True)
+    env.reset()
+    for _ in range(3):  # a fixed state a little into the episode
+        env.step(torch.zeros(2, 4, 3))
+    cfg = PlannerConfig(**TINY, update=update, noise=0.5)
+    planner = SamplingPlanner(env, cfg, seed=0)
+
+    def nominal_return():
+        return planner.rollout_returns(planner.nominal.unsqueeze(1).expand(-1, cfg.samples, -1, -1).clone())[:, 0].clone()
+
+    before = nominal_return()
+    assert torch.count_nonzero(planner.nominal) == 0
+    planner.plan()
+    candidate_returns = planner.returns_torch.view(2, cfg.samples).clone()
+    after = nominal_return()
+    assert torch.equal(candidate_returns[:, 0], before)  # candidate 0 is the nominal, and rollouts repeat exactly
+    if update == "best":  # never worse than the nominal, better where any candidate was
+        assert torch.equal(after, candidate_returns.max(dim=1).values)
+        assert torch.all(after >= before) and torch.any(after > before), (before, after)
+    else:
+        assert torch.all(after > before), (before, after)
+    assert planner.env_steps == 3 * env.num_envs * cfg.samples * cfg.horizon  # three rollouts of P worlds x H
+
+
+def test_mpc_follows_the_com_target_better_than_zero_actions_and_joins_table1(tmp_path, capsys):
+    common = dict(episodes=2, device="cpu", seed=0, randomize=True, episode_seconds=0.5)
+    zero = evaluate_cli.evaluate(scripted_policy("zero", "walk4", "cpu"), **common)
+    out = tmp_path / "mpc.json"
+    rc = evaluate_cli.main(["--policy", "mpc", "--task", "walk4", "--episodes", "2", "--episode-seconds", "0.5",
+                            "--device", "cpu", "--seed", "0", "--out", str(out),
+                            *[f"--mpc={k}={v}" for k, v in TINY.items()]])
+    assert rc == 0
+    mpc = validate_record(json.loads(out.read_text()), str(out))
+    assert mpc["method"] == "mpc" and mpc["checkpoint"] is None and mpc["success"]["count"] == 2
+    assert sum(mpc["com_abs_dev"]["mean"]) < 0.8 * sum(zero["com_abs_dev"]["mean"])
+    extra = mpc["extra"]
+    assert extra["planner"]["samples"] == TINY["samples"] and extra["planner"]["horizon"] == TINY["horizon"]
+    cost = extra["planner_cost"]
+    assert cost["planning_worlds"] == 2 * TINY["samples"]
+    # 25 control steps with a replan every 2: 13 replans x 6 samples x 6 steps / 25
+    assert cost["env_steps_per_control_step"] == pytest.approx(13 * 6 * 6 / 25)
+    assert extra["wall_s_per_control_step"] == pytest.approx(extra["rollout_seconds"] / extra["control_steps"])
+    table = table1_markdown([(out, mpc)])
+    walk4_row = next(line for line in table.splitlines() if line.startswith("| walk4 |"))
+    cells = [c.strip() for c in walk4_row.strip("|").split("|")]
+    header = next(line for line in table.splitlines() if line.startswith("| task |"))
+    columns = [c.strip() for c in header.strip("|").split("|")]
+    assert cells[columns.index("mpc")].endswith("(n=2)") and cells[columns.index("ours")] == "—"
+
+
+def test_evaluate_cli_refuses_bad_mpc_settings_with_exit_2(tmp_path, capsys):
+    out = tmp_path / "never.json"
+    for argv, words in [(["--mpc", "samples=0"], "mpc.samples"),
+                        (["--mpc", "horizon=4", "--mpc", "replan_every=6"], "exceeds mpc.horizon"),
+                        (["--mpc", "max_planning_worlds=8", "--batch-size", "2"], "16 planning worlds"),
+                        (["--mpc", "samples=10000000", "--mpc", "max_planning_worlds=100000000"], "GiB free")]:
+        rc = evaluate_cli.main(["--policy", "mpc", "--episodes", "2", "--device", "cpu", "--out", str(out), *argv])
+        err = capsys.readouterr().err
+        assert rc == 2 and words in err and err.count("\n") == 1, err
+    assert evaluate_cli.main(["--policy", "zero", "--mpc", "samples=8", "--device", "cpu", "--out", str(out)]) == 2
+    assert "--mpc settings need --policy mpc" in capsys.readouterr().err
+    assert not out.exists()
