@@ -80,12 +80,12 @@ class PlannerConfig:
 
 
 def for_device(device: str) -> PlannerConfig:
-    """Tiny on the CPU (64 env-steps per control step); DIAL-MPC scale on CUDA (K=512, H=25)."""
+    """Tiny on the CPU (32 env-steps per control step); DIAL-MPC scale on CUDA (K=256, H=25, two annealed rounds)."""
     if str(device).startswith("cuda"):
-        # DIAL-MPC plans 2048 samples x 25 steps per robot; 512 x 25 with two annealed rounds every 4 steps keeps
-        # 6,400 env-steps per robot and control step, so tens of robots fit one GPU's evaluation batch.
-        return PlannerConfig(samples=512, horizon=25, knots=5, noise=0.3, iterations=2, replan_every=4,
-                             max_planning_worlds=131_072)
+        # DIAL-MPC anneals 2048 samples x 25 steps per robot; 256 x 25 in two rounds every 4 control steps costs
+        # 3,200 env-steps per robot and control step, so a batch of tens of robots runs in minutes on one GPU.
+        return PlannerConfig(samples=256, horizon=25, knots=5, noise=0.3, noise_decay=0.5, iterations=2,
+                             replan_every=4, max_planning_worlds=131_072)
     return PlannerConfig()
 
 

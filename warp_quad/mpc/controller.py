@@ -16,14 +16,19 @@ import dataclasses
 
 import torch
 
+from warp_quad.env.config import merge
 from warp_quad.learn.config import TrainConfig, for_device as train_defaults
 from warp_quad.mpc.config import PlannerConfig
 from warp_quad.mpc.planner import SamplingPlanner
 
 
 def mpc_train_config(task: str, device: str, seed: int, cfg: PlannerConfig) -> TrainConfig:
-    """The run config whose environment the MPC is evaluated in: joint offsets, or the RMP layer when cfg.rmp."""
-    return dataclasses.replace(train_defaults(device), task=task, method="ours" if cfg.rmp else "mappo", seed=seed)
+    """The run config whose environment the MPC is evaluated in: joint offsets, or with cfg.rmp the RMP layer with
+    every leg on the target RMP (the planner adds its joint offsets on top)."""
+    run = dataclasses.replace(train_defaults(device), task=task, method="ours" if cfg.rmp else "mappo", seed=seed)
+    if cfg.rmp:
+        run = dataclasses.replace(run, env=merge(run.env, {"action": {"choice": "target"}}))
+    return run
 
 
 class MPCController:
