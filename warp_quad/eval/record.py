@@ -26,7 +26,9 @@ Fields (all distances in metres, lengths in control steps unless a field says ot
                         with at least one penalised leg down, null when the task penalises none}   (new in /2)
     created_utc         ISO 8601 time the record was written
     extra               free-form dict; evaluate writes train_seed (the report tells trained runs apart by it),
-                        train_samples, batch_size, episode_seconds, episode_seconds_override
+                        train_samples, batch_size, episode_seconds, episode_seconds_override, rollout_seconds,
+                        control_steps, wall_s_per_control_step; the MPC adds planner (its settings) and
+                        planner_cost (planning_worlds, planning_worlds_per_robot, env_steps_per_control_step)
 """
 
 from __future__ import annotations

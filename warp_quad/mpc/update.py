@@ -18,7 +18,7 @@ def candidate_weights(returns: torch.Tensor, update: str, temperature: float) ->
         best = returns.argmax(dim=1, keepdim=True)
         return torch.zeros_like(returns).scatter_(1, best, 1.0)
     if update == "mppi":
-        spread = returns.std(dim=1, keepdim=True, unbiased=False).clamp_min(SPREAD_FLOOR)
+        spread = returns.std(dim=1, keepdim=True, correction=0).clamp_min(SPREAD_FLOOR)
         score = (returns - returns.amax(dim=1, keepdim=True)) / (temperature * spread)
         return torch.softmax(score, dim=1)
     raise ValueError(f"unknown update {update!r}; allowed: mppi, best")
