@@ -8,7 +8,8 @@ import pytest
 import torch
 
 from warp_quad import evaluate as evaluate_cli
-from warp_quad.env.config import ActionConfig, ConfigError, EnvConfig, RandomizationConfig, TaskConfig
+from warp_quad.env.config import ActionConfig, EnvConfig, RandomizationConfig, TaskConfig
+from warp_quad.utils.config import ConfigError
 from warp_quad.env.quadruped import QuadrupedEnv
 from warp_quad.eval.record import validate_record
 from warp_quad.eval.rollout import scripted_policy

@@ -12,7 +12,7 @@ import dataclasses
 import os
 from dataclasses import dataclass
 
-from warp_quad.env.config import ConfigError, apply_overrides as _apply_overrides
+from warp_quad.utils.config import ConfigError, apply_overrides as _apply_overrides
 
 UPDATES = ("mppi", "best")
 # Host memory one planning world took on the CPU (RSS growth building 1,024 worlds, Newton + MuJoCo Warp + env

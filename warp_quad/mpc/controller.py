@@ -16,8 +16,7 @@ import dataclasses
 
 import torch
 
-from warp_quad.env.config import merge
-from warp_quad.learn.config import TrainConfig, for_device as train_defaults
+from warp_quad.learn.config import TrainConfig, for_device as train_defaults, update_from_dict
 from warp_quad.mpc.config import PlannerConfig
 from warp_quad.mpc.planner import SamplingPlanner
 
@@ -27,7 +26,7 @@ def mpc_train_config(task: str, device: str, seed: int, cfg: PlannerConfig) -> T
     every leg on the target RMP (the planner adds its joint offsets on top)."""
     run = dataclasses.replace(train_defaults(device), task=task, method="ours" if cfg.rmp else "mappo", seed=seed)
     if cfg.rmp:
-        run = dataclasses.replace(run, env=merge(run.env, {"action": {"choice": "target"}}))
+        run = update_from_dict(run, {"env": {"action": {"choice": "target"}}}, source="mpc.rmp")
     return run
 
 
