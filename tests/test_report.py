@@ -179,3 +179,42 @@ def test_report_refuses_empty_and_missing_inputs(tmp_path, capsys):
     (bad / "metrics.csv").write_text("samples,mean_episode_length\n1,2\n")
     with pytest.raises(ValueError, match="no 'task'"):
         write_report([bad], tmp_path / "o")
+
+
+def _timed_training_dir(root, task, method, seed, success_rate):
+    """A run whose CSV has wall_time and success_fraction columns (as the trainer writes them)."""
+    _training_dir(root, task, method, seed, scale=10)
+    rows = ["iteration,samples,wall_time,mean_episode_length,success_fraction"]
+    rows += [f"{i},{i * 1000},{2.0 * i},{10 * i},{min(1.0, success_rate * i)}" for i in range(1, 6)]
+    (root / "metrics.csv").write_text("\n".join(rows) + "\n")
+
+
+def test_group_by_run_names_rows_and_curves_after_run_directories(tmp_path):
+    runs = tmp_path / "runs"
+    for name in ("walk2_ours_seed0", "walk2_ours_seed1", "walk2_ours_choice-random_seed0"):
+        _timed_training_dir(runs / name, "walk2", "ours", int(name[-1]), success_rate=0.2)
+        _write(runs / name / "eval" / "final_seed0.json", _record(train_seed=int(name[-1])))
+    with pytest.raises(ValueError, match="two evaluations"):  # by method, seed 0 of both variants collide
+        write_report([runs], tmp_path / "by_method")
+    written = write_report([runs], tmp_path / "study", group_by="run")
+    assert sorted(p.name for p in written) == ["figure4.png", "figure4.svg", "figure4_wall.png", "figure4_wall.svg",
+                                               "table1.md"]
+    table = (tmp_path / "study" / "table1.md").read_text()
+    header = next(line for line in table.splitlines() if line.startswith("| task |"))
+    assert "| ours | ours (paper) |" in header and "| ours_choice-random |" in header
+    walk2 = [c.strip() for c in next(l for l in table.splitlines() if l.startswith("| walk2 |")).strip("|").split("|")]
+    assert "n=20, 2 runs" in walk2[1]  # the two seeds of plain ours pool; the variant is a cell of its own
+    wall_svg = (tmp_path / "study" / "figure4_wall.svg").read_text()
+    for label in ("training wall-clock time [s]", "training-time success fraction", "ours (2 seeds)",
+                  "ours_choice-random (1 seed)"):
+        assert label in wall_svg
+
+
+def test_run_label_strips_task_and_seed():
+    from pathlib import Path
+
+    from warp_quad.report import run_label
+
+    assert run_label(Path("walk2_ours_choice-random_seed0"), "walk2") == "ours_choice-random"
+    assert run_label(Path("walk4_ppo_seed12"), "walk4") == "ppo"
+    assert run_label(Path("my_run"), "walk4") == "my_run"

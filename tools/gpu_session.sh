@@ -1,20 +1,118 @@
 #!/usr/bin/env bash
-# The GPU measurements behind docs/PERFORMANCE.md. Run on the GPU machine from the project root:
-#   bash tools/gpu_session.sh STAGE OUT_DIR      (STAGE: check | env | rmp | train | mpc)
-set -uo pipefail
-stage=$1; out=${2:-runs/gpu}; mkdir -p "$out"
+# One GPU lease, stage by stage: each stage is one short device call (at most 10 minutes; long work goes to a
+# background job that outlives the call). Run from the repository root on the GPU machine, after
+#   bash .device/3/install.sh && export PYTHONPATH=~/wq-site:$PWD
+#
+#   bash tools/gpu_session.sh check           CUDA tests (background job; the call follows it for CHECK_WAIT s)
+#   bash tools/gpu_session.sh bench           bench env / profile / train / rmp (background job, waits for check)
+#   bash tools/gpu_session.sh queue           plan the runs and start THE queue worker (waits for bench, then trains)
+#   bash tools/gpu_session.sh progress [S]    status of check / bench / queue; stays S s (default 480) to keep the lease
+#   bash tools/gpu_session.sh collect         report + exported policies + CSVs + JSONs + logs -> tarballs in $OUT
+#   bash tools/gpu_session.sh stop            stop the background jobs by their process groups
+#   bash tools/gpu_session.sh dry-run         the whole pipeline on the CPU, tiny sizes (DRY_RUN=1)
+#
+# Settings (environment): DEVICE (cuda:0), NUM_ENVS (4096), SAMPLES per training run (11e6: the 16 Table 1 runs in
+# ~12 min at ~250k samples/s), EVAL_EPISODES (300), EVAL_PARALLEL (2), EXTRAS (1: the studies after Table 1),
+# MPC_TASKS ("": e.g. "walk4 walk2" queues `evaluate --policy mpc` after Table 1), SIZES (bench env worlds), RUNS.
+# Every stage is safe to call twice: it reads what earlier stages left in files under $RUNS, and a job already
+# running or finished is not started again (FORCE=1 reruns a finished check / bench).
+set -u
+cd "$(dirname "$0")/.."
+stage=${1:-}
+if [ -f "$HOME/wq-site/.ok" ] && [[ ":${PYTHONPATH:-}:" != *":$HOME/wq-site:"* ]]; then
+  export PYTHONPATH="$HOME/wq-site:$PWD${PYTHONPATH:+:$PYTHONPATH}"
+fi
 export PYTHONUNBUFFERED=1
-nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv | tee "$out/gpu_$stage.txt"
+PY=${PYTHON:-python3}
+export PYTHON=$PY
+[ "$stage" = dry-run ] && DRY_RUN=1  # so that the defaults below, exported to the stages it calls, are the tiny ones
+DRY=${DRY_RUN:-0}
+if [ "$DRY" = 1 ]; then
+  RUNS=${RUNS:-runs/gpu_session_dry}; DEVICE=${DEVICE:-cpu}; SIZES=${SIZES:-2}; BENCH_STEPS=${BENCH_STEPS:-2}
+  NUM_ENVS=${NUM_ENVS:-2}; RMP_ARGS="--batch 64 --min-time 0.01"; PROFILE_STEPS=2; TRAIN_ITERATIONS=1
+else
+  RUNS=${RUNS:-runs/gpu_session}; DEVICE=${DEVICE:-cuda:0}; SIZES=${SIZES:-1024,4096,16384,32768}
+  BENCH_STEPS=${BENCH_STEPS:-200}; NUM_ENVS=${NUM_ENVS:-4096}; RMP_ARGS=""; PROFILE_STEPS=50; TRAIN_ITERATIONS=5
+fi
+export RUNS DEVICE NUM_ENVS SIZES BENCH_STEPS DRY_RUN=$DRY
+OUT=${OUT:-$RUNS/out}
+mkdir -p "$RUNS/bench"
+
+alive() { [ -f "$RUNS/$1.pid" ] && kill -0 "$(cat "$RUNS/$1.pid")" 2>/dev/null; }
+
+# start NAME COMMAND: run COMMAND (a bash string) as a background job in its own session, once
+start() {
+  local name=$1 command=$2
+  if alive "$name"; then echo "$name: already running (pid $(cat "$RUNS/$name.pid"))"; return 0; fi
+  if [ -f "$RUNS/$name.rc" ] && [ "${FORCE:-0}" != 1 ]; then
+    echo "$name: finished earlier with exit status $(cat "$RUNS/$name.rc") (FORCE=1 to rerun)"; return 0
+  fi
+  rm -f "$RUNS/$name.rc"
+  setsid nohup bash -c "echo \$\$ > '$RUNS/$name.pid'; $command; echo \$? > '$RUNS/$name.rc'" \
+    > "$RUNS/$name.log" 2>&1 < /dev/null &
+  sleep 1
+  echo "$name: started, pid $(cat "$RUNS/$name.pid" 2>/dev/null || echo '?') (its process group; log $RUNS/$name.log)"
+}
+
+# follow NAME SECONDS: print the job's log as it grows until it ends or SECONDS pass
+follow() {
+  local name=$1 seconds=$2 waited=0
+  while alive "$name" && [ "$waited" -lt "$seconds" ]; do sleep 5; waited=$((waited + 5)); done
+  tail -n "${TAIL:-25}" "$RUNS/$name.log" 2>/dev/null
+  if alive "$name"; then echo "$name: still running after ${seconds}s (pid $(cat "$RUNS/$name.pid"))"
+  else echo "$name: exit status $(cat "$RUNS/$name.rc" 2>/dev/null || echo unknown)"; fi
+}
+
+# wait_for NAME: a job's command line that waits until job NAME is no longer running
+wait_for() { echo "while [ -f '$RUNS/$1.pid' ] && kill -0 \$(cat '$RUNS/$1.pid') 2>/dev/null; do sleep 2; done"; }
+
+gpu_line() { command -v nvidia-smi > /dev/null && nvidia-smi --query-gpu=name,memory.used,memory.total,utilization.gpu \
+  --format=csv,noheader; true; }
+
 case "$stage" in
-  check) python -m pytest tests/test_cuda.py -q -x 2>&1 | tail -5 ;;
-  env)   python -m warp_quad.bench env --device cuda:0 --num-envs "${SIZES:-1024,4096,16384}" --steps "${STEPS:-200}" \
-           --out "$out/env_cuda0.json" ;;
-  rmp)   python -m warp_quad.bench rmp --device cuda:0 --batch 1024,16384,262144,1048576 --out "$out/rmp_cuda0.json" ;;
-  train) timeout "${TRAIN_SECONDS:-300}" python -m warp_quad.train --task walk4 --method ours --device cuda:0 \
-           --num-envs 4096 --max-samples "${TRAIN_SAMPLES:-30000000}" --run-dir "$out/walk4_ours_gpu" --no-progress \
-           2>&1 | tail -20 ;;
-  mpc)   for task in ${MPC_TASKS:-walk4 walk2}; do
-           timeout "${MPC_SECONDS:-240}" python -m warp_quad.evaluate --policy mpc --task "$task" --device cuda:0 \
-             --episodes "${MPC_EPISODES:-16}" --seed 0 --out "$out/eval_${task}_mpc_seed0.json" 2>&1 | tail -4
-         done ;;
+  check)
+    gpu_line | tee "$RUNS/bench/gpu.txt"
+    nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv >> "$RUNS/bench/gpu.txt" 2>/dev/null
+    start check "$PY -m pytest tests/test_cuda.py -q -rs"
+    follow check "${CHECK_WAIT:-300}" ;;
+  bench)
+    b=$RUNS/bench
+    start bench "$(wait_for check)
+      [ -f $b/env.json ] || $PY -m warp_quad.bench env --device $DEVICE --num-envs $SIZES --steps $BENCH_STEPS --out $b/env.json
+      [ -f $b/profile.json ] || $PY -m warp_quad.bench profile --device $DEVICE --num-envs $NUM_ENVS --steps $PROFILE_STEPS --out $b/profile.json
+      [ -f $b/train.json ] || $PY -m warp_quad.bench train --device $DEVICE --num-envs $NUM_ENVS --iterations $TRAIN_ITERATIONS --out $b/train.json
+      [ -f $b/rmp.json ] || $PY -m warp_quad.bench rmp --device $DEVICE $RMP_ARGS --out $b/rmp.json"
+    follow bench "${BENCH_WAIT:-540}" ;;
+  queue)
+    $PY tools/gpu_queue.py plan || exit 2
+    start queue "$(wait_for check); $(wait_for bench); $PY tools/gpu_queue.py worker"
+    echo "worker pid (after check / bench end): $(cat "$RUNS/worker.pid" 2>/dev/null || echo 'not yet')"
+    follow queue "${QUEUE_WAIT:-20}" ;;
+  progress)
+    for job in check bench queue; do
+      if alive "$job"; then echo "$job: running (pid $(cat "$RUNS/$job.pid"))"
+      elif [ -f "$RUNS/$job.rc" ]; then echo "$job: exit status $(cat "$RUNS/$job.rc")"; fi
+    done
+    gpu_line
+    if [ -f "$RUNS/queue.tsv" ]; then $PY tools/gpu_queue.py progress --seconds "${2:-480}"
+    else sleep "${2:-480}"; fi
+    gpu_line ;;
+  collect)
+    rm -rf "$OUT/results.tar.gz"* "$OUT/policies.tar.gz"*
+    [ -f "$RUNS/queue.tsv" ] || $PY tools/gpu_queue.py plan
+    $PY tools/gpu_queue.py collect "$OUT"
+    ls -la "$OUT" ;;
+  stop)
+    for job in queue bench check; do
+      if alive "$job"; then kill -- "-$(cat "$RUNS/$job.pid")" && echo "$job: stopped process group $(cat "$RUNS/$job.pid")"; fi
+    done ;;
+  dry-run)
+    export CHECK_WAIT=120 BENCH_WAIT=300 QUEUE_WAIT=5
+    case "$RUNS" in *dry*) rm -rf "$RUNS" ;; *) echo "dry-run: RUNS=$RUNS must name a *dry* folder" >&2; exit 2 ;; esac
+    for s in check bench queue; do bash "$0" "$s" || exit 1; done
+    bash "$0" progress "${DRY_RUN_SECONDS:-600}" && bash "$0" collect ;;
+  *)
+    sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'
+    [ -z "$stage" ] && exit 2
+    echo "unknown stage: $stage" >&2; exit 2 ;;
 esac

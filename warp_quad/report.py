@@ -1,12 +1,18 @@
 """Table 1 and Figure 4 of the paper from our runs.
 
-    python -m warp_quad.report --runs DIR [DIR ...] --out DIR
+    python -m warp_quad.report --runs DIR [DIR ...] --out DIR [--group-by method|run]
 
 Searches every --runs directory recursively for
 
 - evaluation JSONs (schema ``warp_quad.evaluation/1`` or ``/2``, see warp_quad.eval.record), -> OUT/table1.md
 - training runs: a directory with ``metrics.csv`` (columns ``samples`` and ``mean_episode_length``)
-  and ``config.yaml`` (``task``, ``method``, ``seed``), -> OUT/figure4.png and OUT/figure4.svg.
+  and ``config.yaml`` (``task``, ``method``, ``seed``), -> OUT/figure4.png and OUT/figure4.svg (episode length vs
+  samples) and, when the CSVs have ``wall_time`` and ``success_fraction``, OUT/figure4_wall.png / .svg (training-time
+  success vs wall-clock time).
+
+``--group-by run`` compares variants of one method (a study: std bound on / off, RMP choice overrides): rows and
+curves are then named after the run directory, without its task prefix and ``_seed<k>`` suffix
+(``walk2_ours_choice-random_seed0`` -> ``ours_choice-random``), so seeds of one variant still pool.
 
 Several evaluations of one task and method (different training or evaluation seeds) are pooled: COM deviations are averaged
 over the runs, successes are summed and their Wilson interval is taken over all pooled episodes.
@@ -18,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import io
 import math
 import sys
@@ -193,6 +200,37 @@ class TrainingRun:
     seed: int
     samples: np.ndarray  # [M] environment samples, increasing
     mean_episode_length: np.ndarray  # [M]
+    wall_time: np.ndarray | None = None  # [M] seconds of training, when the CSV has them
+    success_fraction: np.ndarray | None = None  # [M] training-time success over the last episodes
+
+
+GROUPINGS = ("method", "run")
+
+
+def run_label(directory: Path, task: str) -> str:
+    """A run directory's name without the task prefix and the seed suffix: walk2_ours_stdfree_seed0 -> ours_stdfree."""
+    name = directory.name
+    if name.startswith(f"{task}_"):
+        name = name[len(task) + 1:]
+    stem, _, seed = name.rpartition("_seed")
+    return stem if stem and seed.isdigit() else name
+
+
+def evaluation_run_dir(path: Path) -> Path:
+    """The run directory of an evaluation JSON: <run>/eval/<file>.json -> <run>."""
+    return path.parent.parent if path.parent.name == "eval" else path.parent
+
+
+def regroup(evaluations, runs, group_by: str):
+    """With group_by "run", name evaluations and training runs after their run directories (see the docstring)."""
+    if group_by not in GROUPINGS:
+        raise ValueError(f"--group-by must be one of {', '.join(GROUPINGS)}, got {group_by!r}")
+    if group_by == "method":
+        return evaluations, runs
+    evaluations = [(path, dict(record, method=run_label(evaluation_run_dir(path), record["task"])))
+                   for path, record in evaluations]
+    runs = [dataclasses.replace(run, method=run_label(run.directory, run.task)) for run in runs]
+    return evaluations, runs
 
 
 def _config_value(config: dict, key: str):
@@ -244,21 +282,32 @@ def read_training_run(directory: str | Path) -> TrainingRun:
         raise ValueError(f"{csv_path}: needs columns 'samples' and 'mean_episode_length', has {columns}")
     num_envs = _config_value(config, "num_envs")
     num_envs = num_envs if isinstance(num_envs, int) and not isinstance(num_envs, bool) and num_envs > 0 else 1
-    samples, lengths = [], []
-    for line, row in enumerate(rows, start=2):
+    has_wall = {"wall_time", "success_fraction"} <= set(rows[0])
+
+    def number(row, key, line):
         try:
-            sample_count = float(row["samples"])
-            length = float(row["mean_episode_length"]) if row["mean_episode_length"] not in ("", None) else math.nan
+            return float(row[key]) if row[key] not in ("", None) else math.nan
         except (TypeError, ValueError) as error:
-            raise ValueError(f"{csv_path}:{line}: bad number ({error})") from error
+            raise ValueError(f"{csv_path}:{line}: bad number in {key!r} ({error})") from error
+
+    samples, lengths, walls, successes = [], [], [], []
+    for line, row in enumerate(rows, start=2):
+        sample_count, length = number(row, "samples", line), number(row, "mean_episode_length", line)
         _check_row(csv_path, line, sample_count, length, num_envs)
         if math.isfinite(length):  # no episode ended yet in that iteration: no point
             samples.append(sample_count)
             lengths.append(length)
+            if has_wall:
+                walls.append(number(row, "wall_time", line))
+                successes.append(number(row, "success_fraction", line))
     samples, lengths = np.asarray(samples), np.asarray(lengths)
     if np.any(np.diff(samples) <= 0):
         raise ValueError(f"{csv_path}: 'samples' must increase from row to row")
-    return TrainingRun(directory, str(values["task"]), str(values["method"]), int(values["seed"]), samples, lengths)
+    wall = np.asarray(walls) if has_wall else None
+    if wall is not None and (not np.isfinite(wall).all() or np.any(np.diff(wall) <= 0)):
+        wall = None  # a CSV spliced from a resumed run may restart its clock: no wall-time curve then
+    return TrainingRun(directory, str(values["task"]), str(values["method"]), int(values["seed"]), samples, lengths,
+                       wall, np.asarray(successes) if wall is not None else None)
 
 
 def find_training_runs(roots, skipped: list[str] | None = None) -> list[TrainingRun]:
@@ -280,15 +329,17 @@ def find_training_runs(roots, skipped: list[str] | None = None) -> list[Training
     return runs
 
 
-def seed_band(runs: list[TrainingRun], points: int = 200) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(samples, mean, std, seeds counted) on a common grid; each seed counts only inside its own range."""
-    low = min(r.samples[0] for r in runs)
-    high = max(r.samples[-1] for r in runs)
-    grid = np.unique(np.concatenate([np.linspace(low, high, points)] + [r.samples for r in runs]))
+def seed_band(runs: list[TrainingRun], points: int = 200, x: str = "samples",
+              y: str = "mean_episode_length") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(x grid, mean of y, std of y, seeds counted) on a common grid; each seed counts only inside its own x range."""
+    xs = [getattr(r, x) for r in runs]
+    low = min(v[0] for v in xs)
+    high = max(v[-1] for v in xs)
+    grid = np.unique(np.concatenate([np.linspace(low, high, points)] + xs))
     curves = np.full((len(runs), grid.size), np.nan)
     for i, run in enumerate(runs):
-        inside = (grid >= run.samples[0]) & (grid <= run.samples[-1])
-        curves[i, inside] = np.interp(grid[inside], run.samples, run.mean_episode_length)
+        inside = (grid >= xs[i][0]) & (grid <= xs[i][-1])
+        curves[i, inside] = np.interp(grid[inside], xs[i], getattr(run, y))
     counted = np.isfinite(curves).sum(axis=0)
     mean = np.nanmean(curves, axis=0)
     std = np.zeros_like(mean)
@@ -297,20 +348,25 @@ def seed_band(runs: list[TrainingRun], points: int = 200) -> tuple[np.ndarray, n
     return grid, mean, std, counted
 
 
-def figure4(runs: list[TrainingRun]):
-    """Matplotlib figure: mean episode length vs environment samples, one panel per task."""
+def figure4(runs: list[TrainingRun], x: str = "samples", y: str = "mean_episode_length"):
+    """Matplotlib figure, one panel per task: mean episode length vs environment samples (the paper's Figure 4), or
+    with x="wall_time", y="success_fraction", training-time success vs seconds of training."""
     from matplotlib.figure import Figure  # object API: no pyplot state, no display needed
 
     tasks = _ordered({r.task for r in runs}, TASK_ORDER)
-    largest = max(float(r.samples[-1]) for r in runs)
-    unit, scale = next((u, v) for u, v in (("M", 1e6), ("k", 1e3), ("", 1.0)) if largest >= v or v == 1.0)
+    largest = max(float(getattr(r, x)[-1]) for r in runs)
+    if x == "samples":
+        unit, scale = next((u, v) for u, v in (("M", 1e6), ("k", 1e3), ("", 1.0)) if largest >= v or v == 1.0)
+        x_label = f"environment samples [{unit}]" if unit else "environment samples"
+    else:
+        scale, x_label = 1.0, "training wall-clock time [s]"
     figure = Figure(figsize=(4.2 * len(tasks), 3.6), layout="constrained")
     axes = figure.subplots(1, len(tasks), squeeze=False)[0]
     for axis, task in zip(axes, tasks):
         methods = _ordered({r.method for r in runs if r.task == task}, FIGURE_METHODS)
         for method in methods:
             group = sorted((r for r in runs if r.task == task and r.method == method), key=lambda r: r.seed)
-            grid, mean, std, counted = seed_band(group)
+            grid, mean, std, counted = seed_band(group, x=x, y=y)
             colour = METHOD_COLOURS.get(method)
             label = f"{method} ({len(group)} seed{'s' if len(group) > 1 else ''})"
             axis.plot(grid / scale, mean, color=colour, label=label, linewidth=1.6)
@@ -319,10 +375,10 @@ def figure4(runs: list[TrainingRun]):
                 axis.fill_between(grid / scale, np.where(several, np.maximum(mean - std, 0.0), np.nan),
                                   np.where(several, mean + std, np.nan), color=colour, alpha=0.25, linewidth=0)
         axis.set_title(task)
-        axis.set_xlabel(f"environment samples [{unit}]" if unit else "environment samples")
+        axis.set_xlabel(x_label)
         axis.grid(alpha=0.3)
         axis.legend(loc="best", fontsize="small")
-    axes[0].set_ylabel("mean episode length [steps]")
+    axes[0].set_ylabel("mean episode length [steps]" if y == "mean_episode_length" else "training-time success fraction")
     return figure
 
 
@@ -334,8 +390,8 @@ def save_figure(figure, path: Path) -> Path:
 
 # ---------------------------------------------------------------------------------------------------- CLI
 
-def write_report(roots, out_dir: str | Path) -> list[Path]:
-    """Write table1.md and figure4.png/.svg for whatever the roots hold; return the written paths."""
+def write_report(roots, out_dir: str | Path, group_by: str = "method") -> list[Path]:
+    """Write table1.md, figure4.png/.svg and figure4_wall.png/.svg for whatever the roots hold; return the paths."""
     roots = [Path(r) for r in roots]
     for root in roots:
         if not root.exists():
@@ -346,6 +402,7 @@ def write_report(roots, out_dir: str | Path) -> list[Path]:
     runs = find_training_runs(roots, skipped)
     for note in skipped:
         print(f"note: skipped training run {note}", file=sys.stderr)
+    evaluations, runs = regroup(evaluations, runs, group_by)
     if not evaluations and not runs:
         raise ValueError(f"no evaluation JSON and no training run with a finished episode (metrics.csv + "
                          f"config.yaml) under {', '.join(map(str, roots))}")
@@ -353,6 +410,10 @@ def write_report(roots, out_dir: str | Path) -> list[Path]:
     if runs:
         figure = figure4(runs)
         written += [save_figure(figure, out_dir / "figure4.png"), save_figure(figure, out_dir / "figure4.svg")]
+        timed = [r for r in runs if r.wall_time is not None and r.wall_time.size]
+        if timed:
+            figure = figure4(timed, x="wall_time", y="success_fraction")
+            written += [save_figure(figure, out_dir / "figure4_wall.png"), save_figure(figure, out_dir / "figure4_wall.svg")]
     return written
 
 
@@ -360,9 +421,11 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m warp_quad.report", description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", nargs="+", required=True, help="directories (or JSON files) to search")
     parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--group-by", choices=GROUPINGS, default="method",
+                        help="method (Table 1) or run: name rows and curves after the run directories (studies)")
     args = parser.parse_args(argv)
     try:
-        written = write_report(args.runs, args.out)
+        written = write_report(args.runs, args.out, group_by=args.group_by)
     except (ValueError, FileNotFoundError) as error:
         print(f"python -m warp_quad.report: error: {error}", file=sys.stderr)
         return 2

@@ -1,0 +1,433 @@
+"""The training queue of a GPU lease, its progress and the collection of its results (tools/gpu_session.sh calls it).
+
+    python tools/gpu_queue.py plan        write RUNS/queue.tsv (the runs, by priority) unless it exists
+    python tools/gpu_queue.py worker      run the queue: train one run at a time, evaluate each finished run in the
+                                          background (at most EVAL_PARALLEL at once) while the next one trains
+    python tools/gpu_queue.py progress [--seconds S]   what is done / running, samples/s; returns after S seconds
+    python tools/gpu_queue.py collect OUT  report, exported policies, CSVs, JSONs, logs -> a few tarballs in OUT
+
+Everything the stages know is in files under RUNS (default runs/gpu_session): queue.tsv, each run's directory
+(config.yaml, metrics.csv, checkpoints/, train.log, trained.ok, eval/final_seed0.json, eval.log), so every stage can
+be called twice and a fresh machine continues from what an earlier one left (a run cut off mid-way resumes from its
+latest checkpoint). Settings come from the environment (see tools/gpu_session.sh): DEVICE, NUM_ENVS, SAMPLES,
+EVAL_EPISODES, EVAL_PARALLEL, EXTRAS, MPC_TASKS, DRY_RUN.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tarfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+TASKS = ("walk4", "walk3", "walk2", "walk1")
+PART_BYTES = 15_000_000  # $OUT returns files up to 16 MB
+OUT_MAX_FILES, OUT_MAX_BYTES = 8, 64_000_000
+
+
+def setting(name: str, default: str) -> str:
+    return os.environ.get(name, default)
+
+
+DRY = setting("DRY_RUN", "0") == "1"
+RUNS = Path(setting("RUNS", "runs/gpu_session_dry" if DRY else "runs/gpu_session"))
+DEVICE = setting("DEVICE", "cpu" if DRY else "cuda:0")
+NUM_ENVS = int(setting("NUM_ENVS", "2" if DRY else "4096"))
+# 16 Table 1 runs x 11M samples at ~250k samples/s (one run alone on an H100) is about 12 minutes
+SAMPLES = int(float(setting("SAMPLES", "240" if DRY else "11e6")))
+EVAL_EPISODES = int(setting("EVAL_EPISODES", "2" if DRY else "300"))
+EVAL_PARALLEL = int(setting("EVAL_PARALLEL", "2"))
+PYTHON = setting("PYTHON", sys.executable)
+
+
+@dataclass
+class Entry:
+    """One line of queue.tsv: a training run (then its evaluation), or an evaluation only (method mpc)."""
+
+    name: str
+    group: str  # table1 | walk1 | std | choice | mpc: the results/ folder it goes to
+    task: str
+    method: str
+    seed: int
+    overrides: list[str]
+
+    @property
+    def run_dir(self) -> Path:
+        return RUNS / self.group / self.name
+
+    @property
+    def trains(self) -> bool:
+        return self.method != "mpc"
+
+    @property
+    def eval_json(self) -> Path:
+        return self.run_dir / "eval" / "final_seed0.json"
+
+    def state(self) -> str:
+        d = self.run_dir
+        if self.eval_json.exists():
+            return "done"
+        if (d / "eval.failed").exists() or (d / "train.failed").exists():
+            return "failed"
+        if (d / "eval.running").exists():
+            return "evaluating"
+        if not self.trains or (d / "trained.ok").exists():
+            return "trained" if self.trains else "pending"
+        if (d / "train.running").exists():
+            return "training"
+        return "pending"
+
+
+def default_plan() -> list[Entry]:
+    """Table 1 first (seed 0 of every cell task by task, then ours' second seed), then the studies of issue 11."""
+    entries = []
+    for task in TASKS:
+        for method in ("ours", "mappo", "ppo"):
+            entries.append(Entry(f"{task}_{method}_seed0", "table1", task, method, 0, []))
+    for task in TASKS:
+        entries.append(Entry(f"{task}_ours_seed1", "table1", task, "ours", 1, []))
+    mpc_tasks = setting("MPC_TASKS", "").split()
+    for task in mpc_tasks:
+        entries.append(Entry(f"{task}_mpc", "mpc", task, "mpc", 0, []))
+    if setting("EXTRAS", "1") == "1":
+        entries += [
+            Entry("walk1_ours_endcontact_seed0", "walk1", "walk1", "ours", 0, ["env.task.end_on_penalised_contact=true"]),
+            Entry("walk4_ours_stdfree_seed0", "std", "walk4", "ours", 0, ["learner.std_mode=free"]),
+            Entry("walk2_ours_choice-random_seed0", "choice", "walk2", "ours", 0, ["env.action.choice=random"]),
+            Entry("walk2_ours_choice-target_seed0", "choice", "walk2", "ours", 0, ["env.action.choice=target"]),
+            Entry("walk2_ours_choice-collision_seed0", "choice", "walk2", "ours", 0, ["env.action.choice=collision"]),
+            Entry("walk1_ours_contact5_seed0", "walk1", "walk1", "ours", 0, ["env.task.contact_weight=5.0"]),
+            Entry("walk2_ours_stdfree_seed0", "std", "walk2", "ours", 0, ["learner.std_mode=free"]),
+        ]
+    only = setting("PLAN_FILTER", "").split()  # e.g. "walk4_ours_seed0 walk2_": keep entries whose name holds one
+    return [e for e in entries if not only or any(part in e.name for part in only)]
+
+
+def queue_path() -> Path:
+    return RUNS / "queue.tsv"
+
+
+def write_plan() -> None:
+    path = queue_path()
+    if path.exists():
+        print(f"{path} exists ({len(read_queue())} entries); edit it to change the queue")
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    lines = ["# name\tgroup\ttask\tmethod\tseed\toverrides (space separated); runs top to bottom, edit freely"]
+    lines += ["\t".join([e.name, e.group, e.task, e.method, str(e.seed), " ".join(e.overrides)]) for e in default_plan()]
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    os.replace(tmp, path)
+    print(f"wrote {path}: {len(lines) - 1} entries, {SAMPLES:,} samples per training run at {NUM_ENVS} worlds")
+
+
+def read_queue() -> list[Entry]:
+    entries = []
+    for number, line in enumerate(queue_path().read_text().splitlines(), start=1):
+        if not line.strip() or line.startswith("#"):
+            continue
+        fields = line.split("\t")
+        if len(fields) < 5:
+            print(f"{queue_path()}:{number}: needs 5-6 tab-separated fields, skipped: {line!r}", file=sys.stderr)
+            continue
+        overrides = fields[5].split() if len(fields) > 5 else []
+        entries.append(Entry(fields[0], fields[1], fields[2], fields[3], int(fields[4]), overrides))
+    return entries
+
+
+# ------------------------------------------------------------------------------------------------ worker
+
+
+def train_command(entry: Entry) -> list[str]:
+    latest = entry.run_dir / "checkpoints" / "latest.pt"
+    if latest.exists():  # an earlier lease (or a failed try) got this far: continue, do not start over
+        return [PYTHON, "-m", "warp_quad.train", "--resume", str(latest), "--max-samples", str(SAMPLES), "--no-progress"]
+    return [PYTHON, "-m", "warp_quad.train", "--task", entry.task, "--method", entry.method, "--seed", str(entry.seed),
+            "--device", DEVICE, "--num-envs", str(NUM_ENVS), "--max-samples", str(SAMPLES),
+            "--run-dir", str(entry.run_dir), "--no-progress", *entry.overrides]
+
+
+def eval_command(entry: Entry) -> list[str]:
+    source = (["--checkpoint", str(entry.run_dir / "checkpoints" / "latest.pt")] if entry.trains
+              else ["--policy", "mpc", "--task", entry.task])
+    command = [PYTHON, "-m", "warp_quad.evaluate", *source, "--episodes", str(EVAL_EPISODES), "--device", DEVICE,
+               "--seed", "0", "--out", str(entry.eval_json)]
+    if DRY:
+        command += ["--episode-seconds", "0.2", "--batch-size", str(EVAL_EPISODES)]
+    return command
+
+
+def start_eval(entry: Entry) -> subprocess.Popen:
+    entry.run_dir.mkdir(parents=True, exist_ok=True)
+    (entry.run_dir / "eval.running").write_text(str(time.time()))
+    log = open(entry.run_dir / "eval.log", "a")
+    print(f"[{time.strftime('%H:%M:%S')}] evaluate {entry.name}", flush=True)
+    return subprocess.Popen(eval_command(entry), stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=ROOT)
+
+
+def finish_eval(entry: Entry, process: subprocess.Popen) -> None:
+    (entry.run_dir / "eval.running").unlink(missing_ok=True)
+    if process.returncode != 0 or not entry.eval_json.exists():
+        (entry.run_dir / "eval.failed").write_text(f"exit status {process.returncode}\n")
+    print(f"[{time.strftime('%H:%M:%S')}] evaluated {entry.name}: exit status {process.returncode}", flush=True)
+
+
+def train(entry: Entry) -> bool:
+    d = entry.run_dir
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "train.running").write_text(str(time.time()))
+    print(f"[{time.strftime('%H:%M:%S')}] train {entry.name}: {' '.join(train_command(entry)[2:])}", flush=True)
+    with open(d / "train.log", "a") as log:
+        rc = subprocess.call(train_command(entry), stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=ROOT)
+    (d / "train.running").unlink(missing_ok=True)
+    if rc == 0:
+        (d / "trained.ok").write_text("")
+    else:
+        (d / "train.failed").write_text(f"exit status {rc}\n")
+    print(f"[{time.strftime('%H:%M:%S')}] trained {entry.name}: exit status {rc}", flush=True)
+    return rc == 0
+
+
+def worker() -> int:
+    """Run queue.tsv top to bottom (re-read after every run, so it can be edited while the worker runs)."""
+    (RUNS / "worker.pid").write_text(f"{os.getpid()}\n")
+    for entry in read_queue():  # marks a machine that died mid-way left behind; their work resumes
+        for marker in ("train.running", "eval.running"):
+            (entry.run_dir / marker).unlink(missing_ok=True)
+    evaluations: dict[str, tuple[Entry, subprocess.Popen]] = {}
+
+    def reap(block_until_below: int) -> None:
+        while True:
+            for name, (entry, process) in list(evaluations.items()):
+                if process.poll() is not None:
+                    finish_eval(entry, process)
+                    del evaluations[name]
+            if len(evaluations) < block_until_below:
+                return
+            time.sleep(1.0)
+
+    while True:
+        reap(block_until_below=10**9)
+        pending = [e for e in read_queue() if e.state() in ("pending", "trained") and e.name not in evaluations]
+        if not pending:
+            if not evaluations:
+                break
+            time.sleep(1.0)
+            continue
+        entry = pending[0]
+        if entry.state() == "pending" and entry.trains and not train(entry):
+            continue
+        reap(block_until_below=EVAL_PARALLEL)
+        evaluations[entry.name] = (entry, start_eval(entry))
+    print(f"[{time.strftime('%H:%M:%S')}] queue finished", flush=True)
+    (RUNS / "worker.pid").unlink(missing_ok=True)
+    return 0
+
+
+# ------------------------------------------------------------------------------------------------ progress
+
+
+def last_row(run_dir: Path) -> dict:
+    path = run_dir / "metrics.csv"
+    if not path.exists():
+        return {}
+    rows = list(csv.DictReader(path.read_text().splitlines()))
+    return rows[-1] if rows else {}
+
+
+def rate_text(samples_per_s: float) -> str:
+    return f"{samples_per_s / 1e3:.0f}k" if samples_per_s >= 1e4 else f"{samples_per_s:.0f}"
+
+
+def status_lines() -> list[str]:
+    lines = ["| run | state | samples | samples/s | train success | eval success | penalised contact |",
+             "|---|---|---|---|---|---|---|"]
+    for entry in read_queue():
+        row = last_row(entry.run_dir)
+        samples = "—" if not row else (f"{float(row['samples']) / 1e6:.1f}M" if float(row["samples"]) >= 1e5
+                                        else f"{float(row['samples']):.0f}")
+        rate = rate_text(float(row["samples_per_s"])) if row else "—"
+        success = f"{float(row['success_fraction']):.2f}" if row.get("success_fraction", "nan") != "nan" and row else "—"
+        evaluated = contact = "—"
+        if entry.eval_json.exists():
+            record = json.loads(entry.eval_json.read_text())
+            evaluated = f"{100 * record['success']['rate']:.1f}%"
+            leg_contact = record.get("leg_contact") or {}
+            if leg_contact.get("penalised_any") is not None:
+                contact = f"{100 * leg_contact['penalised_any']:.1f}%"
+        lines.append(f"| {entry.name} | {entry.state()} | {samples} | {rate} | {success} | {evaluated} | {contact} |")
+    return lines
+
+
+def queue_alive() -> bool:
+    """The queue job (waiting for check / bench, or its worker running) is alive."""
+    for name in ("worker.pid", "queue.pid"):
+        path = RUNS / name
+        if not path.exists():
+            continue
+        try:
+            os.kill(int(path.read_text().split()[0]), 0)
+            return True
+        except (ProcessLookupError, PermissionError, ValueError):
+            continue
+    return False
+
+
+def progress(seconds: float, every: float = 30.0) -> int:
+    """Print the queue's status now, a one-line summary every `every` s, and the status again at the end."""
+    start = time.time()
+    print("\n".join(status_lines()), flush=True)
+    while time.time() - start < seconds:
+        if not queue_alive():
+            print("the queue is not running", flush=True)
+            break
+        time.sleep(min(every, max(0.0, seconds - (time.time() - start))))
+        states = [e.state() for e in read_queue()]
+        running = [e for e in read_queue() if e.state() == "training"]
+        rate = last_row(running[0].run_dir).get("samples_per_s", "") if running else ""
+        print(f"[{time.strftime('%H:%M:%S')}] " + ", ".join(f"{s} {states.count(s)}" for s in sorted(set(states)))
+              + (f"; {running[0].name} at {rate_text(float(rate))} samples/s" if rate else ""), flush=True)
+    print("\n".join(status_lines()), flush=True)
+    return 0
+
+
+# ------------------------------------------------------------------------------------------------ collect
+
+RUN_FILES = ("config.yaml", "run_info.yaml", "metrics.csv", "train.log", "eval.log")
+
+
+def collect(out: Path) -> int:
+    """results/gpu/ (as it is to be committed) in a staging folder, packed into at most a few tarballs in `out`."""
+    sys.path.insert(0, str(ROOT))
+    from warp_quad.learn.checkpoint import export_policy
+
+    stage = RUNS / "collect"
+    shutil.rmtree(stage, ignore_errors=True)
+    # each tree extracts from the repository root into results/gpu/ (tar xzf results.tar.gz)
+    results = stage / "results_tree" / "results" / "gpu"
+    policies = stage / "policies_tree" / "results" / "gpu"
+    for entry in read_queue():
+        if not entry.run_dir.exists():
+            continue
+        target = results / entry.group / entry.name
+        target.mkdir(parents=True, exist_ok=True)
+        for name in RUN_FILES:
+            if (entry.run_dir / name).exists():
+                shutil.copy2(entry.run_dir / name, target / name)
+        for events in entry.run_dir.glob("events.out.tfevents.*"):
+            shutil.copy2(events, target / events.name)
+        if entry.eval_json.exists():
+            (target / "eval").mkdir(exist_ok=True)
+            shutil.copy2(entry.eval_json, target / "eval" / entry.eval_json.name)
+        latest = entry.run_dir / "checkpoints" / "latest.pt"
+        if latest.exists():
+            (policies / entry.group / entry.name).mkdir(parents=True, exist_ok=True)
+            export_policy(latest, policies / entry.group / entry.name / "policy.pt")
+    bench = RUNS / "bench"
+    if bench.exists():
+        shutil.copytree(bench, results / "bench", dirs_exist_ok=True)
+    for log in RUNS.glob("*.log"):
+        (results / "logs").mkdir(parents=True, exist_ok=True)
+        shutil.copy2(log, results / "logs" / log.name)
+    if queue_path().exists():
+        shutil.copy2(queue_path(), results / "queue.tsv")
+    (results / "status.md").parent.mkdir(parents=True, exist_ok=True)
+    (results / "status.md").write_text("\n".join(status_lines()) + "\n")
+    report(results)
+
+    out.mkdir(parents=True, exist_ok=True)
+    written = pack(stage / "results_tree", out / "results.tar.gz") + pack(stage / "policies_tree", out / "policies.tar.gz")
+    total = sum(p.stat().st_size for p in written)
+    print(f"collected into {out}: " + ", ".join(f"{p.name} ({p.stat().st_size / 1e6:.1f} MB)" for p in written))
+    if len(written) > OUT_MAX_FILES or total > OUT_MAX_BYTES:
+        print(f"WARNING: {len(written)} files / {total / 1e6:.1f} MB exceed what $OUT returns "
+              f"({OUT_MAX_FILES} files, {OUT_MAX_BYTES / 1e6:.0f} MB): fetch in two calls (OUT_PART=policies)", flush=True)
+    table = results / "report" / "table1.md"
+    if table.exists():
+        print(table.read_text())
+    return 0
+
+
+STUDIES = {  # results/<study>/ runs, beside the Table 1 runs they are compared with
+    "std": ("walk4_ours_seed", "walk2_ours_seed"),
+    "choice": ("walk2_ours_seed", "walk2_mappo_seed"),
+    "walk1": ("walk1_ours_seed",),
+}
+
+
+def report(results: Path) -> None:
+    """Table 1 and Figure 4 over the Table 1 runs (and MPC), and one report per study (grouped by run)."""
+    def run_report(roots: list[Path], out: Path, group_by: str) -> None:
+        roots = [r for r in roots if r.exists()]
+        if not roots:
+            return
+        command = [PYTHON, "-m", "warp_quad.report", "--runs", *map(str, roots), "--out", str(out), "--group-by", group_by]
+        done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "report.log").write_text(done.stdout + done.stderr)
+        print(f"report {out}: exit status {done.returncode}" + (f"\n{done.stderr.strip()}" if done.returncode else ""))
+
+    run_report([results / "table1", results / "mpc"], results / "report", "method")
+    for study, baselines in STUDIES.items():
+        if (results / study).exists():
+            compared = [d for d in sorted((results / "table1").glob("*")) if d.name.startswith(baselines)]
+            run_report([results / study, *compared], results / "report_extra" / study, "run")
+
+
+def pack(folder: Path, tarball: Path) -> list[Path]:
+    """folder -> tarball (gzip); split into tarball.partNN of PART_BYTES when larger. Returns the files written."""
+    for old in tarball.parent.glob(tarball.name + "*"):
+        old.unlink()
+    if not folder.exists() or not any(folder.rglob("*")):
+        return []
+    with tarfile.open(tarball, "w:gz") as tar:
+        for child in sorted(folder.iterdir()):
+            tar.add(child, arcname=child.name)
+    if tarball.stat().st_size <= PART_BYTES:
+        return [tarball]
+    parts = []
+    with open(tarball, "rb") as whole:
+        for number in range(1000):
+            chunk = whole.read(PART_BYTES)
+            if not chunk:
+                break
+            part = tarball.with_name(f"{tarball.name}.part{number:02d}")
+            part.write_bytes(chunk)
+            parts.append(part)
+    tarball.unlink()
+    return parts
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="stage", required=True)
+    sub.add_parser("plan")
+    sub.add_parser("worker")
+    status = sub.add_parser("progress")
+    status.add_argument("--seconds", type=float, default=0.0)
+    gather = sub.add_parser("collect")
+    gather.add_argument("out")
+    args = parser.parse_args(argv)
+    if args.stage == "plan":
+        write_plan()
+        return 0
+    if not queue_path().exists():
+        print(f"no queue at {queue_path()}: run the queue stage first", file=sys.stderr)
+        return 2
+    if args.stage == "worker":
+        return worker()
+    if args.stage == "progress":
+        return progress(args.seconds)
+    return collect(Path(args.out))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
