@@ -1,0 +1,78 @@
+"""tools/gpu_queue.py (the queue behind tools/gpu_session.sh): plan order, states from files, resume, packing."""
+
+import importlib.util
+import io
+import os
+import sys
+import tarfile
+from pathlib import Path
+
+import pytest
+
+TOOL = Path(__file__).resolve().parent.parent / "tools" / "gpu_queue.py"
+
+
+@pytest.fixture
+def queue(tmp_path, monkeypatch):
+    monkeypatch.setenv("RUNS", str(tmp_path / "runs"))
+    monkeypatch.setenv("SAMPLES", "5e6")
+    monkeypatch.delenv("DRY_RUN", raising=False)
+    monkeypatch.delenv("PLAN_FILTER", raising=False)
+    monkeypatch.setenv("MPC_TASKS", "walk4 walk2")
+    spec = importlib.util.spec_from_file_location("gpu_queue", TOOL)
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "gpu_queue", module)  # dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_plan_puts_every_table1_cell_first_then_second_seeds_mpc_and_studies(queue):
+    queue.write_plan()
+    entries = queue.read_queue()
+    names = [e.name for e in entries]
+    assert names[:3] == ["walk4_ours_seed0", "walk4_mappo_seed0", "walk4_ppo_seed0"]
+    assert {e.group for e in entries[:16]} == {"table1"} and len(entries[:16]) == 16
+    assert names[12:16] == [f"{t}_ours_seed1" for t in ("walk4", "walk3", "walk2", "walk1")]
+    assert names[16:18] == ["walk4_mpc", "walk2_mpc"] and not entries[16].trains
+    studies = {e.name: e.overrides for e in entries[18:]}
+    assert studies["walk2_ours_choice-random_seed0"] == ["env.action.choice=random"]
+    assert studies["walk4_ours_stdfree_seed0"] == ["learner.std_mode=free"]
+    assert studies["walk1_ours_endcontact_seed0"] == ["env.task.end_on_penalised_contact=true"]
+    queue.write_plan()  # a second call keeps the (possibly edited) queue
+    assert [e.name for e in queue.read_queue()] == names
+
+
+def test_state_and_commands_come_from_the_files_a_run_leaves(queue):
+    queue.write_plan()
+    entry = queue.read_queue()[0]
+    assert entry.state() == "pending"
+    command = queue.train_command(entry)
+    assert command[command.index("--max-samples") + 1] == "5000000" and "--resume" not in command
+    (entry.run_dir / "checkpoints").mkdir(parents=True)
+    (entry.run_dir / "checkpoints" / "latest.pt").write_bytes(b"")
+    assert queue.train_command(entry)[2:5] == ["warp_quad.train", "--resume", str(entry.run_dir / "checkpoints" / "latest.pt")]
+    (entry.run_dir / "trained.ok").write_text("")
+    assert entry.state() == "trained"
+    (entry.run_dir / "eval.running").write_text("")
+    assert entry.state() == "evaluating"
+    entry.eval_json.parent.mkdir()
+    entry.eval_json.write_text("{}")
+    assert entry.state() == "done"
+    assert queue.eval_command(entry)[-2:] == ["--out", str(entry.eval_json)]
+    mpc = next(e for e in queue.read_queue() if e.method == "mpc")
+    assert queue.eval_command(mpc)[3:7] == ["--policy", "mpc", "--task", "walk4"]
+
+
+def test_pack_splits_large_tarballs_into_parts_that_join_back(queue, tmp_path, monkeypatch):
+    tree = tmp_path / "tree" / "results" / "gpu"
+    tree.mkdir(parents=True)
+    (tree / "noise.bin").write_bytes(bytes(range(256)) * 4000)  # ~1 MB, barely compressible
+    (tree / "random.bin").write_bytes(os.urandom(300_000))
+    monkeypatch.setattr(queue, "PART_BYTES", 100_000)
+    (tmp_path / "out").mkdir()
+    parts = queue.pack(tmp_path / "tree", tmp_path / "out" / "results.tar.gz")
+    assert len(parts) >= 3 and all(p.stat().st_size <= 100_000 for p in parts)
+    assert not (tmp_path / "out" / "results.tar.gz").exists()
+    joined = b"".join(p.read_bytes() for p in parts)
+    with tarfile.open(fileobj=io.BytesIO(joined), mode="r:gz") as tar:
+        assert sorted(tar.getnames()) == ["results", "results/gpu", "results/gpu/noise.bin", "results/gpu/random.bin"]
