@@ -4,7 +4,7 @@
 #   bash .device/3/install.sh && export PYTHONPATH=~/wq-site:$PWD
 #
 #   bash tools/gpu_session.sh check           CUDA tests (background job; the call follows it for CHECK_WAIT s)
-#   bash tools/gpu_session.sh bench           bench env / profile / train / rmp (background job, waits for check)
+#   bash tools/gpu_session.sh bench           bench env / profile / train / rmp / large env (background, after check)
 #   bash tools/gpu_session.sh queue           plan the runs and start THE queue worker (waits for bench, then trains)
 #   bash tools/gpu_session.sh progress [S]    status of check / bench / queue; stays S s (default 480) to keep the lease
 #   bash tools/gpu_session.sh collect         report + exported policies + CSVs + JSONs + logs -> tarballs in $OUT
@@ -13,12 +13,18 @@
 #
 # Settings (environment): DEVICE (cuda:0), NUM_ENVS (4096), SAMPLES per training run (11e6: the 16 Table 1 runs in
 # ~12 min at ~250k samples/s), EVAL_EPISODES (300), EVAL_PARALLEL (2), EXTRAS (1: the studies after Table 1),
-# MPC_TASKS ("": e.g. "walk4 walk2" queues `evaluate --policy mpc` after Table 1), SIZES (bench env worlds), RUNS.
+# MPC_TASKS ("": e.g. "walk4 walk2" queues `evaluate --policy mpc` after Table 1), SIZES (bench env worlds, 1024,4096)
+# and LARGE_SIZES (16384,32768, timed last, into env_large.json; empty skips them), RUNS.
 # Every stage is safe to call twice: it reads what earlier stages left in files under $RUNS, and a job already
-# running or finished is not started again (FORCE=1 reruns a finished check / bench).
+# running or finished is not started again (FORCE=1 reruns a finished job; a bench whose JSON exists is skipped).
 set -u
 cd "$(dirname "$0")/.."
 stage=${1:-}
+case "$stage" in
+  check|bench|queue|progress|collect|stop|dry-run) ;;
+  "") sed -n '2,/^set -u/p' "$0" | grep '^#' | sed 's/^# \{0,1\}//'; exit 2 ;;
+  *) echo "gpu_session.sh: unknown stage '$stage' (check, bench, queue, progress, collect, stop, dry-run)" >&2; exit 2 ;;
+esac
 if [ -f "$HOME/wq-site/.ok" ] && [[ ":${PYTHONPATH:-}:" != *":$HOME/wq-site:"* ]]; then
   export PYTHONPATH="$HOME/wq-site:$PWD${PYTHONPATH:+:$PYTHONPATH}"
 fi
@@ -28,13 +34,14 @@ export PYTHON=$PY
 [ "$stage" = dry-run ] && DRY_RUN=1  # so that the defaults below, exported to the stages it calls, are the tiny ones
 DRY=${DRY_RUN:-0}
 if [ "$DRY" = 1 ]; then
-  RUNS=${RUNS:-runs/gpu_session_dry}; DEVICE=${DEVICE:-cpu}; SIZES=${SIZES:-2}; BENCH_STEPS=${BENCH_STEPS:-2}
+  RUNS=${RUNS:-runs/gpu_session_dry}; DEVICE=${DEVICE:-cpu}; SIZES=${SIZES:-2}; LARGE_SIZES=${LARGE_SIZES-4}
+  BENCH_STEPS=${BENCH_STEPS:-2}
   NUM_ENVS=${NUM_ENVS:-2}; RMP_ARGS="--batch 64 --min-time 0.01"; PROFILE_STEPS=2; TRAIN_ITERATIONS=1
 else
-  RUNS=${RUNS:-runs/gpu_session}; DEVICE=${DEVICE:-cuda:0}; SIZES=${SIZES:-1024,4096,16384,32768}
+  RUNS=${RUNS:-runs/gpu_session}; DEVICE=${DEVICE:-cuda:0}; SIZES=${SIZES:-1024,4096}; LARGE_SIZES=${LARGE_SIZES-16384,32768}
   BENCH_STEPS=${BENCH_STEPS:-200}; NUM_ENVS=${NUM_ENVS:-4096}; RMP_ARGS=""; PROFILE_STEPS=50; TRAIN_ITERATIONS=5
 fi
-export RUNS DEVICE NUM_ENVS SIZES BENCH_STEPS DRY_RUN=$DRY
+export RUNS DEVICE NUM_ENVS SIZES LARGE_SIZES BENCH_STEPS DRY_RUN=$DRY
 OUT=${OUT:-$RUNS/out}
 mkdir -p "$RUNS/bench"
 
@@ -81,7 +88,8 @@ case "$stage" in
       [ -f $b/env.json ] || $PY -m warp_quad.bench env --device $DEVICE --num-envs $SIZES --steps $BENCH_STEPS --out $b/env.json
       [ -f $b/profile.json ] || $PY -m warp_quad.bench profile --device $DEVICE --num-envs $NUM_ENVS --steps $PROFILE_STEPS --out $b/profile.json
       [ -f $b/train.json ] || $PY -m warp_quad.bench train --device $DEVICE --num-envs $NUM_ENVS --iterations $TRAIN_ITERATIONS --out $b/train.json
-      [ -f $b/rmp.json ] || $PY -m warp_quad.bench rmp --device $DEVICE $RMP_ARGS --out $b/rmp.json"
+      [ -f $b/rmp.json ] || $PY -m warp_quad.bench rmp --device $DEVICE $RMP_ARGS --out $b/rmp.json
+      [ -z '$LARGE_SIZES' ] || [ -f $b/env_large.json ] || $PY -m warp_quad.bench env --device $DEVICE --num-envs $LARGE_SIZES --steps $BENCH_STEPS --out $b/env_large.json"
     follow bench "${BENCH_WAIT:-540}" ;;
   queue)
     $PY tools/gpu_queue.py plan || exit 2
@@ -111,8 +119,4 @@ case "$stage" in
     case "$RUNS" in *dry*) rm -rf "$RUNS" ;; *) echo "dry-run: RUNS=$RUNS must name a *dry* folder" >&2; exit 2 ;; esac
     for s in check bench queue; do bash "$0" "$s" || exit 1; done
     bash "$0" progress "${DRY_RUN_SECONDS:-600}" && bash "$0" collect ;;
-  *)
-    sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'
-    [ -z "$stage" ] && exit 2
-    echo "unknown stage: $stage" >&2; exit 2 ;;
 esac
