@@ -331,6 +331,12 @@ def collect(out: Path) -> int:
         if latest.exists():
             (policies / entry.group / entry.name).mkdir(parents=True, exist_ok=True)
             export_policy(latest, policies / entry.group / entry.name / "policy.pt")
+    for evaluation in (RUNS / "mpc").glob("*/eval/*.json"):  # the mpc stage's, queued or not
+        target = results / "mpc" / evaluation.parent.parent.name
+        (target / "eval").mkdir(parents=True, exist_ok=True)
+        shutil.copy2(evaluation, target / "eval" / evaluation.name)
+        if (evaluation.parent.parent / "eval.log").exists():
+            shutil.copy2(evaluation.parent.parent / "eval.log", target / "eval.log")
     bench = RUNS / "bench"
     if bench.exists():
         shutil.copytree(bench, results / "bench", dirs_exist_ok=True)

@@ -6,6 +6,7 @@
 #   bash tools/gpu_session.sh check           CUDA tests (background job; the call follows it for CHECK_WAIT s)
 #   bash tools/gpu_session.sh bench           bench env / profile / train / rmp / large env (background, after check)
 #   bash tools/gpu_session.sh queue           plan the runs and start THE queue worker (waits for bench, then trains)
+#   bash tools/gpu_session.sh mpc             evaluate --policy mpc on MPC_TASKS (background; after bench, beside the queue)
 #   bash tools/gpu_session.sh progress [S]    status of check / bench / queue; stays S s (default 480) to keep the lease
 #   bash tools/gpu_session.sh collect         report + exported policies + CSVs + JSONs + logs -> tarballs in $OUT
 #   bash tools/gpu_session.sh stop            stop the background jobs by their process groups
@@ -21,9 +22,9 @@ set -u
 cd "$(dirname "$0")/.."
 stage=${1:-}
 case "$stage" in
-  check|bench|queue|progress|collect|stop|dry-run) ;;
+  check|bench|queue|mpc|progress|collect|stop|dry-run) ;;
   "") sed -n '2,/^set -u/p' "$0" | grep '^#' | sed 's/^# \{0,1\}//'; exit 2 ;;
-  *) echo "gpu_session.sh: unknown stage '$stage' (check, bench, queue, progress, collect, stop, dry-run)" >&2; exit 2 ;;
+  *) echo "gpu_session.sh: unknown stage '$stage' (check, bench, queue, mpc, progress, collect, stop, dry-run)" >&2; exit 2 ;;
 esac
 if [ -f "$HOME/wq-site/.ok" ] && [[ ":${PYTHONPATH:-}:" != *":$HOME/wq-site:"* ]]; then
   export PYTHONPATH="$HOME/wq-site:$PWD${PYTHONPATH:+:$PYTHONPATH}"
@@ -96,8 +97,19 @@ case "$stage" in
     start queue "$(wait_for check); $(wait_for bench); $PY tools/gpu_queue.py worker"
     echo "worker pid (after check / bench end): $(cat "$RUNS/worker.pid" 2>/dev/null || echo 'not yet')"
     follow queue "${QUEUE_WAIT:-20}" ;;
+  mpc)
+    # MPC_EPISODES (16) sized so that each evaluation fits about 3 minutes at the CUDA planner defaults (docs/MPC.md)
+    command="$(wait_for check); $(wait_for bench)"
+    for task in ${MPC_TASKS:-walk4 walk2}; do
+      d=$RUNS/mpc/${task}_mpc
+      command="$command; mkdir -p $d; [ -f $d/eval/final_seed0.json ] || timeout --foreground ${MPC_SECONDS:-240} $PY -m warp_quad.evaluate \
+        --policy mpc --task $task --device $DEVICE --episodes ${MPC_EPISODES:-16} --seed 0 --out $d/eval/final_seed0.json \
+        > $d/eval.log 2>&1; echo \"$task mpc: exit status \$?\""
+    done
+    start mpc "$command"
+    follow mpc "${MPC_WAIT:-20}" ;;
   progress)
-    for job in check bench queue; do
+    for job in check bench queue mpc; do
       if alive "$job"; then echo "$job: running (pid $(cat "$RUNS/$job.pid"))"
       elif [ -f "$RUNS/$job.rc" ]; then echo "$job: exit status $(cat "$RUNS/$job.rc")"; fi
     done
@@ -111,7 +123,7 @@ case "$stage" in
     $PY tools/gpu_queue.py collect "$OUT"
     ls -la "$OUT" ;;
   stop)
-    for job in queue bench check; do
+    for job in mpc queue bench check; do
       if alive "$job"; then kill -- "-$(cat "$RUNS/$job.pid")" && echo "$job: stopped process group $(cat "$RUNS/$job.pid")"; fi
     done ;;
   dry-run)
