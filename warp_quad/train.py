@@ -5,6 +5,7 @@
     python -m warp_quad.train --config runs/walk4_ours_seed0/config.yaml      # repeat a run
     python -m warp_quad.train --resume runs/walk4_ours_seed0/checkpoints/latest.pt --max-samples 2e6
     python -m warp_quad.train learner.entropy_coef_discrete=0.005 env.randomization.enabled=false
+    torchrun --standalone --nproc_per_node=4 -m warp_quad.train --device cuda     # 4 GPUs, 4096 worlds each
 
 Config precedence: device defaults (warp_quad.learn.config.for_device) < --config FILE < flags <
 key=value overrides (a TrainConfig field, learner.<field>, a bare learner field name, or
@@ -12,6 +13,9 @@ env.<section>.<field>, a change to the environment's EnvConfig). --resume takes 
 checkpoint: the original command line plus --resume is accepted, values that differ from the checkpoint's are
 refused; only --max-samples, --run-dir and --no-progress may change. A new run never goes into a directory that
 holds a run. Ctrl-C (or SIGTERM) stops after the current iteration with a checkpoint; a second Ctrl-C aborts.
+
+Under torchrun every process (rank) trains --num-envs worlds of its own on cuda:LOCAL_RANK (or the CPU) and
+--max-samples counts the samples of all ranks; docs/DISTRIBUTED.md.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from warp_quad.env.config import TASKS
 from warp_quad.learn.checkpoint import CheckpointError, load_checkpoint
 from warp_quad.learn.config import (METHODS, TrainConfig, check_device, env_config, for_device, parse_overrides,
                                     update_from_dict)
+from warp_quad.learn.distributed import RankGroup
 from warp_quad.learn.env_factory import make_env
 from warp_quad.learn.run_dir import check_run_dir, checkpoint_run_dir
 from warp_quad.utils.cli_args import default_device, nonnegative_int, positive_count
@@ -188,11 +193,16 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 EXIT_STOPPED = {"SIGINT": 128 + signal.SIGINT, "SIGTERM": 128 + signal.SIGTERM}
 
 
+def ranks_note(ranks: RankGroup | None) -> str:
+    return "" if ranks is None else f" over {ranks.world_size} processes"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_intermixed_args(argv)  # key=value overrides may stand between flags
     from warp_quad.learn.runner import Runner
 
+    ranks = None
     try:
         if args.resume:
             cfg, checkpoint, samples_done = resume_config(args)
@@ -203,33 +213,45 @@ def main(argv: list[str] | None = None) -> int:
         else:
             cfg, checkpoint = resolve_config(args), None
         check_device_available(cfg.device)
-        check_run_dir(cfg.resolved_run_dir(), checkpoint)
-        env = make_env(cfg)
-        runner = Runner(env, cfg)
+        check_run_dir(cfg.resolved_run_dir(), checkpoint)  # on every rank, before any of them writes
+        ranks = RankGroup.from_environment(cfg.device)  # None unless torchrun started several processes
+        if ranks is not None:
+            cfg = dataclasses.replace(cfg, device=str(ranks.device), progress=cfg.progress and ranks.is_writer)
+        env = make_env(cfg, world_offset=0 if ranks is None else ranks.rank * cfg.num_envs)
+        runner = Runner(env, cfg, ranks=ranks)
         if checkpoint:
             runner.load(checkpoint)
-            print(f"resuming {checkpoint} at iteration {runner.iteration}, {runner.samples} samples", file=sys.stderr)
+            if runner.is_writer:
+                print(f"resuming {checkpoint} at iteration {runner.iteration}, {runner.samples} samples", file=sys.stderr)
     except (ConfigError, CheckpointError, FileNotFoundError) as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
+        if ranks is not None:
+            ranks.close(wait_for_all=False)  # the other ranks may not have failed the same way
         return 2
     latest = runner.run_dir / "checkpoints" / "latest.pt"
+    say = print if runner.is_writer else (lambda *args, **kwargs: None)  # rank 0 speaks for the run
+    finished = False
     try:
         with stop_on_signals(runner):
             last = runner.learn()
+        finished = True
     except KeyboardInterrupt:
-        print(f"{PROG}: aborted during iteration {runner.iteration + 1}; the last checkpoint is the one written "
-              f"before ({latest}, if any); logs are closed", file=sys.stderr)
+        say(f"{PROG}: aborted during iteration {runner.iteration + 1}; the last checkpoint is the one written "
+            f"before ({latest}, if any); logs are closed", file=sys.stderr)
         return EXIT_STOPPED["SIGINT"]
     except FloatingPointError as e:
-        print(f"{PROG}: error: {e}; the last good checkpoint is {latest}", file=sys.stderr)
+        say(f"{PROG}: error: {e}; the last good checkpoint is {latest}", file=sys.stderr)
         return 1
+    finally:
+        if ranks is not None:
+            ranks.close(wait_for_all=finished)  # a rank that failed must not wait for the others
     if runner.stop_reason is not None:
-        print(f"{PROG}: stopped by {runner.stop_reason} at iteration {runner.iteration} ({runner.samples} samples); "
-              f"checkpoint {latest}; continue with: {PROG} --resume {latest}", file=sys.stderr)
+        say(f"{PROG}: stopped by {runner.stop_reason} at iteration {runner.iteration} ({runner.samples} samples); "
+            f"checkpoint {latest}; continue with: {PROG} --resume {latest}", file=sys.stderr)
         return EXIT_STOPPED.get(runner.stop_reason, 1)
-    if last:
+    if last and runner.is_writer:
         print(
-            f"{cfg.task}/{cfg.method}: {runner.samples} samples in {runner.wall_time:.0f} s "
+            f"{cfg.task}/{cfg.method}: {runner.samples} samples{ranks_note(ranks)} in {runner.wall_time:.0f} s "
             f"({last['samples_per_s']:.0f} samples/s last iteration), mean episode length {last['mean_episode_length']:.1f}; "
             f"results in {runner.run_dir}"
         )

@@ -6,10 +6,20 @@ module is the one place that builds the quadruped env from a TrainConfig, for tr
 
 from __future__ import annotations
 
+import dataclasses
+
 from warp_quad.env.quadruped import QuadrupedEnv
 from warp_quad.learn.config import TrainConfig, env_config
 
 
-def make_env(cfg: TrainConfig) -> QuadrupedEnv:
-    """The quadruped environment of a training config: what train, evaluate, export and bench all build."""
-    return QuadrupedEnv(env_config(cfg))
+def make_env(cfg: TrainConfig, world_offset: int = 0) -> QuadrupedEnv:
+    """The quadruped environment of a training config: what train, evaluate, export and bench all build.
+
+    `world_offset` is added to the global index of the env's first world: the ranks of a data-parallel run pass
+    rank * num_envs, so together they simulate worlds 0..R*num_envs-1 with the randomisation of one env of all
+    those worlds (it is keyed by global world index), and no two ranks the same worlds.
+    """
+    settings = env_config(cfg)
+    if world_offset:
+        settings = dataclasses.replace(settings, world_offset=settings.world_offset + world_offset)
+    return QuadrupedEnv(settings)

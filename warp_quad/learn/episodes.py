@@ -2,7 +2,7 @@
 
 Like rsl_rl's 100-episode buffers, but as tensors: finished episodes are scattered into a ring buffer
 with a cumulative-sum rank (no boolean indexing, so no host sync per step). `summary()` is the one host
-read per iteration.
+read per iteration. With several ranks its window means are over every rank's last `window` episodes.
 """
 
 from __future__ import annotations
@@ -11,11 +11,14 @@ import math
 
 import torch
 
+from warp_quad.learn.distributed import RankGroup
+
 
 class EpisodeTracker:
-    def __init__(self, num_envs: int, window: int, device: torch.device | str):
+    def __init__(self, num_envs: int, window: int, device: torch.device | str, ranks: RankGroup | None = None):
         self.num_envs = num_envs
         self.window = window
+        self.ranks = ranks  # with several ranks the summary covers every rank's window and iteration counts
         device = torch.device(device)
         self.length = torch.zeros(num_envs, dtype=torch.long, device=device)  # steps of the running episode
         self.team_return = torch.zeros(num_envs, dtype=torch.float32, device=device)
@@ -52,16 +55,20 @@ class EpisodeTracker:
     def summary(self) -> dict[str, float]:
         """Window means (nan before the first finished episode) and this iteration's counts; resets the latter."""
         count = self.total_finished.clamp(max=self.window).double()
-        values = torch.stack([
+        sums = torch.stack([
             self.ring_length[: self.window].sum(),
             self.ring_return[: self.window].sum(),
             self.ring_success[: self.window].sum(),
             count,
             self.iteration_finished,
             self.iteration_terminated,
-        ]).tolist()
-        length_sum, return_sum, success_sum, count, finished, terminated = values
-        steps = max(self.iteration_steps, 1)
+        ])
+        steps = self.iteration_steps
+        if self.ranks is not None:
+            self.ranks.sum_(sums)
+            steps *= self.ranks.world_size  # every rank steps the same number of worlds
+        length_sum, return_sum, success_sum, count, finished, terminated = sums.tolist()
+        steps = max(steps, 1)
         self.iteration_finished.zero_()
         self.iteration_terminated.zero_()
         self.iteration_steps = 0

@@ -23,19 +23,27 @@ import torch
 from torch import nn
 
 from warp_quad.learn.config import LearnerConfig
+from warp_quad.learn.distributed import RankGroup
 from warp_quad.learn.networks import ActorCritic
 from warp_quad.learn.normalization import ValueNormalizer
 from warp_quad.learn.storage import RolloutStorage
 
 
 class MAPPO:
-    def __init__(self, policy: ActorCritic, cfg: LearnerConfig, num_envs: int, device: torch.device | str):
+    def __init__(self, policy: ActorCritic, cfg: LearnerConfig, num_envs: int, device: torch.device | str,
+                 ranks: RankGroup | None = None):
         self.policy = policy
         self.cfg = cfg
         self.device = torch.device(device)
         self.learning_rate = cfg.learning_rate
         self.optimizer = torch.optim.Adam(policy.parameters(), lr=self.learning_rate)
         self.value_normalizer = ValueNormalizer((), beta=cfg.value_norm_beta).to(self.device)
+        # data-parallel (learn/distributed.py): same start, then gradients, KL and statistics averaged over ranks
+        self.ranks = ranks
+        if ranks is not None:
+            ranks.broadcast_module(policy)
+            for normalizer in (policy.obs_normalizer, policy.state_normalizer, self.value_normalizer):
+                normalizer.ranks = ranks
         self.storage = RolloutStorage(
             cfg.num_steps_per_env,
             num_envs,
@@ -148,7 +156,11 @@ class MAPPO:
             self.value_normalizer.update(storage.returns)
         if self.cfg.normalize_advantages:
             advantages = storage.advantages
-            storage.advantages.copy_((advantages - advantages.mean()) / (advantages.std() + 1e-8))
+            if self.ranks is None:
+                mean, std = advantages.mean(), advantages.std()
+            else:
+                mean, std = self.ranks.mean_std(advantages)  # over every rank's rollout
+            storage.advantages.copy_((advantages - mean) / (std + 1e-8))
 
     def normalized_targets(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """Add the value targets in the critic's normalised space (with the updated statistics)."""
@@ -174,9 +186,14 @@ class MAPPO:
         num_updates = 0
         for batch in self.storage.mini_batches(cfg.num_mini_batches, cfg.num_learning_epochs):
             losses = self.losses(self.normalized_targets(batch))
+            self.optimizer.zero_grad(set_to_none=True)
+            losses["loss"].backward()
+            kl = losses["kl"]
+            if self.ranks is not None:  # one all-reduce: every rank steps with the same gradient and learning rate
+                kl = self.ranks.average_gradients(self.policy.parameters(), kl)[0]
 
             if cfg.schedule == "adaptive":  # rsl_rl: shrink the step when the policy moved too far
-                kl = losses["kl"].item()
+                kl = kl.item()
                 if kl > cfg.desired_kl * 2.0:
                     self.learning_rate = max(cfg.min_learning_rate, self.learning_rate / 1.5)
                 elif 0.0 < kl < cfg.desired_kl / 2.0:
@@ -184,15 +201,17 @@ class MAPPO:
                 for group in self.optimizer.param_groups:
                     group["lr"] = self.learning_rate
 
-            self.optimizer.zero_grad(set_to_none=True)
-            losses["loss"].backward()
             nn.utils.clip_grad_norm_(self.policy.parameters(), cfg.max_grad_norm)
             self.optimizer.step()
 
             for name, value in losses.items():
                 totals[name] = totals.get(name, 0.0) + value.detach()
             num_updates += 1
-        metrics = {name: (value / num_updates).item() for name, value in totals.items()}
+        names = list(totals)
+        means = torch.stack([totals[name] for name in names]) / num_updates
+        if self.ranks is not None:
+            self.ranks.mean_(means)  # the logged losses are means over ranks
+        metrics = dict(zip(names, means.tolist()))
         if not math.isfinite(metrics["loss"]):
             raise FloatingPointError(f"PPO update produced a non-finite loss ({metrics}); lower learner.learning_rate or check the rewards")
         metrics["learning_rate"] = self.learning_rate

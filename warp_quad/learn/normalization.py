@@ -2,12 +2,19 @@
 
 Both are nn.Modules whose statistics are buffers, so they travel in the policy's state_dict and
 checkpoints, live on the learner's device, and are updated in place (safe inside torch.inference_mode).
+With `ranks` set (data-parallel training, learn/distributed.py) every update uses the samples of every rank,
+so all ranks keep the same statistics.
 """
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import torch
 from torch import nn
+
+if TYPE_CHECKING:
+    from warp_quad.learn.distributed import RankGroup
 
 
 class RunningMeanStd(nn.Module):
@@ -28,6 +35,7 @@ class RunningMeanStd(nn.Module):
         self.register_buffer("count", torch.zeros((), dtype=torch.float64))
         self.register_buffer("mean_f32", torch.zeros(self.shape))
         self.register_buffer("inv_std_f32", torch.ones(self.shape))
+        self.ranks: RankGroup | None = None  # None: this process's samples only
 
     @torch.no_grad()
     def update(self, x: torch.Tensor) -> None:
@@ -35,12 +43,18 @@ class RunningMeanStd(nn.Module):
         if x.shape[x.dim() - len(self.shape):] != self.shape:
             raise ValueError(f"RunningMeanStd expects samples of shape {self.shape}, got a batch of shape {tuple(x.shape)}")
         samples = x.reshape(-1, *self.shape)
-        batch_count = samples.shape[0]
-        if batch_count == 0:
+        if samples.shape[0] == 0:
             return
-        batch_var, batch_mean = torch.var_mean(samples, dim=0, unbiased=False)
-        batch_mean = batch_mean.double()
-        batch_var = batch_var.double()
+        if self.ranks is None:
+            batch_count = samples.shape[0]
+            batch_var, batch_mean = torch.var_mean(samples, dim=0, unbiased=False)
+            batch_mean = batch_mean.double()
+            batch_var = batch_var.double()
+        else:  # moments of every rank's samples, one all-reduce
+            batch_count = samples.shape[0] * self.ranks.world_size
+            samples = samples.double()
+            batch_mean, batch_square_mean = self.ranks.sample_mean(torch.stack([samples, samples.square()], dim=1))
+            batch_var = (batch_square_mean - batch_mean.square()).clamp(min=0.0)
         total = self.count + batch_count
         delta = batch_mean - self.mean
         new_mean = self.mean + delta * (batch_count / total)
@@ -75,6 +89,7 @@ class ValueNormalizer(nn.Module):
         self.register_buffer("running_mean", torch.zeros(self.shape, dtype=torch.float64))
         self.register_buffer("running_mean_sq", torch.zeros(self.shape, dtype=torch.float64))
         self.register_buffer("debiasing_term", torch.zeros((), dtype=torch.float64))
+        self.ranks: RankGroup | None = None  # None: this process's returns only
 
     def mean_var(self) -> tuple[torch.Tensor, torch.Tensor]:
         """Current (mean, var); (0, 1), i.e. the identity, before the first update (no host sync)."""
@@ -88,8 +103,11 @@ class ValueNormalizer(nn.Module):
     def update(self, x: torch.Tensor) -> None:
         """x: [..., *shape] of return targets."""
         samples = x.reshape(-1, *self.shape).double()
-        batch_mean = samples.mean(dim=0)
-        batch_sq_mean = samples.square().mean(dim=0)
+        if self.ranks is None:
+            batch_mean = samples.mean(dim=0)
+            batch_sq_mean = samples.square().mean(dim=0)
+        else:  # every rank's returns, one all-reduce
+            batch_mean, batch_sq_mean = self.ranks.sample_mean(torch.stack([samples, samples.square()], dim=1))
         self.running_mean.mul_(self.beta).add_(batch_mean * (1.0 - self.beta))
         self.running_mean_sq.mul_(self.beta).add_(batch_sq_mean * (1.0 - self.beta))
         self.debiasing_term.mul_(self.beta).add_(1.0 - self.beta)

@@ -8,12 +8,18 @@ Run directory layout:
     <run_dir>/events.out.tfevents.*   the same metrics for TensorBoard
     <run_dir>/checkpoints/iter_NNNNNN.pt, latest.pt
 
-"samples" are environment samples: world control steps summed over worlds (T * N per iteration),
-the x-axis of the paper's Figure 4.
+"samples" are environment samples: world control steps summed over worlds (T * N per iteration, times the
+number of ranks in data-parallel training), the x-axis of the paper's Figure 4.
+
+Data-parallel training (learn/distributed.py): every rank runs a Runner on its own env with a `RankGroup`;
+metrics are reduced over ranks, and only rank 0 writes the run directory. A checkpoint is written by rank 0
+and holds every rank's own part (RNGs, env state, observations, episode counters): the top-level entries are
+rank 0's, "rank_states" those of ranks 1..R-1.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import platform
@@ -28,6 +34,7 @@ import torch
 
 from warp_quad.learn.checkpoint import CheckpointError, capture_rng_state, load_checkpoint, restore_rng_state, save_checkpoint
 from warp_quad.learn.config import TrainConfig, config_to_yaml
+from warp_quad.learn.distributed import RankGroup, flat_parameters, rank_seed, to_host
 from warp_quad.learn.episodes import EpisodeTracker
 from warp_quad.learn.logger import TrainingLogger, write_run_files
 from warp_quad.learn.mappo import MAPPO
@@ -50,8 +57,11 @@ def seed_everything(seed: int) -> None:
 class Runner:
     """Trains the learner on `env` (any object following the protocol in docs/LEARNER.md)."""
 
-    def __init__(self, env, cfg: TrainConfig, run_dir: str | os.PathLike | None = None):
+    def __init__(self, env, cfg: TrainConfig, run_dir: str | os.PathLike | None = None, ranks: RankGroup | None = None):
         cfg.validate()
+        self.ranks = ranks  # None: one process
+        self.world_size = 1 if ranks is None else ranks.world_size
+        self.is_writer = ranks is None or ranks.is_writer
         self.run_dir = Path(run_dir if run_dir is not None else cfg.resolved_run_dir())
         cfg = dataclasses.replace(cfg, run_dir=str(self.run_dir))
         self.env = env
@@ -63,7 +73,7 @@ class Runner:
         self.view = method_view(cfg.method, env, cfg.learner.reward_mode, cfg.learner.num_choices)
         if self.device.type == "cpu" and cfg.torch_threads > 0:
             torch.set_num_threads(cfg.torch_threads)
-        seed_everything(cfg.seed)
+        seed_everything(cfg.seed if ranks is None else rank_seed(cfg.seed, ranks.rank))
 
         obs, state = env.reset()
         self._check_env_tensors(obs, state)
@@ -89,10 +99,10 @@ class Runner:
             observation_clip=cfg.learner.observation_clip,
         )
         self.policy = build_policy(self.policy_spec, self.device)
-        self.alg = MAPPO(self.policy, cfg.learner, self.num_envs, self.device)
+        self.alg = MAPPO(self.policy, cfg.learner, self.num_envs, self.device, ranks=ranks)
 
         self.obs, self.state = obs, state  # env views; replaced every step
-        self.episodes = EpisodeTracker(self.num_envs, cfg.episode_window, self.device)
+        self.episodes = EpisodeTracker(self.num_envs, cfg.episode_window, self.device, ranks=ranks)
         self.iteration = 0
         self.samples = 0
         self.wall_time = 0.0
@@ -123,7 +133,11 @@ class Runner:
 
     @property
     def samples_per_iteration(self) -> int:
-        return self.cfg.learner.num_steps_per_env * self.num_envs
+        """World control steps of one iteration, summed over every rank's worlds."""
+        return self.cfg.learner.num_steps_per_env * self.num_envs * self.world_size
+
+    def _sum_over_ranks(self, values: torch.Tensor) -> torch.Tensor:
+        return values if self.ranks is None else self.ranks.sum_(values)
 
     # ------------------------------------------------------------------------------ one iteration
 
@@ -159,6 +173,8 @@ class Runner:
             return {}
         k = self.view.num_choices
         fraction = torch.nn.functional.one_hot(choices, k).float().mean(dim=(0, 1))  # [A, K]
+        if self.ranks is not None:
+            self.ranks.mean_(fraction)
         per_choice = fraction.mean(dim=0).tolist()
         per_agent = fraction.tolist()
         out = {f"rmp_frac_{self.choice_names[j]}": per_choice[j] for j in range(k)}
@@ -175,7 +191,8 @@ class Runner:
         reward_sums["nonfinite_inputs"] = (~torch.isfinite(storage.actor_inputs)).sum() + (~torch.isfinite(storage.critic_inputs)).sum()
         reward_sums["nonfinite_rewards"] = (~torch.isfinite(storage.rewards)).sum()
         names = list(reward_sums)
-        reward_values = dict(zip(names, torch.stack([reward_sums[n].double() for n in names]).tolist()))  # one host read
+        # sums over every rank (so every rank also stops on the same non-finite value); one host read
+        reward_values = dict(zip(names, self._sum_over_ranks(torch.stack([reward_sums[n].double() for n in names])).tolist()))
         rollout_time = time.perf_counter() - start
         for name in ("nonfinite_inputs", "nonfinite_rewards"):
             if reward_values.pop(name) > 0:
@@ -214,20 +231,36 @@ class Runner:
         """Make learn() end after the iteration in progress, with a checkpoint (safe to call from a signal handler)."""
         self.stop_reason = reason
 
+    def _stop_requested(self) -> bool:
+        """Whether learn() stops now; with several ranks all of them stop at the same iteration if any was asked to."""
+        if self.ranks is None:
+            return self.stop_reason is not None
+        asked = torch.tensor([0.0 if self.stop_reason is None else 1.0], device=self.device)
+        if float(self.ranks.sum_(asked)[0]) == 0.0:
+            return False
+        self.stop_reason = self.stop_reason or "a stop request on another rank"
+        return True
+
     def learn(self, max_samples: int | None = None) -> dict[str, float]:
         """Train until `max_samples` environment samples (default cfg.max_samples) or a request_stop; returns the
         last row. A checkpoint is always written at the end."""
         max_samples = self.cfg.max_samples if max_samples is None else max_samples
-        check_run_dir(self.run_dir, self.resumed_from)
-        for directory in (self.run_dir, self.run_dir / "checkpoints"):
-            for orphan in remove_orphaned_temp_files(directory):
-                warnings.warn(f"removed {orphan}, left behind by a killed training process", stacklevel=2)
-        write_run_files(self.run_dir, config_to_yaml(self.cfg), self.run_info())
         saved_at = -1
-        with TrainingLogger(self.run_dir, iteration=self.iteration, samples=self.samples, max_samples=max_samples,
-                            progress=self.cfg.progress, description=f"{self.cfg.task}/{self.cfg.method}") as logger:
-            while self.samples < max_samples and self.stop_reason is None:
-                logger.log(self.iterate())
+        if self.is_writer:
+            check_run_dir(self.run_dir, self.resumed_from)
+            for directory in (self.run_dir, self.run_dir / "checkpoints"):
+                for orphan in remove_orphaned_temp_files(directory):
+                    warnings.warn(f"removed {orphan}, left behind by a killed training process", stacklevel=2)
+            write_run_files(self.run_dir, config_to_yaml(self.cfg), self.run_info())
+            logs = TrainingLogger(self.run_dir, iteration=self.iteration, samples=self.samples, max_samples=max_samples,
+                                  progress=self.cfg.progress, description=f"{self.cfg.task}/{self.cfg.method}")
+        else:
+            logs = contextlib.nullcontext()
+        with logs as logger:
+            while self.samples < max_samples and not self._stop_requested():
+                row = self.iterate()
+                if logger is not None:
+                    logger.log(row)
                 if self.iteration % self.cfg.learner.save_interval == 0:
                     self.save()
                     saved_at = self.iteration
@@ -250,6 +283,7 @@ class Runner:
             "appended_agent_id": self.append_agent_id,
             "team_reward": self.view.team_reward,
             "samples_per_iteration": self.samples_per_iteration,
+            "world_size": self.world_size,
             "device": str(self.device),
             "torch": str(torch.__version__),
             "python": platform.python_version(),
@@ -257,24 +291,46 @@ class Runner:
 
     # ------------------------------------------------------------------------------ checkpoints
 
-    def checkpoint_payload(self) -> dict[str, Any]:
-        env_state = self.env.get_state() if hasattr(self.env, "get_state") else None
+    def rank_state(self) -> dict[str, Any]:
+        """What this rank alone holds: its RNG streams, its env's state, its observations and episode counters."""
+        return {
+            "rng": capture_rng_state(),
+            "env_state": self.env.get_state() if hasattr(self.env, "get_state") else None,
+            "runner": {"obs": self.obs.clone(), "state": self.state.clone(), "episodes": self.episodes.state_dict()},
+        }
+
+    def checkpoint_payload(self) -> dict[str, Any] | None:
+        """The checkpoint's contents; with several ranks a collective, and None on the ranks other than 0."""
+        own_state = self.rank_state()
+        rank_states = []
+        if self.ranks is not None:
+            if not self.ranks.all_ranks_equal(flat_parameters(self.policy, self.alg.value_normalizer)):
+                raise RuntimeError(f"iteration {self.iteration}: the ranks' policies differ; data-parallel training lost sync")
+            gathered = self.ranks.gather_to_writer(to_host(own_state) if self.ranks.rank else None)
+            if not self.is_writer:
+                return None
+            rank_states = gathered[1:]
         return {
             "config": self.cfg.to_dict(),
             "iteration": self.iteration,
             "samples": self.samples,
             "wall_time": self.wall_time,
+            "world_size": self.world_size,
             "policy_spec": self.policy_spec,
             "method_view": dict(vars(self.view)),
             "algorithm": self.alg.state_dict(),
-            "rng": capture_rng_state(),
-            "env_state": env_state,
-            "runner": {"obs": self.obs.clone(), "state": self.state.clone(), "episodes": self.episodes.state_dict()},
+            **own_state,
+            "rank_states": rank_states,
         }
 
-    def save(self, path: str | os.PathLike | None = None) -> Path:
-        """Checkpoint to `path` (default <run_dir>/checkpoints/iter_NNNNNN.pt, also copied to latest.pt)."""
+    def save(self, path: str | os.PathLike | None = None) -> Path | None:
+        """Checkpoint to `path` (default <run_dir>/checkpoints/iter_NNNNNN.pt, also copied to latest.pt).
+
+        With several ranks every rank must call it; rank 0 writes and the others return None.
+        """
         payload = self.checkpoint_payload()
+        if payload is None:
+            return None
         if path is not None:
             return save_checkpoint(path, payload)
         directory = self.run_dir / "checkpoints"
@@ -305,10 +361,27 @@ class Runner:
         self.iteration = int(payload["iteration"])
         self.samples = int(payload["samples"])
         self.wall_time = float(payload.get("wall_time", 0.0))
-        runner_state = payload["runner"]
-        if payload.get("env_state") is not None and hasattr(self.env, "set_state"):
+        saved_world_size = int(payload.get("world_size", 1))
+        if saved_world_size != self.world_size:
+            if self.is_writer:
+                warnings.warn(
+                    f"checkpoint {str(path)!r} was written by {saved_world_size} process(es), this run has {self.world_size}: "
+                    "the learner continues from it (policy, optimiser, normalisers, learning rate, sample and iteration "
+                    f"counts) with {self.samples_per_iteration} samples per iteration, but every world is reset and the "
+                    "episode statistics restart, so the run does not continue bit-exactly",
+                    stacklevel=2,
+                )
+            self.obs, self.state = self.env.reset()
+            self.episodes = EpisodeTracker(self.num_envs, self.cfg.episode_window, self.device, ranks=self.ranks)
+            return
+        rank = 0 if self.ranks is None else self.ranks.rank
+        if rank > 0 and len(payload.get("rank_states", [])) != self.world_size - 1:
+            raise CheckpointError(f"checkpoint {str(path)!r} says world_size={saved_world_size} but lacks the ranks' own states")
+        own_state = payload if rank == 0 else payload["rank_states"][rank - 1]
+        runner_state = own_state["runner"]
+        if own_state.get("env_state") is not None and hasattr(self.env, "set_state"):
             try:
-                self.env.set_state(payload["env_state"])
+                self.env.set_state(own_state["env_state"])
             except (ValueError, KeyError, TypeError) as e:
                 raise CheckpointError(f"checkpoint {str(path)!r}: the environment cannot restore its saved state: {e}") from None
             self.obs = runner_state["obs"].to(self.device)
@@ -323,5 +396,5 @@ class Runner:
             self.obs, self.state = self.env.reset()
             self.episodes.load_state_dict(runner_state["episodes"])
             self.episodes.restart_episodes()
-        restore_rng_state(payload["rng"])
+        restore_rng_state(own_state["rng"])
         self.resumed_from = Path(path)
