@@ -73,7 +73,7 @@ def main(out_dir: Path) -> None:
 
     if ranks.rank == 1:
         with torch.no_grad():
-            resumed.policy.actor.log_std.add_(1e-3)
+            next(resumed.policy.actor.parameters()).add_(1e-3)
     try:
         resumed.save(out_dir / "must_not_be_written.pt")
         refused = ""
