@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from warp_quad.env.config import ConfigError
+from warp_quad.utils.config import ConfigError
 from warp_quad.utils.atomic_io import OutputPathError, check_output_directory
 
 # what a run writes at the top of its directory (see warp_quad.learn.runner)

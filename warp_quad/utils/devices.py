@@ -21,6 +21,9 @@ def available_devices() -> list[str]:
     import torch
     import warp as wp
 
+    from warp_quad.utils.warp_log import quiet_warp_module_log
+
+    quiet_warp_module_log()  # initialising Warp would print its banner on the console
     warp_cuda = {d.alias for d in wp.get_cuda_devices()}
     torch_cuda = {f"cuda:{i}" for i in range(torch.cuda.device_count())} if torch.cuda.is_available() else set()
     return ["cpu", *sorted(warp_cuda & torch_cuda, key=lambda name: int(name[5:]))]
