@@ -10,9 +10,11 @@ base-aligned, so every joint has zero rpy and the axes are HAA = +x, HFE = +y, K
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from warp_quad.utils.atomic_io import write_text_atomic  # noqa: E402
 
 LEGS = {"LF": (1, 1), "RF": (1, -1), "LH": (-1, 1), "RH": (-1, -1)}
 
@@ -126,9 +128,7 @@ def asset_xml() -> str:
 
 def main() -> int:
     out = Path(__file__).resolve().parent.parent / "assets" / "anymal_c.xml"
-    tmp = out.with_suffix(".xml.tmp")
-    tmp.write_text(asset_xml())
-    os.replace(tmp, out)
+    write_text_atomic(out, asset_xml())
     print(f"wrote {out}")
     return 0
 

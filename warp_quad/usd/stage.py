@@ -20,7 +20,6 @@ Task, method, checkpoint and seed go into the root layer's customLayerData.
 from __future__ import annotations
 
 import os
-import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +27,8 @@ from typing import Sequence, Union
 
 import numpy as np
 from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdUtils, Vt
+
+from warp_quad.utils.atomic_io import atomic_path
 
 CONTACT_COLOR = (1.0, 0.0, 0.0)  # red: foot on the ground (the paper's Figure 7)
 NO_CONTACT_COLOR = (0.0, 1.0, 0.0)  # green: foot in the air
@@ -277,30 +278,21 @@ def build_stage(*, body_names: Sequence[str], shapes: Sequence[Shape], body_pose
 
 
 def save_stage(stage: Usd.Stage, path: str | os.PathLike) -> Path:
-    """Write ``stage`` to .usda / .usdc / .usdz by extension, through a temporary directory and a rename."""
+    """Write ``stage`` to .usda / .usdc / .usdz by extension, atomically (warp_quad.utils.atomic_io)."""
     target = Path(path)
     suffix = target.suffix.lower()
     if suffix not in FORMATS:
         raise ValueError(f"output {str(target)!r}: unknown USD extension {target.suffix!r}; use one of {FORMATS}")
-    if target.is_dir():
-        raise IsADirectoryError(f"output {str(target)!r} is a directory, expected a file name")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    temp_dir = Path(tempfile.mkdtemp(prefix=f".{target.stem}.", dir=target.parent))
-    try:
+    with atomic_path(target) as written:  # keeps the extension, from which USD picks the format
         if suffix == ".usdz":
-            layer_file = temp_dir / f"{target.stem}.usdc"
-            if not stage.GetRootLayer().Export(str(layer_file)):
-                raise OSError(f"could not write USD layer {layer_file}")
-            written = temp_dir / target.name
-            if not UsdUtils.CreateNewUsdzPackage(Sdf.AssetPath(str(layer_file)), str(written)):
-                raise OSError(f"could not package {layer_file} into {written}")
-        else:
-            written = temp_dir / target.name
-            if not stage.GetRootLayer().Export(str(written)):
-                raise OSError(f"could not write USD layer {written}")
-        os.replace(written, target)
-    finally:
-        shutil.rmtree(temp_dir, ignore_errors=True)
+            with tempfile.TemporaryDirectory() as scratch:  # the package's one layer, named after the target
+                layer_file = Path(scratch) / f"{target.stem}.usdc"
+                if not stage.GetRootLayer().Export(str(layer_file)):
+                    raise OSError(f"could not write USD layer {layer_file}")
+                if not UsdUtils.CreateNewUsdzPackage(Sdf.AssetPath(str(layer_file)), str(written)):
+                    raise OSError(f"could not package {layer_file} into {target}")
+        elif not stage.GetRootLayer().Export(str(written)):
+            raise OSError(f"could not write USD layer {target}")
     return target
 
 
