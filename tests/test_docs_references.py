@@ -119,8 +119,8 @@ MD_LINK = re.compile(r"\]\(([^)\s#]+)")
 
 def reference_problem(path: Path, mention: str) -> str | None:
     """Why `mention` in `path` names no file of this repository (None when it does, or is not a repository path)."""
-    if mention.startswith("/"):
-        return None if mention.startswith("/tmp/") else "absolute path outside the repository"
+    if mention.startswith("/"):  # system paths (/tmp, /dev/null) are fine; a workspace path is someone's machine
+        return "absolute path outside the repository" if mention.split("/")[1] in ("work", "home", "root") else None
     if mention.startswith("../") or mention.split("/")[0] == "shared":
         return None if (path.parent / mention).resolve().is_relative_to(REPO) and (path.parent / mention).exists() else "outside the repository"
     head = mention.split("/")[0]
@@ -129,9 +129,9 @@ def reference_problem(path: Path, mention: str) -> str | None:
         return None if any((d / mention).exists() for d in (REPO, REPO / "docs", path.parent)) else "no such document"
     if not bare and head in TOP_LEVEL:
         return None if (REPO / mention).exists() else "no such file"
-    if not bare and head in SUBPACKAGES:
+    if not bare and head in SUBPACKAGES and (mention.endswith(".py") or mention.endswith("/")):  # not <run>/eval/x.json
         return None if (PACKAGE / mention).exists() else "no such file in warp_quad/"
-    if not bare and mention.endswith(".md") and not head.isupper():  # OUT/table1.md: a placeholder folder
+    if not bare and DOC_NAME.match(mention.rsplit("/", 1)[1]):  # a document in a folder (not OUT/table1.md, an output)
         return None if (path.parent / mention).exists() else "no such document"
     if bare and mention.endswith(".py"):
         return None if mention in PACKAGE_FILES or (REPO / "tools" / mention).exists() else "no such module file"
@@ -167,4 +167,6 @@ def test_a_dangling_reference_would_be_caught():
     assert reference_problem(readme, "../shared/spec/RMP.md") == "outside the repository"
     assert reference_problem(readme, "kernels/segments.py") == "no such file in warp_quad/"
     assert reference_problem(readme, "rmp_reference.py") == "no such module file"
+    assert reference_problem(readme, "/work/shared/DESIGN.md") == "absolute path outside the repository"
+    assert reference_problem(readme, "spec/RMP.md") == "no such document"
     assert reference_problem(readme, "docs/LEARNER.md") is None and reference_problem(readme, "metrics.csv") is None
