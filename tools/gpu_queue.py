@@ -2,12 +2,13 @@
 
     python tools/gpu_queue.py plan        write RUNS/queue.tsv (the runs, by priority) unless it exists
     python tools/gpu_queue.py worker      run the queue: train one run at a time, evaluate each finished run in the
-                                          background (at most EVAL_PARALLEL at once) while the next one trains
+                                          background (at most EVAL_PARALLEL at once) while the next one trains;
+                                          RUNS/progress.md holds its status table, rewritten every 10 s
     python tools/gpu_queue.py progress [--seconds S]   what is done / running, samples/s; returns after S seconds
     python tools/gpu_queue.py collect OUT  report, exported policies, CSVs, JSONs, logs -> a few tarballs in OUT
 
 Everything the stages know is in files under RUNS (default runs/gpu_session): queue.tsv, each run's directory
-(config.yaml, metrics.csv, checkpoints/, train.log, trained.ok, eval/final_seed0.json, eval.log), so every stage can
+(config.yaml, metrics.csv, checkpoints/, train.log, trained.ok, the evaluation JSON in eval/, eval.log), so every stage can
 be called twice and a fresh machine continues from what an earlier one left (a run cut off mid-way resumes from its
 latest checkpoint). Settings come from the environment (see tools/gpu_session.sh): DEVICE, NUM_ENVS, SAMPLES,
 EVAL_EPISODES, EVAL_PARALLEL, EXTRAS, MPC_TASKS, DRY_RUN.
@@ -214,8 +215,12 @@ def worker() -> int:
                 return
             time.sleep(1.0)
 
+    last_written = 0.0
     while True:
         reap(block_until_below=10**9)
+        if time.time() - last_written > 10.0:
+            write_progress()
+            last_written = time.time()
         pending = [e for e in read_queue() if e.state() in ("pending", "trained") and e.name not in evaluations]
         if not pending:
             if not evaluations:
@@ -228,6 +233,7 @@ def worker() -> int:
         reap(block_until_below=EVAL_PARALLEL)
         evaluations[entry.name] = (entry, start_eval(entry))
     print(f"[{time.strftime('%H:%M:%S')}] queue finished", flush=True)
+    write_progress()
     (RUNS / "worker.pid").unlink(missing_ok=True)
     return 0
 
@@ -265,6 +271,14 @@ def status_lines() -> list[str]:
                 contact = f"{100 * leg_contact['penalised_any']:.1f}%"
         lines.append(f"| {entry.name} | {entry.state()} | {samples} | {rate} | {success} | {evaluated} | {contact} |")
     return lines
+
+
+def write_progress() -> None:
+    """RUNS/progress.md: the status table with the time it was written (what `progress` prints, for `cat`)."""
+    path = RUNS / "progress.md"
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(f"written {time.strftime('%H:%M:%S')}\n\n" + "\n".join(status_lines()) + "\n")
+    os.replace(tmp, path)
 
 
 def queue_alive() -> bool:

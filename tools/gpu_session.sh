@@ -44,7 +44,7 @@ else
 fi
 export RUNS DEVICE NUM_ENVS SIZES LARGE_SIZES BENCH_STEPS DRY_RUN=$DRY
 OUT=${OUT:-$RUNS/out}
-mkdir -p "$RUNS/bench"
+case "$stage" in check|bench|queue|mpc|dry-run) mkdir -p "$RUNS/bench" ;; esac
 
 alive() { [ -f "$RUNS/$1.pid" ] && kill -0 "$(cat "$RUNS/$1.pid")" 2>/dev/null; }
 

@@ -156,7 +156,7 @@ def from_saveable(obj: Any) -> Any:
 def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike) -> Path:
     """Write the trained policy of `checkpoint` alone (networks + normalisers, config, counters) to `out`.
 
-    The result is a checkpoint without optimiser, RNG, runner or environment state (about 1.5 MB for the GPU
+    The result is a checkpoint without optimiser, RNG, runner or environment state (1.5-1.6 MB at the GPU
     network sizes instead of 21 MB at 4096 worlds): `policy_from_checkpoint` and `evaluate --checkpoint` read it,
     `--resume` cannot continue from it.
     """
