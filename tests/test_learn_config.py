@@ -105,3 +105,10 @@ def test_config_dicts_written_by_the_previous_code_still_load():
     assert cfg.env.randomization.enabled is False and env_config(cfg).sim.decimation == 11
     with pytest.raises(ConfigError, match="checkpoint 'old.pt': unknown key 'env.sim.frame_skip'"):
         update_from_dict(TrainConfig(), {**stored, "env": {"sim": {"frame_skip": 2}}}, source="checkpoint 'old.pt'")
+
+
+def test_train_config_pickles_with_its_env_override():
+    import pickle
+
+    cfg = TrainConfig(env={"sim": {"decimation": 11}, "task": {"episode_seconds": 2.0}})
+    assert pickle.loads(pickle.dumps(cfg)) == cfg  # e.g. for worker processes

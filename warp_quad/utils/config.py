@@ -176,7 +176,18 @@ def override_of(cls, doc: str | None = None):
     override.__doc__ = doc or f"Changes to a {cls.__name__}: fields left None keep its value."
     override.__module__ = cls.__module__
     setattr(override, _OVERRIDE_OF, cls)
+    for _, section, _ in fields:  # pickle finds a section's class as an attribute of its parent's (Env...Override.Sim...)
+        if dataclasses.is_dataclass(section):
+            setattr(override, section.__name__, section)
+            _nest_qualname(section, override.__name__)
     return override
+
+
+def _nest_qualname(override, parent: str) -> None:
+    override.__qualname__ = f"{parent}.{override.__name__}"
+    for f in dataclasses.fields(override):
+        if dataclasses.is_dataclass(f.type) and hasattr(f.type, _OVERRIDE_OF):
+            _nest_qualname(f.type, override.__qualname__)
 
 
 # --------------------------------------------------------------------------------------- YAML and overrides
