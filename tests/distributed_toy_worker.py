@@ -3,8 +3,9 @@
     torchrun --standalone --nproc_per_node=2 tests/distributed_toy_worker.py OUT_DIR
 
 Every rank trains ToyTeamEnv (its own seed, so its own worlds) for ITERATIONS iterations ("straight"), then
-trains the same for SPLIT_AT iterations, checkpoints, resumes in a fresh Runner and finishes ("resumed"), and
-last checks that a checkpoint refuses ranks whose parameters were made to differ. It writes OUT_DIR/rank<R>.pt.
+trains the same for SPLIT_AT iterations, checkpoints, resumes in a fresh Runner and finishes ("resumed"), checks
+that a checkpoint refuses ranks whose parameters were made to differ, and that a stop asked of one rank stops both
+("stopped"). It writes OUT_DIR/rank<R>.pt.
 """
 
 import sys
@@ -80,7 +81,15 @@ def main(out_dir: Path) -> None:
     except RuntimeError as e:
         refused = str(e)
 
+    # a stop asked of rank 1 alone (its Ctrl-C) stops both ranks at the same iteration, with a checkpoint
+    stopped = runner("stopped")
+    stopped.iterate()
+    if ranks.rank == 1:
+        stopped.request_stop("SIGINT")
+    stopped.learn(max_samples=10**6)
+
     torch.save({
+        "stopped": {"iteration": stopped.iteration, "reason": stopped.stop_reason},
         "first_obs": first_obs,
         "straight": learner_snapshot(straight),
         "straight_rows": straight_rows,

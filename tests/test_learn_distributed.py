@@ -75,6 +75,13 @@ def test_checkpoint_refuses_ranks_whose_parameters_differ(toy_ranks):
     assert not (out / "must_not_be_written.pt").exists()
 
 
+def test_a_stop_asked_of_one_rank_stops_every_rank_at_the_same_iteration(toy_ranks):
+    (rank0, rank1), out = toy_ranks
+    assert rank0["stopped"] == {"iteration": 1, "reason": "a stop request on another rank"}
+    assert rank1["stopped"] == {"iteration": 1, "reason": "SIGINT"}
+    assert torch.load(out / "stopped" / "checkpoints" / "latest.pt", weights_only=True)["iteration"] == 1
+
+
 def test_two_ranks_of_n_worlds_count_like_one_process_of_2n_worlds(toy_ranks, tmp_path):
     (rank0, _), _ = toy_ranks
     single = Runner(ToyTeamEnv(num_envs=2 * toy_worker.NUM_ENVS, seed=100), toy_worker.toy_config(tmp_path, 2 * toy_worker.NUM_ENVS))
