@@ -71,3 +71,17 @@ def test_override_and_yaml_errors(tmp_path):
         load_yaml(bad)
     with pytest.raises(ConfigError, match="does not exist"):
         load_yaml(tmp_path / "none.yaml")
+
+
+def test_reward_weights_default_from_the_term_table_and_reject_unknown_terms():
+    from warp_quad.kernels.env.rewards import REWARD_TERMS
+
+    weights = TaskConfig(name="walk3", reward_weights={"angle": 0.5}).reward_weights
+    assert list(weights) == [t.name for t in REWARD_TERMS]  # table order, for the kernel's weight array
+    assert weights == {"gap": 1.0, "angle": 0.5, "contact_penalty": -1.0}
+    with pytest.raises(ConfigError, match=r"unknown reward term\(s\) \['speed'\] in task.reward_weights; known: gap"):
+        TaskConfig(reward_weights={"speed": 1.0})
+    with pytest.raises(ConfigError, match="task.reward_weights.gap must be a finite number"):
+        TaskConfig(reward_weights={"gap": float("nan")})
+    cfg = apply_overrides(EnvConfig(), ["task.reward_weights.contact_penalty=-2"])
+    assert cfg.task.reward_weights["contact_penalty"] == -2.0 and cfg.task.reward_weights["gap"] == 1.0

@@ -41,10 +41,10 @@ def test_shapes_and_dims(env):
 def test_returned_tensors_are_views_of_warp_buffers(env):
     obs, state = env.reset()
     ptr = obs.data_ptr()
-    assert ptr == env.wp["obs"].ptr and state.data_ptr() == env.wp["state"].ptr
+    assert ptr == env.buffers.obs.ptr and state.data_ptr() == env.buffers.state.ptr
     obs2, state2, reward, *_ = env.step(torch.zeros(N, 12))
-    assert obs2.data_ptr() == ptr and reward.data_ptr() == env.wp["reward"].ptr
-    env.wp["reward"].fill_(3.25)  # a write on the Warp side shows in torch without a copy
+    assert obs2.data_ptr() == ptr and reward.data_ptr() == env.buffers.reward.ptr
+    env.buffers.reward.fill_(3.25)  # a write on the Warp side shows in torch without a copy
     assert torch.all(reward == 3.25)
 
 
@@ -68,7 +68,7 @@ def test_reward_terms_on_hand_set_states():
     env.reset()
     q = standing_pose(env)
     # world 1: trunk 0.1 m ahead of its target in x; world 2: trunk pitched by 0.3 rad; world 3: both
-    origin = env.torch["target_origin"].numpy().copy()
+    origin = env.views.target_origin.numpy().copy()
     com_offset = env.com_offset
     base_for_target = origin - np.array([com_offset[0], com_offset[1], 0.0])
     q[:, 0:2] = base_for_target[:, 0:2]
@@ -77,8 +77,8 @@ def test_reward_terms_on_hand_set_states():
     pitch = 0.3
     q[2, 3:7] = [0.0, math.sin(pitch / 2), 0.0, math.cos(pitch / 2)]
     env.set_joint_state(q, np.zeros((N, env.layout.dofs_per_world)))
-    env.torch["episode_step"].fill_(-1)  # score as step t = 0: target at its origin, decay weight 1
-    env.torch["target_heading"].zero_()
+    env.views.episode_step.fill_(-1)  # score as step t = 0: target at its origin, decay weight 1
+    env.views.target_heading.zero_()
     reward, terminated, truncated, info = env.score_current_state()
     err = info["com_error"].numpy()
     np.testing.assert_allclose(err[0], 0.0, atol=1e-5)
@@ -98,7 +98,7 @@ def test_reward_terms_on_hand_set_states():
 def test_gap_decays_with_episode_time():
     env = QuadrupedEnv(task="walk4", num_envs=N, device="cpu", seed=0, randomize=False)
     env.reset()
-    env.torch["episode_step"].fill_(99)  # scored as t = 100
+    env.views.episode_step.fill_(99)  # scored as t = 100
     reward, _, _, info = env.score_current_state()
     err = info["com_error"].numpy()
     expected = 4.0 * env.task.gap_decay**100 * np.exp(-np.abs(err).sum(1))
@@ -113,14 +113,36 @@ def test_penalised_foot_on_ground_triggers_penalty():
     for _ in range(10):
         obs, state, reward, terminated, truncated, info = env.step(zero)
     assert torch.all(info["foot_contact"][:, 0] == 1.0)
-    assert torch.allclose(info["reward_terms"]["contact_penalty"], torch.full((N,), -env.task.contact_weight))
+    assert torch.allclose(info["reward_terms"]["contact_penalty"], torch.full((N,), env.task.reward_weights["contact_penalty"]))
     # the penalised leg's agent gets exactly w_c less than the others
-    assert torch.allclose(reward[:, 1] - reward[:, 0], torch.full((N,), env.task.contact_weight), atol=1e-6)
+    assert torch.allclose(reward[:, 1] - reward[:, 0], torch.full((N,), -env.task.reward_weights["contact_penalty"]), atol=1e-6)
     # lift the LF foot high above the ground: the penalty goes away
     q = standing_pose(env, height=1.0)
     env.set_joint_state(q, np.zeros((N, env.layout.dofs_per_world)))
     reward, terminated, truncated, info = env.score_current_state()
     assert torch.all(info["reward_terms"]["contact_penalty"] == 0.0)
+
+
+def test_reward_weights_scale_their_terms_and_agent_rewards():
+    from warp_quad.env.config import TaskConfig
+
+    weights = {"gap": 0.5, "angle": 1.0, "contact_penalty": -3.0}
+    results = []
+    for task in (TaskConfig(name="walk3"), TaskConfig(name="walk3", reward_weights=weights)):
+        env = QuadrupedEnv(task=task, num_envs=N, device="cpu", seed=0, randomize=False)
+        env.reset()
+        for _ in range(10):  # the same physics in both: the penalised LF foot stands on the ground
+            reward, _, _, info = env.step(torch.zeros(N, 4, 3))[2:]
+        results.append((reward.clone(), {k: v.clone() for k, v in info["reward_terms"].items()}))
+    (reward0, terms0), (reward1, terms1) = results
+    defaults = {"gap": 1.0, "angle": 0.25, "contact_penalty": -1.0}
+    for name, weight in weights.items():
+        torch.testing.assert_close(terms1[name], terms0[name] * (weight / defaults[name]), rtol=1e-6, atol=1e-6)
+    assert torch.allclose(terms1["contact_penalty"], torch.full((N,), -3.0))
+    per_agent = {name: terms1[name] / 4 for name in ("gap", "angle")}  # team-wide terms, the same for every leg
+    for leg in range(4):
+        expected = per_agent["gap"] + per_agent["angle"] - (3.0 if leg == 0 else 0.0)
+        torch.testing.assert_close(reward1[:, leg], expected, atol=1e-5, rtol=0)
 
 
 def test_masked_reset_resets_only_masked_worlds():
@@ -130,10 +152,10 @@ def test_masked_reset_resets_only_masked_worlds():
     for _ in range(20):
         env.step(torch.randn(N, 4, 3, generator=gen))
     before = env.state_0.joint_q.numpy().reshape(N, -1).copy()
-    steps_before = env.torch["episode_step"].clone()
+    steps_before = env.views.episode_step.clone()
     mask = np.array([False, True, False, True, False])
     masked = wp.array(mask, dtype=bool)
-    env._reset_masked(masked[:N], masked)
+    env._reset_worlds(masked[:N], masked)
     after = env.state_0.joint_q.numpy().reshape(N, -1)
     L = env.layout
     np.testing.assert_array_equal(after[[0, 2]], before[[0, 2]])
@@ -141,7 +163,7 @@ def test_masked_reset_resets_only_masked_worlds():
         np.testing.assert_allclose(after[w, L.joint_coord.ravel()], env.default_q.ravel(), atol=1e-6)
         assert after[w, L.root_coord + 2] == pytest.approx(env.standing_height + 0.02, abs=1e-5)
         assert not np.allclose(after[w], before[w])
-    steps = env.torch["episode_step"]
+    steps = env.views.episode_step
     assert steps[1] == 0 and steps[3] == 0 and torch.equal(steps[[0, 2]], steps_before[[0, 2]])
 
 
@@ -152,7 +174,7 @@ def test_randomized_reset_draws_pose_within_paper_ranges():
     L = env.layout
     xy = q[:, L.root_coord : L.root_coord + 2]
     assert np.all(np.linalg.norm(xy, axis=1) <= 0.6 + 1e-6) and np.linalg.norm(xy, axis=1).std() > 0.05
-    kp = env.torch["stiffness_scale"].numpy()
+    kp = env.views.stiffness_scale.numpy()
     assert np.all((kp >= 0.5) & (kp <= 1.5)) and kp.std() > 0.05
     again = QuadrupedEnv(task="walk4", num_envs=16, device="cpu", seed=1, randomize=True)
     again.reset()
@@ -168,7 +190,7 @@ def test_diverged_world_is_reset_and_reported():
     qd[2, :] = np.nan
     env.state_0.joint_qd.assign(qd.ravel())
     obs, state, reward, terminated, truncated, info = env.step(zero)
-    assert int(info["nan_resets"].item()) == 1
+    assert int(info["diverged_resets"].item()) == 1
     assert bool(terminated[2]) and not terminated[[0, 1, 3]].any()
     assert reward[2].eq(0).all()
     for tensor in (obs, state, reward, info["terminal_obs"], info["terminal_state"], info["com_error"]):
@@ -176,7 +198,7 @@ def test_diverged_world_is_reset_and_reported():
     for _ in range(10):  # the world keeps simulating after its reset
         obs, state, reward, terminated, *_ = env.step(zero)
         assert torch.isfinite(obs).all() and not terminated.any()
-    assert int(env.torch["episode_step"][2]) == 10
+    assert int(env.views.episode_step[2]) == 10
 
 
 def test_nan_actions_do_not_poison_the_simulation(env):
@@ -205,7 +227,7 @@ def test_time_limit_truncates():
         obs, state, reward, terminated, truncated, info = env.step(torch.zeros(2, 4, 3))
     assert truncated.all() and not terminated.any()
     assert torch.all(info["episode_length"] == 10)
-    assert torch.all(env.torch["episode_step"] == 0)  # auto-reset
+    assert torch.all(env.views.episode_step == 0)  # auto-reset
 
 
 def test_state_snapshot_resumes_bit_exactly():

@@ -29,14 +29,14 @@ def test_rmp_correction_reaches_joint_targets(env):
     com = torch.from_numpy(layer.com_trunk.numpy())
     target = torch.from_numpy(layer.com_target_trunk.numpy())
     env.step((choice, offsets))
-    dq_env = torch.from_numpy(env.wp["rmp_dq"].numpy())
+    dq_env = torch.from_numpy(env.action_layer.joint_correction.numpy())
     dq_ref, _ = leg_rmp(q, qd, com, target, choice, env.geometry, dt=env.control_dt,
                         correction_clip=env.cfg.action.rmp_clip, correction_scale=env.cfg.action.rmp_scale,
                         reg=env.cfg.action.resolve_lambda)
     np.testing.assert_allclose(dq_env.numpy(), dq_ref.numpy(), atol=1e-6)
     assert dq_env.abs().max() > 1e-4  # the RMPs do act
     assert not torch.allclose(dq_env[0], dq_env[1])  # and the choice matters
-    target_q = env.torch["joint_target"]
+    target_q = env.views.joint_target
     expected = torch.from_numpy(env.default_q) + dq_env
     torch.testing.assert_close(target_q, expected, atol=1e-6, rtol=0)
     # the last choice is observed by each agent
@@ -72,7 +72,7 @@ def test_choice_mode_decides_the_rmp_the_env_applies(mode):
         step_choice = info["rmp_choice"].clone().long()
         applied.append(step_choice)
         # the correction the joint targets got is the RMP of the applied choice
-        np.testing.assert_allclose(env.wp["rmp_dq"].numpy(), _rmp_reference(env, step_choice).numpy(), atol=1e-6)
+        np.testing.assert_allclose(env.action_layer.joint_correction.numpy(), _rmp_reference(env, step_choice).numpy(), atol=1e-6)
         assert torch.equal(env.obs[:, :, 28].long(), step_choice)  # the agents observe the applied choice
     applied = torch.stack(applied)  # [T, N, 4]
     if mode == "learned":

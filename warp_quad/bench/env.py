@@ -21,7 +21,8 @@ import newton
 from newton.solvers import SolverMuJoCo
 
 from warp_quad.env.config import ActionConfig, EnvConfig
-from warp_quad.env.quadruped import QuadrupedEnv, quiet_iteration_warnings
+from warp_quad.env.model import quiet_iteration_warnings
+from warp_quad.env.quadruped import QuadrupedEnv
 from warp_quad.env.robot import RobotLayout, default_joint_q, load_robot_builder
 
 

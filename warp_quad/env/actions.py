@@ -2,7 +2,7 @@
 
 Every method sends per-leg joint offsets (mappo: [N, 4, 3]; ppo: [N, 12], reshaped to [N, 4, 3]). The `ours`
 method also sends a discrete RMP choice per leg; its action layer evaluates the chosen RMP for every leg on the
-device and writes the joint-target correction `rmp_dq` that the joint-target kernel adds to the offsets.
+device and writes the joint-target correction `joint_correction` that the joint-target kernel adds to the offsets.
 """
 
 from __future__ import annotations
@@ -15,12 +15,14 @@ from warp_quad.rmp import LegRMP
 
 
 class ActionLayer:
-    """Writes env.wp["rmp_dq"] before the joint-target kernel runs; the base layer leaves it at zero."""
+    """Owns the joint-target correction `joint_correction` [N, 4] vec3 that the joint-target kernel adds; the base
+    layer (offsets) leaves it at zero."""
 
     uses_choice = False
 
     def __init__(self, env):
         self.env = env
+        self.joint_correction = wp.zeros((env.num_envs, 4), dtype=wp.vec3)
 
     def apply(self) -> None:
         """Launch the kernels of this layer (called inside the captured control step)."""
@@ -30,13 +32,14 @@ class RMPActionLayer(ActionLayer):
     """The `ours` layer: every leg of every world evaluates the RMP its agent chose, on the device.
 
     Per control step: gather each leg's joint state and the trunk-frame centre of mass and target (one kernel),
-    run the composite leg RMP (`warp_quad.rmp.LegRMP`), and leave the joint-target correction dq in `rmp_dq`, which
-    the joint-target kernel adds to `q_default + action_scale * u` (docs/ENVIRONMENT.md, "Action model").
+    run the composite leg RMP (`warp_quad.rmp.LegRMP`), whose output dq is this layer's `joint_correction`, added
+    by the joint-target kernel to `q_default + action_scale * u` (docs/ENVIRONMENT.md, "Action model").
     """
+
     uses_choice = True
 
     def __init__(self, env):
-        super().__init__(env)
+        self.env = env
         cfg = env.cfg.action
         n = env.num_envs
         self.leg_q = wp.zeros((n, 4), dtype=wp.vec3)
@@ -54,23 +57,22 @@ class RMPActionLayer(ActionLayer):
             correction_clip=cfg.rmp_clip,
             keep_qdd=False,
         )
-        env.wp["rmp_dq"] = self.rmp.dq
+        self.joint_correction = self.rmp.dq
         self.choice_mode = CHOICE_MODE_CODES[cfg.choice]
 
     def apply(self) -> None:
-        env, w, L = self.env, self.env.wp, self.env.layout
+        env, b, s = self.env, self.env.buffers, self.env.state_0
         wp.launch(apply_choice_mode, dim=(env.num_envs, 4),
-                  inputs=[self.choice_mode, env.cfg.seed, env.cfg.world_offset, w["step_counter"]],
-                  outputs=[w["choice"], w["applied_choice"]])
+                  inputs=[self.choice_mode, env.cfg.seed, env.cfg.world_offset, b.step_counter],
+                  outputs=[b.choice, b.applied_choice])
         wp.launch(
             gather_leg_rmp_inputs,
             dim=env.num_envs,
-            inputs=[env.state_0.joint_q, env.state_0.joint_qd, env._leg_coord, env._leg_dof, L.coords_per_world,
-                    L.dofs_per_world, env.state_0.body_q, L.bodies_per_world, L.base_body, w["com"], w["target_origin"],
-                    w["target_heading"], env.task.target_speed, env.control_dt, w["episode_step"]],
+            inputs=[env.robot_args, env.task_args, s.joint_q, s.joint_qd, s.body_q, b.com, b.target_origin,
+                    b.target_heading, b.episode_step],
             outputs=[self.leg_q, self.leg_qd, self.com_trunk, self.com_target_trunk],
         )
-        self.rmp.launch(self.leg_q, self.leg_qd, self.com_trunk, self.com_target_trunk, w["choice"])
+        self.rmp.launch(self.leg_q, self.leg_qd, self.com_trunk, self.com_target_trunk, b.choice)
 
 
 def make_action_layer(env) -> ActionLayer:
@@ -78,7 +80,5 @@ def make_action_layer(env) -> ActionLayer:
     if mode == "offsets":
         return ActionLayer(env)
     if mode == "ours":
-        from warp_quad.env.actions import RMPActionLayer
-
         return RMPActionLayer(env)
     raise ValueError(f"unknown action mode {mode!r}")

@@ -17,6 +17,7 @@ from warp_quad.utils.config import (
     ConfigError, check_positive, check_positive_int, check_range_pair, from_dict, is_integer, override_of, require,
     to_dict,
 )
+from warp_quad.kernels.env.rewards import REWARD_TERMS
 from warp_quad.utils.devices import check_device
 
 TASKS = ("walk4", "walk3", "walk2", "walk1")
@@ -102,8 +103,9 @@ class TaskConfig:
     """Time limit [s]."""
     gap_decay: float = 0.999
     """gamma_r of the paper's reward: the gap term is weighted by gamma_r**t, t in control steps."""
-    contact_weight: float = 1.0
-    """w_c: penalty per penalised leg touching the ground, per step."""
+    reward_weights: dict | None = None
+    """Weight of each reward term by name (terms and defaults: docs/ENVIRONMENT.md, "Reward"); a term left out keeps
+    its default. contact_penalty's weight is -w_c, the penalty per penalised leg touching the ground per step."""
     min_base_height: float = 0.25
     """Episode ends when the trunk origin drops below this [m]."""
     contact_height: float = 0.01
@@ -128,7 +130,7 @@ class TaskConfig:
         require(self.max_tilt >= 0, f"task.max_tilt must be >= 0, got {self.max_tilt!r}")
         check_positive("task.episode_seconds", self.episode_seconds)
         require(0 < self.gap_decay <= 1, f"task.gap_decay must be in (0, 1], got {self.gap_decay!r}")
-        require(self.contact_weight >= 0, f"task.contact_weight must be >= 0, got {self.contact_weight!r}")
+        self.reward_weights = _reward_weights(self.reward_weights)
         check_positive("task.min_base_height", self.min_base_height)
         check_positive("task.contact_height", self.contact_height)
         require(isinstance(self.end_on_penalised_contact, bool),
@@ -141,6 +143,18 @@ class TaskConfig:
             for name in TASK_DEFAULTS[self.name]:
                 base[name] = None
         return base
+
+
+def _reward_weights(given: dict | None) -> dict:
+    """All terms' weights in REWARD_TERMS order: the given ones over the defaults."""
+    given = dict(given or {})
+    names = [term.name for term in REWARD_TERMS]
+    unknown = sorted(set(given) - set(names))
+    require(not unknown, f"unknown reward term(s) {unknown} in task.reward_weights; known: {', '.join(names)}")
+    for name, value in given.items():
+        require(isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value),
+                f"task.reward_weights.{name} must be a finite number, got {value!r}")
+    return {term.name: float(given.get(term.name, term.weight)) for term in REWARD_TERMS}
 
 
 @dataclass

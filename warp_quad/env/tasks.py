@@ -36,7 +36,7 @@ class Task:
     max_tilt: float
     episode_seconds: float
     gap_decay: float
-    contact_weight: float
+    reward_weights: dict  # term name -> weight, REWARD_TERMS order
     min_base_height: float
     contact_height: float
     end_on_penalised_contact: bool
@@ -54,7 +54,7 @@ def make_task(cfg: TaskConfig) -> Task:
         max_tilt=float(cfg.max_tilt),
         episode_seconds=float(cfg.episode_seconds),
         gap_decay=float(cfg.gap_decay),
-        contact_weight=float(cfg.contact_weight),
+        reward_weights=dict(cfg.reward_weights),
         min_base_height=float(cfg.min_base_height),
         contact_height=float(cfg.contact_height),
         end_on_penalised_contact=bool(cfg.end_on_penalised_contact),

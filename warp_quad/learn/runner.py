@@ -146,8 +146,8 @@ class Runner:
         team_reward = reward.sum(dim=-1)  # [N]
         self.episodes.record_step(team_reward, terminated, truncated)
         terms = {"mean_reward": team_reward, **{f"reward_{k}": v for k, v in info.get("reward_terms", {}).items()}}
-        if "nan_resets" in info:  # worlds the env reset because their simulation diverged
-            terms["diverged_resets"] = info["nan_resets"]
+        if "diverged_resets" in info:  # worlds the env reset because their simulation diverged
+            terms["diverged_resets"] = info["diverged_resets"]
         for key, value in terms.items():
             if key not in sums:
                 sums[key] = torch.zeros((), dtype=torch.float64, device=self.device)

@@ -6,6 +6,8 @@ lowest point is below `contact_height`. That is exact for our primitive shapes a
 
 import warp as wp
 
+from warp_quad.kernels.env.params import Robot, TaskParams
+
 GEO_SPHERE = wp.constant(3)
 GEO_CAPSULE = wp.constant(4)
 GEO_BOX = wp.constant(7)
@@ -30,19 +32,10 @@ def shape_lowest_z(X_ws: wp.transform, geo_type: int, scale: wp.vec3) -> float:
 
 
 @wp.func
-def world_shape_lowest_z(
-    world: int,
-    local_shape: int,
-    shapes_per_world: int,
-    body_q: wp.array(dtype=wp.transform),
-    shape_body: wp.array(dtype=int),
-    shape_transform: wp.array(dtype=wp.transform),
-    shape_type: wp.array(dtype=int),
-    shape_scale: wp.array(dtype=wp.vec3),
-) -> float:
-    s = world * shapes_per_world + local_shape
-    X_ws = wp.transform_multiply(body_q[shape_body[s]], shape_transform[s])
-    return shape_lowest_z(X_ws, shape_type[s], shape_scale[s])
+def world_shape_lowest_z(robot: Robot, world: int, local_shape: int, body_q: wp.array(dtype=wp.transform)) -> float:
+    s = world * robot.shapes_per_world + local_shape
+    X_ws = wp.transform_multiply(body_q[robot.shape_body[s]], robot.shape_transform[s])
+    return shape_lowest_z(X_ws, robot.shape_type[s], robot.shape_scale[s])
 
 
 @wp.func
@@ -54,20 +47,10 @@ def is_finite_transform(X: wp.transform) -> bool:
 
 @wp.kernel
 def measure_worlds(
+    robot: Robot,
+    task: TaskParams,
     body_q: wp.array(dtype=wp.transform),
     body_qd: wp.array(dtype=wp.spatial_vector),
-    body_mass: wp.array(dtype=float),
-    body_com: wp.array(dtype=wp.vec3),
-    bodies_per_world: int,
-    shape_body: wp.array(dtype=int),
-    shape_transform: wp.array(dtype=wp.transform),
-    shape_type: wp.array(dtype=int),
-    shape_scale: wp.array(dtype=wp.vec3),
-    shapes_per_world: int,
-    leg_shapes: wp.array2d(dtype=int),  # [4, 3] thigh, shank, foot (local shape index)
-    trunk_shapes: wp.array(dtype=int),  # local shape indices of the trunk
-    contact_height: float,
-    max_speed: float,
     mask: wp.array(dtype=bool),  # measure only these worlds when only_masked
     only_masked: int,
     # outputs
@@ -86,20 +69,20 @@ def measure_worlds(
     moment = wp.vec3(0.0)
     momentum = wp.vec3(0.0)
     fastest = float(0.0)
-    for k in range(bodies_per_world):
-        b = n * bodies_per_world + k
+    for k in range(robot.bodies_per_world):
+        b = n * robot.bodies_per_world + k
         X = body_q[b]
         v = body_qd[b]
         lin = wp.spatial_top(v)
         ang = wp.spatial_bottom(v)
         if not (is_finite_transform(X) and wp.isfinite(lin) and wp.isfinite(ang)):
             finite = False
-        m = body_mass[b]
+        m = robot.body_mass[b]
         mass += m
-        moment += m * wp.transform_point(X, body_com[b])
+        moment += m * wp.transform_point(X, robot.body_com[b])
         momentum += m * lin
         fastest = wp.max(fastest, wp.max(wp.length(lin), wp.length(ang)))
-    diverged[n] = (not finite) or fastest > max_speed
+    diverged[n] = (not finite) or fastest > task.max_body_speed
     if not finite:
         # keep downstream arithmetic finite; the world is reset this step
         com[n] = wp.vec3(0.0)
@@ -115,14 +98,14 @@ def measure_worlds(
     for leg in range(4):
         leg_low = float(1.0e6)
         for part in range(3):
-            z = world_shape_lowest_z(n, leg_shapes[leg, part], shapes_per_world, body_q, shape_body, shape_transform, shape_type, shape_scale)
+            z = world_shape_lowest_z(robot, n, robot.leg_shapes[leg, part], body_q)
             leg_low = wp.min(leg_low, z)
             if part == 2:
-                foot_contact[n, leg] = wp.where(z < contact_height, 1.0, 0.0)
-        leg_contact[n, leg] = wp.where(leg_low < contact_height, 1.0, 0.0)
+                foot_contact[n, leg] = wp.where(z < task.contact_height, 1.0, 0.0)
+        leg_contact[n, leg] = wp.where(leg_low < task.contact_height, 1.0, 0.0)
 
     low = float(1.0e6)
-    for k in range(trunk_shapes.shape[0]):
-        z = world_shape_lowest_z(n, trunk_shapes[k], shapes_per_world, body_q, shape_body, shape_transform, shape_type, shape_scale)
+    for k in range(robot.trunk_shapes.shape[0]):
+        z = world_shape_lowest_z(robot, n, robot.trunk_shapes[k], body_q)
         low = wp.min(low, z)
     trunk_lowest[n] = low

@@ -1,28 +1,72 @@
-"""Per-agent observations and the centralised critic state.
+"""Per-agent observations and the centralised critic state, laid out as declared in OBS_LAYOUT / STATE_LAYOUT.
 
-Agent (leg) observation, obs_dim = 36:
-    0-18   trunk features (below)
-    19-21  the leg's joint positions minus the standing pose [rad]
-    22-24  the leg's joint velocities [rad/s]
-    25-27  the leg's last continuous action
-    28     the leg's last RMP choice (0 target, 1 collision)
-    29     the leg's foot contact (0 / 1)
-    30     1 if the task penalises this leg touching the ground
-    31-34  one-hot leg id (LF, RF, LH, RH)
-    35     episode phase t / T (the gap term decays with t)
-Trunk features, all in the trunk frame: projected gravity (3), linear velocity (3), angular velocity (3),
-centre-of-mass target minus centre of mass (3), target velocity (3), trunk height [m] (1), target posture axis (3).
-Critic state, state_dim = 68: trunk features (19), the 12 joint positions minus the standing pose, the 12 joint
-velocities, the 12 last continuous actions, the 4 last RMP choices, the 4 foot contacts, the 4 penalised flags, phase.
+Both start with the same trunk features (TRUNK_LAYOUT); the agent (leg) observation adds that leg's own
+quantities, the critic state all legs' quantities leg-major (LF, RF, LH, RH). Every offset the kernel writes is
+derived from the layouts, and so are OBS_DIM, STATE_DIM and the tables in docs/ENVIRONMENT.md.
 """
 
 import warp as wp
 
+from warp_quad.kernels.env.params import Robot, TaskParams
 from warp_quad.kernels.env.rewards import com_target_at
+from warp_quad.kernels.env.vector_layout import VectorLayout
 
-TRUNK_DIM = wp.constant(19)
-OBS_DIM = 36
-STATE_DIM = 68
+TRUNK_LAYOUT = VectorLayout((
+    ("projected_gravity", 3, "world -z in the trunk frame"),
+    ("linear_velocity", 3, "trunk linear velocity, trunk frame [m/s]"),
+    ("angular_velocity", 3, "trunk angular velocity, trunk frame [rad/s]"),
+    ("com_to_target", 3, "centre-of-mass target minus centre of mass, trunk frame [m]"),
+    ("target_velocity", 3, "velocity of the centre-of-mass target, trunk frame [m/s]"),
+    ("trunk_height", 1, "height of the trunk origin above the ground [m]"),
+    ("posture_axis", 3, "the task's posture axis (as a world direction) in the trunk frame"),
+))
+OBS_LAYOUT = VectorLayout(TRUNK_LAYOUT.fields + (
+    ("joint_pos", 3, "the leg's joint positions minus the standing pose [rad]"),
+    ("joint_vel", 3, "the leg's joint velocities [rad/s]"),
+    ("last_action", 3, "the leg's last continuous action (clipped)"),
+    ("last_choice", 1, "the leg's last RMP choice (0 target, 1 collision)"),
+    ("foot_contact", 1, "1 if the leg's foot touches the ground"),
+    ("penalised", 1, "1 if the task penalises this leg touching the ground"),
+    ("leg_id", 4, "one-hot leg (LF, RF, LH, RH)"),
+    ("phase", 1, "episode phase t / T"),
+))
+STATE_LAYOUT = VectorLayout(TRUNK_LAYOUT.fields + (
+    ("joint_pos", 12, "joint positions minus the standing pose, leg-major [rad]"),
+    ("joint_vel", 12, "joint velocities, leg-major [rad/s]"),
+    ("last_action", 12, "last continuous actions, leg-major"),
+    ("last_choice", 4, "last RMP choice of each leg"),
+    ("foot_contact", 4, "foot contact of each leg"),
+    ("penalised", 4, "penalised flag of each leg"),
+    ("phase", 1, "episode phase t / T"),
+))
+OBS_DIM = OBS_LAYOUT.dim
+STATE_DIM = STATE_LAYOUT.dim
+assert OBS_LAYOUT.starts_with(TRUNK_LAYOUT) and STATE_LAYOUT.starts_with(TRUNK_LAYOUT)
+
+_obs_dim = wp.constant(OBS_DIM)
+_state_dim = wp.constant(STATE_DIM)
+T_GRAVITY = wp.constant(TRUNK_LAYOUT.offset("projected_gravity"))
+T_LIN_VEL = wp.constant(TRUNK_LAYOUT.offset("linear_velocity"))
+T_ANG_VEL = wp.constant(TRUNK_LAYOUT.offset("angular_velocity"))
+T_COM_TO_TARGET = wp.constant(TRUNK_LAYOUT.offset("com_to_target"))
+T_TARGET_VEL = wp.constant(TRUNK_LAYOUT.offset("target_velocity"))
+T_HEIGHT = wp.constant(TRUNK_LAYOUT.offset("trunk_height"))
+T_POSTURE = wp.constant(TRUNK_LAYOUT.offset("posture_axis"))
+O_JOINT_POS = wp.constant(OBS_LAYOUT.offset("joint_pos"))
+O_JOINT_VEL = wp.constant(OBS_LAYOUT.offset("joint_vel"))
+O_LAST_ACTION = wp.constant(OBS_LAYOUT.offset("last_action"))
+O_LAST_CHOICE = wp.constant(OBS_LAYOUT.offset("last_choice"))
+O_FOOT_CONTACT = wp.constant(OBS_LAYOUT.offset("foot_contact"))
+O_PENALISED = wp.constant(OBS_LAYOUT.offset("penalised"))
+O_LEG_ID = wp.constant(OBS_LAYOUT.offset("leg_id"))
+O_PHASE = wp.constant(OBS_LAYOUT.offset("phase"))
+S_JOINT_POS = wp.constant(STATE_LAYOUT.offset("joint_pos"))
+S_JOINT_VEL = wp.constant(STATE_LAYOUT.offset("joint_vel"))
+S_LAST_ACTION = wp.constant(STATE_LAYOUT.offset("last_action"))
+S_LAST_CHOICE = wp.constant(STATE_LAYOUT.offset("last_choice"))
+S_FOOT_CONTACT = wp.constant(STATE_LAYOUT.offset("foot_contact"))
+S_PENALISED = wp.constant(STATE_LAYOUT.offset("penalised"))
+S_PHASE = wp.constant(STATE_LAYOUT.offset("phase"))
 
 
 @wp.func
@@ -44,90 +88,79 @@ def write_trunk_features(
     posture_axis: wp.vec3,
 ):
     q = wp.transform_get_rotation(X)
-    write_vec3(out, offset + 0, wp.quat_rotate_inv(q, wp.vec3(0.0, 0.0, -1.0)))
-    write_vec3(out, offset + 3, wp.quat_rotate_inv(q, wp.spatial_top(twist)))
-    write_vec3(out, offset + 6, wp.quat_rotate_inv(q, wp.spatial_bottom(twist)))
-    write_vec3(out, offset + 9, wp.quat_rotate_inv(q, target - com))
-    write_vec3(out, offset + 12, wp.quat_rotate_inv(q, target_velocity))
-    out[offset + 15] = wp.transform_get_translation(X)[2]
-    write_vec3(out, offset + 16, wp.quat_rotate_inv(q, posture_axis))
+    write_vec3(out, offset + T_GRAVITY, wp.quat_rotate_inv(q, wp.vec3(0.0, 0.0, -1.0)))
+    write_vec3(out, offset + T_LIN_VEL, wp.quat_rotate_inv(q, wp.spatial_top(twist)))
+    write_vec3(out, offset + T_ANG_VEL, wp.quat_rotate_inv(q, wp.spatial_bottom(twist)))
+    write_vec3(out, offset + T_COM_TO_TARGET, wp.quat_rotate_inv(q, target - com))
+    write_vec3(out, offset + T_TARGET_VEL, wp.quat_rotate_inv(q, target_velocity))
+    out[offset + T_HEIGHT] = wp.transform_get_translation(X)[2]
+    write_vec3(out, offset + T_POSTURE, wp.quat_rotate_inv(q, posture_axis))
 
 
 @wp.kernel
 def compute_observations(
+    robot: Robot,
+    task: TaskParams,
     joint_q: wp.array(dtype=float),
     joint_qd: wp.array(dtype=float),
-    leg_coord: wp.array2d(dtype=int),
-    leg_dof: wp.array2d(dtype=int),
-    coords_per_world: int,
-    dofs_per_world: int,
-    default_q: wp.array2d(dtype=float),
     body_q: wp.array(dtype=wp.transform),
     body_qd: wp.array(dtype=wp.spatial_vector),
-    bodies_per_world: int,
-    base_body: int,
     com: wp.array(dtype=wp.vec3),
     foot_contact: wp.array2d(dtype=float),
     diverged: wp.array(dtype=bool),
     target_origin: wp.array(dtype=wp.vec3),
     target_heading: wp.array(dtype=wp.vec3),
-    target_speed: float,
-    control_dt: float,
-    posture_axis: wp.vec3,
-    penalised: wp.array(dtype=float),
     episode_step: wp.array(dtype=int),
-    max_episode_steps: int,
     last_action: wp.array3d(dtype=float),
     last_choice: wp.array2d(dtype=int),
     mask: wp.array(dtype=bool),
     only_masked: int,
-    obs_dim: int,
-    state_dim: int,
-    # outputs (flat views of [N, 4, obs_dim] and [N, state_dim])
+    # outputs (flat views of [N, 4, OBS_DIM] and [N, STATE_DIM])
     obs: wp.array(dtype=float),
     state: wp.array(dtype=float),
 ):
     n = wp.tid()
     if only_masked != 0 and not mask[n]:
         return
-    s0 = n * state_dim
+    s0 = n * _state_dim
     if diverged[n]:
         # never hand non-finite numbers to the learner; the world is being reset
-        for k in range(state_dim):
+        for k in range(_state_dim):
             state[s0 + k] = 0.0
-        for k in range(4 * obs_dim):
-            obs[n * 4 * obs_dim + k] = 0.0
+        for k in range(4 * _obs_dim):
+            obs[n * 4 * _obs_dim + k] = 0.0
         return
 
-    X = body_q[n * bodies_per_world + base_body]
-    twist = body_qd[n * bodies_per_world + base_body]
-    seconds = float(episode_step[n]) * control_dt
-    target = com_target_at(target_origin[n], target_heading[n], target_speed, seconds)
-    target_velocity = target_heading[n] * target_speed
-    phase = float(episode_step[n]) / float(max_episode_steps)
+    base = n * robot.bodies_per_world + robot.base_body
+    X = body_q[base]
+    twist = body_qd[base]
+    seconds = float(episode_step[n]) * task.control_dt
+    target = com_target_at(target_origin[n], target_heading[n], task.target_speed, seconds)
+    target_velocity = target_heading[n] * task.target_speed
+    phase = float(episode_step[n]) / float(task.max_episode_steps)
 
-    write_trunk_features(state, s0, X, twist, com[n], target, target_velocity, posture_axis)
+    write_trunk_features(state, s0, X, twist, com[n], target, target_velocity, task.posture_axis)
     for leg in range(4):
-        o0 = (n * 4 + leg) * obs_dim
-        write_trunk_features(obs, o0, X, twist, com[n], target, target_velocity, posture_axis)
+        o0 = (n * 4 + leg) * _obs_dim
+        write_trunk_features(obs, o0, X, twist, com[n], target, target_velocity, task.posture_axis)
         for j in range(3):
-            q = joint_q[n * coords_per_world + leg_coord[leg, j]] - default_q[leg, j]
-            qd = joint_qd[n * dofs_per_world + leg_dof[leg, j]]
+            q = joint_q[n * robot.coords_per_world + robot.leg_coord[leg, j]] - robot.default_q[leg, j]
+            qd = joint_qd[n * robot.dofs_per_world + robot.leg_dof[leg, j]]
             a = last_action[n, leg, j]
-            obs[o0 + TRUNK_DIM + j] = q
-            obs[o0 + TRUNK_DIM + 3 + j] = qd
-            obs[o0 + TRUNK_DIM + 6 + j] = a
-            state[s0 + TRUNK_DIM + leg * 3 + j] = q
-            state[s0 + TRUNK_DIM + 12 + leg * 3 + j] = qd
-            state[s0 + TRUNK_DIM + 24 + leg * 3 + j] = a
+            obs[o0 + O_JOINT_POS + j] = q
+            obs[o0 + O_JOINT_VEL + j] = qd
+            obs[o0 + O_LAST_ACTION + j] = a
+            state[s0 + S_JOINT_POS + leg * 3 + j] = q
+            state[s0 + S_JOINT_VEL + leg * 3 + j] = qd
+            state[s0 + S_LAST_ACTION + leg * 3 + j] = a
         choice = float(last_choice[n, leg])
-        obs[o0 + TRUNK_DIM + 9] = choice
-        obs[o0 + TRUNK_DIM + 10] = foot_contact[n, leg]
-        obs[o0 + TRUNK_DIM + 11] = penalised[leg]
+        obs[o0 + O_LAST_CHOICE] = choice
+        obs[o0 + O_FOOT_CONTACT] = foot_contact[n, leg]
+        obs[o0 + O_PENALISED] = task.penalised[leg]
         for k in range(4):
-            obs[o0 + TRUNK_DIM + 12 + k] = wp.where(k == leg, 1.0, 0.0)
-        obs[o0 + TRUNK_DIM + 16] = phase
-        state[s0 + TRUNK_DIM + 36 + leg] = choice
-        state[s0 + TRUNK_DIM + 40 + leg] = foot_contact[n, leg]
-        state[s0 + TRUNK_DIM + 44 + leg] = penalised[leg]
-    state[s0 + TRUNK_DIM + 48] = phase
+            obs[o0 + O_LEG_ID + k] = wp.where(k == leg, 1.0, 0.0)
+        obs[o0 + O_PHASE] = phase
+        state[s0 + S_LAST_CHOICE + leg] = choice
+        state[s0 + S_FOOT_CONTACT + leg] = foot_contact[n, leg]
+        state[s0 + S_PENALISED + leg] = task.penalised[leg]
+    state[s0 + S_PHASE] = phase

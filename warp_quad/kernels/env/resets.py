@@ -2,6 +2,8 @@
 
 import warp as wp
 
+from warp_quad.kernels.env.params import Robot
+
 
 @wp.struct
 class ResetParams:
@@ -22,15 +24,9 @@ class ResetParams:
 
 @wp.kernel
 def reset_worlds(
-    mask: wp.array(dtype=bool),
+    robot: Robot,
     params: ResetParams,
-    leg_coord: wp.array2d(dtype=int),
-    leg_dof: wp.array2d(dtype=int),
-    root_coord: int,
-    root_dof: int,
-    coords_per_world: int,
-    dofs_per_world: int,
-    default_q: wp.array2d(dtype=float),
+    mask: wp.array(dtype=bool),
     # outputs
     joint_q: wp.array(dtype=float),
     joint_qd: wp.array(dtype=float),
@@ -63,7 +59,7 @@ def reset_worlds(
         yaw = wp.randf(rng, params.yaw_low, params.yaw_high)
     rot = wp.quat_from_axis_angle(wp.vec3(0.0, 0.0, 1.0), yaw)
 
-    c = n * coords_per_world + root_coord
+    c = n * robot.coords_per_world + robot.root_coord
     joint_q[c + 0] = x
     joint_q[c + 1] = y
     joint_q[c + 2] = params.spawn_height
@@ -72,13 +68,13 @@ def reset_worlds(
     joint_q[c + 5] = rot[2]
     joint_q[c + 6] = rot[3]
     for k in range(6):
-        joint_qd[n * dofs_per_world + root_dof + k] = 0.0
+        joint_qd[n * robot.dofs_per_world + robot.root_dof + k] = 0.0
     for leg in range(4):
         last_choice[n, leg] = 0
         for j in range(3):
-            joint_q[n * coords_per_world + leg_coord[leg, j]] = default_q[leg, j]
-            joint_qd[n * dofs_per_world + leg_dof[leg, j]] = 0.0
-            joint_target[n, leg, j] = default_q[leg, j]
+            joint_q[n * robot.coords_per_world + robot.leg_coord[leg, j]] = robot.default_q[leg, j]
+            joint_qd[n * robot.dofs_per_world + robot.leg_dof[leg, j]] = 0.0
+            joint_target[n, leg, j] = robot.default_q[leg, j]
             last_action[n, leg, j] = 0.0
             error = float(0.0)
             if params.joint_static_error > 0.0:

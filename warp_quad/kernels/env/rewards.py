@@ -1,12 +1,20 @@
-"""The paper's reward and the episode's end, per world.
+"""The paper's reward as a table of named terms, and the episode's end, per world, in one fused kernel.
 
-R = gamma_r^t * sum_legs r_gap + r_angle - w_c * sum_{penalised legs} C_leg, with
+R = gamma_r^t * sum_legs r_gap + r_angle - w_c * sum_{penalised legs} C_leg (Wang et al. 2024), with
 r_gap = exp(-(|dx| + |dy| + |dz|)) of the centre of mass minus its target and r_angle = exp(-psi) of the angle
-between the trunk's posture axis and world z. Agent (leg) i receives gamma_r^t r_gap + r_angle / 4 - w_c C_i, so
-the four agents' rewards add up to R.
+between the trunk's posture axis and world z.
+
+Every term is a `wp.func` from one world's `RewardInputs` to a value per leg (agent); agent i receives
+sum_k weight_k * value_k[i], and the term buffer [N, K] holds each weighted term summed over the legs, in
+REWARD_TERMS order, so the four agents' rewards add up to the sum of the terms. The weights come from
+`task.reward_weights` (defaults below). Adding a term: write its func, add its row.
 """
 
+from typing import NamedTuple
+
 import warp as wp
+
+from warp_quad.kernels.env.params import Robot, TaskParams
 
 
 @wp.func
@@ -20,11 +28,55 @@ def posture_angle(base_rot: wp.quat, posture_axis: wp.vec3) -> float:
     return wp.acos(wp.clamp(axis[2], -1.0, 1.0))
 
 
+@wp.struct
+class RewardInputs:
+    """What the reward terms see of one world at the end of a control step."""
+
+    com_error: wp.vec3  # centre of mass minus its target, world frame [m]
+    posture_angle: float  # psi [rad]
+    gap_decay_weight: float  # gamma_r^t
+    leg_contact: wp.vec4  # 1 where any part of the leg touches the ground
+    penalised: wp.vec4  # 1 for legs the task penalises
+
+
+@wp.func
+def gap_reward(s: RewardInputs) -> wp.vec4:
+    err = s.com_error
+    gap = wp.exp(-(wp.abs(err[0]) + wp.abs(err[1]) + wp.abs(err[2])))
+    return wp.vec4(s.gap_decay_weight * gap)
+
+
+@wp.func
+def angle_reward(s: RewardInputs) -> wp.vec4:
+    return wp.vec4(wp.exp(-s.posture_angle))
+
+
+@wp.func
+def penalised_contact(s: RewardInputs) -> wp.vec4:
+    return wp.cw_mul(s.leg_contact, s.penalised)
+
+
+class RewardTerm(NamedTuple):
+    name: str
+    func: wp.Function  # RewardInputs -> wp.vec4, one value per leg
+    weight: float  # default of task.reward_weights[name]
+    meaning: str
+
+
+REWARD_TERMS = (
+    RewardTerm("gap", gap_reward, 1.0, "gamma_r^t r_gap, received by every agent (the paper's sum over legs)"),
+    RewardTerm("angle", angle_reward, 0.25, "r_angle, a team term: each of the four agents receives a quarter"),
+    RewardTerm("contact_penalty", penalised_contact, -1.0, "C_leg of the agent's own leg if penalised; weight -w_c"),
+)
+REWARD_TERM_NAMES = tuple(term.name for term in REWARD_TERMS)
+_TERM_FUNCS = tuple(term.func for term in REWARD_TERMS)
+
+
 @wp.kernel
 def rewards_and_terminations(
+    robot: Robot,
+    task: TaskParams,
     body_q: wp.array(dtype=wp.transform),
-    bodies_per_world: int,
-    base_body: int,
     com: wp.array(dtype=wp.vec3),
     leg_contact: wp.array2d(dtype=float),
     foot_contact: wp.array2d(dtype=float),
@@ -32,24 +84,11 @@ def rewards_and_terminations(
     diverged: wp.array(dtype=bool),
     target_origin: wp.array(dtype=wp.vec3),
     target_heading: wp.array(dtype=wp.vec3),
-    target_speed: float,
-    control_dt: float,
-    posture_axis: wp.vec3,
-    penalised: wp.array(dtype=float),  # [4] 1 for penalised legs
-    gap_decay: float,
-    contact_weight: float,
-    contact_height: float,
-    min_base_height: float,
-    max_tilt: float,
-    end_on_penalised_contact: int,  # 1: a penalised leg touching the ground ends the episode as a fall
-    max_episode_steps: int,
     # in/out
     episode_step: wp.array(dtype=int),
     # outputs
     reward: wp.array2d(dtype=float),  # [N, 4]
-    gap_term: wp.array(dtype=float),
-    angle_term: wp.array(dtype=float),
-    contact_term: wp.array(dtype=float),
+    reward_terms: wp.array2d(dtype=float),  # [N, K] weighted terms summed over legs, REWARD_TERMS order
     com_error: wp.array(dtype=wp.vec3),  # centre of mass minus target, world frame
     com_target: wp.array(dtype=wp.vec3),  # the target, world frame
     foot_contact_out: wp.array2d(dtype=float),
@@ -58,7 +97,7 @@ def rewards_and_terminations(
     truncated: wp.array(dtype=bool),
     done: wp.array(dtype=bool),
     episode_length: wp.array(dtype=int),
-    diverged_count: wp.array(dtype=int),  # [1] worlds reset for diverging this step
+    diverged_resets: wp.array(dtype=int),  # [1] worlds reset for diverging this step
 ):
     n = wp.tid()
     t = episode_step[n] + 1
@@ -71,44 +110,45 @@ def rewards_and_terminations(
         # A diverging world ends here with no reward; nothing of it reaches the learner.
         for leg in range(4):
             reward[n, leg] = 0.0
-        gap_term[n] = 0.0
-        angle_term[n] = 0.0
-        contact_term[n] = 0.0
+        for k in range(wp.static(len(REWARD_TERMS))):
+            reward_terms[n, k] = 0.0
         com_error[n] = wp.vec3(0.0)
         com_target[n] = wp.vec3(0.0)
         terminated[n] = True
         truncated[n] = False
         done[n] = True
         episode_length[n] = t
-        wp.atomic_add(diverged_count, 0, 1)
+        wp.atomic_add(diverged_resets, 0, 1)
         return
 
-    X = body_q[n * bodies_per_world + base_body]
+    X = body_q[n * robot.bodies_per_world + robot.base_body]
     base_pos = wp.transform_get_translation(X)
-    target = com_target_at(target_origin[n], target_heading[n], target_speed, float(t) * control_dt)
+    target = com_target_at(target_origin[n], target_heading[n], task.target_speed, float(t) * task.control_dt)
     err = com[n] - target
     com_error[n] = err
     com_target[n] = target
-    gap = wp.exp(-(wp.abs(err[0]) + wp.abs(err[1]) + wp.abs(err[2])))
-    psi = posture_angle(wp.transform_get_rotation(X), posture_axis)
-    angle = wp.exp(-psi)
-    weight = wp.pow(gap_decay, float(t))
+    psi = posture_angle(wp.transform_get_rotation(X), task.posture_axis)
 
-    penalty_sum = float(0.0)
+    inputs = RewardInputs()
+    inputs.com_error = err
+    inputs.posture_angle = psi
+    inputs.gap_decay_weight = wp.pow(task.gap_decay, float(t))
+    inputs.leg_contact = wp.vec4(leg_contact[n, 0], leg_contact[n, 1], leg_contact[n, 2], leg_contact[n, 3])
+    inputs.penalised = task.penalised
+    agent_reward = wp.vec4(0.0)
+    for k in range(wp.static(len(REWARD_TERMS))):
+        weighted = task.reward_weights[k] * wp.static(_TERM_FUNCS[k])(inputs)
+        agent_reward += weighted
+        reward_terms[n, k] = weighted[0] + weighted[1] + weighted[2] + weighted[3]
     for leg in range(4):
-        c = leg_contact[n, leg] * penalised[leg]
-        penalty_sum += c
-        reward[n, leg] = weight * gap + 0.25 * angle - contact_weight * c
-    gap_term[n] = 4.0 * weight * gap
-    angle_term[n] = angle
-    contact_term[n] = -contact_weight * penalty_sum
+        reward[n, leg] = agent_reward[leg]
 
-    fell = trunk_lowest[n] < contact_height or base_pos[2] < min_base_height
-    if max_tilt > 0.0 and psi > max_tilt:
+    fell = trunk_lowest[n] < task.contact_height or base_pos[2] < task.min_base_height
+    if task.max_tilt > 0.0 and psi > task.max_tilt:
         fell = True
-    if end_on_penalised_contact != 0 and penalty_sum > 0.0:
+    if task.end_on_penalised_contact != 0 and wp.dot(inputs.leg_contact, inputs.penalised) > 0.0:
         fell = True
-    timed_out = t >= max_episode_steps
+    timed_out = t >= task.max_episode_steps
     terminated[n] = fell
     truncated[n] = timed_out and not fell
     done[n] = fell or timed_out
