@@ -105,7 +105,7 @@ def default_plan() -> list[Entry]:
             Entry("walk2_ours_choice-random_seed0", "choice", "walk2", "ours", 0, ["env.action.choice=random"]),
             Entry("walk2_ours_choice-target_seed0", "choice", "walk2", "ours", 0, ["env.action.choice=target"]),
             Entry("walk2_ours_choice-collision_seed0", "choice", "walk2", "ours", 0, ["env.action.choice=collision"]),
-            Entry("walk1_ours_contact5_seed0", "walk1", "walk1", "ours", 0, ["env.task.contact_weight=5.0"]),
+            Entry("walk1_ours_contact5_seed0", "walk1", "walk1", "ours", 0, ["env.task.reward_weights.contact_penalty=-5.0"]),
             Entry("walk2_ours_stdfree_seed0", "std", "walk2", "ours", 0, ["learner.std_mode=free"]),
         ]
     only = setting("PLAN_FILTER", "").split()  # e.g. "walk4_ours_seed0 walk2_": keep entries whose name holds one

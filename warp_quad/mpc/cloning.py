@@ -27,7 +27,7 @@ class WorldCloner:
 
     def clone_state(self) -> None:
         src, dst, L = self.source, self.planning, self.planning.layout
-        ws, wd = src.wp, dst.wp
+        ws, wd = src.buffers, dst.buffers
         per_world = ("episode_step", "target_origin", "target_heading", "stiffness_scale", "damping_scale",
                      "joint_static_error", "joint_target", "last_action", "choice", "com")
         wp.launch(
@@ -35,9 +35,9 @@ class WorldCloner:
             dim=dst.num_envs,
             inputs=[self.copies, L.coords_per_world, L.dofs_per_world, L.bodies_per_world,
                     src.state_0.joint_q, src.state_0.joint_qd, src.state_0.body_q, src.state_0.body_qd,
-                    src.solver.mjw_data.qacc_warmstart, *[ws[k] for k in per_world]],
+                    src.solver.mjw_data.qacc_warmstart, *[getattr(ws, k) for k in per_world]],
             outputs=[dst.state_0.joint_q, dst.state_0.joint_qd, dst.state_0.body_q, dst.state_0.body_qd,
-                     dst.solver.mjw_data.qacc_warmstart, *[wd[k] for k in per_world]],
+                     dst.solver.mjw_data.qacc_warmstart, *[getattr(wd, k) for k in per_world]],
             device=dst.wp_device,
         )
 

@@ -66,7 +66,7 @@ class SamplingPlanner:
         self._noise = torch.zeros_like(self.candidates)
         self._generator = torch.Generator(device=device)
         self._generator.manual_seed(seed)
-        self._episode_step = wp.to_torch(env.wp["episode_step"])
+        self._episode_step = env.views.episode_step
         self.env_steps = 0  # planning env-steps (worlds x control steps) spent so far
 
     # ------------------------------------------------------------------------------------------------ planning
@@ -124,10 +124,10 @@ class SamplingPlanner:
         self._returns.zero_()
         self._alive.fill_(1)
         for step in range(self.cfg.horizon):
-            wp.copy(planning.wp["actions"], self._actions[step])
+            wp.copy(planning.buffers.actions, self._actions[step])
             planning._control_step()
             wp.launch(accumulate_return, dim=self.planning_worlds,
-                      inputs=[planning.wp["reward"], planning.wp["done"], self._alive, self._returns])
+                      inputs=[planning.buffers.reward, planning.buffers.done, self._alive, self._returns])
 
     def _launch_rollout(self) -> None:
         device = self.env.wp_device
