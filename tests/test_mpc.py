@@ -21,7 +21,8 @@ from warp_quad.mpc.spline import spline_basis, spline_shift
 from warp_quad.mpc.update import candidate_weights, combine_candidates
 from warp_quad.report import table1_markdown
 
-TINY = dict(samples=6, horizon=6, knots=3, replan_every=2)
+# tiny and greedy (sharp temperature): it pays within a short episode, which is all a CPU test can run
+TINY = dict(samples=6, horizon=6, knots=3, replan_every=2, noise=0.3, temperature=0.1)
 
 
 # ------------------------------------------------------------------------------------------------ maths
@@ -128,7 +129,8 @@ def test_planner_improves_the_objective_over_its_nominal_sequence(update):
     env.reset()
     for _ in range(3):  # a fixed state a little into the episode
         env.step(torch.zeros(2, 4, 3))
-    cfg = PlannerConfig(**TINY, update=update, noise=0.5)
+    # a sharp MPPI temperature (TINY's): a weighted mean of mostly worse candidates need not beat the nominal
+    cfg = PlannerConfig(**{**TINY, "noise": 0.5}, update=update)
     planner = SamplingPlanner(env, cfg, seed=0)
 
     def nominal_return():

@@ -27,11 +27,11 @@ class PlannerConfig:
 
     samples: int = 8
     """K: candidate sequences per robot and iteration, the nominal one included; each is one planning world."""
-    horizon: int = 8
+    horizon: int = 16
     """H: control steps each candidate is rolled out for."""
     knots: int = 3
     """Spline knots spread evenly over the horizon (linear interpolation between them)."""
-    noise: float = 0.3
+    noise: float = 0.15
     """Standard deviation of the Gaussian knot noise, in action units (x action_scale 0.5 = rad)."""
     noise_decay: float = 0.5
     """Noise factor from one iteration to the next within a replan (annealing, as DIAL-MPC)."""
@@ -39,7 +39,7 @@ class PlannerConfig:
     """Sample-rollout-update rounds per replan."""
     update: str = "mppi"
     """'mppi': softmax-weighted mean of the candidates; 'best': the best candidate (predictive sampling)."""
-    temperature: float = 0.1
+    temperature: float = 0.5
     """MPPI temperature on returns normalised by their spread across one robot's candidates."""
     replan_every: int = 2
     """R: control steps between replans; the nominal sequence is shifted by R steps (warm start)."""
@@ -80,11 +80,11 @@ class PlannerConfig:
 
 
 def for_device(device: str) -> PlannerConfig:
-    """Tiny on the CPU (32 env-steps per control step); DIAL-MPC scale on CUDA (K=256, H=25, two annealed rounds)."""
+    """Tiny on the CPU (64 env-steps per control step); DIAL-MPC scale on CUDA (K=256, H=25, two annealed rounds)."""
     if str(device).startswith("cuda"):
         # DIAL-MPC anneals 2048 samples x 25 steps per robot; 256 x 25 in two rounds every 4 control steps costs
         # 3,200 env-steps per robot and control step, so a batch of tens of robots runs in minutes on one GPU.
-        return PlannerConfig(samples=256, horizon=25, knots=5, noise=0.3, noise_decay=0.5, iterations=2,
+        return PlannerConfig(samples=256, horizon=25, knots=5, noise=0.2, noise_decay=0.5, iterations=2,
                              replan_every=4, max_planning_worlds=131_072)
     return PlannerConfig()
 

@@ -23,7 +23,7 @@ import torch
 import warp as wp
 
 from warp_quad.env.quadruped import QuadrupedEnv
-from warp_quad.kernels.env.cloning import accumulate_return
+from warp_quad.kernels.env.cloning import accumulate_return, start_returns
 from warp_quad.mpc.cloning import WorldCloner
 from warp_quad.mpc.config import PlannerConfig, check_planning_budget
 from warp_quad.mpc.spline import spline_basis, spline_shift
@@ -121,8 +121,7 @@ class SamplingPlanner:
         """Clone, then H control steps of every planning world with its candidate's actions, summing R."""
         planning = self.planning
         self.cloner.clone_state()
-        self._returns.zero_()
-        self._alive.fill_(1)
+        wp.launch(start_returns, dim=self.planning_worlds, inputs=[self._alive, self._returns])
         for step in range(self.cfg.horizon):
             wp.copy(planning.buffers.actions, self._actions[step])
             planning._control_step()

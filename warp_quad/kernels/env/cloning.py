@@ -5,7 +5,7 @@ solver's warm start), the episode clock, the centre-of-mass target and the per-e
 scales, joint static errors), plus the last joint targets, actions, RMP choices and centre of mass that the action
 layer reads before it measures. `clone_world_model` copies the per-world model parameters that construction
 randomises (trunk mass, inertia and COM, friction); the solver must be told about those on the host afterwards.
-`accumulate_return` sums each planning world's reward R over the steps before its episode ends.
+`start_returns` and `accumulate_return` sum each planning world's reward R over the steps before its episode ends.
 """
 
 import warp as wp
@@ -106,6 +106,13 @@ def clone_world_model(
     # robot shapes are laid out world by world (the ground plane comes after every world)
     for k in range(shapes_per_world):
         shape_mu[p * shapes_per_world + k] = src_shape_mu[s * shapes_per_world + k]
+
+
+@wp.kernel
+def start_returns(alive: wp.array(dtype=int), total: wp.array(dtype=float)):
+    p = wp.tid()
+    alive[p] = 1
+    total[p] = 0.0
 
 
 @wp.kernel
