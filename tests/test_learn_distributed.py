@@ -124,9 +124,9 @@ def test_torchrun_trains_the_quadruped_like_one_process_of_all_the_worlds(tmp_pa
         assert not torch.equal(per_rank[0], per_rank[1]), name
         assert torch.equal(torch.cat(per_rank), torch.from_numpy(env_one[name])), name
 
-    # same world size: torchrun --resume continues the run
-    resumed = torchrun("-m", "warp_quad.train", "--resume", str(two / "checkpoints" / "latest.pt"), "--max-samples", "48",
-                       "--no-progress")
+    # same world size: the original command line plus --resume continues the run
+    resumed = torchrun("-m", "warp_quad.train", "--num-envs", "2", "--max-samples", "48", "--run-dir", str(two), *_TINY,
+                       "--resume", str(two / "checkpoints" / "latest.pt"))
     assert "resuming" in resumed.stderr and "over 2 processes" in resumed.stdout
     assert [r["iteration"] for r in csv_rows(two)] == ["1", "2", "3"]
 

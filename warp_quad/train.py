@@ -215,9 +215,11 @@ def main(argv: list[str] | None = None) -> int:
         check_device_available(cfg.device)
         check_run_dir(cfg.resolved_run_dir(), checkpoint)  # on every rank, before any of them writes
         ranks = RankGroup.from_environment(cfg.device)  # None unless torchrun started several processes
-        if ranks is not None:
-            cfg = dataclasses.replace(cfg, device=str(ranks.device), progress=cfg.progress and ranks.is_writer)
-        env = make_env(cfg, world_offset=0 if ranks is None else ranks.rank * cfg.num_envs)
+        if ranks is None:
+            env = make_env(cfg)
+        else:  # the config keeps the device as given (so the same command line resumes); the env is on this rank's
+            cfg = dataclasses.replace(cfg, progress=cfg.progress and ranks.is_writer)
+            env = make_env(dataclasses.replace(cfg, device=str(ranks.device)), world_offset=ranks.rank * cfg.num_envs)
         runner = Runner(env, cfg, ranks=ranks)
         if checkpoint:
             runner.load(checkpoint)

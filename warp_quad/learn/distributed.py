@@ -123,10 +123,6 @@ class RankGroup:
         """Mean over ranks, in place; returns the tensor."""
         return self.sum_(tensor).div_(self.world_size)
 
-    def sample_mean(self, samples: torch.Tensor) -> torch.Tensor:
-        """Mean over dim 0 of the samples of every rank ([M, ...] -> [...]); every rank holds M samples."""
-        return self.mean_(samples.mean(dim=0))
-
     def mean_std(self, values: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Mean and (unbiased) standard deviation of every element of `values` on every rank."""
         count = values.numel() * self.world_size
