@@ -158,6 +158,20 @@ def test_ours_records_rmp_choices_and_repeats_exactly_with_the_same_seed(tmp_pat
     assert contact["penalised_legs"] == ["LF"] and contact["penalised_any"] == contact["per_leg"]["LF"] > 0.0
 
 
+def test_evaluation_ends_episodes_by_falls_only_even_for_a_policy_trained_with_contact_terminations(tmp_path):
+    from warp_quad.learn.runner import Runner
+    from warp_quad.learn.env_factory import make_env
+
+    cfg = dataclasses.replace(for_device("cpu"), task="walk1", method="ours", num_envs=2, seed=0, run_dir=str(tmp_path),
+                              progress=False, env={"task": {"end_on_penalised_contact": True}})
+    train_env = make_env(cfg)
+    assert train_env.task.end_on_penalised_contact
+    path = Runner(train_env, cfg, run_dir=tmp_path).save(tmp_path / "walk1_endcontact.pt")
+    policy = load_policy(path, "cpu")
+    env = make_eval_env(policy, num_envs=2, device="cpu", seed=0, randomize=False)
+    assert not env.task.end_on_penalised_contact and env.task.penalised_legs == ("LF", "RF", "RH")
+
+
 def test_evaluation_records_the_rmp_the_env_applied_under_a_choice_override(tmp_path):
     from warp_quad.learn.runner import Runner
     from warp_quad.learn.env_factory import make_env

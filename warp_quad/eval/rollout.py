@@ -101,13 +101,15 @@ def make_eval_env(policy: Policy, *, num_envs: int, device: str, seed: int, rand
     device, seed and randomisation.
 
     ``episode_seconds`` overrides the task's time limit (short smoke runs and docs examples only: Table 1
-    numbers use the task's own limit, which the evaluation record states).
+    numbers use the task's own limit, which the evaluation record states). A training-only episode end
+    (``task.end_on_penalised_contact``) is switched off: every method is judged by the same falls, and its
+    penalised-leg contact is measured rather than ended.
     """
     from warp_quad.learn.env_factory import make_env
 
-    env_changes = {"randomization": {"enabled": bool(randomize)}}
+    env_changes = {"randomization": {"enabled": bool(randomize)}, "task": {"end_on_penalised_contact": False}}
     if episode_seconds is not None:
-        env_changes["task"] = {"episode_seconds": float(episode_seconds)}
+        env_changes["task"]["episode_seconds"] = float(episode_seconds)
     cfg = update_from_dict(policy.train_config, {"num_envs": int(num_envs), "device": device, "seed": int(seed),
                                                  "env": env_changes}, source="evaluation")
     return make_env(cfg)
