@@ -104,6 +104,7 @@ def test_torchrun_trains_the_quadruped_like_one_process_of_all_the_worlds(tmp_pa
     assert main(["--num-envs", "4", "--max-samples", "32", "--run-dir", str(one), *_TINY]) == 0
 
     assert [(r["iteration"], r["samples"]) for r in csv_rows(two)] == [("1", "16"), ("2", "32")]
+    assert len(list(two.glob("events.out.tfevents.*"))) == 1  # rank 0 alone writes the run directory
     assert [(r["iteration"], r["samples"]) for r in csv_rows(one)] == [("1", "16"), ("2", "32")]
     ckpt_two = torch.load(two / "checkpoints" / "latest.pt", weights_only=True)
     ckpt_one = torch.load(one / "checkpoints" / "latest.pt", weights_only=True)
