@@ -3,6 +3,7 @@
     python -m warp_quad.train --device cpu                       # the default CPU run (~10 min on 2 cores)
     python -m warp_quad.train --task walk2 --method ppo --device cuda:0 --seed 3
     python -m warp_quad.train --config runs/walk4_ours_seed0/config.yaml      # repeat a run
+    python -m warp_quad.train --config configs/walk2_ours.yaml                # a paper preset (or just walk2_ours)
     python -m warp_quad.train --resume runs/walk4_ours_seed0/checkpoints/latest.pt --max-samples 2e6
     python -m warp_quad.train learner.entropy_coef_discrete=0.005 env.randomization.enabled=false
     torchrun --standalone --nproc_per_node=4 -m warp_quad.train --device cuda     # 4 GPUs, 4096 worlds each
@@ -31,6 +32,7 @@ from warp_quad.learn.checkpoint import CheckpointError, load_checkpoint
 from warp_quad.learn.config import (METHODS, TrainConfig, check_device, env_config, for_device, parse_overrides,
                                     update_from_dict)
 from warp_quad.learn.distributed import RankGroup
+from warp_quad.learn.presets import config_path
 from warp_quad.learn.env_factory import make_env
 from warp_quad.learn.run_dir import check_run_dir, checkpoint_run_dir
 from warp_quad.utils.cli_args import default_device, nonnegative_int, positive_count
@@ -72,7 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def resolve_config(args: argparse.Namespace) -> TrainConfig:
     """Defaults for the device < --config file < flags < key=value overrides; validated."""
-    file_values = load_yaml(args.config) if args.config else {}
+    file_values = load_yaml(config_path(args.config)) if args.config else {}
     override_values = parse_overrides(args.overrides)
     device = args.device or override_values.get("device") or file_values.get("device") or default_device()
     cfg = for_device(device)

@@ -1,0 +1,38 @@
+# Paper run: walk3 x mappo  (Wang, Sagawa, Yoshiyasu 2024, Table 1 / Figure 4)
+#   python -m warp_quad.train --config configs/walk3_mappo.yaml            # on a GPU (default device)
+#   python -m warp_quad.train --config configs/walk3_mappo.yaml --device cpu --num-envs 128 --max-samples 2e5
+# Task: LF penalised for touching the ground; centre-of-mass target 0.45 m, 0.20 m/s (metric values of our asset; the paper's heights have no unit).
+# Method: four leg agents, joint offsets only, no RMP layer (the paper's MAPPO baseline).
+# Keys are TrainConfig fields (docs/LEARNER.md); flags and key=value overrides on the command line win over them.
+task: walk3
+method: mappo
+num_envs: 4096          # worlds; the paper does not state its count, 4096 is legged_gym's ANYmal C setting
+max_samples: 147456000  # environment samples (Figure 4's x-axis): 1500 iterations of 24 steps x 4096 worlds
+seed: 0
+learner:
+  # rsl_rl / legged_gym ANYmal C PPO settings; the paper names MAPPO / PPO but not their hyper-parameters
+  num_steps_per_env: 24
+  num_learning_epochs: 5
+  num_mini_batches: 4
+  learning_rate: 1.0e-3
+  schedule: adaptive
+  desired_kl: 0.01
+  gamma: 0.99
+  lam: 0.95
+  clip_param: 0.2
+  entropy_coef_continuous: 0.01
+  entropy_coef_discrete: 0.01     # used by ours only (the RMP-choice head)
+  actor_hidden_dims: [512, 256, 128]
+  critic_hidden_dims: [512, 256, 128]
+  activation: elu
+  reward_mode: team               # every agent learns from the paper's team reward R
+env:
+  sim:
+    stiffness: 85.0               # paper: PD stiffness 85 Nm/rad
+    damping: 2.0                  # paper: damping 2 Nm s/rad
+    action_scale: 0.5             # paper: action scale 0.5
+    dt: 0.005
+    decimation: 4                 # ours: 50 Hz control (legged_gym); the paper's 18 Hz is decimation 11
+  randomization:
+    enabled: true                 # the paper's ranges (docs/ENVIRONMENT.md): pose, yaw, gains, joint errors,
+                                  # friction, trunk mass and centre-of-mass height
