@@ -33,6 +33,7 @@ from warp_quad.env.config import TASKS
 from warp_quad.utils.config import ConfigError
 from warp_quad.utils.devices import check_device
 from warp_quad.eval.metrics import summarize_episodes
+from warp_quad.eval.progress import StepProgress
 from warp_quad.eval.rollout import SCRIPTED_POLICIES, Policy, make_eval_env, policy_from_args
 from warp_quad.mpc.config import apply_overrides as planner_overrides, for_device as planner_defaults
 from warp_quad.mpc.controller import MPCController, mpc_train_config
@@ -43,7 +44,7 @@ CHECK_EVERY = 50  # steps between host-side checks whether every world's first e
 CPU_BATCH = 32
 
 
-def rollout_first_episodes(env, act, record_choice: bool) -> dict[str, np.ndarray]:
+def rollout_first_episodes(env, act, record_choice: bool, on_step=None) -> dict[str, np.ndarray]:
     """Run every world until its first episode ends; per-step records [T, N, ...] as numpy arrays.
 
     The RMP choice recorded is the one the env applied (`info["rmp_choice"]`, which differs from the policy's
@@ -81,6 +82,8 @@ def rollout_first_episodes(env, act, record_choice: bool) -> dict[str, np.ndarra
             truncated[steps].copy_(trunc)
             ended |= term | trunc
             steps += 1
+            if on_step is not None:
+                on_step()
             if (steps >= limit or steps % CHECK_EVERY == 0) and bool(ended.all()):
                 break
     out = {"com_error": com_error[:steps], "terminated": terminated[:steps], "truncated": truncated[:steps]}
@@ -92,8 +95,11 @@ def rollout_first_episodes(env, act, record_choice: bool) -> dict[str, np.ndarra
 
 
 def evaluate(policy: Policy, *, episodes: int, device: str, seed: int, randomize: bool,
-             batch_size: int | None = None, episode_seconds: float | None = None, progress=None) -> dict:
-    """Evaluate ``policy`` on ``episodes`` episodes; returns the evaluation record (not yet written)."""
+             batch_size: int | None = None, episode_seconds: float | None = None, progress: bool = False) -> dict:
+    """Evaluate ``policy`` on ``episodes`` episodes; returns the evaluation record (not yet written).
+
+    ``progress`` shows a bar on stderr, in control steps of all batches.
+    """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     if batch_size is None:
@@ -110,16 +116,20 @@ def evaluate(policy: Policy, *, episodes: int, device: str, seed: int, randomize
     record_choice = policy.method == "ours"
     batches = []
     rollout_seconds, control_steps = 0.0, 0
-    for start in range(0, episodes, batch_size):
-        count = min(batch_size, episodes - start)
-        env.set_world_offset(start)  # world k of the evaluation gets the same randomisation in any batch size
-        started = time.perf_counter()
-        batch = rollout_first_episodes(env, act, record_choice)  # ends with a copy to the host: the time is complete
-        rollout_seconds += time.perf_counter() - started
-        control_steps += batch["terminated"].shape[0]
-        batches.append({k: v[:, :count] for k, v in batch.items()})
-        if progress is not None:
-            progress(start + count, episodes)
+    batch_starts = range(0, episodes, batch_size)
+    horizon = env.max_episode_length + EXTRA_STEPS
+    with StepProgress(len(batch_starts) * horizon, f"evaluate {policy.train_config.task}/{policy.method}",
+                      enabled=progress) as bar:
+        for index, start in enumerate(batch_starts):
+            count = min(batch_size, episodes - start)
+            env.set_world_offset(start)  # world k of the evaluation gets the same randomisation in any batch size
+            started = time.perf_counter()
+            batch = rollout_first_episodes(env, act, record_choice, on_step=bar.step)  # ends with a copy to the host
+            rollout_seconds += time.perf_counter() - started
+            control_steps += batch["terminated"].shape[0]
+            batches.append({k: v[:, :count] for k, v in batch.items()})
+            bar.skip_to((index + 1) * horizon)  # a batch whose episodes all ended early
+            bar.note(episodes=f"{start + count}/{episodes}")
     horizon = max(b["terminated"].shape[0] for b in batches)
 
     def stacked(key):  # batches may stop at different steps: pad the later steps (they are not alive)
@@ -176,7 +186,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[2],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     source = parser.add_mutually_exclusive_group(required=True)
-    source.add_argument("--checkpoint", metavar="CKPT", help="learner checkpoint (.pt) to evaluate")
+    source.add_argument("--checkpoint", metavar="CKPT",
+                        help="learner checkpoint (.pt), or a TorchScript policy from export_policy, to evaluate")
     source.add_argument("--policy", choices=(*SCRIPTED_POLICIES, "mpc"),
                         help="scripted policy, or the sampling MPC baseline, instead of a checkpoint")
     parser.add_argument("--task", choices=TASKS, help="task of a scripted --policy (a checkpoint brings its own)")
@@ -192,6 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="planner setting of --policy mpc, repeatable (samples, horizon, knots, noise, "
                              "replan_every, ...; docs/MPC.md)")
     parser.add_argument("--out", metavar="FILE", help="evaluation JSON (default <run>/eval/<ckpt>_seed<K>.json)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
 
@@ -208,8 +220,7 @@ def main(argv=None) -> int:
         out = check_output_file(Path(args.out) if args.out else default_output(policy, args.seed), "--out")
         record = evaluate(policy, episodes=args.episodes, device=device, seed=args.seed,
                           randomize=not args.no_randomization, batch_size=args.batch_size,
-                          episode_seconds=args.episode_seconds,
-                          progress=lambda done, total: print(f"{done}/{total} episodes", file=sys.stderr))
+                          episode_seconds=args.episode_seconds, progress=not args.no_progress)
         write_json_atomic(out, record)
     except (FileNotFoundError, CheckpointError, ConfigError, ValueError) as error:
         print(f"{PROG}: error: {error}", file=sys.stderr)

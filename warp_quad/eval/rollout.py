@@ -38,13 +38,17 @@ class Policy:
 
 
 def load_policy(checkpoint: str | Path, device: str) -> Policy:
-    """The deterministic policy of a learner checkpoint (mode of each head).
+    """The deterministic policy of a learner checkpoint (mode of each head), or of an exported TorchScript policy.
 
     FileNotFoundError for a missing file, CheckpointError for a corrupt or foreign one.
     """
+    from warp_quad.eval.exported import exported_policy
+    from warp_quad.export.load import is_torchscript_policy
     from warp_quad.learn.checkpoint import load_checkpoint, policy_from_checkpoint
 
     path = Path(checkpoint)
+    if is_torchscript_policy(path):
+        return exported_policy(path, device)
     policy, view, config = policy_from_checkpoint(path, device=device)
     try:
         train_config = update_from_dict(TrainConfig(), config, source=f"checkpoint {str(path)!r}")

@@ -1,0 +1,35 @@
+"""An exported TorchScript policy (python -m warp_quad.export_policy) as a runnable Policy.
+
+The file's metadata holds the training config, so the policy runs in the environment it was trained in, like a
+checkpoint does; evaluating the export reproduces the checkpoint's metrics (tests/test_export_policy.py).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from warp_quad.export.load import load_torchscript_policy
+from warp_quad.learn.checkpoint import CheckpointError
+from warp_quad.learn.config import TrainConfig, update_from_dict
+
+
+def exported_policy(path: str | Path, device: str):
+    from warp_quad.eval.rollout import Policy
+
+    module, metadata = load_torchscript_policy(path, device)
+    try:
+        train_config = update_from_dict(TrainConfig(), metadata["train_config"], source=f"exported policy {str(path)!r}")
+    except Exception as error:
+        raise CheckpointError(f"exported policy {str(path)!r} holds a config this version cannot use: {error}") from None
+    method = metadata["method"]
+
+    def make_act(env):
+        def act(obs, state):
+            if method == "ours":
+                choice, offsets = module(obs)
+                return (choice, offsets), choice
+            return module(state if method == "ppo" else obs), None
+
+        return act
+
+    return Policy(method, train_config, str(path), int(metadata.get("train_samples", 0)), make_act)

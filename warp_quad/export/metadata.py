@@ -1,0 +1,72 @@
+"""What an exported policy file says about itself: inputs, outputs, the action model and the run it came from.
+
+The same JSON goes into both formats (TorchScript: the archive's extra file `warp_quad.json`; ONNX: the model's
+metadata_props, key `warp_quad`), so a robot-side runtime needs nothing from this repository to use the policy:
+
+    joint_target = default_joint_q + action_scale * joint_offsets   (+ the chosen RMP's correction, for ours)
+    torque       = clip(stiffness * (joint_target - q) - damping * qd, +-effort_limit)
+"""
+
+from __future__ import annotations
+
+import json
+
+from warp_quad.env.config import LEGS
+from warp_quad.env.robot import JOINT_NAMES, default_joint_q
+from warp_quad.kernels.env.observations import OBS_DIM, STATE_DIM
+from warp_quad.learn.config import TrainConfig
+from warp_quad.learn.env_factory import env_config
+from warp_quad.learn.methods import MethodView
+
+FORMAT = "warp_quad.policy/1"
+METADATA_KEY = "warp_quad"  # ONNX metadata_props key
+TORCHSCRIPT_EXTRA_FILE = "warp_quad.json"
+CHOICE_NAMES = ("target", "collision")
+
+
+def input_spec(view: MethodView) -> dict:
+    """Name and shape of the one input; per-leg observations for ours / mappo, the critic state for ppo."""
+    if view.method == "ppo":
+        return {"name": "state", "shape": ["batch", STATE_DIM], "layout": "critic state (docs/ENVIRONMENT.md)"}
+    return {"name": "obs", "shape": ["batch", len(LEGS), OBS_DIM],
+            "layout": "per-leg observation, legs in the order of 'legs' (docs/ENVIRONMENT.md)"}
+
+
+def output_specs(view: MethodView) -> list[dict]:
+    offsets = {"name": "joint_offsets", "shape": ["batch", len(LEGS), 3], "dtype": "float32",
+               "meaning": "continuous head's mean: joint-position offsets per leg (HAA, HFE, KFE), before action_scale"}
+    if view.method != "ours":
+        return [offsets]
+    choice = {"name": "rmp_choice", "shape": ["batch", len(LEGS)], "dtype": "int64",
+              "meaning": "argmax of the discrete head: the RMP that drives each leg", "values": list(CHOICE_NAMES)}
+    return [choice, offsets]
+
+
+def build_metadata(view: MethodView, train_config: TrainConfig, *, checkpoint: str, samples: int,
+                   revision: str) -> dict:
+    env = env_config(train_config)
+    return {
+        "format": FORMAT,
+        "task": train_config.task,
+        "method": view.method,
+        "checkpoint": checkpoint,
+        "train_samples": int(samples),
+        "git_revision": revision,
+        "input": input_spec(view),
+        "outputs": output_specs(view),
+        "legs": list(LEGS),
+        "joints": list(JOINT_NAMES),
+        "default_joint_q": default_joint_q().round(6).tolist(),
+        "action_scale": env.sim.action_scale,
+        "clip_actions": env.sim.clip_actions,
+        "stiffness": env.sim.stiffness,
+        "damping": env.sim.damping,
+        "effort_limit": env.sim.effort_limit,
+        "control_dt": env.sim.dt * env.sim.decimation,
+        "rmp_layer": view.method == "ours",
+        "train_config": train_config.to_dict(),  # rebuilds the training environment (evaluate uses it)
+    }
+
+
+def metadata_json(metadata: dict) -> str:
+    return json.dumps(metadata, sort_keys=False)
