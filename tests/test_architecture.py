@@ -1,7 +1,7 @@
 """The package's layers: no module imports a layer above its own, and the module import graph has no cycles.
 
-Layers, low to high: utils < kernels < rmp < env < learn < eval / usd / bench / mpc <
-the command modules (warp_quad/<name>.py). Every import counts, those inside functions too.
+Layers, low to high: utils < kernels < rmp < env < learn < eval / usd / bench / mpc / export / render / sim2sim /
+playback < the command modules (warp_quad/<name>.py). Every import counts, those inside functions too.
 """
 
 import ast
@@ -16,7 +16,7 @@ LAYERS = {
     "rmp": 2,
     "env": 3,
     "learn": 4,
-    "eval": 5, "usd": 5, "bench": 5, "mpc": 5,
+    "eval": 5, "usd": 5, "bench": 5, "mpc": 5, "export": 5, "render": 5, "sim2sim": 5, "playback": 5,
 }
 COMMAND_LAYER = 6
 

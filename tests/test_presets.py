@@ -8,7 +8,7 @@ from warp_quad import train
 from warp_quad.env.config import TASKS
 from warp_quad.utils.config import ConfigError
 from warp_quad.learn.config import METHODS
-from warp_quad.learn.env_factory import env_config
+from warp_quad.learn.config import env_config
 from warp_quad.learn.presets import config_path, preset_dir, preset_names
 
 PRESETS = preset_names()

@@ -14,8 +14,8 @@ from warp_quad.learn.config import TrainConfig, update_from_dict
 
 
 def exported_policy(path: str | Path, device: str):
-    from warp_quad.eval.rollout import Policy
-
+    """(method, training config, training samples, make_act) of an exported policy; rollout.load_policy makes
+    the Policy of them."""
     module, metadata = load_torchscript_policy(path, device)
     try:
         train_config = update_from_dict(TrainConfig(), metadata["train_config"], source=f"exported policy {str(path)!r}")
@@ -32,4 +32,4 @@ def exported_policy(path: str | Path, device: str):
 
         return act
 
-    return Policy(method, train_config, str(path), int(metadata.get("train_samples", 0)), make_act)
+    return method, train_config, int(metadata.get("train_samples", 0)), make_act

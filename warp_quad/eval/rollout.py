@@ -48,7 +48,8 @@ def load_policy(checkpoint: str | Path, device: str) -> Policy:
 
     path = Path(checkpoint)
     if is_torchscript_policy(path):
-        return exported_policy(path, device)
+        method, train_config, samples, make_act = exported_policy(path, device)
+        return Policy(method, train_config, str(path), samples, make_act)
     policy, view, config = policy_from_checkpoint(path, device=device)
     try:
         train_config = update_from_dict(TrainConfig(), config, source=f"checkpoint {str(path)!r}")

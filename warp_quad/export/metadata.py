@@ -15,7 +15,7 @@ from warp_quad.env.config import LEGS
 from warp_quad.env.robot import JOINT_NAMES, default_joint_q
 from warp_quad.kernels.env.observations import OBS_DIM, STATE_DIM
 from warp_quad.learn.config import TrainConfig
-from warp_quad.learn.env_factory import env_config
+from warp_quad.learn.config import env_config
 from warp_quad.learn.methods import MethodView
 
 FORMAT = "warp_quad.policy/1"
@@ -56,7 +56,7 @@ def build_metadata(view: MethodView, train_config: TrainConfig, *, checkpoint: s
         "outputs": output_specs(view),
         "legs": list(LEGS),
         "joints": list(JOINT_NAMES),
-        "default_joint_q": default_joint_q().round(6).tolist(),
+        "default_joint_q": default_joint_q().astype(float).round(6).tolist(),
         "action_scale": env.sim.action_scale,
         "clip_actions": env.sim.clip_actions,
         "stiffness": env.sim.stiffness,
