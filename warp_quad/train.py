@@ -233,7 +233,11 @@ def main(argv: list[str] | None = None) -> int:
             ranks.close(wait_for_all=False)  # the other ranks may not have failed the same way
         return 2
     latest = runner.run_dir / "checkpoints" / "latest.pt"
-    say = print if runner.is_writer else (lambda *args, **kwargs: None)  # rank 0 speaks for the run
+
+    def say(message: str) -> None:  # rank 0 speaks for the run
+        if runner.is_writer:
+            print(message, file=sys.stderr)
+
     finished = False
     try:
         with stop_on_signals(runner):
@@ -241,17 +245,17 @@ def main(argv: list[str] | None = None) -> int:
         finished = True
     except KeyboardInterrupt:
         say(f"{PROG}: aborted during iteration {runner.iteration + 1}; the last checkpoint is the one written "
-            f"before ({latest}, if any); logs are closed", file=sys.stderr)
+            f"before ({latest}, if any); logs are closed")
         return EXIT_STOPPED["SIGINT"]
     except FloatingPointError as e:
-        say(f"{PROG}: error: {e}; the last good checkpoint is {latest}", file=sys.stderr)
+        say(f"{PROG}: error: {e}; the last good checkpoint is {latest}")
         return 1
     finally:
         if ranks is not None:
             ranks.close(wait_for_all=finished)  # a rank that failed must not wait for the others
     if runner.stop_reason is not None:
         say(f"{PROG}: stopped by {runner.stop_reason} at iteration {runner.iteration} ({runner.samples} samples); "
-            f"checkpoint {latest}; continue with: {PROG} --resume {latest}", file=sys.stderr)
+            f"checkpoint {latest}; continue with: {PROG} --resume {latest}")
         return EXIT_STOPPED.get(runner.stop_reason, 1)
     if last and runner.is_writer:
         print(
