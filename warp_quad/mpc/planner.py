@@ -48,9 +48,9 @@ class SamplingPlanner:
         self.planning = QuadrupedEnv(planning_env_config(env.cfg, self.planning_worlds))
         self.planning.reset()
         self.cloner = WorldCloner(env, self.planning, samples)
+        self._step_phases = self.planning.control_step_phases()
         self._model_offset = None  # world offset of the evaluated env whose model the planning worlds hold
         self._graph = None
-        self._torch_stream = None
         device = env.device
 
         with wp.ScopedDevice(env.wp_device):
@@ -124,30 +124,20 @@ class SamplingPlanner:
         wp.launch(start_returns, dim=self.planning_worlds, inputs=[self._alive, self._returns])
         for step in range(self.cfg.horizon):
             wp.copy(planning.buffers.actions, self._actions[step])
-            planning._control_step()
+            for _phase, launch in self._step_phases:  # the env's whole control step, as `step` runs it
+                launch()
             wp.launch(accumulate_return, dim=self.planning_worlds,
                       inputs=[planning.buffers.reward, planning.buffers.done, self._alive, self._returns])
 
     def _launch_rollout(self) -> None:
-        device = self.env.wp_device
-        with wp.ScopedDevice(device):
-            if not device.is_cuda:
+        # ordered against torch's stream with events: torch writes the candidates and reads the returns
+        with self.planning.ordered_with_torch():
+            if not self.env.wp_device.is_cuda:
                 self._rollout_launches()
                 return
-            # order against torch's stream with events: the candidates are written by torch, the returns read by it
-            torch_stream = self._warp_view_of_torch_stream()
-            warp_stream = wp.get_stream(device)
-            warp_stream.wait_stream(torch_stream)
             if self._graph is None:
                 self._rollout_launches()  # warm up: kernels compiled, the solver's lazy buffers allocated
-                with wp.ScopedCapture(device=device) as capture:
+                with wp.ScopedCapture(device=self.env.wp_device) as capture:
                     self._rollout_launches()
                 self._graph = capture.graph
             wp.capture_launch(self._graph)
-            torch_stream.wait_stream(warp_stream)
-
-    def _warp_view_of_torch_stream(self):
-        current = torch.cuda.current_stream(self.env.device)
-        if self._torch_stream is None or self._torch_stream[0] != current.cuda_stream:
-            self._torch_stream = (current.cuda_stream, wp.stream_from_torch(current))
-        return self._torch_stream[1]
