@@ -1,7 +1,7 @@
 """The package's layers: no module imports a layer above its own, and the module import graph has no cycles.
 
-Layers, low to high: utils < kernels < rmp < env < learn < eval / usd / bench / mpc / export / render / sim2sim /
-playback < the command modules (warp_quad/<name>.py). Every import counts, those inside functions too.
+Layers, low to high (docs/ARCHITECTURE.md): utils < kernels < rmp < env < learn < eval / usd / bench / mpc / export /
+render / sim2sim / playback < the command modules (warp_quad/<name>.py). Every import counts, those inside functions too.
 """
 
 import ast
@@ -39,7 +39,7 @@ def layer_of(module: str) -> int:
         return LAYERS[parts[1]]
     if len(parts) == 2 and (PACKAGE / f"{parts[1]}.py").is_file():
         return COMMAND_LAYER
-    raise AssertionError(f"{module} is in no layer: add its folder to LAYERS here")
+    raise AssertionError(f"{module} is in no layer: add its folder to LAYERS here and to docs/ARCHITECTURE.md")
 
 
 def resolve(importer: str, node: ast.ImportFrom | ast.Import) -> list[str]:
@@ -122,3 +122,28 @@ def test_the_checks_catch_what_they_are_for():
     relative = ast.parse("from ..kernels.env import rewards\nfrom . import config").body
     assert resolve("warp_quad.env.quadruped", relative[0]) == ["warp_quad.kernels.env.rewards"]
     assert resolve("warp_quad.env.quadruped", relative[1]) == ["warp_quad.env.config"]
+
+
+def documented_tree() -> set[str]:
+    """Paths of the tree block of docs/ARCHITECTURE.md, from its indentation (two spaces a level)."""
+    text = (PACKAGE.parent / "docs" / "ARCHITECTURE.md").read_text(encoding="utf-8")
+    block = text.split("## Tree", 1)[1].split("```", 2)[1]
+    paths, stack = set(), []
+    for line in block.splitlines():
+        if not line.strip():
+            continue
+        depth = (len(line) - len(line.lstrip())) // 2
+        name = line.split()[0]
+        stack[depth:] = [name.rstrip("/")]
+        paths.add("/".join(stack))
+    return paths
+
+
+def test_architecture_doc_lists_every_module():
+    tree = documented_tree()
+    modules = {str(p.relative_to(PACKAGE.parent)) for p in PACKAGE.rglob("*.py") if p.name not in ("__init__.py", "__main__.py")}
+    folders = {str(p.parent.relative_to(PACKAGE.parent)) for p in PACKAGE.rglob("__init__.py")}
+    missing = sorted((modules | folders) - tree)
+    assert not missing, f"docs/ARCHITECTURE.md's tree lacks {missing}: give each its line"
+    stale = sorted(p for p in tree - modules - folders if not p.endswith("__init__.py"))
+    assert not stale, f"docs/ARCHITECTURE.md's tree lists what is not in the package: {stale}"
