@@ -55,6 +55,10 @@ class EnvBuffers:
     truncated: wp.array  # [N] bool
     episode_length: wp.array  # [N] int, valid where done
     diverged_resets: wp.array  # [1] int, worlds reset this step because they diverged
+    # faults of a step, per world (docs/ENVIRONMENT.md, "Faults")
+    nonfinite_actions: wp.array  # [N] int, NaN / inf action components this step (applied as 0)
+    invalid_choices: wp.array  # [N] int, RMP choice ids outside [0, K) this step (CUDA: clamped; the CPU refuses them)
+    contact_overflow: wp.array  # [N] int, the solver's capacity-overflow bits of this step's substeps (0: none)
     # world masks: views of the solver's masks (`done_mask`, `all_worlds_mask`: N + 1 entries, the last for
     # Newton's global entities, always False)
     done: wp.array  # [N] bool
@@ -86,6 +90,8 @@ class EnvBuffers:
             com_error=vec3(), com_target=vec3(), foot_contact_out=f32(n, 4), leg_contact_out=f32(n, 4), terminated=wp.zeros(n, dtype=bool),
             truncated=wp.zeros(n, dtype=bool), episode_length=wp.zeros(n, dtype=int),
             diverged_resets=wp.zeros(1, dtype=int),
+            nonfinite_actions=wp.zeros(n, dtype=int), invalid_choices=wp.zeros(n, dtype=int),
+            contact_overflow=wp.zeros(n, dtype=int),
             done=done_mask[:n], all_worlds=all_worlds_mask[:n], done_mask=done_mask, all_worlds_mask=all_worlds_mask,
         )
 

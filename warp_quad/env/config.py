@@ -48,10 +48,12 @@ class SimConfig:
     """Actions are clipped to +-this before use (rsl_rl's default)."""
     self_collisions: bool = True
     """Leg-leg and shank-trunk contacts (base-thigh pairs are always excluded, as in MuJoCo Menagerie)."""
-    njmax: int = 128
-    """Constraint rows per world (MuJoCo Warp raises smaller values to what the model needs)."""
-    nconmax: int = 32
-    """Contact points per world."""
+    njmax: int = 512
+    """Constraint rows per world: the packaged asset's worst case is 444 (every contact of `nconmax` with its 3
+    friction-cone rows, the joint limits and the equality); smaller values warn, and overflows are counted."""
+    nconmax: int = 160
+    """Contact points per world: the packaged asset's worst case (every candidate geom pair touching, as a fallen
+    or tangled robot may) is 142; smaller values warn at construction, and overflows are counted per step."""
     solver_iterations: int = 10
     ls_iterations: int = 10
     cone: str = "elliptic"

@@ -3,6 +3,8 @@ standing centre of mass that places the centre-of-mass target at reset."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import warp as wp
 
@@ -27,6 +29,43 @@ def build_model(cfg: EnvConfig, device: wp.context.Device) -> newton.Model:
     return builder.finalize(device=device)
 
 
+# Most contacts MuJoCo makes for one geom pair, by the pair's types (unordered): a box on a plane touches at its 4
+# corners, two boxes at up to 8, capsules along a line at 2 points, anything with a sphere at 1.
+MAX_CONTACTS_PER_PAIR = {
+    frozenset({"PLANE", "SPHERE"}): 1, frozenset({"PLANE", "CAPSULE"}): 2, frozenset({"PLANE", "BOX"}): 4,
+    frozenset({"SPHERE"}): 1, frozenset({"SPHERE", "CAPSULE"}): 1, frozenset({"SPHERE", "BOX"}): 1,
+    frozenset({"CAPSULE"}): 2, frozenset({"CAPSULE", "BOX"}): 2, frozenset({"BOX"}): 8,
+}
+MOST_CONTACTS_PER_PAIR = 8  # pair types not in the table (meshes, ...) are counted at the box-box maximum
+
+
+def capacity_overflow_bits() -> int:
+    """The solver's overflow bits that mean contacts or constraint rows were dropped this step."""
+    import mujoco_warp as mjw
+
+    kinds = mjw.OverflowType
+    return int(kinds.NEFC | kinds.NJMAX_NNZ | kinds.BROADPHASE | kinds.NARROWPHASE
+               | SolverMuJoCo.OverflowBits.SOLVER_NCONMAX | SolverMuJoCo.OverflowBits.CONTACT_PIPELINE)
+
+
+def worst_case_contacts(solver: SolverMuJoCo) -> tuple[int, int]:
+    """(contacts, constraint rows) one world can need at most: every candidate geom pair of MuJoCo's collision
+    filter touching at once (a fallen, tangled robot), plus the joint-limit and equality rows."""
+    import mujoco
+
+    mj_model, mjw_model = solver.mj_model, solver.mjw_model
+    geom_type = mjw_model.geom_type.numpy()
+    type_name = lambda g: mujoco.mjtGeom(int(geom_type[g])).name.removeprefix("mjGEOM_")  # noqa: E731
+    contacts = sum(MAX_CONTACTS_PER_PAIR.get(frozenset({type_name(a), type_name(b)}), MOST_CONTACTS_PER_PAIR)
+                   for a, b in mjw_model.nxn_geom_pair_filtered.numpy())
+    condim = int(mj_model.geom_condim.max(initial=1))
+    elliptic = mj_model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+    rows_per_contact = condim if elliptic else max(1, 2 * (condim - 1))
+    equality_rows = {int(mujoco.mjtEq.mjEQ_CONNECT): 3, int(mujoco.mjtEq.mjEQ_WELD): 6}
+    other_rows = int(mj_model.jnt_limited.sum()) + sum(equality_rows.get(int(t), 1) for t in mj_model.eq_type)
+    return contacts, contacts * rows_per_contact + other_rows
+
+
 def make_solver(model: newton.Model, sim: SimConfig) -> SolverMuJoCo:
     solver = SolverMuJoCo(
         model,
@@ -38,15 +77,22 @@ def make_solver(model: newton.Model, sim: SimConfig) -> SolverMuJoCo:
         impratio=sim.impratio,
     )
     quiet_iteration_warnings(solver)
+    contacts, rows = worst_case_contacts(solver)
+    if sim.nconmax < contacts or sim.njmax < rows:
+        warnings.warn(f"sim.nconmax={sim.nconmax} / sim.njmax={sim.njmax} are below this asset's worst case of {contacts} "
+                      f"contacts / {rows} constraint rows per world: overflows are counted in info['contact_overflow']",
+                      stacklevel=3)
     return solver
 
 
 def quiet_iteration_warnings(solver: SolverMuJoCo) -> None:
-    """Hitting the solver's iteration caps is expected in RL-sized solves; capacity overflows still warn."""
+    """No per-step console lines from the solver: hitting its iteration caps is expected in RL-sized solves, and
+    capacity overflows are counted per world by the env (info['contact_overflow']) and warned about once by training."""
     import mujoco_warp as mjw
 
     opt = solver.mjw_model.opt
-    opt.warn_overflow = int(opt.warn_overflow) & ~int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
+    quiet = mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS | capacity_overflow_bits()
+    opt.warn_overflow = int(opt.warn_overflow) & ~(int(quiet) & 0xFFFF)  # the low 16 bits are MuJoCo Warp's
 
 
 def quat_rotate_np(q: np.ndarray, v: np.ndarray) -> np.ndarray:

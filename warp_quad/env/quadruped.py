@@ -26,11 +26,12 @@ from warp_quad.env.actions import ActionLayer, make_action_layer
 from warp_quad.env.buffers import EnvBuffers, TorchViews
 from warp_quad.env.config import EnvConfig, TaskConfig
 from warp_quad.env.kernel_args import actuation_args, reset_args, robot_args, task_args
-from warp_quad.env.model import build_model, make_solver, standing_com_offset
+from warp_quad.env.model import build_model, capacity_overflow_bits, make_solver, standing_com_offset
 from warp_quad.env.randomization import ModelRandomizer
 from warp_quad.env.robot import LEGS, RobotLayout, default_joint_q, standing_base_height
 from warp_quad.env.tasks import make_task
-from warp_quad.kernels.env.actuation import advance_counter, joint_targets_from_offsets, pd_torques
+from warp_quad.kernels.env.actuation import (advance_counter, collect_capacity_overflow, joint_targets_from_offsets,
+                                             pd_torques)
 from warp_quad.kernels.env.measurements import measure_worlds
 from warp_quad.kernels.env.observations import OBS_DIM, STATE_DIM, compute_observations
 from warp_quad.kernels.env.resets import reset_worlds
@@ -68,6 +69,9 @@ class QuadrupedEnv:
             self._randomizer = ModelRandomizer(self.model, self.layout)
             self.model_randomization = self._randomizer.apply(cfg.randomization, cfg.seed, cfg.world_offset)
             self.solver = make_solver(self.model, cfg.sim)
+            # per-world overflow bits of each substep, reset by the solver every step (read on the device)
+            self._solver_observables = self.solver.observables({self.solver.ObservableKind.OVERFLOW})
+            self._capacity_bits = capacity_overflow_bits()
             self.state_0 = self.model.state()
             self.state_1 = self.model.state()
             self.control = self.model.control()
@@ -99,6 +103,9 @@ class QuadrupedEnv:
             "terminal_state": v.terminal_state,
             "diverged": v.diverged,
             "diverged_resets": v.diverged_resets,
+            "nonfinite_actions": v.nonfinite_actions,
+            "invalid_choices": v.invalid_choices,
+            "contact_overflow": v.contact_overflow,
         }
 
     # ------------------------------------------------------------------------------------------------ API
@@ -129,11 +136,23 @@ class QuadrupedEnv:
         return self.obs, self.state, self.reward, self.terminated, self.truncated, self.info
 
     def load_actions(self, actions) -> None:
-        """Check `actions` (the formats of `step`) and copy them into the env's action buffers (a device copy)."""
+        """Check `actions` (the formats of `step`) and copy them into the env's action buffers (a device copy).
+
+        RMP choice ids outside [0, K) are refused on the CPU; on CUDA, where looking would be a host sync, they are
+        counted per world in info["invalid_choices"] and clamped to the nearest valid id, on the device.
+        """
         choice, offsets = self._parse_actions(actions)
         self.views.actions.copy_(offsets)
-        if choice is not None:
-            self.views.choice.copy_(choice)
+        if choice is None:
+            self.views.invalid_choices.zero_()
+            return
+        num_choices = len(self.choice_names)
+        invalid = (choice < 0) | (choice >= num_choices)  # before the copy into int32, which would wrap 2**32 to 0
+        if not self.wp_device.is_cuda and bool(invalid.any()):
+            bad = sorted(set(choice[invalid].tolist()))
+            raise ValueError(f"RMP choice ids must be in [0, {num_choices}) ({', '.join(self.choice_names)}), got {bad}")
+        self.views.invalid_choices.copy_(invalid.sum(dim=1))
+        self.views.choice.copy_(choice.clamp(0, num_choices - 1))
 
     # ------------------------------------------------------------------------------------------------ the control step
 
@@ -162,8 +181,11 @@ class QuadrupedEnv:
         self._observe(mask=self.buffers.all_worlds, only_masked=False)
 
     def _physics_substep(self):
-        self.solver.step(self.state_0, self.state_1, self.control, None, self.cfg.sim.dt)
+        self.solver.step(self.state_0, self.state_1, self.control, None, self.cfg.sim.dt,
+                         observables=self._solver_observables)
         self.state_0, self.state_1 = self.state_1, self.state_0
+        wp.launch(collect_capacity_overflow, dim=self.num_envs,
+                  inputs=[self._solver_observables.overflow, self._capacity_bits], outputs=[self.buffers.contact_overflow])
 
     def _end_substeps(self):
         if self.cfg.sim.decimation % 2:
@@ -191,10 +213,12 @@ class QuadrupedEnv:
 
     def _joint_targets(self):
         b = self.buffers
+        b.nonfinite_actions.zero_()  # this step's fault counts start here (the first launch of a step)
+        b.contact_overflow.zero_()
         wp.launch(joint_targets_from_offsets, dim=(self.num_envs, 4, 3),
                   inputs=[self.robot_args, self.actuation_args, b.actions, self.action_layer.joint_correction,
                           b.step_counter, b.joint_static_error],
-                  outputs=[b.joint_target, b.last_action, b.joint_error_scale])
+                  outputs=[b.joint_target, b.last_action, b.joint_error_scale, b.nonfinite_actions])
 
     def _pd_torques(self):
         b, s = self.buffers, self.state_0

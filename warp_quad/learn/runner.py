@@ -44,7 +44,15 @@ from warp_quad.learn.run_dir import check_run_dir
 from warp_quad.utils.atomic_io import remove_orphaned_temp_files
 
 # step sums reported as totals per iteration; every other sum is reported as a mean per sample
-ITERATION_TOTALS = ("diverged_resets",)
+ITERATION_TOTALS = ("diverged_resets", "nonfinite_actions", "invalid_choices", "contact_overflows")
+# env faults (per-world counts in the env's info, docs/ENVIRONMENT.md "Faults"): metric name, info key, warning
+FAULT_COUNTS = {
+    "nonfinite_actions": ("nonfinite_actions", "the policy sent non-finite actions (NaN / inf joint offsets); the env "
+                          "applied them as 0"),
+    "invalid_choices": ("invalid_choices", "the policy sent RMP choice ids outside [0, num_choices); the env clamped them"),
+    "contact_overflows": ("contact_overflow", "the simulator's contact buffers overflowed, so contacts were dropped; "
+                          "raise env.sim.nconmax / env.sim.njmax"),
+}
 
 
 def seed_everything(seed: int) -> None:
@@ -111,6 +119,7 @@ class Runner:
         self.agent_names = list(getattr(env, "agent_names", [f"agent{a}" for a in range(int(env.num_agents))]))
         self.resumed_from: Path | None = None  # the checkpoint `load` continued from
         self.stop_reason: str | None = None  # set by request_stop: learn() ends after the current iteration
+        self._warned_faults: set[str] = set()  # env fault kinds already warned about (once per run)
 
     # ------------------------------------------------------------------------------ setup helpers
 
@@ -148,6 +157,9 @@ class Runner:
         terms = {"mean_reward": team_reward, **{f"reward_{k}": v for k, v in info.get("reward_terms", {}).items()}}
         if "diverged_resets" in info:  # worlds the env reset because their simulation diverged
             terms["diverged_resets"] = info["diverged_resets"]
+        for metric, (key, _warning) in FAULT_COUNTS.items():
+            if key in info:  # worlds (or action components) hit by the fault this step
+                terms[metric] = info[key] != 0 if metric == "contact_overflows" else info[key]
         for key, value in terms.items():
             if key not in sums:
                 sums[key] = torch.zeros((), dtype=torch.float64, device=self.device)
@@ -201,6 +213,7 @@ class Runner:
                     f"iteration {self.iteration + 1}: the environment returned NaN or infinite {what}; "
                     "the learner stops before they reach the networks"
                 )
+        self._warn_about_faults(reward_values)
         choice_fractions = self._choice_fractions()  # before update() clears the storage
         losses = self.alg.update()
         update_time = time.perf_counter() - start - rollout_time
@@ -224,6 +237,14 @@ class Runner:
         row.update(choice_fractions)
         self.last_metrics = row
         return row
+
+    def _warn_about_faults(self, totals: dict[str, float]) -> None:
+        """One warning per kind of env fault per run, the first time it shows in an iteration's totals."""
+        for metric, (_key, warning) in FAULT_COUNTS.items():
+            if totals.get(metric, 0) > 0 and metric not in self._warned_faults:
+                self._warned_faults.add(metric)
+                warnings.warn(f"iteration {self.iteration + 1}: {warning} ({int(totals[metric])} this iteration; "
+                              f"counted in metrics.csv as {metric}; warned once)", stacklevel=3)
 
     # ------------------------------------------------------------------------------ learn loop
 

@@ -19,9 +19,15 @@ def joint_targets_from_offsets(
     joint_target: wp.array3d(dtype=float),  # [N, 4, 3]
     last_action: wp.array3d(dtype=float),  # [N, 4, 3]
     joint_error_scale: wp.array3d(dtype=float),  # [N, 4, 3] 1 + static + dynamic ratio error
+    nonfinite_actions: wp.array(dtype=int),  # [N] NaN / inf components this step (zeroed before the launch)
 ):
     n, leg, j = wp.tid()
-    a = wp.clamp(actions[n, leg, j], -act.clip_actions, act.clip_actions)
+    raw = actions[n, leg, j]
+    if not wp.isfinite(raw):
+        # clamp would turn NaN into -clip: a NaN world would be driven like a -1e9 one. Apply 0 and count it.
+        raw = 0.0
+        wp.atomic_add(nonfinite_actions, n, 1)
+    a = wp.clamp(raw, -act.clip_actions, act.clip_actions)
     last_action[n, leg, j] = a
     joint_target[n, leg, j] = robot.default_q[leg, j] + act.action_scale * a + joint_correction[n, leg][j]
     dynamic = float(0.0)
@@ -53,6 +59,16 @@ def pd_torques(
     kd = act.damping * damping_scale[n]
     tau = kp * (joint_target[n, leg, j] - q) - kd * qd
     joint_f[dof] = wp.clamp(tau, -act.effort_limit, act.effort_limit)
+
+
+@wp.kernel
+def collect_capacity_overflow(
+    solver_overflow: wp.array(dtype=wp.int32),  # [N] the solver's overflow bits of the substep just taken
+    capacity_bits: int,  # the bits that mean contacts or constraint rows were dropped
+    contact_overflow: wp.array(dtype=int),  # [N] or-ed over the step's substeps
+):
+    n = wp.tid()
+    contact_overflow[n] = contact_overflow[n] | (int(solver_overflow[n]) & capacity_bits)
 
 
 @wp.kernel
