@@ -76,3 +76,15 @@ def test_control_step_phases_in_order_are_one_step():
 def test_bench_rejects_bad_arguments(argv, message):
     with pytest.raises(SystemExit, match=message):
         bench.main(argv)
+
+
+def test_bench_soak_survives_extreme_and_nonfinite_actions_and_its_counters_add_up(tmp_path, capsys):
+    out = tmp_path / "soak.json"
+    assert bench.main(["soak", "--device", "cpu", "--minutes", "0.02", "--num-envs", "2", "--phase-steps", "60",
+                       "--out", str(out)]) == 0
+    record = json.loads(out.read_text())
+    assert record["crashes"] == 0 and all(record["checks"].values())
+    assert record["phases"] >= 1 and record["steps"] == sum(p["steps"] for p in record["phase_records"]) > 0
+    assert record["injected_nonfinite_actions"] == record["counted_nonfinite_actions"] > 0  # every phase opens with a burst
+    assert record["env_steps"] == 2 * record["steps"]
+    assert "checks: buffers_finite ok" in capsys.readouterr().out

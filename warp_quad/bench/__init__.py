@@ -14,6 +14,7 @@ import sys
 SUBCOMMANDS = {
     "rmp": ("warp_quad.bench.rmp", "legs/s of the RMP kernels (Warp) against the batched torch reference"),
     "env": ("warp_quad.bench.env", "env-steps/s of our environment against a bare Newton SolverMuJoCo loop"),
+    "soak": ("warp_quad.bench.soak", "the environment under extreme, NaN/inf and end-of-range inputs for a given time"),
     "train": ("warp_quad.bench.train", "end-to-end training samples/s of ours, mappo and ppo"),
     "profile": ("warp_quad.bench.profile", "where a control step's time goes: RMP, PD, physics, measurements, policy, PPO update"),
 }
