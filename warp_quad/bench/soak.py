@@ -59,7 +59,8 @@ def nonfinite_buffers(env) -> list[str]:
     """Names of the env's float buffers and simulator arrays that hold a NaN or an infinity."""
     import warp as wp
 
-    bad = [name for name, tensor in env.torch.items() if tensor.dtype.is_floating_point and not bool(tensor.isfinite().all())]
+    bad = [name for name, tensor in vars(env.views).items()
+           if tensor.dtype.is_floating_point and not bool(tensor.isfinite().all())]
     for name in ("joint_q", "joint_qd", "body_q", "body_qd"):
         if not bool(wp.to_torch(getattr(env.state_0, name)).isfinite().all()):
             bad.append(f"state.{name}")
@@ -104,8 +105,8 @@ class ActionSource:
         self.burst_left = BURST_STEPS[1]
 
 
-def soak_phase(phase: int, num_envs: int, device: str, seed: int, steps: int, deadline: float) -> dict:
-    """One phase (see the module docstring); returns its counts and checks."""
+def soak_phase(phase: int, num_envs: int, device: str, seed: int, steps: int) -> dict:
+    """One phase of `steps` control steps (see the module docstring); returns its counts and checks."""
     gains = GAIN_ENDS[phase % len(GAIN_ENDS)]
     env = make_phase_env(num_envs, device, seed + phase, gains)
     rng = np.random.default_rng([seed, phase])
@@ -116,17 +117,17 @@ def soak_phase(phase: int, num_envs: int, device: str, seed: int, steps: int, de
     env.reset()
     full_resets = 1
     taken = 0
-    while taken < steps and time.monotonic() < deadline:
+    while taken < steps:
         if rng.random() < RESET_PROBABILITY:
             env.reset()
             full_resets += 1
         _obs, _state, _reward, terminated, truncated, info = env.step(source.next())
         counted_nonfinite += info["nonfinite_actions"].sum()
-        diverged += info["diverged"].sum()
+        diverged += info["diverged_resets"].sum()
         overflows += info["contact_overflow"].sum()
         finished += (terminated | truncated).sum()
         taken += 1
-    episodes = int(env.torch["episode_count"].sum())
+    episodes = int(env.views.episode_count.sum())
     counts = {key: int(value) for key, value in (("injected_nonfinite_actions", source.injected_nonfinite),
                                                  ("counted_nonfinite_actions", counted_nonfinite),
                                                  ("diverged_resets", diverged), ("contact_overflows", overflows),
@@ -147,9 +148,9 @@ def run(num_envs: int, device: str, minutes: float, phase_steps: int, seed: int)
     deadline = start + 60.0 * minutes
     phases, crashes, memory = [], [], []
     phase = 0
-    while time.monotonic() < deadline or phase == 0:
+    while phase == 0 or time.monotonic() < deadline:  # whole phases: the last one may end after the deadline
         try:
-            phases.append(soak_phase(phase, num_envs, device, seed, phase_steps, max(deadline, time.monotonic() + 1.0)))
+            phases.append(soak_phase(phase, num_envs, device, seed, phase_steps))
         except Exception as error:  # a soak counts crashes instead of stopping at the first
             crashes.append({"phase": phase, "error": f"{type(error).__name__}: {error}",
                             "where": traceback.format_exc().splitlines()[-3:]})
