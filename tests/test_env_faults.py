@@ -123,3 +123,19 @@ def test_training_metrics_count_nonfinite_actions_and_warn_once(monkeypatch):
         rows = [runner.iterate(), runner.iterate()]
     assert [row["nonfinite_actions"] for row in rows] == [2, 2]  # one per step, 2 steps per iteration
     assert sum("non-finite actions" in str(w.message) for w in caught) == 1
+
+
+@pytest.mark.cuda
+def test_choice_ids_outside_the_range_are_counted_and_clamped_inside_the_cuda_graph():
+    env = QuadrupedEnv(num_envs=N, device="cuda:0", seed=0, randomize=False, action={"mode": "ours"})
+    env.reset()
+    offsets = torch.zeros(N, 4, 3, device="cuda:0")
+    offsets[1, 0, 0] = math.nan
+    choice = torch.ones(N, 4, dtype=torch.long, device="cuda:0")
+    choice[0, 1], choice[0, 2], choice[1, 3] = 2**40, 2**32, -1  # 2**32 would wrap to 0 in int32
+    for _ in range(3):  # the second step captures the graph, the third replays it
+        env.step((choice, offsets))
+    assert env._graph is not None
+    assert env.info["invalid_choices"].tolist() == [2, 1] and env.info["nonfinite_actions"].tolist() == [0, 1]
+    assert env.views.choice.tolist() == [[1, 1, 1, 1], [1, 1, 1, 0]]
+    assert env.info["contact_overflow"].tolist() == [0, 0] and bool(torch.isfinite(env.obs).all())
