@@ -1,2 +1,3 @@
-"""Helpers with no robot or learning content: atomic file writes, provenance (git revision, device name),
-argparse value types. Imports nothing else from warp_quad."""
+"""Helpers with no robot or learning content: the config mechanism (config), the device check (devices), atomic file
+writes (atomic_io), provenance (git revision, device name), argparse value types (cli_args), Warp's module log
+(warp_log). Imports nothing from the rest of warp_quad."""
