@@ -76,3 +76,16 @@ def test_pack_splits_large_tarballs_into_parts_that_join_back(queue, tmp_path, m
     joined = b"".join(p.read_bytes() for p in parts)
     with tarfile.open(fileobj=io.BytesIO(joined), mode="r:gz") as tar:
         assert sorted(tar.getnames()) == ["results", "results/gpu", "results/gpu/noise.bin", "results/gpu/random.bin"]
+
+
+def test_a_run_cut_off_before_its_first_checkpoint_is_kept_aside_and_started_over(queue, monkeypatch):
+    queue.write_plan()
+    entry = queue.read_queue()[0]
+    entry.run_dir.mkdir(parents=True)
+    (entry.run_dir / "config.yaml").write_text("task: walk4\n")
+    calls = []
+    monkeypatch.setattr(queue.subprocess, "call", lambda command, **kwargs: calls.append(command) or 0)
+    assert queue.train(entry)
+    assert "--resume" not in calls[0] and (entry.run_dir / "trained.ok").exists()
+    (aside,) = entry.run_dir.parent.glob(f"{entry.name}.cut*")
+    assert (aside / "config.yaml").read_text() == "task: walk4\n"  # the cut-off run's files are kept

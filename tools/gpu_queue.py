@@ -183,6 +183,11 @@ def finish_eval(entry: Entry, process: subprocess.Popen) -> None:
 
 def train(entry: Entry) -> bool:
     d = entry.run_dir
+    if (d / "config.yaml").exists() and not (d / "checkpoints" / "latest.pt").exists():
+        # cut off before its first checkpoint: train refuses to overwrite a run, so keep it aside and start over
+        aside = d.with_name(f"{d.name}.cut{int(time.time())}")
+        d.rename(aside)
+        print(f"[{time.strftime('%H:%M:%S')}] {entry.name}: moved a run without checkpoint to {aside}", flush=True)
     d.mkdir(parents=True, exist_ok=True)
     (d / "train.running").write_text(str(time.time()))
     print(f"[{time.strftime('%H:%M:%S')}] train {entry.name}: {' '.join(train_command(entry)[2:])}", flush=True)
