@@ -133,7 +133,8 @@ def test_export_cli_scripted_policy_writes_usdz_with_metadata(tmp_path, capsys):
     data = stage.GetRootLayer().customLayerData
     assert (data["task"], data["method"], data["checkpoint"], data["seed"]) == ("walk2", "random", "", 4)
     assert stage.GetEndTimeCode() == 4 and stage.GetPrimAtPath("/World/robot_1/base").IsValid()
-    assert "robots: 2; bodies per robot: 13" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "robots: 2; bodies per robot: 13" in printed and printed.strip().splitlines()[-1] == f"written {out}"
 
 
 def test_ours_records_rmp_choices_and_repeats_exactly_with_the_same_seed(tmp_path):

@@ -80,7 +80,10 @@ def test_metadata_states_layout_action_scale_and_run(checkpoints, tmp_path):
     export_policy.main(["--checkpoint", str(checkpoints["ours"]), "--out", str(out)])  # format from the extension
     assert is_torchscript_policy(out) and not is_torchscript_policy(checkpoints["ours"])
     _module, metadata = load_torchscript_policy(out)
-    assert metadata["input"] == {"name": "obs", "shape": ["batch", 4, OBS_DIM], "layout": metadata["input"]["layout"]}
+    assert metadata["input"]["name"] == "obs" and metadata["input"]["shape"] == ["batch", 4, OBS_DIM]
+    fields = metadata["input"]["fields"]
+    assert sum(f["width"] for f in fields) == OBS_DIM and fields[-1]["offset"] + fields[-1]["width"] == OBS_DIM
+    assert {"joint_pos", "leg_id", "phase"} <= {f["name"] for f in fields}
     assert [o["name"] for o in metadata["outputs"]] == ["rmp_choice", "joint_offsets"]
     assert metadata["outputs"][0]["values"] == ["target", "collision"]
     assert metadata["action_scale"] == 0.5 and metadata["stiffness"] == 85.0 and metadata["control_dt"] == pytest.approx(0.02)

@@ -149,6 +149,7 @@ def test_report_cli_writes_table_and_figure_png_svg(tmp_path, capsys):
     out = tmp_path / "report"
     assert main(["--runs", str(runs), "--out", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["figure4.png", "figure4.svg", "table1.md"]
+    assert capsys.readouterr().out.strip().splitlines()[-1] == f"written 3 file(s) to {out}"
     assert (out / "figure4.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     svg = ElementTree.parse(out / "figure4.svg").getroot()
     assert svg.tag.endswith("svg")

@@ -150,6 +150,7 @@ def main(argv=None) -> int:
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return 2
     print(stage_summary(path))
+    print(f"written {path}")
     return 0
 
 

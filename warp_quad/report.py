@@ -431,6 +431,7 @@ def main(argv=None) -> int:
         return 2
     for path in written:
         print(path)
+    print(f"written {len(written)} file(s) to {args.out}")
     return 0
 
 

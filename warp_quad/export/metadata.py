@@ -13,7 +13,7 @@ import json
 
 from warp_quad.env.config import LEGS
 from warp_quad.env.robot import JOINT_NAMES, default_joint_q
-from warp_quad.kernels.env.observations import OBS_DIM, STATE_DIM
+from warp_quad.kernels.env.observations import OBS_DIM, OBS_LAYOUT, STATE_DIM, STATE_LAYOUT
 from warp_quad.learn.config import TrainConfig
 from warp_quad.learn.config import env_config
 from warp_quad.learn.methods import MethodView
@@ -24,12 +24,18 @@ TORCHSCRIPT_EXTRA_FILE = "warp_quad.json"
 CHOICE_NAMES = ("target", "collision")
 
 
+def layout_fields(layout) -> list[dict]:
+    """A VectorLayout's fields as [{name, offset, width, meaning}], for the metadata."""
+    return [{"name": name, "offset": layout.offset(name), "width": width, "meaning": meaning}
+            for name, width, meaning in layout.fields]
+
+
 def input_spec(view: MethodView) -> dict:
-    """Name and shape of the one input; per-leg observations for ours / mappo, the critic state for ppo."""
+    """Name, shape and feature layout of the one input: per-leg observations (ours / mappo), the critic state (ppo)."""
     if view.method == "ppo":
-        return {"name": "state", "shape": ["batch", STATE_DIM], "layout": "critic state (docs/ENVIRONMENT.md)"}
-    return {"name": "obs", "shape": ["batch", len(LEGS), OBS_DIM],
-            "layout": "per-leg observation, legs in the order of 'legs' (docs/ENVIRONMENT.md)"}
+        return {"name": "state", "shape": ["batch", STATE_DIM], "fields": layout_fields(STATE_LAYOUT)}
+    return {"name": "obs", "shape": ["batch", len(LEGS), OBS_DIM], "fields": layout_fields(OBS_LAYOUT),
+            "legs": "axis 1 holds the legs in the order of 'legs'"}
 
 
 def output_specs(view: MethodView) -> list[dict]:
