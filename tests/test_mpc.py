@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pytest
 import torch
+import warp as wp
 
 from warp_quad import evaluate as evaluate_cli
 from warp_quad.env.config import ActionConfig, EnvConfig, RandomizationConfig, TaskConfig
@@ -188,3 +189,24 @@ def test_evaluate_cli_refuses_bad_mpc_settings_with_exit_2(tmp_path, capsys):
     assert evaluate_cli.main(["--policy", "zero", "--mpc", "samples=8", "--device", "cpu", "--out", str(out)]) == 2
     assert "--mpc settings need --policy mpc" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_rmp_variant_plans_on_top_of_the_target_rmp_in_both_envs():
+    from warp_quad.learn.env_factory import make_env
+    from warp_quad.mpc.controller import mpc_train_config
+
+    cfg = PlannerConfig(**TINY, rmp=True)
+    run = dataclasses.replace(mpc_train_config("walk4", "cpu", 0, cfg), num_envs=1)
+    assert run.method == "ours"
+    env = make_env(run)
+    controller = MPCController(env, cfg, seed=0)
+    planning = controller.planner.planning
+    assert planning.cfg.action.mode == "ours" and planning.cfg.action.choice == "target"
+    obs, state = env.reset()
+    for _ in range(2):
+        actions, _ = controller(obs, state)
+        obs, state, _, _, _, info = env.step(actions)
+    assert torch.count_nonzero(info["rmp_choice"]) == 0  # every leg ran the target RMP
+    assert torch.count_nonzero(planning.views.applied_choice) == 0
+    # the planning worlds' joint targets got the target RMP's correction under the planner's offsets
+    assert wp.to_torch(planning.action_layer.joint_correction).abs().sum() > 0
