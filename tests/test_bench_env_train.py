@@ -88,3 +88,11 @@ def test_bench_soak_survives_extreme_and_nonfinite_actions_and_its_counters_add_
     assert record["injected_nonfinite_actions"] == record["counted_nonfinite_actions"] > 0  # every phase opens with a burst
     assert record["env_steps"] == 2 * record["steps"]
     assert "checks: buffers_finite ok" in capsys.readouterr().out
+
+
+def test_soak_phase_ending_inside_a_nan_burst_still_finds_every_env_buffer_finite():
+    from warp_quad.bench.soak import soak_phase
+
+    phase = soak_phase(0, 2, "cpu", 0, steps=3)  # every phase opens with a burst of non-finite actions
+    assert phase["injected_nonfinite_actions"] > 0 and phase["nonfinite_buffers"] == []
+    assert all(phase["checks"].values())
