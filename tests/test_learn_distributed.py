@@ -100,7 +100,8 @@ _TINY = ["--device", "cpu", "--seed", "0", "--no-progress", "learner.num_steps_p
 
 def test_torchrun_trains_the_quadruped_like_one_process_of_all_the_worlds(tmp_path, capsys):
     two, one = tmp_path / "two", tmp_path / "one"
-    torchrun("-m", "warp_quad.train", "--num-envs", "2", "--max-samples", "32", "--run-dir", str(two), *_TINY)
+    trained = torchrun("-m", "warp_quad.train", "--num-envs", "2", "--max-samples", "32", "--run-dir", str(two), *_TINY)
+    assert trained.stdout.count("32 samples over 2 processes") == 1  # rank 0 alone reports
     assert main(["--num-envs", "4", "--max-samples", "32", "--run-dir", str(one), *_TINY]) == 0
 
     assert [(r["iteration"], r["samples"]) for r in csv_rows(two)] == [("1", "16"), ("2", "32")]
@@ -125,13 +126,8 @@ def test_torchrun_trains_the_quadruped_like_one_process_of_all_the_worlds(tmp_pa
         assert not torch.equal(per_rank[0], per_rank[1]), name
         assert torch.equal(torch.cat(per_rank), torch.from_numpy(env_one[name])), name
 
-    # same world size: the original command line plus --resume continues the run
-    resumed = torchrun("-m", "warp_quad.train", "--num-envs", "2", "--max-samples", "48", "--run-dir", str(two), *_TINY,
-                       "--resume", str(two / "checkpoints" / "latest.pt"))
-    assert "resuming" in resumed.stderr and "over 2 processes" in resumed.stdout
-    assert [r["iteration"] for r in csv_rows(two)] == ["1", "2", "3"]
-
-    # another world size: the learner continues, the worlds restart, and the warning says so
+    # another world size (the same one resumes bit-exactly: the toy-env tests above): the learner continues, the
+    # worlds restart, and the warning says so
     other = tmp_path / "one_process"
     with pytest.warns(UserWarning, match="written by 2 process.*this run has 1.*not continue bit-exactly"):
         assert main(["--resume", str(two / "checkpoints" / "iter_000002.pt"), "--max-samples", "40",
