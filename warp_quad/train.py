@@ -29,23 +29,21 @@ import sys
 
 from warp_quad.env.config import TASKS
 from warp_quad.learn.checkpoint import CheckpointError, load_checkpoint
-from warp_quad.learn.config import (METHODS, TrainConfig, check_device, env_config, for_device, parse_overrides,
-                                    update_from_dict)
+from warp_quad.learn.config import METHODS, TrainConfig, env_config, for_device, parse_overrides, update_from_dict
 from warp_quad.learn.distributed import RankGroup
 from warp_quad.learn.presets import config_path
 from warp_quad.learn.env_factory import make_env
 from warp_quad.learn.run_dir import check_run_dir, checkpoint_run_dir
 from warp_quad.utils.cli_args import default_device, nonnegative_int, positive_count
 from warp_quad.utils.config import ConfigError, load_yaml, to_dict
-from warp_quad.utils.devices import DEVICE_FORMAT
-from warp_quad.utils.devices import check_device as check_device_available
+from warp_quad.utils.devices import DEVICE_FORMAT, canonical_device, check_device
 
 PROG = "python -m warp_quad.train"
 
 
 def device_arg(text: str) -> str:
     try:
-        check_device(text)
+        canonical_device(text)
     except ConfigError:
         raise argparse.ArgumentTypeError(f"must be {DEVICE_FORMAT}, got {text!r}") from None
     return text
@@ -214,7 +212,7 @@ def main(argv: list[str] | None = None) -> int:
                 return 0
         else:
             cfg, checkpoint = resolve_config(args), None
-        check_device_available(cfg.device)
+        check_device(cfg.device)
         check_run_dir(cfg.resolved_run_dir(), checkpoint)  # on every rank, before any of them writes
         ranks = RankGroup.from_environment(cfg.device)  # None unless torchrun started several processes
         if ranks is None:

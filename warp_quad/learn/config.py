@@ -21,7 +21,7 @@ from warp_quad.utils.config import (
     ConfigError, apply_overrides, check_choice, check_nonnegative, check_positive, check_positive_int, from_dict,
     is_integer, is_number, merge, nest, parse_override, require, to_dict,
 )
-from warp_quad.utils.devices import DEVICE_FORMAT, canonical_device
+from warp_quad.utils.devices import canonical_device
 
 METHODS = ("ours", "mappo", "ppo")
 SCHEDULES = ("adaptive", "fixed")
@@ -192,7 +192,7 @@ class TrainConfig:
         require(is_integer(self.torch_threads) and self.torch_threads >= 0,
                 f"torch_threads must be a non-negative integer, got {self.torch_threads!r}")
         require(is_integer(self.seed) and self.seed >= 0, f"seed must be a non-negative integer, got {self.seed!r}")
-        check_device(self.device)
+        canonical_device(self.device)  # the name only: a run's config may name a GPU this machine lacks
         require(isinstance(self.run_dir, str), f"run_dir must be a path, got {self.run_dir!r}")
         require(isinstance(self.learner, LearnerConfig), f"learner must be a LearnerConfig, got {self.learner!r}")
         self.learner.validate()
@@ -209,14 +209,6 @@ class TrainConfig:
 
     def to_dict(self) -> dict[str, Any]:
         return to_dict(self)
-
-
-def check_device(device: str) -> None:
-    """Raise ConfigError unless `device` is "cpu", "cuda" or "cuda:N" (a run's config may name a GPU this machine lacks)."""
-    try:
-        canonical_device(device)
-    except ConfigError:
-        raise ConfigError(f"device must be {DEVICE_FORMAT}, got {device!r}") from None
 
 
 # the env's action mode for each learning method
@@ -250,7 +242,7 @@ def _build_env_config(cfg: TrainConfig, device: str) -> EnvConfig:
 
 def for_device(device: str) -> TrainConfig:
     """Defaults for a device: rsl_rl's 4096-world settings on CUDA, a small CPU-sized run otherwise."""
-    check_device(device)
+    canonical_device(device)
     if device.startswith("cuda"):
         # legged_gym anymal_c: 4096 worlds, 24 steps, 5 epochs x 4 mini-batches, [512, 256, 128] elu.
         return TrainConfig(
