@@ -1,7 +1,11 @@
 import os
 
-import pytest
-import warp as wp
+from warp_quad.render.gl_backend import select_gl_backend
+
+select_gl_backend()  # MuJoCo picks its OpenGL backend at import (test modules import newton, hence mujoco)
+
+import pytest  # noqa: E402
+import warp as wp  # noqa: E402
 
 wp.config.log_level = wp.LOG_WARNING  # no per-module load lines
 

@@ -6,10 +6,10 @@ from __future__ import annotations
 class StepProgress:
     """Counts control steps towards ``total``; a rollout that ends early is moved on with ``skip_to``."""
 
-    def __init__(self, total: int, desc: str, enabled: bool = True):
+    def __init__(self, total: int, desc: str, enabled: bool = True, unit: str = "step"):
         from tqdm import tqdm
 
-        self.bar = tqdm(total=int(total), desc=desc, unit="step", dynamic_ncols=True, disable=not enabled, leave=False)
+        self.bar = tqdm(total=int(total), desc=desc, unit=unit, dynamic_ncols=True, disable=not enabled, leave=False)
 
     def step(self, count: int = 1) -> None:
         self.bar.update(count)

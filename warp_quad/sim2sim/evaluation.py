@@ -1,0 +1,83 @@
+"""Table 1 metrics of a policy in the MuJoCo engine, first episode of each world, as evaluate computes them."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from warp_quad.eval.metrics import summarize_episodes
+from warp_quad.eval.record import build_record
+from warp_quad.learn.config import update_from_dict
+from warp_quad.learn.config import env_config
+from warp_quad.sim2sim.engine import MujocoQuadruped
+
+# randomisation terms the MuJoCo engine draws per episode; the others change model parameters (see engine.py)
+EPISODE_TERMS = ("init_position", "init_yaw", "gains", "joint_bias")
+MODEL_TERMS = ("friction", "mass", "com_height")
+
+
+def shared_randomization(train_config, randomize: bool):
+    """The training config with only the randomisation both engines apply, so that their metrics compare."""
+    settings = {"randomization": {"enabled": bool(randomize), **{term: False for term in MODEL_TERMS}}}
+    return update_from_dict(train_config, {"env": settings}, source="sim-to-sim randomisation")
+
+
+def mujoco_engine(policy, *, episodes: int, seed: int, randomize: bool) -> MujocoQuadruped:
+    cfg = update_from_dict(shared_randomization(policy.train_config, randomize),
+                           {"num_envs": int(episodes), "device": "cpu", "seed": int(seed)}, source="sim-to-sim check")
+    return MujocoQuadruped(env_config(cfg), episodes)
+
+
+def rollout_mujoco(engine: MujocoQuadruped, act, *, initial=None, keep_qpos: bool = False,
+                   on_step=None) -> dict[str, np.ndarray]:
+    """Step until every world's first episode ended; per-step records [T, K, ...] (and the qpos when kept)."""
+    horizon, k = engine.max_episode_length + 1, engine.num_envs
+    records = {name: [] for name in ("com_error", "com_target", "terminated", "truncated", "leg_contact",
+                                     "foot_contact", "rmp_choice")}
+    qpos = []
+    obs, state = engine.reset(initial)
+    if keep_qpos:
+        qpos.append(np.stack([d.qpos.copy() for d in engine.datas]))
+    ended = np.zeros(k, dtype=bool)
+    with torch.inference_mode():
+        for _ in range(horizon):
+            action, _choice = act(obs, state)
+            obs, state, terminated, truncated, info = engine.step(action)
+            for name in ("com_error", "com_target", "leg_contact", "foot_contact", "rmp_choice"):
+                records[name].append(info[name].numpy())
+            records["terminated"].append(terminated.numpy())
+            records["truncated"].append(truncated.numpy())
+            if keep_qpos:
+                qpos.append(np.stack([d.qpos.copy() for d in engine.datas]))
+            if on_step is not None:
+                on_step()
+            ended |= terminated.numpy() | truncated.numpy()
+            if ended.all():
+                break
+    out = {name: np.stack(values) for name, values in records.items()}
+    if keep_qpos:
+        out["qpos"] = np.stack(qpos)
+    return out
+
+
+def mujoco_record(policy, rollout: dict, engine: MujocoQuadruped, *, seed: int, randomize: bool) -> dict:
+    record_choice = policy.method == "ours"
+    summary = summarize_episodes(rollout["com_error"], rollout["terminated"], rollout["truncated"],
+                                 rollout["rmp_choice"] if record_choice else None,
+                                 leg_contact=rollout["leg_contact"] > 0.5,
+                                 penalised_legs=tuple(engine.task.penalised_legs))
+    terms = [t for t in EPISODE_TERMS if randomize and getattr(engine.cfg.randomization, t)]
+    return build_record(
+        summary, task=policy.train_config.task, method=policy.method, checkpoint=policy.checkpoint, seed=seed,
+        device="cpu", randomization=randomize, control_dt=engine.control_dt,
+        max_episode_length=engine.max_episode_length,
+        extra={"engine": "mujoco", "mujoco_version": _mujoco_version(), "randomized_terms": terms,
+               "train_samples": policy.samples, "train_seed": policy.train_config.seed,
+               "episode_seconds": engine.max_episode_length * engine.control_dt},
+    )
+
+
+def _mujoco_version() -> str:
+    import mujoco
+
+    return mujoco.__version__
