@@ -16,7 +16,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from warp_quad.utils.atomic_io import write_text_atomic  # noqa: E402
 
-LEGS = {"LF": (1, 1), "RF": (1, -1), "LH": (-1, 1), "RH": (-1, -1)}
+LEG_SIGNS = {"LF": (1, 1), "RF": (1, -1), "LH": (-1, 1), "RH": (-1, -1)}  # leg -> (fore +1 / hind -1, left +1 / right -1)
 
 BASE_MASS = 26.37317
 BASE_COM = (-0.01779, -0.00018, 0.0085)
@@ -83,13 +83,13 @@ def leg_xml(name: str, sx: int, sy: int, indent: str) -> str:
 
 
 def asset_xml() -> str:
-    legs = "\n".join(leg_xml(name, sx, sy, "      ") for name, (sx, sy) in LEGS.items())
+    legs = "\n".join(leg_xml(name, sx, sy, "      ") for name, (sx, sy) in LEG_SIGNS.items())
     actuators = "\n".join(
         f'    <motor name="{leg}_{j}" joint="{leg}_{j}" ctrlrange="-{EFFORT:g} {EFFORT:g}" gear="1"/>'
-        for leg in LEGS
+        for leg in LEG_SIGNS
         for j in ("HAA", "HFE", "KFE")
     )
-    excludes = "\n".join(f'    <exclude body1="base" body2="{leg}_THIGH"/>' for leg in LEGS)
+    excludes = "\n".join(f'    <exclude body1="base" body2="{leg}_THIGH"/>' for leg in LEG_SIGNS)
     return f"""<!--
   ANYmal C, mesh-free, written by warp_quad's tools/make_asset.py from the figures gathered in docs/ROBOT.md
   (ANYbotics anymal_c_simple_description: masses, centres of mass, inertias, kinematics and limits).

@@ -30,7 +30,7 @@ from warp_quad.env.config import TASKS
 from warp_quad.utils.config import ConfigError
 from warp_quad.utils.devices import check_device
 from warp_quad.eval.rollout import SCRIPTED_POLICIES, Policy, make_eval_env, policy_from_args
-from warp_quad.env.robot import LEGS
+from warp_quad.kernels.conventions import LEGS
 from warp_quad.usd.stage import FORMATS, BoxShape, CapsuleShape, FootMarker, SphereShape, stage_summary, write_stage
 
 PROG = "python -m warp_quad.export_usd"

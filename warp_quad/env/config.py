@@ -17,14 +17,14 @@ from warp_quad.utils.config import (
     ConfigError, check_positive, check_positive_int, check_range_pair, from_dict, is_integer, override_of, require,
     to_dict,
 )
+from warp_quad.kernels.conventions import LEGS
+from warp_quad.kernels.env.choice import CHOICE_MODES
 from warp_quad.kernels.env.rewards import REWARD_TERMS
 from warp_quad.utils.devices import check_device
 
 TASKS = ("walk4", "walk3", "walk2", "walk1")
-LEGS = ("LF", "RF", "LH", "RH")
 ACTION_MODES = ("ours", "offsets")
 RMP_COMPOSITIONS = ("select", "blend")
-CHOICE_MODES = ("learned", "target", "collision", "random")
 POSTURE_AXES = ("z", "x")
 
 

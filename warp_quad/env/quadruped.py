@@ -28,8 +28,9 @@ from warp_quad.env.config import EnvConfig, TaskConfig
 from warp_quad.env.kernel_args import actuation_args, reset_args, robot_args, task_args
 from warp_quad.env.model import build_model, capacity_overflow_bits, make_solver, standing_com_offset
 from warp_quad.env.randomization import ModelRandomizer
-from warp_quad.env.robot import LEGS, RobotLayout, default_joint_q, standing_base_height
+from warp_quad.env.robot import RobotLayout, default_joint_q, standing_base_height
 from warp_quad.env.tasks import make_task
+from warp_quad.kernels.conventions import LEGS, RMP_CHOICES
 from warp_quad.kernels.env.actuation import (advance_counter, collect_capacity_overflow, joint_targets_from_offsets,
                                              pd_torques)
 from warp_quad.kernels.env.measurements import measure_worlds
@@ -44,7 +45,7 @@ class QuadrupedEnv:
 
     num_agents = 4
     agent_names = LEGS
-    choice_names = ("target", "collision")  # RMP chosen by the discrete action of `ours`
+    choice_names = RMP_CHOICES  # RMP chosen by the discrete action of `ours`
 
     def __init__(self, config: EnvConfig | None = None, *, task: str | TaskConfig | None = None, num_envs: int | None = None,
                  device: str | None = None, seed: int | None = None, randomize: bool | None = None, **config_fields):

@@ -16,7 +16,8 @@ import warp as wp
 import newton
 from newton.solvers import SolverMuJoCo
 
-LEGS = ("LF", "RF", "LH", "RH")
+from warp_quad.kernels.conventions import LEGS
+
 LEG_JOINTS = ("HAA", "HFE", "KFE")
 JOINT_NAMES = tuple(f"{leg}_{j}" for leg in LEGS for j in LEG_JOINTS)
 BODY_NAMES = ("base",) + tuple(f"{leg}_{part}" for leg in LEGS for part in ("HIP", "THIGH", "SHANK"))
@@ -68,7 +69,7 @@ def load_robot_builder(asset: str | Path, self_collisions: bool = True) -> newto
 
 
 @dataclass
-class LegGeometry:
+class RobotGeometry:
     """Leg kinematics and collision capsules in base-aligned body frames, per leg in LEGS order.
 
     Points are [4, 3] float32 arrays, radii [4]; trunk capsules are [2, 3] / [2]. Frames: HAA origin in the base
@@ -164,7 +165,7 @@ class RobotLayout:
             if not np.allclose(axis, expected[name.split("_")[1]], atol=1e-6):
                 raise AssetError(f"joint {name} has axis {axis.tolist()}; warp_quad expects base-aligned frames")
 
-    def leg_geometry(self, model: newton.Model) -> LegGeometry:
+    def leg_geometry(self, model: newton.Model) -> RobotGeometry:
         """Read the leg kinematics and capsules of world 0 from the model (joint frames and shape transforms)."""
         X_p = model.joint_X_p.numpy()
         joint_labels = [_short(s) for s in model.joint_label[: self.joints_per_world]]
@@ -186,7 +187,7 @@ class RobotLayout:
         trunk = [capsule(n) for n in TRUNK_CAPSULES]
         feet = [self.shape_index[f"{l}_FOOT"] for l in LEGS]
         f32 = lambda rows: np.asarray(rows, dtype=np.float32)  # noqa: E731
-        return LegGeometry(
+        return RobotGeometry(
             haa_origin=f32([origin(l, "HAA") for l in LEGS]),
             hfe_origin=f32([origin(l, "HFE") for l in LEGS]),
             kfe_origin=f32([origin(l, "KFE") for l in LEGS]),
@@ -204,7 +205,7 @@ class RobotLayout:
         )
 
 
-def standing_base_height(geometry: LegGeometry, joint_q: np.ndarray | None = None) -> float:
+def standing_base_height(geometry: RobotGeometry, joint_q: np.ndarray | None = None) -> float:
     """Height of the base origin with all foot spheres on flat ground in the given leg pose (numpy FK)."""
     q = default_joint_q() if joint_q is None else np.asarray(joint_q)
     lowest = []

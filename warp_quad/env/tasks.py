@@ -16,7 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from warp_quad.env.config import LEGS, TASKS, TaskConfig
+from warp_quad.env.config import TASKS, TaskConfig
+from warp_quad.kernels.conventions import LEGS
 
 __all__ = ["Task", "make_task", "TASKS"]
 

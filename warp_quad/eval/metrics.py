@@ -28,8 +28,7 @@ from statistics import NormalDist
 
 import numpy as np
 
-RMP_NAMES = ("target", "collision")
-LEGS = ("LF", "RF", "LH", "RH")
+from warp_quad.kernels.conventions import LEGS, RMP_CHOICES
 
 
 def _to_numpy(value, name: str) -> np.ndarray:
@@ -137,7 +136,7 @@ def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tu
     return low, high
 
 
-def rmp_choice_fractions(rmp_choice, alive, num_rmps: int = len(RMP_NAMES)) -> np.ndarray:
+def rmp_choice_fractions(rmp_choice, alive, num_rmps: int = len(RMP_CHOICES)) -> np.ndarray:
     """How often each RMP was chosen, per leg [L, num_rmps], over the alive steps; rows sum to 1."""
     rmp_choice = _to_numpy(rmp_choice, "rmp_choice")
     alive = _check_flags(alive, "alive", None)

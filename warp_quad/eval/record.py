@@ -39,7 +39,8 @@ import math
 import os
 from pathlib import Path
 
-from warp_quad.eval.metrics import LEGS, RMP_NAMES, EpisodeSummary
+from warp_quad.eval.metrics import EpisodeSummary
+from warp_quad.kernels.conventions import LEGS, RMP_CHOICES
 from warp_quad.utils.provenance import git_revision
 
 SCHEMA = "warp_quad.evaluation/2"
@@ -62,7 +63,7 @@ def build_record(summary: EpisodeSummary, *, task: str, method: str, checkpoint:
     if summary.rmp_choice_per_leg is not None:
         per_leg = summary.rmp_choice_per_leg
         rmp_choice = {
-            "names": list(RMP_NAMES[: per_leg.shape[1]]),
+            "names": list(RMP_CHOICES[: per_leg.shape[1]]),
             "overall": [float(v) for v in per_leg.mean(axis=0)],
             "per_leg": {leg: [float(v) for v in per_leg[i]] for i, leg in enumerate(LEGS[: per_leg.shape[0]])},
         }

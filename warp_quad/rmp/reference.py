@@ -185,7 +185,7 @@ def resolve_cholesky(f, M, reg):
 
 def anymal_c_geometry() -> dict:
     """ANYmal C leg geometry from the mirror tables of docs/ROBOT.md ("Joints", "Collision shapes"), numpy float32 in the
-    field layout of `warp_quad.env.robot.LegGeometry`. For tests and benchmarks that need no Newton model; a test
+    field layout of `warp_quad.env.robot.RobotGeometry`. For tests and benchmarks that need no Newton model; a test
     checks it against the geometry read from assets/anymal_c.xml."""
     import numpy as np
 

@@ -2,8 +2,13 @@
 
 import warp as wp
 
-# env.action.choice -> the code the kernel reads; RMP indices are 0 = target, 1 = collision
-CHOICE_MODE_CODES = {"learned": 0, "target": 1, "collision": 2, "random": 3}
+from warp_quad.kernels.conventions import RMP_CHOICES
+
+# env.action.choice -> the code the kernel reads: the policy's choice, one RMP for every leg, or a coin
+CHOICE_MODES = ("learned", *RMP_CHOICES, "random")
+CHOICE_MODE_CODES = {mode: code for code, mode in enumerate(CHOICE_MODES)}
+MODE_LEARNED = wp.constant(CHOICE_MODE_CODES["learned"])
+MODE_RANDOM = wp.constant(CHOICE_MODE_CODES["random"])
 RANDOM_CHOICE_STREAM = 1 << 30  # keeps the choice draws apart from the joint-error draws of the same step
 
 
@@ -20,11 +25,9 @@ def apply_choice_mode(
 ):
     n, leg = wp.tid()
     k = choice[n, leg]
-    if mode == 1:
-        k = 0
-    elif mode == 2:
-        k = 1
-    elif mode == 3:
+    if mode != MODE_LEARNED and mode != MODE_RANDOM:
+        k = mode - 1  # one RMP for every leg: CHOICE_MODES[1 + k] is RMP_CHOICES[k]
+    elif mode == MODE_RANDOM:
         # keyed by (seed, global world, leg, step): the same draws in any batch size, no host involved
         rng = wp.rand_init(seed + 104729 * step_counter[0], RANDOM_CHOICE_STREAM + (world_offset + n) * 4 + leg)
         k = int(wp.randf(rng) < 0.5)

@@ -16,7 +16,7 @@ wp.set_module_options({"enable_backward": False})
 class LegGeometry:
     """Leg geometry per leg in LEGS order (arrays of 4) and the two trunk capsules (arrays of 2).
 
-    Frames as in `warp_quad.env.robot.LegGeometry`: HAA origin in the base frame, HFE origin in the hip frame,
+    Frames as in `warp_quad.env.robot.RobotGeometry`: HAA origin in the base frame, HFE origin in the hip frame,
     KFE origin and thigh capsule in the thigh frame, shank capsule and foot centre in the shank frame.
     """
 

@@ -15,6 +15,7 @@ Task maps (trunk frame, docs/RMP.md "On a leg"):
 
 import warp as wp
 
+from warp_quad.kernels.conventions import RMP_CHOICES
 from warp_quad.kernels.rmp.leg_kinematics import (
     LegGeometry,
     foot_kinematics,
@@ -28,8 +29,8 @@ from warp_quad.kernels.rmp.segments import Capsule, capsule_clearance
 
 wp.set_module_options({"enable_backward": False})
 
-CHOICE_TARGET = wp.constant(0)
-CHOICE_COLLISION = wp.constant(1)
+CHOICE_TARGET = wp.constant(RMP_CHOICES.index("target"))
+CHOICE_COLLISION = wp.constant(RMP_CHOICES.index("collision"))
 
 
 @wp.struct
