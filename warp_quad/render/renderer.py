@@ -10,7 +10,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from warp_quad.env.robot import LEGS
+from warp_quad.kernels.conventions import LEGS
 from warp_quad.render.scene import RenderScene
 
 CONTACT_RGBA = (0.95, 0.1, 0.1, 0.75)

@@ -1,5 +1,5 @@
 """The MuJoCo model of the sim-to-sim check: our asset plus a ground plane, with the env's solver settings, and
-the robot's kinematics read back from it (the same LegGeometry the Newton env reads from its model)."""
+the robot's kinematics read back from it (the same RobotGeometry the Newton env reads from its model)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ import mujoco
 import numpy as np
 
 from warp_quad.env.config import SimConfig
-from warp_quad.env.robot import JOINT_NAMES, LEGS, TRUNK_CAPSULES, TRUNK_SHAPES, LegGeometry
+from warp_quad.env.robot import JOINT_NAMES, TRUNK_CAPSULES, TRUNK_SHAPES, RobotGeometry
+from warp_quad.kernels.conventions import LEGS
 
 GROUND_FRICTION = 0.5  # as the Newton env's ground; MuJoCo takes the larger of a pair, so the robot's 1.0 acts
 
@@ -75,8 +76,8 @@ def _capsule_ends(model, g) -> tuple[np.ndarray, np.ndarray, float]:
     return pos - half * axis, pos + half * axis, float(model.geom_size[g, 0])
 
 
-def leg_geometry(model: mujoco.MjModel) -> LegGeometry:
-    """Leg kinematics and capsules from the MuJoCo model, in the frames LegGeometry documents."""
+def leg_geometry(model: mujoco.MjModel) -> RobotGeometry:
+    """Leg kinematics and capsules from the MuJoCo model, in the frames RobotGeometry documents."""
     body = lambda name: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)  # noqa: E731
     geom = lambda name: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)  # noqa: E731
     f32 = lambda rows: np.asarray(rows, dtype=np.float32)  # noqa: E731
@@ -84,7 +85,7 @@ def leg_geometry(model: mujoco.MjModel) -> LegGeometry:
     shank = [_capsule_ends(model, geom(f"{leg}_SHANK_capsule")) for leg in LEGS]
     trunk = [_capsule_ends(model, geom(name)) for name in TRUNK_CAPSULES]
     feet = [geom(f"{leg}_FOOT") for leg in LEGS]
-    return LegGeometry(
+    return RobotGeometry(
         haa_origin=f32([model.body_pos[body(f"{leg}_HIP")] for leg in LEGS]),
         hfe_origin=f32([model.body_pos[body(f"{leg}_THIGH")] for leg in LEGS]),
         kfe_origin=f32([model.body_pos[body(f"{leg}_SHANK")] for leg in LEGS]),
