@@ -29,6 +29,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+from warp_quad.utils.atomic_io import write_text_atomic  # noqa: E402  (standard library only)
+
 TASKS = ("walk4", "walk3", "walk2", "walk1")
 PART_BYTES = 15_000_000  # $OUT returns files up to 16 MB
 OUT_MAX_FILES, OUT_MAX_BYTES = 8, 64_000_000
@@ -124,9 +127,7 @@ def write_plan() -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     lines = ["# name\tgroup\ttask\tmethod\tseed\toverrides (space separated); runs top to bottom, edit freely"]
     lines += ["\t".join([e.name, e.group, e.task, e.method, str(e.seed), " ".join(e.overrides)]) for e in default_plan()]
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    os.replace(tmp, path)
+    write_text_atomic(path, "\n".join(lines) + "\n")
     print(f"wrote {path}: {len(lines) - 1} entries, {SAMPLES:,} samples per training run at {NUM_ENVS} worlds")
 
 
@@ -281,9 +282,7 @@ def status_lines() -> list[str]:
 def write_progress() -> None:
     """RUNS/progress.md: the status table with the time it was written (what `progress` prints, for `cat`)."""
     path = RUNS / "progress.md"
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(f"written {time.strftime('%H:%M:%S')}\n\n" + "\n".join(status_lines()) + "\n")
-    os.replace(tmp, path)
+    write_text_atomic(path, f"written {time.strftime('%H:%M:%S')}\n\n" + "\n".join(status_lines()) + "\n")
 
 
 def queue_alive() -> bool:
