@@ -1,5 +1,6 @@
 """The MuJoCo engine of the sim-to-sim check reproduces the Newton env's observations, actions and episodes."""
 
+import importlib.util
 import json
 
 import numpy as np
@@ -76,7 +77,7 @@ def test_play_mujoco_engine_writes_both_engines_records_and_a_video(tmp_path, ca
     out = tmp_path / "sim2sim.json"
     argv = ["--policy", "zero", "--task", "walk4", "--engine", "mujoco", "--episodes", "2", "--episode-seconds", "0.2",
             "--out", str(out), "--no-progress"]
-    can_render = renderer_unavailable_reason() is None
+    can_render = renderer_unavailable_reason() is None and importlib.util.find_spec("imageio") is not None
     if can_render:
         argv += ["--video", str(tmp_path / "mujoco.gif"), "--fps", "10", "--width", "64", "--height", "48"]
     assert play.main(argv) == 0
