@@ -274,3 +274,19 @@ def test_penalised_contact_ends_the_episode_only_when_asked(end_on_contact):
     _, terminated, _, info = env.score_current_state()
     assert torch.all(info["leg_contact"][:, 0] == 0.0) and torch.all(info["leg_contact"][:, 1:] == 1.0)
     assert not terminated.any()
+
+
+def test_graph_warm_up_step_leaves_the_worlds_where_they_were():
+    """On CUDA the first step runs one warm-up control step before capturing the graph; it must not count as a step."""
+    gen = torch.Generator().manual_seed(3)
+    actions = [0.5 * torch.randn(N, 4, 3, generator=gen) for _ in range(4)]
+    plain, warmed = (QuadrupedEnv(task="walk3", num_envs=N, device="cpu", seed=2, randomize=True) for _ in range(2))
+    plain.reset()
+    warmed.reset()
+    warmed.load_actions(actions[0])
+    warmed._warm_up()  # what _capture runs before wp.ScopedCapture
+    for a in actions:
+        want = [t.clone() for t in plain.step(a)[:3]]
+        got = warmed.step(a)[:3]
+        for g, w in zip(got, want):
+            assert torch.equal(g, w)

@@ -231,7 +231,7 @@ class ActionConfig:
 
 def default_asset_path() -> Path:
     """The packaged ANYmal C description (repository checkout or installed wheel)."""
-    repo = Path(__file__).resolve().parent.parent / "assets" / "anymal_c.xml"
+    repo = Path(__file__).resolve().parents[2] / "assets" / "anymal_c.xml"  # warp_quad/env/config.py -> the checkout
     if repo.exists():
         return repo
     from importlib import resources

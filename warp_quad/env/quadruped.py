@@ -371,11 +371,17 @@ class QuadrupedEnv:
         return choice, actions
 
     def _capture(self):
-        # warm up: compile every kernel and let the solver allocate its lazy buffers outside the capture
-        self._control_step()
+        self._warm_up()
         with wp.ScopedCapture(device=self.wp_device) as capture:
             self._control_step()
         self._graph = capture.graph
+
+    def _warm_up(self):
+        """One control step outside any capture (compiles every kernel, lets the solver allocate its lazy buffers),
+        then the state put back: the step that captures the graph must advance the worlds once, like any other."""
+        snapshot = self.get_state()  # host copies, once per capture
+        self._control_step()
+        self.set_state(snapshot)
 
 
 def _resolve_config(config, task, num_envs, device, seed, randomize, config_fields) -> EnvConfig:
