@@ -323,13 +323,13 @@ RUN_FILES = ("config.yaml", "run_info.yaml", "metrics.csv", "train.log", "eval.l
 
 
 def collect(out: Path) -> int:
-    """results/gpu/ (as it is to be committed) in a staging folder, packed into at most a few tarballs in `out`."""
+    """the results/gpu tree (as it is to be committed) in a staging folder, packed into at most a few tarballs in `out`."""
     sys.path.insert(0, str(ROOT))
     from warp_quad.learn.checkpoint import export_policy
 
     stage = RUNS / "collect"
     shutil.rmtree(stage, ignore_errors=True)
-    # each tree extracts from the repository root into results/gpu/ (tar xzf results.tar.gz)
+    # each tree extracts from the repository root into results/gpu (tar xzf results.tar.gz)
     results = stage / "results_tree" / "results" / "gpu"
     policies = stage / "policies_tree" / "results" / "gpu"
     for entry in read_queue():

@@ -1,0 +1,51 @@
+task: walk1
+method: ppo
+device: cuda:0
+num_envs: 4096
+max_samples: 5000000
+seed: 0
+run_dir: runs/gpu2/table1/walk1_ppo_seed0
+progress: false
+episode_window: 100
+torch_threads: 1
+env: {}
+learner:
+  num_steps_per_env: 24
+  num_learning_epochs: 5
+  num_mini_batches: 4
+  learning_rate: 0.001
+  schedule: adaptive
+  desired_kl: 0.01
+  min_learning_rate: 1.0e-05
+  max_learning_rate: 0.01
+  gamma: 0.99
+  lam: 0.95
+  clip_param: 0.2
+  value_loss_coef: 1.0
+  use_clipped_value_loss: true
+  entropy_coef_continuous: 0.01
+  entropy_coef_discrete: 0.01
+  max_grad_norm: 1.0
+  normalize_advantages: true
+  actor_hidden_dims:
+  - 512
+  - 256
+  - 128
+  critic_hidden_dims:
+  - 512
+  - 256
+  - 128
+  activation: elu
+  init_noise_std: 1.0
+  std_mode: bounded
+  min_std: 0.05
+  max_std: 1.2
+  share_actor_parameters: true
+  agent_id_input: auto
+  normalize_observations: true
+  observation_clip: 10.0
+  normalize_values: true
+  value_norm_beta: 0.99
+  reward_mode: team
+  num_choices: 2
+  save_interval: 50

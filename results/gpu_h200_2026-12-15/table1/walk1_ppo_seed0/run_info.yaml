@@ -1,0 +1,16 @@
+env: QuadrupedEnv
+env_num_agents: 4
+env_obs_dim: 36
+env_state_dim: 68
+env_obs_agent_id_column: 31
+learner_agents: 1
+actor_input_dim: 68
+num_choices: 0
+action_dim: 12
+appended_agent_id: false
+team_reward: true
+samples_per_iteration: 98304
+world_size: 1
+device: cuda:0
+torch: 2.11.0+cu130
+python: 3.12.3
