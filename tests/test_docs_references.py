@@ -7,6 +7,7 @@ Sources: README.md, docs/*.md, and the docstrings and comments of warp_quad/, to
 import ast
 import io
 import re
+import subprocess
 import tokenize
 from pathlib import Path
 
@@ -18,7 +19,18 @@ from warp_quad.utils.config import ConfigError, apply_overrides
 
 REPO = Path(__file__).resolve().parent.parent
 PACKAGE = REPO / "warp_quad"
-TOP_LEVEL = {p.name for p in REPO.iterdir() if not p.name.startswith(".")}
+
+
+def _top_level_names() -> set[str]:
+    """Top-level names of the repository's own files: not what a user's commands made there (runs/, exports)."""
+    try:
+        listed = subprocess.run(["git", "ls-files"], cwd=REPO, capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):  # not a git checkout (an unpacked sdist)
+        return {p.name for p in REPO.iterdir() if not p.name.startswith(".") and p.name != "runs"}
+    return {line.split("/")[0] for line in listed.splitlines() if line}
+
+
+TOP_LEVEL = _top_level_names()
 SUBPACKAGES = {p.name for p in PACKAGE.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
 PACKAGE_FILES = {p.name for p in PACKAGE.rglob("*.py")}
 
