@@ -175,10 +175,10 @@ def test_referenced_file_exists(where, mention):
 
 def test_a_dangling_reference_would_be_caught():
     readme = REPO / "README.md"
-    assert reference_problem(readme, "DESIGN.md") == "no such document"
-    assert reference_problem(readme, "../shared/spec/RMP.md") == "outside the repository"
+    assert reference_problem(readme, "MISSING_NOTES.md") == "no such document"
+    assert reference_problem(readme, "../elsewhere/spec/RMP.md") == "outside the repository"
     assert reference_problem(readme, "kernels/segments.py") == "no such file in warp_quad/"
     assert reference_problem(readme, "rmp_reference.py") == "no such module file"
-    assert reference_problem(readme, "/work/shared/DESIGN.md") == "absolute path outside the repository"
+    assert reference_problem(readme, "/work/elsewhere/NOTES.md") == "absolute path outside the repository"
     assert reference_problem(readme, "spec/RMP.md") == "no such document"
     assert reference_problem(readme, "docs/LEARNER.md") is None and reference_problem(readme, "metrics.csv") is None
