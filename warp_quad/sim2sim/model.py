@@ -10,10 +10,10 @@ import mujoco
 import numpy as np
 
 from warp_quad.env.config import SimConfig
+from warp_quad.env.model import GROUND_FRICTION  # MuJoCo takes the larger of a pair: the robot's 1.0 acts
 from warp_quad.env.robot import JOINT_NAMES, TRUNK_CAPSULES, TRUNK_SHAPES, RobotGeometry
 from warp_quad.kernels.conventions import LEGS
 
-GROUND_FRICTION = 0.5  # as the Newton env's ground; MuJoCo takes the larger of a pair, so the robot's 1.0 acts
 
 
 @dataclass(frozen=True)
