@@ -4,7 +4,8 @@ A config is a dataclass with a default and a docstring for every field; its `__p
 config that exists is valid, and errors name the field (`sim.dt must be > 0, got -1`). Around that:
 
 - `from_dict(cls, data)` builds one from a nested mapping (YAML, a checkpoint, overrides): unknown keys and values
-  of the wrong type are errors naming the dotted key; ints are accepted for floats, lists for tuples.
+  of the wrong type are errors naming the dotted key; ints are accepted for floats, lists for tuples, and numbers
+  YAML leaves as text (`1e-4`, `2E3`) for number fields.
 - `to_dict(cfg)` is the way back (tuples become lists, for YAML).
 - `parse_overrides(["sim.dt=0.004"])` turns command-line items into a nested mapping (values parsed as YAML);
   `apply_overrides(cfg, items_or_mapping)` returns a new, validated config with them merged in.
@@ -17,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 import types
 import typing
 from pathlib import Path
@@ -96,6 +98,21 @@ def to_dict(cfg) -> dict:
     return plain(cfg)
 
 
+# a number as people write it; YAML 1.1 (PyYAML) reads 1e-4, 3e-4, 2E3 and +1e5 as strings
+_NUMBER_TEXT = re.compile(r"\s*[+-]?(?:[0-9][0-9_]*\.?[0-9_]*|\.[0-9][0-9_]*)(?:[eE][+-]?[0-9]+)?\s*")
+
+
+def number_from_text(value, kind):
+    """``value`` as a float (kind float) or an int (kind int, when whole: 2e6) if it is a number written as text
+    (``"1e-4"``, ``"2E3"``); anything else is returned unchanged, for the type check to name."""
+    if kind not in (float, int) or not isinstance(value, str) or not _NUMBER_TEXT.fullmatch(value):
+        return value
+    number = float(value.replace("_", ""))
+    if kind is float:
+        return number
+    return int(number) if math.isfinite(number) and number == int(number) and abs(number) < 2**63 else value
+
+
 def _coerce(value, hint, name: str):
     """`value` as the field type `hint`, or a ConfigError naming the field."""
     origin, args = typing.get_origin(hint), typing.get_args(hint)
@@ -112,6 +129,7 @@ def _coerce(value, hint, name: str):
         require(isinstance(value, dict), f"{name} must be a mapping of {hint.__name__} fields, got {value!r}")
         return from_dict(hint, value, where=name)
     base = origin or hint
+    value = number_from_text(value, base)
     if base is bool:
         require(isinstance(value, bool), f"{name} must be true or false, got {value!r}")
     elif base is int:
@@ -125,6 +143,10 @@ def _coerce(value, hint, name: str):
         require(isinstance(value, (tuple, list)), f"{name} must be a list, got {value!r}")
         if base is list and args:
             return [_coerce(v, args[0], f"{name}[{i}]") for i, v in enumerate(value)]
+        # numbers written as text become numbers (floats in an untyped tuple, a range pair), the rest stays
+        hints = list(args) if args and args[-1] is not Ellipsis else [args[0] if args else float] * len(value)
+        if len(hints) == len(value):
+            return base(number_from_text(v, typing.get_origin(h) or h) for v, h in zip(value, hints))
         return base(value)
     elif base is dict:
         require(isinstance(value, dict), f"{name} must be a mapping, got {value!r}")
