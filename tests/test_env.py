@@ -43,8 +43,8 @@ def test_returned_tensors_are_views_of_warp_buffers(env):
     ptr = obs.data_ptr()
     assert ptr == env.buffers.obs.ptr and state.data_ptr() == env.buffers.state.ptr
     obs2, state2, reward, *_ = env.step(torch.zeros(N, 12))
-    assert obs2.data_ptr() == ptr and reward.data_ptr() == env.buffers.reward.ptr
-    env.buffers.reward.fill_(3.25)  # a write on the Warp side shows in torch without a copy
+    assert obs2.data_ptr() == ptr and reward.data_ptr() == env.buffers.out.reward.ptr
+    env.buffers.out.reward.fill_(3.25)  # a write on the Warp side shows in torch without a copy
     assert torch.all(reward == 3.25)
 
 

@@ -45,7 +45,7 @@ def time_env(num_envs: int, device: str, steps: int, mode: str = "offsets", warm
     _sync(env.wp_device)
     seconds = time.perf_counter() - start
     return {"env_steps_per_s": steps * num_envs / seconds, "ms_per_step": 1e3 * seconds / steps,
-            "graph": bool(env._graph is not None), "memory": memory.read(num_envs)}
+            "graph": env.graph_captured, "memory": memory.read(num_envs)}
 
 
 def time_bare_newton(num_envs: int, device: str, steps: int, warmup: int = 5) -> dict:

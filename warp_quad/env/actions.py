@@ -63,16 +63,14 @@ class RMPActionLayer(ActionLayer):
     def apply(self) -> None:
         env, b, s = self.env, self.env.buffers, self.env.state_0
         wp.launch(apply_choice_mode, dim=(env.num_envs, 4),
-                  inputs=[self.choice_mode, env.cfg.seed, env.cfg.world_offset, b.step_counter],
-                  outputs=[b.choice, b.applied_choice])
+                  inputs=[self.choice_mode, env.cfg.seed, env.cfg.world_offset, b.step_counter, b.actuation])
         wp.launch(
             gather_leg_rmp_inputs,
             dim=env.num_envs,
-            inputs=[env.robot_args, env.task_args, s.joint_q, s.joint_qd, s.body_q, b.com, b.target_origin,
-                    b.target_heading, b.episode_step],
+            inputs=[env.robot_args, env.task_args, s.joint_q, s.joint_qd, s.body_q, b.measured, b.episode],
             outputs=[self.leg_q, self.leg_qd, self.com_trunk, self.com_target_trunk],
         )
-        self.rmp.launch(self.leg_q, self.leg_qd, self.com_trunk, self.com_target_trunk, b.choice)
+        self.rmp.launch(self.leg_q, self.leg_qd, self.com_trunk, self.com_target_trunk, b.actuation.choice)
 
 
 def make_action_layer(env) -> ActionLayer:

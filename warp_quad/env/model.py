@@ -95,6 +95,11 @@ def quiet_iteration_warnings(solver: SolverMuJoCo) -> None:
     opt.warn_overflow = int(opt.warn_overflow) & ~(int(quiet) & 0xFFFF)  # the low 16 bits are MuJoCo Warp's
 
 
+def solver_warm_start(solver: SolverMuJoCo) -> wp.array:
+    """The solver's per-world acceleration warm start [N, nv]: part of a world's state (snapshots, clones)."""
+    return solver.mjw_data.qacc_warmstart
+
+
 def quat_rotate_np(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate vectors v [..., 3] by quaternions q [..., 4] (x, y, z, w), numpy."""
     xyz, w = q[..., :3], q[..., 3:4]

@@ -24,9 +24,11 @@ import newton
 
 from warp_quad.env.actions import ActionLayer, make_action_layer
 from warp_quad.env.buffers import EnvBuffers, TorchViews
+from warp_quad.env.cloning import check_pair, clone_model, clone_state
 from warp_quad.env.config import EnvConfig, TaskConfig
 from warp_quad.env.kernel_args import actuation_args, reset_args, robot_args, task_args
-from warp_quad.env.model import build_model, capacity_overflow_bits, make_solver, standing_com_offset
+from warp_quad.env.model import (build_model, capacity_overflow_bits, make_solver, solver_warm_start,
+                                 standing_com_offset)
 from warp_quad.env.randomization import ModelRandomizer
 from warp_quad.env.robot import RobotLayout, default_joint_q, standing_base_height
 from warp_quad.env.tasks import make_task
@@ -116,7 +118,7 @@ class QuadrupedEnv:
         b = self.buffers
         with self.ordered_with_torch():
             self._reset_worlds(b.all_worlds, b.all_worlds_mask)
-            b.diverged.zero_()
+            b.measured.diverged.zero_()
             self._measure(mask=b.all_worlds, only_masked=False)
             self._observe(mask=b.all_worlds, only_masked=False)
         return self.obs, self.state
@@ -196,7 +198,7 @@ class QuadrupedEnv:
         wp.launch(advance_counter, dim=1, inputs=[self.buffers.step_counter])
 
     def _measure_all(self):
-        self.buffers.diverged_resets.zero_()
+        self.buffers.out.diverged_resets.zero_()
         self._measure(mask=self.buffers.all_worlds, only_masked=False)
 
     def _observe_all(self):
@@ -208,46 +210,39 @@ class QuadrupedEnv:
     def _reset_done(self):
         """Worlds that ended start a new episode and are observed again."""
         b = self.buffers
-        self._reset_worlds(b.done, b.done_mask)
-        self._measure(mask=b.done, only_masked=True)
-        self._observe(mask=b.done, only_masked=True)
+        self._reset_worlds(b.out.done, b.done_mask)
+        self._measure(mask=b.out.done, only_masked=True)
+        self._observe(mask=b.out.done, only_masked=True)
 
     def _joint_targets(self):
         b = self.buffers
         b.nonfinite_actions.zero_()  # this step's fault counts start here (the first launch of a step)
         b.contact_overflow.zero_()
         wp.launch(joint_targets_from_offsets, dim=(self.num_envs, 4, 3),
-                  inputs=[self.robot_args, self.actuation_args, b.actions, self.action_layer.joint_correction,
-                          b.step_counter, b.joint_static_error],
-                  outputs=[b.joint_target, b.last_action, b.joint_error_scale, b.nonfinite_actions])
+                  inputs=[self.robot_args, self.actuation_args, self.action_layer.joint_correction, b.step_counter,
+                          b.episode, b.actuation, b.nonfinite_actions])
 
     def _pd_torques(self):
         b, s = self.buffers, self.state_0
         wp.launch(pd_torques, dim=(self.num_envs, 4, 3),
-                  inputs=[self.robot_args, self.actuation_args, s.joint_q, s.joint_qd, b.joint_target,
-                          b.joint_error_scale, b.stiffness_scale, b.damping_scale],
+                  inputs=[self.robot_args, self.actuation_args, s.joint_q, s.joint_qd, b.episode, b.actuation],
                   outputs=[self.control.joint_f])
 
     def _measure(self, mask, only_masked: bool):
         b, s = self.buffers, self.state_0
         wp.launch(measure_worlds, dim=self.num_envs,
-                  inputs=[self.robot_args, self.task_args, s.body_q, s.body_qd, mask, int(only_masked)],
-                  outputs=[b.com, b.com_vel, b.foot_contact, b.leg_contact, b.trunk_lowest, b.diverged])
+                  inputs=[self.robot_args, self.task_args, s.body_q, s.body_qd, mask, int(only_masked), b.measured])
 
     def _rewards(self):
         b = self.buffers
         wp.launch(rewards_and_terminations, dim=self.num_envs,
-                  inputs=[self.robot_args, self.task_args, self.state_0.body_q, b.com, b.leg_contact, b.foot_contact,
-                          b.trunk_lowest, b.diverged, b.target_origin, b.target_heading, b.episode_step],
-                  outputs=[b.reward, b.reward_terms, b.com_error, b.com_target, b.foot_contact_out, b.leg_contact_out,
-                           b.terminated, b.truncated, b.done, b.episode_length, b.diverged_resets])
+                  inputs=[self.robot_args, self.task_args, self.state_0.body_q, b.measured, b.episode, b.out])
 
     def _observe(self, mask, only_masked: bool):
         b, s = self.buffers, self.state_0
         wp.launch(compute_observations, dim=self.num_envs,
-                  inputs=[self.robot_args, self.task_args, s.joint_q, s.joint_qd, s.body_q, s.body_qd, b.com,
-                          b.foot_contact, b.diverged, b.target_origin, b.target_heading, b.episode_step,
-                          b.last_action, b.choice, mask, int(only_masked)],
+                  inputs=[self.robot_args, self.task_args, s.joint_q, s.joint_qd, s.body_q, s.body_qd, b.measured,
+                          b.episode, b.actuation, mask, int(only_masked)],
                   outputs=[self._obs_flat, self._state_flat])
 
     def _reset_worlds(self, mask, solver_mask):
@@ -255,9 +250,7 @@ class QuadrupedEnv:
         b, s = self.buffers, self.state_0
         wp.launch(reset_worlds, dim=self.num_envs,
                   inputs=[self.robot_args, self.reset_args, mask],
-                  outputs=[s.joint_q, s.joint_qd, b.episode_count, b.episode_step, b.target_origin, b.target_heading,
-                           b.stiffness_scale, b.damping_scale, b.joint_static_error, b.joint_target, b.last_action,
-                           b.choice])
+                  outputs=[s.joint_q, s.joint_qd, b.episode, b.actuation])
         newton.eval_fk(self.model, s.joint_q, s.joint_qd, s, mask=mask)
         self.solver.reset(s, world_mask=solver_mask, flags=0)
 
@@ -299,9 +292,29 @@ class QuadrupedEnv:
         self.solver.notify_model_changed(newton.ModelFlags.BODY_INERTIAL_PROPERTIES | newton.ModelFlags.SHAPE_PROPERTIES)
         self.actuation_args = actuation_args(cfg)
         self.reset_args = reset_args(cfg, self.task, self.standing_height, self.com_offset)
-        self.buffers.episode_count.zero_()
+        self.buffers.episode.episode_count.zero_()
         self.buffers.step_counter.zero_()
         self._graph = None  # the launch arguments are baked into the captured graph
+
+    def clone_worlds_from(self, source: QuadrupedEnv, copies: int = 1) -> None:
+        """Make world p a copy of world p // copies of `source` (an env of the same config, N / copies worlds): its
+        simulator state and every per-world state field, so both step alike. Kernel launches only (capturable)."""
+        check_pair(source, self, copies)
+        with wp.ScopedDevice(self.wp_device):
+            clone_state(source, self, copies)
+
+    def clone_model_from(self, source: QuadrupedEnv, copies: int = 1) -> None:
+        """Copy `source`'s per-world model parameters (mass, inertia, centre of mass, friction) the same way and tell
+        the solver. Host work: not in a rollout or a capture."""
+        check_pair(source, self, copies)
+        with wp.ScopedDevice(self.wp_device):
+            clone_model(source, self, copies)
+        self._graph = None  # the solver's model arrays may have moved
+
+    @property
+    def graph_captured(self) -> bool:
+        """Whether `step` replays a captured CUDA graph (after the first step on CUDA with sim.cuda_graph)."""
+        return self._graph is not None
 
     def get_state(self) -> dict:
         """A host snapshot of everything that decides the next steps (for bit-exact checkpoint resume)."""
@@ -324,7 +337,7 @@ class QuadrupedEnv:
         targets = {f"buffer/{name}": array for name, array in self.buffers.snapshot_arrays().items()}
         targets.update({f"sim/{name}": getattr(self.state_0, name) for name in ("joint_q", "joint_qd", "body_q", "body_qd")})
         targets["sim/joint_f"] = self.control.joint_f
-        targets["solver/qacc_warmstart"] = self.solver.mjw_data.qacc_warmstart
+        targets["solver/qacc_warmstart"] = solver_warm_start(self.solver)
         return targets
 
     # ------------------------------------------------------------------------------------------------ internals

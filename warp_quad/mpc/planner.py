@@ -123,11 +123,11 @@ class SamplingPlanner:
         self.cloner.clone_state()
         wp.launch(start_returns, dim=self.planning_worlds, inputs=[self._alive, self._returns])
         for step in range(self.cfg.horizon):
-            wp.copy(planning.buffers.actions, self._actions[step])
+            wp.copy(planning.buffers.actuation.actions, self._actions[step])
             for _phase, launch in self._step_phases:  # the env's whole control step, as `step` runs it
                 launch()
             wp.launch(accumulate_return, dim=self.planning_worlds,
-                      inputs=[planning.buffers.reward, planning.buffers.done, self._alive, self._returns])
+                      inputs=[planning.buffers.out.reward, planning.buffers.out.done, self._alive, self._returns])
 
     def _launch_rollout(self) -> None:
         # ordered against torch's stream with events: torch writes the candidates and reads the returns

@@ -5,37 +5,35 @@ import warp as wp
 
 from warp_quad.kernels.env.params import ActuationParams, Robot, TaskParams
 from warp_quad.kernels.env.rewards import com_target_at
+from warp_quad.kernels.env.world_state import ActuationState, EpisodeState, Measurements
 
 
 @wp.kernel
 def joint_targets_from_offsets(
     robot: Robot,
     act: ActuationParams,
-    actions: wp.array3d(dtype=float),  # [N, 4, 3] policy output
     joint_correction: wp.array2d(dtype=wp.vec3),  # [N, 4] RMP joint-target correction (zeros without the RMP layer)
     step_counter: wp.array(dtype=int),  # [1] control steps taken, seeds the dynamic joint error
-    joint_static_error: wp.array3d(dtype=float),  # [N, 4, 3]
-    # outputs
-    joint_target: wp.array3d(dtype=float),  # [N, 4, 3]
-    last_action: wp.array3d(dtype=float),  # [N, 4, 3]
-    joint_error_scale: wp.array3d(dtype=float),  # [N, 4, 3] 1 + static + dynamic ratio error
-    nonfinite_actions: wp.array(dtype=int),  # [N] NaN / inf components this step (zeroed before the launch)
+    episode: EpisodeState,  # joint_static_error
+    # in: actions; out: joint_target, last_action, joint_error_scale
+    actuation: ActuationState,
+    nonfinite_actions: wp.array(dtype=int),  # [N] out: NaN / inf components this step (zeroed before the launch)
 ):
     n, leg, j = wp.tid()
-    raw = actions[n, leg, j]
+    raw = actuation.actions[n, leg, j]
     if not wp.isfinite(raw):
         # clamp would turn NaN into -clip: a NaN world would be driven like a -1e9 one. Apply 0 and count it.
         raw = 0.0
         wp.atomic_add(nonfinite_actions, n, 1)
     a = wp.clamp(raw, -act.clip_actions, act.clip_actions)
-    last_action[n, leg, j] = a
-    joint_target[n, leg, j] = robot.default_q[leg, j] + act.action_scale * a + joint_correction[n, leg][j]
+    actuation.last_action[n, leg, j] = a
+    actuation.joint_target[n, leg, j] = robot.default_q[leg, j] + act.action_scale * a + joint_correction[n, leg][j]
     dynamic = float(0.0)
     if act.joint_dynamic_error > 0.0:
         flat = ((act.world_offset + n) * 4 + leg) * 3 + j
         rng = wp.rand_init(act.seed + 104729 * step_counter[0], flat)
         dynamic = wp.randf(rng, -act.joint_dynamic_error, act.joint_dynamic_error)
-    joint_error_scale[n, leg, j] = 1.0 + joint_static_error[n, leg, j] + dynamic
+    actuation.joint_error_scale[n, leg, j] = 1.0 + episode.joint_static_error[n, leg, j] + dynamic
 
 
 @wp.kernel
@@ -44,20 +42,18 @@ def pd_torques(
     act: ActuationParams,
     joint_q: wp.array(dtype=float),
     joint_qd: wp.array(dtype=float),
-    joint_target: wp.array3d(dtype=float),
-    joint_error_scale: wp.array3d(dtype=float),
-    stiffness_scale: wp.array(dtype=float),  # [N]
-    damping_scale: wp.array(dtype=float),  # [N]
+    episode: EpisodeState,  # stiffness_scale, damping_scale
+    actuation: ActuationState,  # joint_target, joint_error_scale
     # output
     joint_f: wp.array(dtype=float),
 ):
     n, leg, j = wp.tid()
-    q = joint_q[n * robot.coords_per_world + robot.leg_coord[leg, j]] * joint_error_scale[n, leg, j]
+    q = joint_q[n * robot.coords_per_world + robot.leg_coord[leg, j]] * actuation.joint_error_scale[n, leg, j]
     dof = n * robot.dofs_per_world + robot.leg_dof[leg, j]
     qd = joint_qd[dof]
-    kp = act.stiffness * stiffness_scale[n]
-    kd = act.damping * damping_scale[n]
-    tau = kp * (joint_target[n, leg, j] - q) - kd * qd
+    kp = act.stiffness * episode.stiffness_scale[n]
+    kd = act.damping * episode.damping_scale[n]
+    tau = kp * (actuation.joint_target[n, leg, j] - q) - kd * qd
     joint_f[dof] = wp.clamp(tau, -act.effort_limit, act.effort_limit)
 
 
@@ -83,10 +79,8 @@ def gather_leg_rmp_inputs(
     joint_q: wp.array(dtype=float),
     joint_qd: wp.array(dtype=float),
     body_q: wp.array(dtype=wp.transform),
-    com: wp.array(dtype=wp.vec3),
-    target_origin: wp.array(dtype=wp.vec3),
-    target_heading: wp.array(dtype=wp.vec3),
-    episode_step: wp.array(dtype=int),
+    measured: Measurements,  # com
+    episode: EpisodeState,  # the target and the clock
     # outputs
     leg_q: wp.array2d(dtype=wp.vec3),  # [N, 4]
     leg_qd: wp.array2d(dtype=wp.vec3),
@@ -102,6 +96,7 @@ def gather_leg_rmp_inputs(
         leg_qd[n, leg] = wp.vec3(joint_qd[d + robot.leg_dof[leg, 0]], joint_qd[d + robot.leg_dof[leg, 1]],
                                  joint_qd[d + robot.leg_dof[leg, 2]])
     X = body_q[n * robot.bodies_per_world + robot.base_body]
-    target = com_target_at(target_origin[n], target_heading[n], task.target_speed, float(episode_step[n]) * task.control_dt)
-    com_trunk[n] = wp.transform_point(wp.transform_inverse(X), com[n])
+    target = com_target_at(episode.target_origin[n], episode.target_heading[n], task.target_speed,
+                           float(episode.episode_step[n]) * task.control_dt)
+    com_trunk[n] = wp.transform_point(wp.transform_inverse(X), measured.com[n])
     com_target_trunk[n] = wp.transform_point(wp.transform_inverse(X), target)

@@ -3,6 +3,7 @@
 import warp as wp
 
 from warp_quad.kernels.conventions import RMP_CHOICES
+from warp_quad.kernels.env.world_state import ActuationState
 
 # env.action.choice -> the code the kernel reads: the policy's choice, one RMP for every leg, or a coin
 CHOICE_MODES = ("learned", *RMP_CHOICES, "random")
@@ -18,18 +19,16 @@ def apply_choice_mode(
     seed: int,
     world_offset: int,
     step_counter: wp.array(dtype=int),  # [1] control steps taken
-    # in/out
-    choice: wp.array2d(dtype=int),  # [N, 4] the policy's choice in, the applied one out (what the agents observe)
-    # output
-    applied_choice: wp.array2d(dtype=int),  # [N, 4] the applied choice, kept through resets (for evaluation)
+    # choice: the policy's in, the applied one out (what the agents observe); applied_choice out, kept through resets
+    actuation: ActuationState,
 ):
     n, leg = wp.tid()
-    k = choice[n, leg]
+    k = actuation.choice[n, leg]
     if mode != MODE_LEARNED and mode != MODE_RANDOM:
         k = mode - 1  # one RMP for every leg: CHOICE_MODES[1 + k] is RMP_CHOICES[k]
     elif mode == MODE_RANDOM:
         # keyed by (seed, global world, leg, step): the same draws in any batch size, no host involved
         rng = wp.rand_init(seed + 104729 * step_counter[0], RANDOM_CHOICE_STREAM + (world_offset + n) * 4 + leg)
         k = int(wp.randf(rng) < 0.5)
-    choice[n, leg] = k
-    applied_choice[n, leg] = k
+    actuation.choice[n, leg] = k
+    actuation.applied_choice[n, leg] = k

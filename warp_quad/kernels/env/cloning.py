@@ -1,111 +1,31 @@
-"""Copy evaluated worlds into planning worlds (planning world p clones source world p // copies).
+"""Copy worlds into planning worlds (planning world p clones source world p // copies), and the planner's returns.
 
-`clone_world_state` copies everything the next control steps read: the simulator state (joint and body state, the
-solver's warm start), the episode clock, the centre-of-mass target and the per-episode randomisation (PD gain
-scales, joint static errors), plus the last joint targets, actions, RMP choices and centre of mass that the action
-layer reads before it measures. `clone_world_model` copies the per-world model parameters that construction
-randomises (trunk mass, inertia and COM, friction); the solver must be told about those on the host afterwards.
+`clone_rows` copies one array's per-world rows: any array laid out world by world (the per-world state structs'
+fields, the simulator's joint and body state, the solver's warm start, the per-world model parameters) is one
+launch on its flat view, so the env clones every field of its state structs without naming them.
 `start_returns` and `accumulate_return` sum each planning world's reward R over the steps before its episode ends.
 """
+
+from typing import Any
 
 import warp as wp
 
 
 @wp.kernel
-def clone_world_state(
+def clone_rows(
     copies: int,
-    coords_per_world: int,
-    dofs_per_world: int,
-    bodies_per_world: int,
-    src_joint_q: wp.array(dtype=float),
-    src_joint_qd: wp.array(dtype=float),
-    src_body_q: wp.array(dtype=wp.transform),
-    src_body_qd: wp.array(dtype=wp.spatial_vector),
-    src_warmstart: wp.array2d(dtype=float),  # [N, nv] solver acceleration warm start
-    src_episode_step: wp.array(dtype=int),
-    src_target_origin: wp.array(dtype=wp.vec3),
-    src_target_heading: wp.array(dtype=wp.vec3),
-    src_stiffness_scale: wp.array(dtype=float),
-    src_damping_scale: wp.array(dtype=float),
-    src_joint_static_error: wp.array3d(dtype=float),
-    src_joint_target: wp.array3d(dtype=float),
-    src_last_action: wp.array3d(dtype=float),
-    src_choice: wp.array2d(dtype=int),
-    src_com: wp.array(dtype=wp.vec3),
-    # outputs, one row per planning world
-    joint_q: wp.array(dtype=float),
-    joint_qd: wp.array(dtype=float),
-    body_q: wp.array(dtype=wp.transform),
-    body_qd: wp.array(dtype=wp.spatial_vector),
-    warmstart: wp.array2d(dtype=float),
-    episode_step: wp.array(dtype=int),
-    target_origin: wp.array(dtype=wp.vec3),
-    target_heading: wp.array(dtype=wp.vec3),
-    stiffness_scale: wp.array(dtype=float),
-    damping_scale: wp.array(dtype=float),
-    joint_static_error: wp.array3d(dtype=float),
-    joint_target: wp.array3d(dtype=float),
-    last_action: wp.array3d(dtype=float),
-    choice: wp.array2d(dtype=int),
-    com: wp.array(dtype=wp.vec3),
+    row: int,  # entries per world
+    src: wp.array(dtype=Any),  # flat, world-major
+    dst: wp.array(dtype=Any),  # flat, world-major; one thread per entry of the rows written
 ):
-    p = wp.tid()
-    s = p // copies
-    for k in range(coords_per_world):
-        joint_q[p * coords_per_world + k] = src_joint_q[s * coords_per_world + k]
-    for k in range(dofs_per_world):
-        joint_qd[p * dofs_per_world + k] = src_joint_qd[s * dofs_per_world + k]
-    for k in range(bodies_per_world):
-        body_q[p * bodies_per_world + k] = src_body_q[s * bodies_per_world + k]
-        body_qd[p * bodies_per_world + k] = src_body_qd[s * bodies_per_world + k]
-    for k in range(warmstart.shape[1]):
-        warmstart[p, k] = src_warmstart[s, k]
-    episode_step[p] = src_episode_step[s]
-    target_origin[p] = src_target_origin[s]
-    target_heading[p] = src_target_heading[s]
-    stiffness_scale[p] = src_stiffness_scale[s]
-    damping_scale[p] = src_damping_scale[s]
-    com[p] = src_com[s]
-    for leg in range(4):
-        choice[p, leg] = src_choice[s, leg]
-        for j in range(3):
-            joint_static_error[p, leg, j] = src_joint_static_error[s, leg, j]
-            joint_target[p, leg, j] = src_joint_target[s, leg, j]
-            last_action[p, leg, j] = src_last_action[s, leg, j]
+    i = wp.tid()
+    p = i // row
+    dst[i] = src[(p // copies) * row + i - p * row]
 
 
-@wp.kernel
-def clone_world_model(
-    copies: int,
-    bodies_per_world: int,
-    shapes_per_world: int,
-    src_body_mass: wp.array(dtype=float),
-    src_body_inv_mass: wp.array(dtype=float),
-    src_body_inertia: wp.array(dtype=wp.mat33),
-    src_body_inv_inertia: wp.array(dtype=wp.mat33),
-    src_body_com: wp.array(dtype=wp.vec3),
-    src_shape_mu: wp.array(dtype=float),
-    # outputs
-    body_mass: wp.array(dtype=float),
-    body_inv_mass: wp.array(dtype=float),
-    body_inertia: wp.array(dtype=wp.mat33),
-    body_inv_inertia: wp.array(dtype=wp.mat33),
-    body_com: wp.array(dtype=wp.vec3),
-    shape_mu: wp.array(dtype=float),
-):
-    p = wp.tid()
-    s = p // copies
-    for k in range(bodies_per_world):
-        b = p * bodies_per_world + k
-        a = s * bodies_per_world + k
-        body_mass[b] = src_body_mass[a]
-        body_inv_mass[b] = src_body_inv_mass[a]
-        body_inertia[b] = src_body_inertia[a]
-        body_inv_inertia[b] = src_body_inv_inertia[a]
-        body_com[b] = src_body_com[a]
-    # robot shapes are laid out world by world (the ground plane comes after every world)
-    for k in range(shapes_per_world):
-        shape_mu[p * shapes_per_world + k] = src_shape_mu[s * shapes_per_world + k]
+# every dtype a world's rows hold: compiled with the module, never at a launch (which may sit inside a capture)
+for _dtype in (float, int, bool, wp.vec3, wp.mat33, wp.transform, wp.spatial_vector):
+    wp.overload(clone_rows, {"src": wp.array(dtype=_dtype), "dst": wp.array(dtype=_dtype)})
 
 
 @wp.kernel

@@ -7,6 +7,7 @@ lowest point is below `contact_height`. That is exact for our primitive shapes a
 import warp as wp
 
 from warp_quad.kernels.env.params import Robot, TaskParams
+from warp_quad.kernels.env.world_state import Measurements
 
 GEO_SPHERE = wp.constant(3)
 GEO_CAPSULE = wp.constant(4)
@@ -53,13 +54,7 @@ def measure_worlds(
     body_qd: wp.array(dtype=wp.spatial_vector),
     mask: wp.array(dtype=bool),  # measure only these worlds when only_masked
     only_masked: int,
-    # outputs
-    com: wp.array(dtype=wp.vec3),
-    com_vel: wp.array(dtype=wp.vec3),
-    foot_contact: wp.array2d(dtype=float),  # [N, 4] 0 / 1
-    leg_contact: wp.array2d(dtype=float),  # [N, 4] any part of the leg on the ground
-    trunk_lowest: wp.array(dtype=float),
-    diverged: wp.array(dtype=bool),
+    measured: Measurements,  # output, every field
 ):
     n = wp.tid()
     if only_masked != 0 and not mask[n]:
@@ -82,18 +77,18 @@ def measure_worlds(
         moment += m * wp.transform_point(X, robot.body_com[b])
         momentum += m * lin
         fastest = wp.max(fastest, wp.max(wp.length(lin), wp.length(ang)))
-    diverged[n] = (not finite) or fastest > task.max_body_speed
+    measured.diverged[n] = (not finite) or fastest > task.max_body_speed
     if not finite:
         # keep downstream arithmetic finite; the world is reset this step
-        com[n] = wp.vec3(0.0)
-        com_vel[n] = wp.vec3(0.0)
-        trunk_lowest[n] = 1.0
+        measured.com[n] = wp.vec3(0.0)
+        measured.com_vel[n] = wp.vec3(0.0)
+        measured.trunk_lowest[n] = 1.0
         for leg in range(4):
-            foot_contact[n, leg] = 0.0
-            leg_contact[n, leg] = 0.0
+            measured.foot_contact[n, leg] = 0.0
+            measured.leg_contact[n, leg] = 0.0
         return
-    com[n] = moment / mass
-    com_vel[n] = momentum / mass
+    measured.com[n] = moment / mass
+    measured.com_vel[n] = momentum / mass
 
     for leg in range(4):
         leg_low = float(1.0e6)
@@ -101,11 +96,11 @@ def measure_worlds(
             z = world_shape_lowest_z(robot, n, robot.leg_shapes[leg, part], body_q)
             leg_low = wp.min(leg_low, z)
             if part == 2:
-                foot_contact[n, leg] = wp.where(z < task.contact_height, 1.0, 0.0)
-        leg_contact[n, leg] = wp.where(leg_low < task.contact_height, 1.0, 0.0)
+                measured.foot_contact[n, leg] = wp.where(z < task.contact_height, 1.0, 0.0)
+        measured.leg_contact[n, leg] = wp.where(leg_low < task.contact_height, 1.0, 0.0)
 
     low = float(1.0e6)
     for k in range(robot.trunk_shapes.shape[0]):
         z = world_shape_lowest_z(robot, n, robot.trunk_shapes[k], body_q)
         low = wp.min(low, z)
-    trunk_lowest[n] = low
+    measured.trunk_lowest[n] = low

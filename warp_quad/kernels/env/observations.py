@@ -10,6 +10,7 @@ import warp as wp
 from warp_quad.kernels.env.params import Robot, TaskParams
 from warp_quad.kernels.env.rewards import com_target_at
 from warp_quad.kernels.env.vector_layout import VectorLayout
+from warp_quad.kernels.env.world_state import ActuationState, EpisodeState, Measurements
 
 TRUNK_LAYOUT = VectorLayout((
     ("projected_gravity", 3, "world -z in the trunk frame"),
@@ -105,14 +106,9 @@ def compute_observations(
     joint_qd: wp.array(dtype=float),
     body_q: wp.array(dtype=wp.transform),
     body_qd: wp.array(dtype=wp.spatial_vector),
-    com: wp.array(dtype=wp.vec3),
-    foot_contact: wp.array2d(dtype=float),
-    diverged: wp.array(dtype=bool),
-    target_origin: wp.array(dtype=wp.vec3),
-    target_heading: wp.array(dtype=wp.vec3),
-    episode_step: wp.array(dtype=int),
-    last_action: wp.array3d(dtype=float),
-    last_choice: wp.array2d(dtype=int),
+    measured: Measurements,  # com, foot_contact, diverged
+    episode: EpisodeState,  # the target and the clock
+    actuation: ActuationState,  # last_action, choice
     mask: wp.array(dtype=bool),
     only_masked: int,
     # outputs (flat views of [N, 4, OBS_DIM] and [N, STATE_DIM])
@@ -123,7 +119,7 @@ def compute_observations(
     if only_masked != 0 and not mask[n]:
         return
     s0 = n * _state_dim
-    if diverged[n]:
+    if measured.diverged[n]:
         # never hand non-finite numbers to the learner; the world is being reset
         for k in range(_state_dim):
             state[s0 + k] = 0.0
@@ -134,33 +130,34 @@ def compute_observations(
     base = n * robot.bodies_per_world + robot.base_body
     X = body_q[base]
     twist = body_qd[base]
-    seconds = float(episode_step[n]) * task.control_dt
-    target = com_target_at(target_origin[n], target_heading[n], task.target_speed, seconds)
-    target_velocity = target_heading[n] * task.target_speed
-    phase = float(episode_step[n]) / float(task.max_episode_steps)
+    seconds = float(episode.episode_step[n]) * task.control_dt
+    target = com_target_at(episode.target_origin[n], episode.target_heading[n], task.target_speed, seconds)
+    target_velocity = episode.target_heading[n] * task.target_speed
+    phase = float(episode.episode_step[n]) / float(task.max_episode_steps)
+    com = measured.com[n]
 
-    write_trunk_features(state, s0, X, twist, com[n], target, target_velocity, task.posture_axis)
+    write_trunk_features(state, s0, X, twist, com, target, target_velocity, task.posture_axis)
     for leg in range(4):
         o0 = (n * 4 + leg) * _obs_dim
-        write_trunk_features(obs, o0, X, twist, com[n], target, target_velocity, task.posture_axis)
+        write_trunk_features(obs, o0, X, twist, com, target, target_velocity, task.posture_axis)
         for j in range(3):
             q = joint_q[n * robot.coords_per_world + robot.leg_coord[leg, j]] - robot.default_q[leg, j]
             qd = joint_qd[n * robot.dofs_per_world + robot.leg_dof[leg, j]]
-            a = last_action[n, leg, j]
+            a = actuation.last_action[n, leg, j]
             obs[o0 + O_JOINT_POS + j] = q
             obs[o0 + O_JOINT_VEL + j] = qd
             obs[o0 + O_LAST_ACTION + j] = a
             state[s0 + S_JOINT_POS + leg * 3 + j] = q
             state[s0 + S_JOINT_VEL + leg * 3 + j] = qd
             state[s0 + S_LAST_ACTION + leg * 3 + j] = a
-        choice = float(last_choice[n, leg])
+        choice = float(actuation.choice[n, leg])
         obs[o0 + O_LAST_CHOICE] = choice
-        obs[o0 + O_FOOT_CONTACT] = foot_contact[n, leg]
+        obs[o0 + O_FOOT_CONTACT] = measured.foot_contact[n, leg]
         obs[o0 + O_PENALISED] = task.penalised[leg]
         for k in range(4):
             obs[o0 + O_LEG_ID + k] = wp.where(k == leg, 1.0, 0.0)
         obs[o0 + O_PHASE] = phase
         state[s0 + S_LAST_CHOICE + leg] = choice
-        state[s0 + S_FOOT_CONTACT + leg] = foot_contact[n, leg]
+        state[s0 + S_FOOT_CONTACT + leg] = measured.foot_contact[n, leg]
         state[s0 + S_PENALISED + leg] = task.penalised[leg]
     state[s0 + S_PHASE] = phase

@@ -3,6 +3,7 @@
 import warp as wp
 
 from warp_quad.kernels.env.params import Robot
+from warp_quad.kernels.env.world_state import ActuationState, EpisodeState
 
 
 @wp.struct
@@ -30,23 +31,15 @@ def reset_worlds(
     # outputs
     joint_q: wp.array(dtype=float),
     joint_qd: wp.array(dtype=float),
-    episode_count: wp.array(dtype=int),
-    episode_step: wp.array(dtype=int),
-    target_origin: wp.array(dtype=wp.vec3),
-    target_heading: wp.array(dtype=wp.vec3),
-    stiffness_scale: wp.array(dtype=float),
-    damping_scale: wp.array(dtype=float),
-    joint_static_error: wp.array3d(dtype=float),
-    joint_target: wp.array3d(dtype=float),
-    last_action: wp.array3d(dtype=float),
-    last_choice: wp.array2d(dtype=int),
+    episode: EpisodeState,  # every field written (episode_count also read)
+    actuation: ActuationState,  # joint_target, last_action, choice
 ):
     n = wp.tid()
     if not mask[n]:
         return
-    count = episode_count[n]
-    episode_count[n] = count + 1
-    episode_step[n] = 0
+    count = episode.episode_count[n]
+    episode.episode_count[n] = count + 1
+    episode.episode_step[n] = 0
     # keyed by (seed, episode of this world, global world index): independent of the batch size
     rng = wp.rand_init(params.seed + 7919 * count, params.world_offset + n)
 
@@ -70,25 +63,25 @@ def reset_worlds(
     for k in range(6):
         joint_qd[n * robot.dofs_per_world + robot.root_dof + k] = 0.0
     for leg in range(4):
-        last_choice[n, leg] = 0
+        actuation.choice[n, leg] = 0
         for j in range(3):
             joint_q[n * robot.coords_per_world + robot.leg_coord[leg, j]] = robot.default_q[leg, j]
             joint_qd[n * robot.dofs_per_world + robot.leg_dof[leg, j]] = 0.0
-            joint_target[n, leg, j] = robot.default_q[leg, j]
-            last_action[n, leg, j] = 0.0
+            actuation.joint_target[n, leg, j] = robot.default_q[leg, j]
+            actuation.last_action[n, leg, j] = 0.0
             error = float(0.0)
             if params.joint_static_error > 0.0:
                 error = wp.randf(rng, -params.joint_static_error, params.joint_static_error)
-            joint_static_error[n, leg, j] = error
+            episode.joint_static_error[n, leg, j] = error
 
     com_xy = wp.vec3(x, y, 0.0) + wp.quat_rotate(rot, params.com_offset)
-    target_origin[n] = wp.vec3(com_xy[0], com_xy[1], params.target_height)
-    target_heading[n] = wp.quat_rotate(rot, wp.vec3(1.0, 0.0, 0.0))
+    episode.target_origin[n] = wp.vec3(com_xy[0], com_xy[1], params.target_height)
+    episode.target_heading[n] = wp.quat_rotate(rot, wp.vec3(1.0, 0.0, 0.0))
 
     kp = float(1.0)
     kd = float(1.0)
     if params.randomize_gains != 0:
         kp = wp.randf(rng, params.gain_low, params.gain_high)
         kd = wp.randf(rng, params.gain_low, params.gain_high)
-    stiffness_scale[n] = kp
-    damping_scale[n] = kd
+    episode.stiffness_scale[n] = kp
+    episode.damping_scale[n] = kd

@@ -15,6 +15,7 @@ from typing import NamedTuple
 import warp as wp
 
 from warp_quad.kernels.env.params import Robot, TaskParams
+from warp_quad.kernels.env.world_state import EpisodeState, Measurements, StepOutputs
 
 
 @wp.func
@@ -77,79 +78,63 @@ def rewards_and_terminations(
     robot: Robot,
     task: TaskParams,
     body_q: wp.array(dtype=wp.transform),
-    com: wp.array(dtype=wp.vec3),
-    leg_contact: wp.array2d(dtype=float),
-    foot_contact: wp.array2d(dtype=float),
-    trunk_lowest: wp.array(dtype=float),
-    diverged: wp.array(dtype=bool),
-    target_origin: wp.array(dtype=wp.vec3),
-    target_heading: wp.array(dtype=wp.vec3),
-    # in/out
-    episode_step: wp.array(dtype=int),
-    # outputs
-    reward: wp.array2d(dtype=float),  # [N, 4]
-    reward_terms: wp.array2d(dtype=float),  # [N, K] weighted terms summed over legs, REWARD_TERMS order
-    com_error: wp.array(dtype=wp.vec3),  # centre of mass minus target, world frame
-    com_target: wp.array(dtype=wp.vec3),  # the target, world frame
-    foot_contact_out: wp.array2d(dtype=float),
-    leg_contact_out: wp.array2d(dtype=float),  # [N, 4] this step's leg contact, kept through the reset
-    terminated: wp.array(dtype=bool),
-    truncated: wp.array(dtype=bool),
-    done: wp.array(dtype=bool),
-    episode_length: wp.array(dtype=int),
-    diverged_resets: wp.array(dtype=int),  # [1] worlds reset for diverging this step
+    measured: Measurements,
+    episode: EpisodeState,  # the target; episode_step in/out (advanced by one)
+    out: StepOutputs,  # every field
 ):
     n = wp.tid()
-    t = episode_step[n] + 1
-    episode_step[n] = t
+    t = episode.episode_step[n] + 1
+    episode.episode_step[n] = t
     for leg in range(4):
-        foot_contact_out[n, leg] = foot_contact[n, leg]
-        leg_contact_out[n, leg] = leg_contact[n, leg]
+        out.foot_contact_out[n, leg] = measured.foot_contact[n, leg]
+        out.leg_contact_out[n, leg] = measured.leg_contact[n, leg]
 
-    if diverged[n]:
+    if measured.diverged[n]:
         # A diverging world ends here with no reward; nothing of it reaches the learner.
         for leg in range(4):
-            reward[n, leg] = 0.0
+            out.reward[n, leg] = 0.0
         for k in range(wp.static(len(REWARD_TERMS))):
-            reward_terms[n, k] = 0.0
-        com_error[n] = wp.vec3(0.0)
-        com_target[n] = wp.vec3(0.0)
-        terminated[n] = True
-        truncated[n] = False
-        done[n] = True
-        episode_length[n] = t
-        wp.atomic_add(diverged_resets, 0, 1)
+            out.reward_terms[n, k] = 0.0
+        out.com_error[n] = wp.vec3(0.0)
+        out.com_target[n] = wp.vec3(0.0)
+        out.terminated[n] = True
+        out.truncated[n] = False
+        out.done[n] = True
+        out.episode_length[n] = t
+        wp.atomic_add(out.diverged_resets, 0, 1)
         return
 
     X = body_q[n * robot.bodies_per_world + robot.base_body]
     base_pos = wp.transform_get_translation(X)
-    target = com_target_at(target_origin[n], target_heading[n], task.target_speed, float(t) * task.control_dt)
-    err = com[n] - target
-    com_error[n] = err
-    com_target[n] = target
+    target = com_target_at(episode.target_origin[n], episode.target_heading[n], task.target_speed,
+                           float(t) * task.control_dt)
+    err = measured.com[n] - target
+    out.com_error[n] = err
+    out.com_target[n] = target
     psi = posture_angle(wp.transform_get_rotation(X), task.posture_axis)
 
     inputs = RewardInputs()
     inputs.com_error = err
     inputs.posture_angle = psi
     inputs.gap_decay_weight = wp.pow(task.gap_decay, float(t))
-    inputs.leg_contact = wp.vec4(leg_contact[n, 0], leg_contact[n, 1], leg_contact[n, 2], leg_contact[n, 3])
+    contact = measured.leg_contact
+    inputs.leg_contact = wp.vec4(contact[n, 0], contact[n, 1], contact[n, 2], contact[n, 3])
     inputs.penalised = task.penalised
     agent_reward = wp.vec4(0.0)
     for k in range(wp.static(len(REWARD_TERMS))):
         weighted = task.reward_weights[k] * wp.static(_TERM_FUNCS[k])(inputs)
         agent_reward += weighted
-        reward_terms[n, k] = weighted[0] + weighted[1] + weighted[2] + weighted[3]
+        out.reward_terms[n, k] = weighted[0] + weighted[1] + weighted[2] + weighted[3]
     for leg in range(4):
-        reward[n, leg] = agent_reward[leg]
+        out.reward[n, leg] = agent_reward[leg]
 
-    fell = trunk_lowest[n] < task.contact_height or base_pos[2] < task.min_base_height
+    fell = measured.trunk_lowest[n] < task.contact_height or base_pos[2] < task.min_base_height
     if task.max_tilt > 0.0 and psi > task.max_tilt:
         fell = True
     if task.end_on_penalised_contact != 0 and wp.dot(inputs.leg_contact, inputs.penalised) > 0.0:
         fell = True
     timed_out = t >= task.max_episode_steps
-    terminated[n] = fell
-    truncated[n] = timed_out and not fell
-    done[n] = fell or timed_out
-    episode_length[n] = t
+    out.terminated[n] = fell
+    out.truncated[n] = timed_out and not fell
+    out.done[n] = fell or timed_out
+    out.episode_length[n] = t
