@@ -69,7 +69,8 @@ def profile_control_step(method: str, device: str, num_envs: int, steps: int, ta
                 obs, state = runner.obs, runner.state
                 dist = policy.actor(policy.actor_input(view.actor_obs(obs, state)))
                 policy.values(policy.critic_input(state))
-                return dist.sample()
+                choice, u = dist.sample()
+                return choice, dist.env_action(u)
 
         phases = env.control_step_phases()
         for _ in range(steps):

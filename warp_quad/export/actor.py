@@ -34,6 +34,9 @@ class _ActorCore(nn.Module):
         self.mean_head = actor.mean_head
         self.choice_head = actor.choice_head if actor.choice_head is not None else nn.Identity()
         self.has_choice = actor.choice_head is not None
+        # the tanh head's deterministic action is b * tanh(mean) (learn/distributions.py)
+        self.squash = actor.action_bound is not None
+        self.action_bound = float(actor.action_bound) if self.squash else 1.0
 
     def actor_features(self, actor_obs: torch.Tensor) -> torch.Tensor:
         x = actor_obs
@@ -43,13 +46,17 @@ class _ActorCore(nn.Module):
             x = torch.cat([x, self.agent_id.expand(x.shape[0], self.agent_id.shape[0], self.agent_id.shape[1])], dim=-1)
         return self.features(x)  # [B, A, H]
 
+    def continuous_action(self, features: torch.Tensor) -> torch.Tensor:
+        mean = self.mean_head(features)
+        return self.action_bound * torch.tanh(mean) if self.squash else mean
+
 
 class HybridActor(_ActorCore):
     """ours: (rmp_choice [B, 4] int64, joint_offsets [B, 4, 3])."""
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         features = self.actor_features(obs)
-        return torch.argmax(self.choice_head(features), dim=-1), self.mean_head(features)
+        return torch.argmax(self.choice_head(features), dim=-1), self.continuous_action(features)
 
 
 class OffsetsActor(_ActorCore):
@@ -61,7 +68,7 @@ class OffsetsActor(_ActorCore):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         actor_obs = obs.unsqueeze(1) if self.state_input else obs  # ppo: the one agent sees the state
-        offsets = self.mean_head(self.actor_features(actor_obs))
+        offsets = self.continuous_action(self.actor_features(actor_obs))
         return offsets.reshape(obs.shape[0], self.legs, self.joints_per_leg)
 
 

@@ -29,6 +29,8 @@ ACTIVATIONS = ("elu", "relu", "tanh", "selu", "lrelu")
 AGENT_ID_MODES = ("auto", "always", "never")
 REWARD_MODES = ("team", "agent")
 STD_MODES = ("bounded", "free")
+DISTRIBUTIONS = ("tanh", "gaussian")
+PRECISIONS = ("tf32", "bf16", "fp32")
 
 
 @dataclass
@@ -75,15 +77,25 @@ class LearnerConfig:
     """Hidden sizes of the centralised critic."""
     activation: str = "elu"
     """Hidden activation."""
+    distribution: str = "tanh"
+    """Continuous head: "tanh" (the env receives action_bound * tanh(u), u Gaussian; log-probability and entropy
+    are those of the squashed action, so the entropy bonus cannot push mass past the action range) or
+    "gaussian" (the env receives u itself; use with std_mode=bounded or entropy_coef_continuous=0)."""
+    action_bound: float = 2.0
+    """Bound b of the tanh head's actions, in policy action units (times env.sim.action_scale rad)."""
     init_noise_std: float = 1.0
-    """Initial standard deviation of the Gaussian head (learned, state independent)."""
-    std_mode: str = "bounded"
-    """"bounded": the learned std is squashed into [min_std, max_std] (a sigmoid of the parameter, in log space);
-    "free": rsl_rl's unbounded log-std (it ran away to std 188 under the entropy bonus at 4096 worlds)."""
+    """Initial standard deviation of the Gaussian head (learned, state independent; of u for the tanh head)."""
+    std_mode: str = "free"
+    """"free": rsl_rl's unbounded log-std; "bounded": the learned std is squashed into [min_std, max_std] (a
+    sigmoid of the parameter, in log space). A free std with the plain gaussian head and an entropy bonus ran
+    away to std 188 at 4096 worlds; the tanh head's entropy has a maximum, so it needs no bound."""
     min_std: float = 0.05
     """Lower bound of the Gaussian head's std with std_mode=bounded."""
     max_std: float = 1.2
     """Upper bound of the Gaussian head's std with std_mode=bounded (just above init_noise_std)."""
+    precision: str = "tf32"
+    """Matrix products of the networks on CUDA: "tf32" (TensorFloat-32 matmuls), "bf16" (autocast to bfloat16),
+    "fp32" (full float32). The CPU always computes in float32."""
     share_actor_parameters: bool = True
     """One actor network for all agents (agent id as input) instead of one parameter set per agent."""
     agent_id_input: str = "auto"
@@ -122,6 +134,9 @@ class LearnerConfig:
         check_choice("learner.agent_id_input", self.agent_id_input, AGENT_ID_MODES)
         check_choice("learner.reward_mode", self.reward_mode, REWARD_MODES)
         check_choice("learner.std_mode", self.std_mode, STD_MODES)
+        check_choice("learner.distribution", self.distribution, DISTRIBUTIONS)
+        check_choice("learner.precision", self.precision, PRECISIONS)
+        check_positive("learner.action_bound", self.action_bound)
         for name in ("min_std", "max_std"):
             check_positive(f"learner.{name}", getattr(self, name))
         require(self.std_mode != "bounded" or self.min_std < self.init_noise_std < self.max_std,
@@ -209,6 +224,16 @@ class TrainConfig:
 
     def to_dict(self) -> dict[str, Any]:
         return to_dict(self)
+
+
+# keys a stored config (a checkpoint's, a run's config.yaml) lacks because it predates them, with the value
+# that run was trained with
+STORED_CONFIG_DEFAULTS = {"learner": {"distribution": "gaussian"}}
+
+
+def complete_stored_config(values: dict[str, Any]) -> dict[str, Any]:
+    """A checkpoint's stored config with the keys it predates filled in as that run was trained."""
+    return merge(STORED_CONFIG_DEFAULTS, values)
 
 
 # the env's action mode for each learning method

@@ -12,11 +12,15 @@ Per agent a and env-step t the actor's joint log-probability is log pi(k, u | o)
     value_loss     = mean(max((v - R)^2, (v_old + clip(v - v_old, -eps, eps) - R)^2))   (normalised space)
     loss           = surrogate_loss + c_v * value_loss - c_k * H_choice - c_u * H_continuous
 
-followed by a global gradient-norm clip and Adam; the learning rate follows rsl_rl's KL rule.
+followed by a global gradient-norm clip and Adam; the learning rate follows rsl_rl's KL rule, evaluated on the
+device (`adapt_learning_rate`): the learning rate is a 0-d tensor that Adam reads, so a mini-batch step never
+waits for the host. On CUDA Adam is the fused kernel and the networks' matmuls run in TF32 or bf16
+(`learner.precision`); one host read per update collects the logged means.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import torch
@@ -29,14 +33,45 @@ from warp_quad.learn.normalization import ValueNormalizer
 from warp_quad.learn.storage import RolloutStorage
 
 
+def adapt_learning_rate(learning_rate: torch.Tensor, kl: torch.Tensor, cfg: LearnerConfig) -> None:
+    """rsl_rl's adaptive rule, in place on the device: lr / 1.5 when KL > 2 desired_kl, lr * 1.5 when
+    0 < KL < desired_kl / 2, within [min_learning_rate, max_learning_rate]."""
+    lower = torch.clamp(learning_rate / 1.5, min=cfg.min_learning_rate)
+    higher = torch.clamp(learning_rate * 1.5, max=cfg.max_learning_rate)
+    kl = kl.to(learning_rate.dtype)
+    updated = torch.where(kl > cfg.desired_kl * 2.0, lower,
+                          torch.where((kl > 0.0) & (kl < cfg.desired_kl / 2.0), higher, learning_rate))
+    learning_rate.copy_(updated)
+
+
+def autocast_context(device: torch.device, precision: str):
+    """bf16 autocast of the networks on CUDA for precision "bf16"; a no-op otherwise (TF32 is a global flag)."""
+    if device.type == "cuda" and precision == "bf16":
+        return torch.autocast("cuda", dtype=torch.bfloat16)
+    return contextlib.nullcontext()
+
+
+def configure_matmul_precision(device: torch.device, precision: str) -> None:
+    """TF32 matmuls on CUDA unless precision is "fp32" (this process's setting; the CPU is unaffected)."""
+    if device.type == "cuda":
+        torch.backends.cuda.matmul.allow_tf32 = precision != "fp32"
+        torch.backends.cudnn.allow_tf32 = precision != "fp32"
+
+
 class MAPPO:
     def __init__(self, policy: ActorCritic, cfg: LearnerConfig, num_envs: int, device: torch.device | str,
                  ranks: RankGroup | None = None):
         self.policy = policy
         self.cfg = cfg
         self.device = torch.device(device)
-        self.learning_rate = cfg.learning_rate
-        self.optimizer = torch.optim.Adam(policy.parameters(), lr=self.learning_rate)
+        # a tensor that Adam reads and the KL rule updates in place, both on the device (float32 for the fused CUDA
+        # kernel; float64 on the CPU, where it then steps exactly as a Python float)
+        lr_dtype = torch.float32 if self.device.type == "cuda" else torch.float64
+        self.learning_rate_tensor = torch.tensor(float(cfg.learning_rate), dtype=lr_dtype, device=self.device)
+        fused = {"fused": True} if self.device.type == "cuda" else {}
+        self.optimizer = torch.optim.Adam(policy.parameters(), lr=self.learning_rate_tensor, **fused)
+        configure_matmul_precision(self.device, cfg.precision)
+        self.autocast = lambda: autocast_context(self.device, cfg.precision)
         self.value_normalizer = ValueNormalizer((), beta=cfg.value_norm_beta).to(self.device)
         # data-parallel (learn/distributed.py): same start, then gradients, KL and statistics averaged over ranks
         self.ranks = ranks
@@ -57,16 +92,35 @@ class MAPPO:
 
     # ---------------------------------------------------------------------------- rollout
 
+    @property
+    def learning_rate(self) -> float:
+        return float(self.learning_rate_tensor)
+
+    @learning_rate.setter
+    def learning_rate(self, value: float) -> None:
+        self.learning_rate_tensor.fill_(float(value))
+
     def _denormalized_values(self, critic_input: torch.Tensor) -> torch.Tensor:
-        values = self.policy.values(critic_input)  # [N, A], normalised space
+        with self.autocast():
+            values = self.policy.values(critic_input).float()  # [N, A], normalised space
         return self.value_normalizer.denormalize(values) if self.cfg.normalize_values else values
+
+    def _actor(self, actor_input: torch.Tensor):
+        """The actor's distribution, its parameters in float32 whatever the matmul precision."""
+        with self.autocast():
+            dist = self.policy.actor(actor_input)
+        if dist.mean.dtype != torch.float32:
+            logits = None if dist.logits is None else dist.logits.float()
+            dist = type(dist)(logits, dist.mean.float(), dist.std.float(), dist.bound)
+        return dist
 
     @torch.no_grad()
     def act(self, actor_obs: torch.Tensor, state: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor]:
-        """Sample actions for actor_obs [N, A, d] / state [N, s] and record the policy step."""
+        """Sample actions for actor_obs [N, A, d] / state [N, s] and record the policy step; returns the choice and
+        the env action (for the tanh head the squashed sample; the storage keeps the pre-squash one)."""
         actor_input = self.policy.actor_input(actor_obs, update_stats=True)  # [N, A, d']
         critic_input = self.policy.critic_input(state, update_stats=True)  # [N, s]
-        dist = self.policy.actor(actor_input)
+        dist = self._actor(actor_input)
         choice, action = dist.sample()  # [N, A], [N, A, C]
         self.storage.add_policy_step(
             actor_input,
@@ -79,7 +133,7 @@ class MAPPO:
             dist.mean,
             dist.std,
         )
-        return choice, action
+        return choice, dist.env_action(action)
 
     @torch.no_grad()
     def process_env_step(
@@ -109,7 +163,7 @@ class MAPPO:
     def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """PPO losses of one mini-batch (see the module docstring); tensors keep their graph."""
         cfg = self.cfg
-        dist = self.policy.actor(batch["actor_inputs"])  # over [B, A]
+        dist = self._actor(batch["actor_inputs"])  # over [B, A]
         new_log_probs = dist.log_prob(batch.get("choices"), batch["actions"])  # [B, A]
         choice_entropy = dist.choice_entropy().mean()
         continuous_entropy = dist.continuous_entropy().mean()
@@ -121,7 +175,8 @@ class MAPPO:
         surrogate_clipped = -advantages * torch.clamp(ratio, 1.0 - cfg.clip_param, 1.0 + cfg.clip_param)
         surrogate_loss = torch.max(surrogate, surrogate_clipped).mean()
 
-        values = self.policy.values(batch["critic_inputs"])  # [B, A], normalised space
+        with self.autocast():
+            values = self.policy.values(batch["critic_inputs"]).float()  # [B, A], normalised space
         returns = batch["returns_normalized"]
         if cfg.use_clipped_value_loss:
             old_values = batch["values_normalized"]
@@ -193,13 +248,7 @@ class MAPPO:
                 kl = self.ranks.average_gradients(self.policy.parameters(), kl)[0]
 
             if cfg.schedule == "adaptive":  # rsl_rl: shrink the step when the policy moved too far
-                kl = kl.item()
-                if kl > cfg.desired_kl * 2.0:
-                    self.learning_rate = max(cfg.min_learning_rate, self.learning_rate / 1.5)
-                elif 0.0 < kl < cfg.desired_kl / 2.0:
-                    self.learning_rate = min(cfg.max_learning_rate, self.learning_rate * 1.5)
-                for group in self.optimizer.param_groups:
-                    group["lr"] = self.learning_rate
+                adapt_learning_rate(self.learning_rate_tensor, kl, cfg)
 
             nn.utils.clip_grad_norm_(self.policy.parameters(), cfg.max_grad_norm)
             self.optimizer.step()
@@ -208,14 +257,16 @@ class MAPPO:
                 totals[name] = totals.get(name, 0.0) + value.detach()
             num_updates += 1
         names = list(totals)
-        means = torch.stack([totals[name] for name in names]) / num_updates
+        means = torch.stack([totals[name].double() for name in names]) / num_updates
         if self.ranks is not None:
             self.ranks.mean_(means)  # the logged losses are means over ranks
-        metrics = dict(zip(names, means.tolist()))
+        # one host read: the means, the learning rate and the std the next rollout samples with
+        with torch.no_grad():
+            extra = torch.stack([self.learning_rate_tensor.double(), self.policy.actor.log_std().exp().mean().double()])
+        values = torch.cat([means, extra]).tolist()
+        metrics = dict(zip([*names, "learning_rate", "action_std"], values))
         if not math.isfinite(metrics["loss"]):
             raise FloatingPointError(f"PPO update produced a non-finite loss ({metrics}); lower learner.learning_rate or check the rewards")
-        metrics["learning_rate"] = self.learning_rate
-        metrics["action_std"] = self.policy.actor.log_std().exp().mean().item()
         return metrics
 
     # ---------------------------------------------------------------------------- checkpoints
@@ -225,7 +276,7 @@ class MAPPO:
             "policy": self.policy.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "value_normalizer": self.value_normalizer.state_dict(),
-            "learning_rate": self.learning_rate,
+            "learning_rate": self.learning_rate,  # a float, as in older checkpoints
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -233,3 +284,5 @@ class MAPPO:
         self.optimizer.load_state_dict(state["optimizer"])
         self.value_normalizer.load_state_dict(state["value_normalizer"])
         self.learning_rate = float(state["learning_rate"])
+        for group in self.optimizer.param_groups:  # the loaded groups hold a copy (or an older float): read ours
+            group["lr"] = self.learning_rate_tensor

@@ -3,8 +3,9 @@
 Actor, per agent i: features = MLP(o_i [, one-hot i]) shared by two heads,
   - a categorical head: logits over the K discrete choices (the RMP that drives the leg),
   - a Gaussian head: the mean of the C continuous outputs (the leg's joint offsets), with a learned,
-    state-independent std: squashed into [min_std, max_std] (`std_mode="bounded"`, default) or rsl_rl's free
-    log-std (`std_mode="free"`); docs/LEARNER.md says why the bound.
+    state-independent std, either rsl_rl's free log-std (`std_mode="free"`) or squashed into [min_std, max_std]
+    (`std_mode="bounded"`); with `action_bound=b` the env receives b * tanh(u) (a tanh-squashed Gaussian,
+    learn/distributions.py), else u itself; docs/LEARNER.md says which and why.
 With num_choices = 0 the actor is continuous only (the mappo / ppo baselines).
 
 Parameter sharing. Default: one parameter set for all agents (`shared=True`); the legs are the
@@ -101,8 +102,12 @@ class MultiHeadActor(nn.Module):
         std_mode: str = "bounded",
         min_std: float = 0.05,
         max_std: float = 1.2,
+        action_bound: float | None = None,
     ):
         super().__init__()
+        if action_bound is not None and not action_bound > 0:
+            raise ValueError(f"action_bound must be positive or None, got {action_bound!r}")
+        self.action_bound = None if action_bound is None else float(action_bound)
         if std_mode not in STD_MODES:
             raise ValueError(f"unknown std_mode {std_mode!r}; allowed: {', '.join(STD_MODES)}")
         if std_mode == "bounded" and not 0.0 < min_std < init_noise_std < max_std:
@@ -138,7 +143,7 @@ class MultiHeadActor(nn.Module):
         features = self.features(actor_obs)  # [..., A, H]
         logits = None if self.choice_head is None else self.choice_head(features)  # [..., A, K]
         mean = self.mean_head(features)  # [..., A, C]
-        return HybridDistribution(logits, mean, self.log_std().exp().expand_as(mean))
+        return HybridDistribution(logits, mean, self.log_std().exp().expand_as(mean), self.action_bound)
 
     def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
         # checkpoints from before the std modes stored the free log std as `log_std`
@@ -190,6 +195,7 @@ class ActorCritic(nn.Module):
         std_mode: str = "bounded",
         min_std: float = 0.05,
         max_std: float = 1.2,
+        action_bound: float | None = None,
         normalize_observations: bool = True,
         observation_clip: float = 10.0,
     ):
@@ -218,6 +224,7 @@ class ActorCritic(nn.Module):
             std_mode,
             min_std,
             max_std,
+            action_bound,
         )
         self.critic = CentralisedCritic(state_dim, num_values, critic_hidden_dims, activation)
 
@@ -249,10 +256,18 @@ class ActorCritic(nn.Module):
         return self.actor(self.actor_input(actor_obs)).mode()
 
 
+# what a stored policy spec without the key was trained with: the free log-std and the plain Gaussian head
+LEGACY_SPEC_DEFAULTS = {"std_mode": "free", "action_bound": None}
+
+
+def complete_policy_spec(spec: dict) -> dict:
+    """A stored `policy_spec` with the keys older checkpoints lack filled in as those checkpoints were trained."""
+    return {**LEGACY_SPEC_DEFAULTS, **spec}
+
+
 def build_policy(spec: dict, device: torch.device | str) -> ActorCritic:
     """An ActorCritic from its constructor arguments (the `policy_spec` the runner stores in checkpoints)."""
-    spec = {"std_mode": "free", **spec}  # specs without a std mode predate the bound: they were trained free
-    return ActorCritic(**spec).to(device)
+    return ActorCritic(**complete_policy_spec(spec)).to(device)
 
 
 def agent_id_column(actor_obs: torch.Tensor) -> int | None:

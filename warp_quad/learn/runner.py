@@ -39,7 +39,7 @@ from warp_quad.learn.episodes import EpisodeTracker
 from warp_quad.learn.logger import TrainingLogger, write_run_files
 from warp_quad.learn.mappo import MAPPO
 from warp_quad.learn.methods import method_view
-from warp_quad.learn.networks import agent_id_column, build_policy
+from warp_quad.learn.networks import agent_id_column, build_policy, complete_policy_spec
 from warp_quad.learn.run_dir import check_run_dir
 from warp_quad.utils.atomic_io import remove_orphaned_temp_files
 
@@ -103,6 +103,7 @@ class Runner:
             std_mode=cfg.learner.std_mode,
             min_std=cfg.learner.min_std,
             max_std=cfg.learner.max_std,
+            action_bound=cfg.learner.action_bound if cfg.learner.distribution == "tanh" else None,
             normalize_observations=cfg.learner.normalize_observations,
             observation_clip=cfg.learner.observation_clip,
         )
@@ -369,7 +370,7 @@ class Runner:
         if "exported_from" in payload:
             raise CheckpointError(f"checkpoint {str(path)!r} is an exported policy (no optimiser or run state): evaluate "
                                   f"it, or resume from the checkpoint it came from, {payload['exported_from']!r}")
-        if payload.get("policy_spec") != self.policy_spec:
+        if complete_policy_spec(payload.get("policy_spec") or {}) != self.policy_spec:
             raise CheckpointError(
                 f"checkpoint {str(path)!r} holds a different policy ({payload.get('policy_spec')}) than this run builds ({self.policy_spec})"
             )
