@@ -89,7 +89,7 @@ def profile_control_step(method: str, device: str, num_envs: int, steps: int, ta
             env.step(actions)
         sync()
         step_captured = (time.perf_counter() - start) / steps
-        graph = bool(getattr(env, "_graph", None) is not None)
+        graph = env.graph_captured
 
     ms = {name: 1e3 * s / steps for name, s in seconds.items()}
     ms["ppo update"] = 1e3 * update_per_step
