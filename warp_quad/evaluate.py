@@ -25,12 +25,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from warp_quad.utils.atomic_io import check_output_file, write_json_atomic
+from warp_quad.cli import add_overwrite_flag, check_input, check_output, command
+from warp_quad.sizes import check_evaluate_size
+from warp_quad.utils.atomic_io import write_json_atomic
 from warp_quad.utils.cli_args import default_device, nonnegative_int, positive_float, positive_int
+from warp_quad.utils.file_kinds import EVALUATION_JSON, POLICY_INPUTS
 from warp_quad.eval.record import DETAIL_HEADER, build_record, detail_row
 from warp_quad.learn.checkpoint import CheckpointError
 from warp_quad.env.config import TASKS
-from warp_quad.utils.config import ConfigError
 from warp_quad.utils.devices import check_device
 from warp_quad.eval.metrics import summarize_episodes
 from warp_quad.eval.progress import StepProgress
@@ -103,9 +105,7 @@ def evaluate(policy: Policy, *, episodes: int, device: str, seed: int, randomize
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     if batch_size is None:
-        batch_size = episodes if device.startswith("cuda") else min(episodes, CPU_BATCH)
-        if policy.max_batch_size is not None:
-            batch_size = min(batch_size, policy.max_batch_size)
+        batch_size = default_batch_size(policy, episodes, device)
     if batch_size < 1:
         raise ValueError(f"batch size must be >= 1, got {batch_size}")
     batch_size = min(batch_size, episodes)
@@ -203,28 +203,37 @@ def build_parser() -> argparse.ArgumentParser:
                         help="planner setting of --policy mpc, repeatable (samples, horizon, knots, noise, "
                              "replan_every, ...; docs/MPC.md)")
     parser.add_argument("--out", metavar="FILE", help="evaluation JSON (default <run>/eval/<ckpt>_seed<K>.json)")
+    add_overwrite_flag(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
 
+def default_batch_size(policy: Policy, episodes: int, device: str) -> int:
+    """All episodes at once on CUDA, CPU_BATCH on the CPU, at most what the policy can plan for (the MPC)."""
+    batch_size = episodes if device.startswith("cuda") else min(episodes, CPU_BATCH)
+    return batch_size if policy.max_batch_size is None else min(batch_size, policy.max_batch_size)
+
+
+@command(PROG, CheckpointError)
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    try:
-        device = check_device(args.device or default_device())
-        if args.mpc and args.policy != "mpc":
-            raise ValueError("--mpc settings need --policy mpc")
-        if args.policy == "mpc":
-            policy = mpc_policy(args.task or "walk4", device, args.seed, args.mpc)
-        else:
-            policy = policy_from_args(args.checkpoint, args.policy, args.task, device, args.seed)
-        out = check_output_file(Path(args.out) if args.out else default_output(policy, args.seed), "--out")
-        record = evaluate(policy, episodes=args.episodes, device=device, seed=args.seed,
-                          randomize=not args.no_randomization, batch_size=args.batch_size,
-                          episode_seconds=args.episode_seconds, progress=not args.no_progress)
-        write_json_atomic(out, record)
-    except (FileNotFoundError, CheckpointError, ConfigError, ValueError) as error:
-        print(f"{PROG}: error: {error}", file=sys.stderr)
-        return 2
+    check_input(args.checkpoint, "--checkpoint", POLICY_INPUTS, "a training checkpoint or an exported TorchScript policy")
+    device = check_device(args.device or default_device())
+    if args.mpc and args.policy != "mpc":
+        raise ValueError("--mpc settings need --policy mpc")
+    if args.policy == "mpc":
+        policy = mpc_policy(args.task or "walk4", device, args.seed, args.mpc)
+    else:
+        policy = policy_from_args(args.checkpoint, args.policy, args.task, device, args.seed)
+    out = check_output(args.out or default_output(policy, args.seed), "--out", writes=EVALUATION_JSON,
+                       suffixes=(".json",), overwrite=args.overwrite, inputs=[args.checkpoint])
+    check_evaluate_size(policy.train_config, episodes=args.episodes, device=device,
+                        batch_size=args.batch_size or default_batch_size(policy, args.episodes, device),
+                        episode_seconds=args.episode_seconds)
+    record = evaluate(policy, episodes=args.episodes, device=device, seed=args.seed,
+                      randomize=not args.no_randomization, batch_size=args.batch_size,
+                      episode_seconds=args.episode_seconds, progress=not args.no_progress)
+    write_json_atomic(out, record)
     print(DETAIL_HEADER)
     print(detail_row(record))
     print(f"\nwritten {out}")

@@ -8,7 +8,7 @@ Xform per body per robot (time-sampled translate + orient, one time code per con
 asset's collision shapes as UsdGeom Capsule / Cube / Sphere, the centre-of-mass target as a yellow
 sphere and a contact marker on each foot, red while it touches the ground and green while it does
 not. Robots stand side by side along y (--spacing). .usda / .usdc / .usdz by the extension of --out.
-Nothing is written unless the whole capture succeeds.
+Nothing is written unless the whole capture succeeds; an existing --out is replaced only with --overwrite.
 """
 
 from __future__ import annotations
@@ -22,12 +22,13 @@ import numpy as np
 import torch
 import warp as wp
 
-from warp_quad.utils.atomic_io import check_output_file
+from warp_quad.cli import add_overwrite_flag, check_input, check_output, command
+from warp_quad.sizes import check_usd_size
 from warp_quad.utils.cli_args import default_device, finite_float, nonnegative_int, positive_float, positive_int
+from warp_quad.utils.file_kinds import POLICY_INPUTS, STAGE_FORMAT, USD_STAGE
 from warp_quad.utils.provenance import git_revision
 from warp_quad.learn.checkpoint import CheckpointError
 from warp_quad.env.config import TASKS
-from warp_quad.utils.config import ConfigError
 from warp_quad.utils.devices import check_device
 from warp_quad.eval.rollout import SCRIPTED_POLICIES, Policy, make_eval_env, policy_from_args
 from warp_quad.kernels.conventions import LEGS
@@ -101,19 +102,19 @@ def capture(env, act, samples: int) -> dict[str, np.ndarray]:
 
 
 def export(policy: Policy, out: str | Path, *, device: str, seconds: float, envs: int, seed: int,
-           randomize: bool, spacing: float) -> Path:
-    out = check_output_file(out, "--out")
+           randomize: bool, spacing: float, overwrite: bool = False) -> Path:
+    out = check_output(out, "--out", writes=USD_STAGE, suffixes=FORMATS, overwrite=overwrite,
+                       inputs=[policy.checkpoint] if policy is not None else [])
     if not math.isfinite(spacing):
         raise ValueError(f"spacing must be a finite distance [m], got {spacing!r}")
-    if out.suffix.lower() not in FORMATS:
-        raise ValueError(f"--out {str(out)!r}: unknown USD extension {out.suffix!r}; use one of {', '.join(FORMATS)}")
+    check_usd_size(policy.train_config, seconds=seconds, envs=envs, device=device)
     torch.manual_seed(seed)
     env = make_eval_env(policy, num_envs=envs, device=device, seed=seed, randomize=randomize)
     samples = max(1, int(round(seconds / env.control_dt)))
     body_names, shapes, markers = robot_geometry(env)
     captured = capture(env, policy.make_act(env), samples)
     metadata = {
-        "task": policy.train_config.task, "method": policy.method, "checkpoint": policy.checkpoint or "",
+        "format": STAGE_FORMAT, "task": policy.train_config.task, "method": policy.method, "checkpoint": policy.checkpoint or "",
         "seed": int(seed), "device": device, "git_revision": git_revision(), "control_dt": float(env.control_dt),
         "randomization": bool(randomize), "episode_resets": int(captured["done"].sum()),
     }
@@ -136,19 +137,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=nonnegative_int, default=0, help="seed (default 0)")
     parser.add_argument("--no-randomization", action="store_true", help="switch domain randomisation off")
     parser.add_argument("--out", default="gait.usda", help="output .usda / .usdc / .usdz (default gait.usda)")
+    add_overwrite_flag(parser)
     return parser
 
 
+@command(PROG, CheckpointError)
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    try:
-        device = check_device(args.device or default_device())
-        policy = policy_from_args(args.checkpoint, args.policy, args.task, device, args.seed)
-        path = export(policy, args.out, device=device, seconds=args.seconds, envs=args.envs, seed=args.seed,
-                      randomize=not args.no_randomization, spacing=args.spacing)
-    except (FileNotFoundError, CheckpointError, ConfigError, ValueError) as error:
-        print(f"{PROG}: error: {error}", file=sys.stderr)
-        return 2
+    check_input(args.checkpoint, "--checkpoint", POLICY_INPUTS, "a training checkpoint or an exported TorchScript policy")
+    device = check_device(args.device or default_device())
+    policy = policy_from_args(args.checkpoint, args.policy, args.task, device, args.seed)
+    path = export(policy, args.out, device=device, seconds=args.seconds, envs=args.envs, seed=args.seed,
+                  randomize=not args.no_randomization, spacing=args.spacing, overwrite=args.overwrite)
     print(stage_summary(path))
     print(f"written {path}")
     return 0

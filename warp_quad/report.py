@@ -1,6 +1,6 @@
 """Table 1 and Figure 4 of the paper from our runs.
 
-    python -m warp_quad.report --runs DIR [DIR ...] --out DIR [--group-by method|run]
+    python -m warp_quad.report --runs DIR [DIR ...] --out DIR [--group-by method|run] [--overwrite]
 
 Searches every --runs directory recursively for
 
@@ -17,12 +17,15 @@ curves are then named after the run directory, without its task prefix and ``_se
 Several evaluations of one task and method (different training or evaluation seeds) are pooled: COM deviations are averaged
 over the runs, successes are summed and their Wilson interval is taken over all pooled episodes.
 Several training seeds are drawn as their mean with a band of +-1 standard deviation; at each sample
-count only the seeds that reached it are averaged.
+count only the seeds that reached it are averaged. Cells whose evaluations differ from the paper's protocol (a
+changed episode length, fewer than 300 episodes, randomisation off) are marked, and a note under Table 1 lists
+them. The files are written together (none if the command fails or is stopped); existing ones only with --overwrite.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import dataclasses
 import io
@@ -34,9 +37,15 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from warp_quad.utils.atomic_io import atomic_path, check_output_directory, write_text_atomic
-from warp_quad.eval.record import DETAIL_HEADER, detail_row, format_percent_ci, read_record
+from warp_quad.cli import add_overwrite_flag, check_input, check_output_dir, command
+from warp_quad.utils.atomic_io import atomic_path
+from warp_quad.utils.file_kinds import EVALUATION_JSON, PNG_IMAGE
+from warp_quad.eval.record import (
+    DETAIL_HEADER, PROTOCOL_EPISODES, PROTOCOL_MARKS, detail_row, format_percent_ci, protocol_deviations, read_record,
+)
 from warp_quad.eval.metrics import wilson_interval
+
+PROG = "python -m warp_quad.report"
 
 TASK_ORDER = ("walk4", "walk3", "walk2", "walk1")
 METHOD_ORDER = ("ours", "ppo", "mappo", "mpc")
@@ -112,11 +121,18 @@ class Cell:
         value = self.penalised_contact
         return MISSING if value is None else f"{100 * value:.1f}%"
 
+    def deviations(self) -> list[str]:
+        """How the pooled evaluations differ from the paper's protocol (PROTOCOL_MARKS keys, in their order)."""
+        found = {key for r in self.records for key in protocol_deviations(r, episodes=self.episodes)}
+        return [key for key in PROTOCOL_MARKS if key in found]
+
     def text(self) -> str:
         dev = "/".join(f"{100 * v:.2f}" for v in self.com_abs_dev_mean)
         ci95 = wilson_interval(self.successes, self.episodes)
         seeds = f", {len(self.records)} runs" if len(self.records) > 1 else ""
-        return f"{dev}, {format_percent_ci(self.successes, self.episodes, ci95)} (n={self.episodes}{seeds})"
+        marks = "".join(PROTOCOL_MARKS[key][0] for key in self.deviations())
+        return (f"{dev}, {format_percent_ci(self.successes, self.episodes, ci95)} (n={self.episodes}{seeds})"
+                + (f" {marks}" if marks else ""))
 
 
 def group_cells(evaluations) -> dict[tuple[str, str, bool], Cell]:
@@ -147,6 +163,21 @@ def paper_text(task: str, method: str) -> str:
     return "/".join(f"{v:g}" for v in dev) + ", " + ("failed" if success is None else f"{success:g}%")
 
 
+def protocol_note(cells: dict[tuple[str, str, bool], Cell]) -> str:
+    """The note under Table 1 on marked cells: what each mark means and which evaluations carry it."""
+    marked = {key: cell for key, cell in cells.items() if cell.deviations()}
+    if not marked:
+        return ""
+    lines = [f"\nMarked cells are not comparable with the paper's protocol ({PROTOCOL_EPISODES} or more episodes of "
+             "the task's own length, domain randomisation on): "
+             + "; ".join(f"{mark} {meaning}" for mark, meaning in PROTOCOL_MARKS.values()) + ".\n"]
+    for (task, method, randomization), cell in sorted(marked.items()):
+        found = "; ".join(PROTOCOL_MARKS[key][1] for key in cell.deviations())
+        lines.append(f"- {task} / {method} (randomisation {'on' if randomization else 'off'}): {found} ("
+                     + ", ".join(str(path) for path in cell.paths) + ")\n")
+    return "".join(lines)
+
+
 def table1_markdown(evaluations) -> str:
     """Table 1 (tasks x methods, ours beside the paper) plus the per-evaluation detail table."""
     cells = group_cells(evaluations)
@@ -173,6 +204,7 @@ def table1_markdown(evaluations) -> str:
                 row += [MISSING if cell is None else cell.text(), paper_text(task, method),
                         MISSING if cell is None else cell.contact_text()]
             out.write("| " + " | ".join(row) + " |\n")
+    out.write(protocol_note(cells))
     out.write("\n## Evaluations\n\n")
     if evaluations:
         out.write(DETAIL_HEADER + "\n")
@@ -390,13 +422,23 @@ def save_figure(figure, path: Path) -> Path:
 
 # ---------------------------------------------------------------------------------------------------- CLI
 
-def write_report(roots, out_dir: str | Path, group_by: str = "method") -> list[Path]:
-    """Write table1.md, figure4.png/.svg and figure4_wall.png/.svg for whatever the roots hold; return the paths."""
+# what --out receives, and the kind of each file (file_kinds; None: not told apart)
+REPORT_FILES = {"table1.md": None, "figure4.png": PNG_IMAGE, "figure4.svg": None, "figure4_wall.png": PNG_IMAGE,
+                "figure4_wall.svg": None}
+
+
+def write_report(roots, out_dir: str | Path, group_by: str = "method", overwrite: bool = False) -> list[Path]:
+    """Write table1.md, figure4.png/.svg and figure4_wall.png/.svg for whatever the roots hold; return the paths.
+
+    Every output is checked before any input is read; all are written together at the end (atomic_path each).
+    """
     roots = [Path(r) for r in roots]
     for root in roots:
         if not root.exists():
             raise FileNotFoundError(f"--runs {root}: no such file or directory")
-    out_dir = check_output_directory(out_dir, "--out")
+        if root.is_file():
+            check_input(root, "--runs", (EVALUATION_JSON,), "run directories or evaluation JSONs")
+    out_dir = check_output_dir(out_dir, "--out", REPORT_FILES, overwrite=overwrite)
     evaluations = find_evaluations(roots)
     skipped: list[str] = []
     runs = find_training_runs(roots, skipped)
@@ -406,29 +448,35 @@ def write_report(roots, out_dir: str | Path, group_by: str = "method") -> list[P
     if not evaluations and not runs:
         raise ValueError(f"no evaluation JSON and no training run with a finished episode (metrics.csv + "
                          f"config.yaml) under {', '.join(map(str, roots))}")
-    written = [write_text_atomic(out_dir / "table1.md", table1_markdown(evaluations))]
+    outputs = {"table1.md": table1_markdown(evaluations)}
     if runs:
-        figure = figure4(runs)
-        written += [save_figure(figure, out_dir / "figure4.png"), save_figure(figure, out_dir / "figure4.svg")]
+        outputs["figure4"] = figure4(runs)
         timed = [r for r in runs if r.wall_time is not None and r.wall_time.size]
         if timed:
-            figure = figure4(timed, x="wall_time", y="success_fraction")
-            written += [save_figure(figure, out_dir / "figure4_wall.png"), save_figure(figure, out_dir / "figure4_wall.svg")]
+            outputs["figure4_wall"] = figure4(timed, x="wall_time", y="success_fraction")
+    written = []
+    with contextlib.ExitStack() as replace_at_the_end:
+        for name, content in outputs.items():
+            for path in [out_dir / name] if isinstance(content, str) else [out_dir / f"{name}.png", out_dir / f"{name}.svg"]:
+                temp = replace_at_the_end.enter_context(atomic_path(path))
+                if isinstance(content, str):
+                    temp.write_text(content, encoding="utf-8")
+                else:
+                    content.savefig(temp, format=path.suffix.lstrip("."), dpi=150)
+                written.append(path)
     return written
 
 
+@command(PROG)
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m warp_quad.report", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", nargs="+", required=True, help="directories (or JSON files) to search")
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument("--group-by", choices=GROUPINGS, default="method",
                         help="method (Table 1) or run: name rows and curves after the run directories (studies)")
+    add_overwrite_flag(parser)
     args = parser.parse_args(argv)
-    try:
-        written = write_report(args.runs, args.out, group_by=args.group_by)
-    except (ValueError, FileNotFoundError) as error:
-        print(f"python -m warp_quad.report: error: {error}", file=sys.stderr)
-        return 2
+    written = write_report(args.runs, args.out, group_by=args.group_by, overwrite=args.overwrite)
     for path in written:
         print(path)
     print(f"written {len(written)} file(s) to {args.out}")

@@ -13,7 +13,9 @@ key=value overrides (a TrainConfig field, learner.<field>, a bare learner field 
 env.<section>.<field>, a change to the environment's EnvConfig). --resume takes the whole config from the
 checkpoint: the original command line plus --resume is accepted, values that differ from the checkpoint's are
 refused; only --max-samples, --run-dir and --no-progress may change. A new run never goes into a directory that
-holds a run. Ctrl-C (or SIGTERM) stops after the current iteration with a checkpoint; a second Ctrl-C aborts.
+holds a run, an older checkpoint of a run that went on continues only into a new --run-dir, and while a process
+trains into a directory no other one can (an OS lock, .train.lock). Ctrl-C (or SIGTERM) stops after the current
+iteration with a checkpoint; a second Ctrl-C aborts. Runs are never overwritten: train has no --overwrite.
 
 Under torchrun every process (rank) trains --num-envs worlds of its own on cuda:LOCAL_RANK (or the CPU) and
 --max-samples counts the samples of all ranks; docs/DISTRIBUTED.md.
@@ -27,16 +29,25 @@ import dataclasses
 import signal
 import sys
 
+import torch
+
+from warp_quad.cli import check_input, command
 from warp_quad.env.config import TASKS
 from warp_quad.learn.checkpoint import CheckpointError, load_checkpoint
-from warp_quad.learn.config import METHODS, TrainConfig, env_config, for_device, parse_overrides, update_from_dict
+from warp_quad.learn.config import (
+    METHODS, TrainConfig, complete_stored_config, env_config, for_device, parse_overrides, update_from_dict,
+)
 from warp_quad.learn.distributed import RankGroup
 from warp_quad.learn.presets import config_path
 from warp_quad.learn.env_factory import make_env
-from warp_quad.learn.run_dir import check_run_dir, checkpoint_run_dir
+from warp_quad.learn.run_dir import (
+    RunDirError, check_not_in_use, check_resume_point, check_run_dir, checkpoint_run_dir, hold_run_dir,
+)
+from warp_quad.sizes import check_train_size
 from warp_quad.utils.cli_args import default_device, nonnegative_int, positive_count
 from warp_quad.utils.config import ConfigError, load_yaml, to_dict
 from warp_quad.utils.devices import DEVICE_FORMAT, canonical_device, check_device
+from warp_quad.utils.file_kinds import TRAINING_CHECKPOINT
 
 PROG = "python -m warp_quad.train"
 
@@ -125,15 +136,16 @@ def resume_differences(saved: TrainConfig, requested: TrainConfig) -> list[tuple
     return differences
 
 
-def resume_config(args: argparse.Namespace) -> tuple[TrainConfig, str, int]:
-    """The checkpoint's config, with max_samples / run_dir / progress changeable; (config, checkpoint, samples).
+def resume_config(args: argparse.Namespace) -> tuple[TrainConfig, str, int, int]:
+    """The checkpoint's config, with max_samples / run_dir / progress changeable; (config, checkpoint, samples,
+    iteration).
 
     Flags, a --config file and key=value overrides are accepted when they repeat the checkpoint's values (the
     original command line with --resume added); values that differ are refused, each named with its checkpoint value.
     """
     payload = load_checkpoint(args.resume)
     source = f"checkpoint {args.resume!r}"
-    saved = update_from_dict(TrainConfig(), payload["config"], source=source)
+    saved = update_from_dict(TrainConfig(), complete_stored_config(payload["config"]), source=source)
     file_values = load_yaml(args.config) if args.config else {}
     override_values = parse_overrides(args.overrides)
     flags = {field: getattr(args, field) for field in FLAG_FIELDS.values() if getattr(args, field) is not None}
@@ -161,7 +173,7 @@ def resume_config(args: argparse.Namespace) -> tuple[TrainConfig, str, int]:
             "directory of its own; pass --run-dir NEW_DIR"
         )
     cfg = dataclasses.replace(requested, run_dir=run_dir, progress=requested.progress and not args.no_progress)
-    return cfg, args.resume, int(payload["samples"])
+    return cfg, args.resume, int(payload["samples"]), int(payload["iteration"])
 
 
 @contextlib.contextmanager
@@ -197,39 +209,76 @@ def ranks_note(ranks: RankGroup | None) -> str:
     return "" if ranks is None else f" over {ranks.world_size} processes"
 
 
+def take_run_dir(stack: contextlib.ExitStack, run_dir: str, checkpoint: str | None, iteration: int | None,
+                 ranks: RankGroup | None) -> None:
+    """Hold the run directory's lock for the rest of ``stack`` (rank 0), and check it again under the lock; every
+    rank learns whether rank 0 got it."""
+    error = None
+    if ranks is None or ranks.is_writer:
+        try:
+            stack.enter_context(hold_run_dir(run_dir))
+            check_run_dir(run_dir, checkpoint)  # again: another process may have written a run since the first check
+            if checkpoint is not None:
+                check_resume_point(run_dir, checkpoint, iteration)
+        except RunDirError as failure:
+            error = failure
+    if ranks is not None:
+        failed = ranks.sum_(torch.tensor([float(error is not None)], device=ranks.device))
+        if error is None and float(failed[0]) > 0:
+            raise RunDirError(f"rank 0 could not take the run directory {run_dir!r}; its message says why")
+    if error is not None:
+        raise error
+
+
+@command(PROG, CheckpointError)
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_intermixed_args(argv)  # key=value overrides may stand between flags
     from warp_quad.learn.runner import Runner
 
-    ranks = None
-    try:
-        if args.resume:
-            cfg, checkpoint, samples_done = resume_config(args)
-            if samples_done >= cfg.max_samples:
-                print(f"{PROG}: nothing to do: checkpoint {checkpoint} already has {samples_done} samples and the run "
-                      f"stops at {cfg.max_samples}; pass a larger --max-samples to train further", file=sys.stderr)
-                return 0
-        else:
-            cfg, checkpoint = resolve_config(args), None
-        check_device(cfg.device)
-        check_run_dir(cfg.resolved_run_dir(), checkpoint)  # on every rank, before any of them writes
-        ranks = RankGroup.from_environment(cfg.device)  # None unless torchrun started several processes
-        if ranks is None:
-            env = make_env(cfg)
-        else:  # the config keeps the device as given (so the same command line resumes); the env is on this rank's
-            cfg = dataclasses.replace(cfg, progress=cfg.progress and ranks.is_writer)
-            env = make_env(dataclasses.replace(cfg, device=str(ranks.device)), world_offset=ranks.rank * cfg.num_envs)
-        runner = Runner(env, cfg, ranks=ranks)
-        if checkpoint:
-            runner.load(checkpoint)
-            if runner.is_writer:
-                print(f"resuming {checkpoint} at iteration {runner.iteration}, {runner.samples} samples", file=sys.stderr)
-    except (ConfigError, CheckpointError, FileNotFoundError) as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
-        if ranks is not None:
-            ranks.close(wait_for_all=False)  # the other ranks may not have failed the same way
-        return 2
+    check_input(args.resume, "--resume", (TRAINING_CHECKPOINT,), "a training checkpoint (<run>/checkpoints/*.pt)")
+    check_input(args.config, "--config", (), "a YAML config (a run's config.yaml or a preset); --resume continues "
+                                             "a checkpoint")
+    checkpoint = iteration = None
+    if args.resume:
+        cfg, checkpoint, samples_done, iteration = resume_config(args)
+        if samples_done >= cfg.max_samples:
+            print(f"{PROG}: nothing to do: checkpoint {checkpoint} already has {samples_done} samples and the run "
+                  f"stops at {cfg.max_samples}; pass a larger --max-samples to train further", file=sys.stderr)
+            return 0
+    else:
+        cfg = resolve_config(args)
+    check_device(cfg.device)
+    run_dir = cfg.resolved_run_dir()
+    check_not_in_use(run_dir)  # a run in progress is named as such, not as a finished one
+    check_run_dir(run_dir, checkpoint)  # on every rank, before any of them writes
+    if checkpoint is not None:
+        check_resume_point(run_dir, checkpoint, iteration)
+    check_train_size(cfg)  # before the env allocates its worlds
+    ranks = RankGroup.from_environment(cfg.device)  # None unless torchrun started several processes
+    with contextlib.ExitStack() as held:
+        try:
+            take_run_dir(held, run_dir, checkpoint, iteration, ranks)
+            if ranks is None:
+                env = make_env(cfg)
+            else:  # the config keeps the device as given (so the same command line resumes); the env is on this rank's
+                cfg = dataclasses.replace(cfg, progress=cfg.progress and ranks.is_writer)
+                env = make_env(dataclasses.replace(cfg, device=str(ranks.device)), world_offset=ranks.rank * cfg.num_envs)
+            runner = Runner(env, cfg, ranks=ranks)
+            if checkpoint:
+                runner.load(checkpoint)
+                if runner.is_writer:
+                    print(f"resuming {checkpoint} at iteration {runner.iteration}, {runner.samples} samples",
+                          file=sys.stderr)
+        except BaseException:
+            if ranks is not None:
+                ranks.close(wait_for_all=False)  # the other ranks may not have failed the same way
+            raise
+        return learn(runner, cfg, ranks)
+
+
+def learn(runner, cfg: TrainConfig, ranks: RankGroup | None) -> int:
+    """Runner.learn with the signal handling, the closing message and the exit status of the command."""
     latest = runner.run_dir / "checkpoints" / "latest.pt"
 
     def say(message: str) -> None:  # rank 0 speaks for the run

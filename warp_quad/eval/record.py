@@ -29,6 +29,9 @@ Fields (all distances in metres, lengths in control steps unless a field says ot
                         train_samples, batch_size, episode_seconds, episode_seconds_override, rollout_seconds,
                         control_steps, wall_s_per_control_step; the MPC adds planner (its settings) and
                         planner_cost (planning_worlds, planning_worlds_per_robot, env_steps_per_control_step)
+
+The paper's protocol (`protocol_deviations`): at least PROTOCOL_EPISODES episodes of the task's own length, domain
+randomisation on. The report marks Table 1 cells whose evaluations differ from it.
 """
 
 from __future__ import annotations
@@ -44,6 +47,7 @@ from warp_quad.kernels.conventions import LEGS, RMP_CHOICES
 from warp_quad.utils.provenance import git_revision
 
 SCHEMA = "warp_quad.evaluation/2"
+PROTOCOL_EPISODES = 300  # episodes of each Table 1 evaluation in the paper
 SCHEMA_PREFIX = "warp_quad.evaluation/"
 READABLE_SCHEMAS = ("warp_quad.evaluation/1", SCHEMA)
 
@@ -172,6 +176,27 @@ def validate_record(record: dict, where: str) -> dict:
         if legs and not (isinstance(any_down, (int, float)) and 0.0 <= any_down <= 1.0):
             raise ValueError(f"{where}: leg_contact.penalised_any must be a fraction in [0, 1], got {any_down!r}")
     return record
+
+
+# how an evaluation can differ from the paper's protocol: mark in Table 1, meaning
+PROTOCOL_MARKS = {
+    "episode_length": ("*", "episode length changed (--episode-seconds)"),
+    "episodes": ("\u2020", f"fewer than {PROTOCOL_EPISODES} episodes"),
+    "randomization": ("\u2021", "domain randomisation off"),
+}
+
+
+def protocol_deviations(record: dict, episodes: int | None = None) -> list[str]:
+    """The PROTOCOL_MARKS keys in which ``record`` differs from the paper's protocol (``episodes``: a pooled count
+    to judge instead of the record's own)."""
+    deviations = []
+    if record["extra"].get("episode_seconds_override"):
+        deviations.append("episode_length")
+    if (record["episodes"] if episodes is None else episodes) < PROTOCOL_EPISODES:
+        deviations.append("episodes")
+    if not record["randomization"]:
+        deviations.append("randomization")
+    return deviations
 
 
 def read_record(path: str | os.PathLike) -> dict | None:

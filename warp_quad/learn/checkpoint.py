@@ -1,6 +1,9 @@
 """Checkpoint files: atomic writes, safe loading (torch.load(weights_only=True)), clear errors, and the
 trained policy of a checkpoint (`policy_from_checkpoint`) for evaluation and export.
 
+A checkpoint says what it is by its `format` key (CHECKPOINT_FORMAT; a policy-only one also by `exported_from`),
+which warp_quad.utils.file_kinds reads without unpickling; a file of another kind is named as such.
+
 A checkpoint is a dict of tensors and plain Python values only, so it loads without unpickling
 arbitrary objects. numpy arrays (e.g. numpy's RNG state, or an environment's state) are converted to
 tagged tensors on save and back on load.
@@ -19,9 +22,11 @@ from typing import Any
 import numpy as np
 import torch
 
+from warp_quad.learn.config import complete_stored_config
 from warp_quad.learn.methods import MethodView
 from warp_quad.learn.networks import ActorCritic, build_policy
 from warp_quad.utils.atomic_io import atomic_path
+from warp_quad.utils.file_kinds import CHECKPOINT_KINDS, file_kind, with_article
 
 CHECKPOINT_FORMAT = "warp_quad.learn.checkpoint/1"
 REQUIRED_KEYS = ("format", "config", "iteration", "samples", "algorithm", "rng", "runner")
@@ -48,6 +53,9 @@ def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device = 
         raise CheckpointError(f"checkpoint {str(path)!r} is not a file")
     if torch.device(map_location).type == "cuda" and not torch.cuda.is_available():
         raise ValueError(f"cannot load {str(path)!r} onto {str(map_location)!r}: this machine has no CUDA device torch can use")
+    kind = file_kind(path)
+    if kind is not None and kind not in CHECKPOINT_KINDS:  # an exported policy, an evaluation JSON, a stage, ...
+        raise CheckpointError(f"checkpoint {str(path)!r} is {with_article(kind)}, not a training checkpoint")
     if not _looks_like_torch_file(path):
         raise CheckpointError(f"checkpoint {str(path)!r} is corrupt or not a torch checkpoint (not a zip archive: "
                               "a text, YAML or truncated file?)")
@@ -93,7 +101,7 @@ def policy_from_checkpoint(path: str | os.PathLike, device: torch.device | str =
     policy = build_policy(payload["policy_spec"], device)
     policy.load_state_dict(payload["algorithm"]["policy"])
     policy.eval()
-    return policy, MethodView(**payload["method_view"]), payload["config"]
+    return policy, MethodView(**payload["method_view"]), complete_stored_config(payload["config"])
 
 
 # ------------------------------------------------------------------------------------- RNG states

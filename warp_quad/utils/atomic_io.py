@@ -25,32 +25,34 @@ def _first_existing_ancestor(path: Path) -> Path:
     return ancestor
 
 
+def _check_writable(target: Path, ancestor: Path, what: str) -> None:
+    """A file can be made in ``ancestor`` (tried: permissions alone say nothing for root or a read-only mount)."""
+    if not ancestor.is_dir():
+        raise OutputPathError(f"{what} {str(target)!r} cannot be created: {str(ancestor)!r} is a file, not a directory")
+    try:
+        with tempfile.TemporaryFile(dir=ancestor):
+            pass
+    except OSError as error:
+        raise OutputPathError(f"{what} {str(target)!r} cannot be created: directory {str(ancestor)!r} is not "
+                              f"writable ({error.strerror})") from None
+
+
 def check_output_file(path: str | os.PathLike, what: str = "output") -> Path:
     """Fail now, before any work, if ``path`` cannot become a file: it is a directory, a parent is a file, or the
-    nearest existing directory is not writable. Creates nothing."""
+    nearest existing directory cannot be written. Leaves nothing behind."""
     target = Path(path)
     if target.is_dir():
         raise OutputPathError(f"{what} {str(target)!r} is a directory; give a file name inside it")
-    ancestor = _first_existing_ancestor(target.parent)
-    if not ancestor.is_dir():
-        raise OutputPathError(f"{what} {str(target)!r} cannot be created: {str(ancestor)!r} is a file, not a directory")
-    if not os.access(ancestor, os.W_OK | os.X_OK):
-        raise OutputPathError(f"{what} {str(target)!r} cannot be created: directory {str(ancestor)!r} is not writable")
-    if target.exists() and not os.access(target, os.W_OK):
-        raise OutputPathError(f"{what} {str(target)!r} exists and is not writable")
+    _check_writable(target, _first_existing_ancestor(target.parent), what)
     return target
 
 
 def check_output_directory(path: str | os.PathLike, what: str = "output directory") -> Path:
-    """Fail now if ``path`` cannot be (or become) a writable directory. Creates nothing."""
+    """Fail now if ``path`` cannot be (or become) a writable directory. Leaves nothing behind."""
     target = Path(path)
     if target.exists() and not target.is_dir():
         raise OutputPathError(f"{what} {str(target)!r} is a file, expected a directory")
-    ancestor = _first_existing_ancestor(target)
-    if not ancestor.is_dir():
-        raise OutputPathError(f"{what} {str(target)!r} cannot be created: {str(ancestor)!r} is a file, not a directory")
-    if not os.access(ancestor, os.W_OK | os.X_OK):
-        raise OutputPathError(f"{what} {str(target)!r} cannot be created: directory {str(ancestor)!r} is not writable")
+    _check_writable(target, _first_existing_ancestor(target), what)
     return target
 
 
@@ -70,18 +72,26 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     target = Path(path)
     if target.is_dir():
         raise IsADirectoryError(f"output path {str(target)!r} is a directory, expected a file name")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    # the pid in the name tells remove_orphaned_temp_files whether the writer still runs
-    handle, temp_name = tempfile.mkstemp(prefix=f".{target.stem}.{os.getpid()}.",
-                                         suffix=".tmp" + "".join(target.suffixes[-1:]), dir=target.parent)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        # the pid in the name tells remove_orphaned_temp_files whether the writer still runs
+        handle, temp_name = tempfile.mkstemp(prefix=f".{target.stem}.{os.getpid()}.",
+                                             suffix=".tmp" + "".join(target.suffixes[-1:]), dir=target.parent)
+    except OSError as error:  # name the user's path, not the temporary one
+        raise OutputPathError(f"cannot write {str(target)!r}: {error.strerror}") from None
     os.close(handle)
     temp = Path(temp_name)
     try:
-        yield temp
-        if not temp.exists() or temp.stat().st_size == 0:
-            raise RuntimeError(f"writing {str(target)!r}: the writer produced no data")
-        os.chmod(temp, 0o666 & ~_umask())  # mkstemp makes 0600 files; outputs get the usual permissions
-        os.replace(temp, target)
+        try:
+            yield temp
+            if not temp.exists() or temp.stat().st_size == 0:
+                raise RuntimeError(f"writing {str(target)!r}: the writer produced no data")
+            os.chmod(temp, 0o666 & ~_umask())  # mkstemp makes 0600 files; outputs get the usual permissions
+            os.replace(temp, target)
+        except OSError as error:
+            if error.filename is not None and Path(error.filename).name != temp.name:
+                raise  # another file's error
+            raise OutputPathError(f"cannot write {str(target)!r}: {error.strerror}") from None
     finally:
         if temp.exists():
             temp.unlink()
