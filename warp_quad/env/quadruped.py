@@ -24,7 +24,7 @@ import newton
 
 from warp_quad.env.actions import ActionLayer, make_action_layer
 from warp_quad.env.buffers import EnvBuffers, TorchViews
-from warp_quad.env.cloning import check_pair, clone_model, clone_state
+from warp_quad.env.cloning import SIM_STATE, check_pair, clone_model, clone_state
 from warp_quad.env.config import EnvConfig, TaskConfig
 from warp_quad.env.kernel_args import actuation_args, reset_args, robot_args, task_args
 from warp_quad.env.model import (build_model, capacity_overflow_bits, make_solver, solver_warm_start,
@@ -335,7 +335,7 @@ class QuadrupedEnv:
 
     def _snapshot_targets(self) -> dict[str, wp.array]:
         targets = {f"buffer/{name}": array for name, array in self.buffers.snapshot_arrays().items()}
-        targets.update({f"sim/{name}": getattr(self.state_0, name) for name in ("joint_q", "joint_qd", "body_q", "body_qd")})
+        targets.update({f"sim/{name}": getattr(self.state_0, name) for name in SIM_STATE})
         targets["sim/joint_f"] = self.control.joint_f
         targets["solver/qacc_warmstart"] = solver_warm_start(self.solver)
         return targets
