@@ -174,7 +174,8 @@ def test_mpc_follows_the_com_target_better_than_zero_actions_and_joins_table1(tm
     cells = [c.strip() for c in walk4_row.strip("|").split("|")]
     header = next(line for line in table.splitlines() if line.startswith("| task |"))
     columns = [c.strip() for c in header.strip("|").split("|")]
-    assert cells[columns.index("mpc")].endswith("(n=2)") and cells[columns.index("ours")] == "—"
+    # marked: shortened episodes (*) and fewer than 300 (dagger), not the paper's protocol
+    assert cells[columns.index("mpc")].endswith("(n=2) *\u2020") and cells[columns.index("ours")] == "—"
 
 
 def test_evaluate_cli_refuses_bad_mpc_settings_with_exit_2(tmp_path, capsys):

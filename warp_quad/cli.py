@@ -27,11 +27,14 @@ from typing import Callable, Iterable
 from warp_quad.learn.run_dir import run_of_file
 from warp_quad.utils.atomic_io import OutputPathError, check_output_directory, check_output_file
 from warp_quad.utils.config import ConfigError
-from warp_quad.utils.file_kinds import CHECKPOINT_KINDS, file_kind, with_article
+from warp_quad.utils.file_kinds import (
+    CHECKPOINT_KINDS, EVALUATION_JSON, SIM2SIM_JSON, USD_STAGE, VIDEO, file_kind, with_article,
+)
 
 EXIT_ERROR = 2
 EXIT_SIGNAL = {signal.SIGINT: 128 + signal.SIGINT, signal.SIGTERM: 128 + signal.SIGTERM}
 KNOWN_ERRORS = (ConfigError, OutputPathError, FileNotFoundError, ValueError, OSError)
+SUFFIX_LABELS = {USD_STAGE: "USD", VIDEO: "video", EVALUATION_JSON: "JSON", SIM2SIM_JSON: "JSON"}
 
 
 class InputKindError(ValueError):
@@ -90,9 +93,9 @@ def check_output(path: str | os.PathLike, flag: str, *, writes: str | None, suff
         raise OutputPathError(f"{flag} {name!r} is one of the files of the run directory {str(run)!r}, which no "
                               "command but train writes (--overwrite or not): give a path outside it, or in its eval/")
     if suffixes and target.suffix.lower() not in suffixes:
-        what = with_article(writes) if writes else "this output"
-        raise OutputPathError(f"{flag} {name!r}: {what} is written as {' / '.join(suffixes)}, not "
-                              f"{target.suffix or 'a name without extension'!r}")
+        label = SUFFIX_LABELS.get(writes, "output")
+        raise OutputPathError(f"{flag} {name!r}: unknown {label} extension {target.suffix or '(none)'!r}; "
+                              f"use {' or '.join(suffixes)}")
     if target.exists() or target.is_symlink():
         kind = file_kind(target)
         if kind is not None and (kind in CHECKPOINT_KINDS or kind != writes):

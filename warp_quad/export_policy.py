@@ -45,9 +45,9 @@ def output_format(out: str, requested: str | None) -> str:
         raise ValueError(f"--format {requested} but --out {out!r} has the suffix of {named} ({suffix}); "
                          "make them agree")
     if named is None:
-        allowed = " or ".join(s for s, f in SUFFIX_FORMAT.items() if requested in (None, f))
-        raise ValueError(f"--out {out!r}: {'an exported policy' if requested is None else requested} is written as "
-                         f"{allowed}, not {suffix or 'a name without extension'!r}")
+        allowed = " / ".join(s for s, f in SUFFIX_FORMAT.items() if requested in (None, f))
+        told = "cannot tell the format from" if requested is None else f"--format {requested} is not written as"
+        raise ValueError(f"--out {out!r}: {told} {suffix or 'a name without extension'!r}; use {allowed}")
     return named
 
 
