@@ -167,12 +167,26 @@ def eval_command(entry: Entry) -> list[str]:
     return command
 
 
+CURVE_EVERY = int(setting("CURVE_EVERY", "0"))  # > 0: also evaluate every K-th checkpoint (tools/eval_curve.py)
+
+
+def curve_command(entry: Entry) -> list[str] | None:
+    if CURVE_EVERY <= 0 or not entry.trains:
+        return None
+    return [PYTHON, str(ROOT / "tools" / "eval_curve.py"), str(entry.run_dir), "--episodes", str(EVAL_EPISODES),
+            "--device", DEVICE, "--every", str(CURVE_EVERY)]
+
+
 def start_eval(entry: Entry) -> subprocess.Popen:
     entry.run_dir.mkdir(parents=True, exist_ok=True)
     (entry.run_dir / "eval.running").write_text(str(time.time()))
     log = open(entry.run_dir / "eval.log", "a")
     print(f"[{time.strftime('%H:%M:%S')}] evaluate {entry.name}", flush=True)
-    return subprocess.Popen(eval_command(entry), stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=ROOT)
+    command = eval_command(entry)
+    curve = curve_command(entry)
+    if curve is not None:  # the final evaluation first (it marks the run done), then the curve
+        command = ["bash", "-c", f"{subprocess.list2cmdline(command)} && {subprocess.list2cmdline(curve)}"]
+    return subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=ROOT)
 
 
 def finish_eval(entry: Entry, process: subprocess.Popen) -> None:
@@ -342,13 +356,15 @@ def collect(out: Path) -> int:
                 shutil.copy2(entry.run_dir / name, target / name)
         for events in entry.run_dir.glob("events.out.tfevents.*"):
             shutil.copy2(events, target / events.name)
-        if entry.eval_json.exists():
+        for evaluation in (entry.run_dir / "eval").glob("*.json"):  # the final one and the curve
             (target / "eval").mkdir(exist_ok=True)
-            shutil.copy2(entry.eval_json, target / "eval" / entry.eval_json.name)
+            shutil.copy2(evaluation, target / "eval" / evaluation.name)
         latest = entry.run_dir / "checkpoints" / "latest.pt"
         if latest.exists():
             (policies / entry.group / entry.name).mkdir(parents=True, exist_ok=True)
             export_policy(latest, policies / entry.group / entry.name / "policy.pt")
+            if not (entry.run_dir / "trained.ok").exists():  # cut off: the next lease resumes the learner
+                learner_checkpoint(latest, policies / entry.group / entry.name / "learner.pt")
     for evaluation in (RUNS / "mpc").glob("*/eval/*.json"):  # the mpc stage's, queued or not
         target = results / "mpc" / evaluation.parent.parent.name
         (target / "eval").mkdir(parents=True, exist_ok=True)
@@ -378,6 +394,19 @@ def collect(out: Path) -> int:
     if table.exists():
         print(table.read_text())
     return 0
+
+
+def learner_checkpoint(latest: Path, out: Path) -> None:
+    """`latest` without the env snapshot and the last observations (a few MB instead of tens): resuming it
+    continues the learner (policy, optimiser, normalisers, counters) in freshly reset worlds."""
+    import torch
+
+    payload = torch.load(latest, map_location="cpu", weights_only=False)
+    payload["env_state"] = None
+    payload["rank_states"] = []
+    payload["runner"] = {"episodes": payload["runner"]["episodes"]}
+    payload["resumable_without_env"] = True
+    torch.save(payload, out)
 
 
 STUDIES = {  # results/<study>/ runs, beside the Table 1 runs they are compared with
