@@ -95,11 +95,11 @@ def main(argv=None) -> int:
         check_output(video, "--video", writes=VIDEO, suffixes=VIDEO_FORMATS, overwrite=args.overwrite,
                      inputs=[args.checkpoint, out])
         check_video_path(video, args.width, args.height)
+        check_play_size(policy.train_config, seconds=args.seconds, envs=args.envs, device=device, fps=fps,
+                        width=args.width, height=args.height, gif=gif)
         reason = renderer_unavailable_reason()
         if reason is not None:
             raise ValueError(reason)
-        check_play_size(policy.train_config, seconds=args.seconds, envs=args.envs, device=device, fps=fps,
-                        width=args.width, height=args.height, gif=gif)
     if args.engine == "newton":
         from warp_quad.playback.newton_play import play_newton
 
