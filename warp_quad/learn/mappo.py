@@ -256,28 +256,30 @@ class MAPPO:
             for name, value in losses.items():
                 totals[name] = totals.get(name, 0.0) + value.detach()
             num_updates += 1
+        # the losses, and the rollout's mean squared exploration noise in the env's action space (for the tanh head
+        # the Gaussian's std is not that noise), as means over ranks
         names = list(totals)
-        means = torch.stack([totals[name].double() for name in names]) / num_updates
-        if self.ranks is not None:
-            self.ranks.mean_(means)  # the logged losses are means over ranks
-        # one host read: the means, the learning rate, the std the next rollout samples with and the rollout's
-        # exploration noise in the env's action space (for the tanh head the Gaussian's std is not that noise)
         with torch.no_grad():
-            extra = torch.stack([self.learning_rate_tensor.double(), self.policy.actor.log_std().exp().mean().double(),
-                                 self.action_noise().double()])
-        values = torch.cat([means, extra]).tolist()
-        metrics = dict(zip([*names, "learning_rate", "action_std", "action_noise"], values))
+            means = torch.cat([torch.stack([totals[name].double() for name in names]) / num_updates,
+                               self.action_noise_square().double().reshape(1)])
+        if self.ranks is not None:
+            self.ranks.mean_(means)
+        # one host read: those, the learning rate and the std the next rollout samples with
+        extra = torch.stack([means[-1].sqrt(), self.learning_rate_tensor.double(),
+                             self.policy.actor.log_std().detach().exp().mean().double()])
+        values = torch.cat([means[:-1], extra]).tolist()
+        metrics = dict(zip([*names, "action_noise", "learning_rate", "action_std"], values))
         if not math.isfinite(metrics["loss"]):
             raise FloatingPointError(f"PPO update produced a non-finite loss ({metrics}); lower learner.learning_rate or check the rewards")
         return metrics
 
-    def action_noise(self) -> torch.Tensor:
-        """RMS distance [] of the stored rollout's env actions from the deterministic ones (the mean's)."""
+    def action_noise_square(self) -> torch.Tensor:
+        """Mean squared distance [] of the stored rollout's env actions from the deterministic ones (the mean's)."""
         bound = self.policy.actor.action_bound
         sampled, mean = self.storage.actions, self.storage.action_mean
         if bound is not None:
             sampled, mean = bound * torch.tanh(sampled), bound * torch.tanh(mean)
-        return (sampled - mean).square().mean().sqrt()
+        return (sampled - mean).square().mean()
 
     # ---------------------------------------------------------------------------- checkpoints
 
