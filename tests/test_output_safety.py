@@ -296,3 +296,26 @@ def test_table1_marks_evaluations_off_the_papers_protocol():
     assert "not comparable with the paper's protocol" in text
     assert "- walk3 / ours (randomisation on): episode length changed (--episode-seconds) (walk3.json)" in text
     assert "walk4.json" not in table
+
+
+def _send(sig):
+    def work(*args, **kwargs):
+        os.kill(os.getpid(), sig)
+        raise AssertionError("the signal did not stop the command")
+
+    return work
+
+
+@pytest.mark.parametrize("command", ["train", "export_usd", "report"])
+def test_ctrl_c_in_any_command_ends_with_one_line_and_leaves_nothing(capsys, monkeypatch, tmp_path, command):
+    _write(tmp_path / "runs" / "a.json", _record())
+    main, argv = {
+        "train": (train.main, ["--run-dir", str(tmp_path / "new_run"), *TINY]),  # stopped while building the env
+        "export_usd": (export_usd.main, ["--policy", "zero", "--device", "cpu", "--out", str(tmp_path / "g.usda")]),
+        "report": (report.main, ["--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out")]),
+    }[command]
+    target = {"train": (train, "make_env"), "export_usd": (export_usd, "capture"), "report": (report, "table1_markdown")}
+    monkeypatch.setattr(*target[command], _send(signal.SIGINT))
+    before = _snapshot(tmp_path)
+    assert "stopped by SIGINT; no output was written" in _one_line(capsys, main, argv, code=130)
+    assert _snapshot(tmp_path) == before and sorted(p.name for p in tmp_path.iterdir()) == ["runs"]
