@@ -120,5 +120,5 @@ def test_legacy_log_std_parameter_loads_into_a_free_actor():
 
 
 def test_bounded_std_rejects_an_initial_std_outside_its_bounds():
-    with pytest.raises(ValueError, match="min_std < init_noise_std < max_std"):
+    with pytest.raises(ValueError, match="min_std < initial std < max_std"):
         MultiHeadActor(4, in_dim=6, num_choices=2, action_dim=3, hidden_dims=[16], init_noise_std=2.0, max_std=1.2)

@@ -123,3 +123,11 @@ def test_device_learning_rate_rule_matches_the_host_rule():
         assert float(lr_device) == pytest.approx(lr_host, rel=1e-6)
         seen.add(round(lr_host, 12))
     assert cfg.min_learning_rate in seen and cfg.max_learning_rate in seen  # both clamps were reached
+
+
+def test_tanh_head_starts_with_the_same_action_noise_near_zero():
+    """init_noise_std is the env action's initial noise: u starts at init_noise_std / b, so b * tanh(u) ~ u * b."""
+    actor = MultiHeadActor(4, 8, 2, 3, [16], std_mode="free", init_noise_std=1.0, action_bound=BOUND)
+    torch.testing.assert_close(actor.log_std().exp(), torch.full((1, 3), 1.0 / BOUND))
+    plain = MultiHeadActor(4, 8, 2, 3, [16], std_mode="free", init_noise_std=1.0)
+    torch.testing.assert_close(plain.log_std().exp(), torch.ones(1, 3))

@@ -84,7 +84,8 @@ class LearnerConfig:
     action_bound: float = 2.0
     """Bound b of the tanh head's actions, in policy action units (times env.sim.action_scale rad)."""
     init_noise_std: float = 1.0
-    """Initial standard deviation of the Gaussian head (learned, state independent; of u for the tanh head)."""
+    """Initial exploration noise of the env's action: the std of the Gaussian head (learned, state independent);
+    for the tanh head u starts at init_noise_std / action_bound, so that b * tanh(u) starts as noisy near 0."""
     std_mode: str = "free"
     """"free": rsl_rl's unbounded log-std; "bounded": the learned std is squashed into [min_std, max_std] (a
     sigmoid of the parameter, in log space). A free std with the plain gaussian head and an entropy bonus ran
@@ -139,9 +140,10 @@ class LearnerConfig:
         check_positive("learner.action_bound", self.action_bound)
         for name in ("min_std", "max_std"):
             check_positive(f"learner.{name}", getattr(self, name))
-        require(self.std_mode != "bounded" or self.min_std < self.init_noise_std < self.max_std,
-                f"learner.std_mode=bounded needs min_std < init_noise_std < max_std, got "
-                f"{self.min_std} < {self.init_noise_std} < {self.max_std}")
+        start = self.init_noise_std / (self.action_bound if self.distribution == "tanh" else 1.0)
+        require(self.std_mode != "bounded" or self.min_std < start < self.max_std,
+                f"learner.std_mode=bounded needs min_std < initial std < max_std, got {self.min_std} < {start} < "
+                f"{self.max_std} (the initial std is init_noise_std, divided by action_bound for the tanh head)")
         for name in ("gamma", "lam", "value_norm_beta"):
             value = getattr(self, name)
             require(is_number(value) and 0.0 <= value <= 1.0, f"learner.{name} must be a number in [0, 1], got {value!r}")

@@ -81,6 +81,12 @@ def agent_mlp(num_agents: int, shared: bool, in_features: int, hidden_dims: list
 STD_MODES = ("bounded", "free")
 
 
+def initial_std(init_noise_std: float, action_bound: float | None) -> float:
+    """The Gaussian's initial std: init_noise_std is the initial noise of the env's action, and near u = 0 the tanh
+    head's action b * tanh(u) moves b times as far as u, so its u starts at init_noise_std / b."""
+    return init_noise_std if action_bound is None else init_noise_std / action_bound
+
+
 class MultiHeadActor(nn.Module):
     """Decentralised actor for A agents: obs [..., A, in_dim] -> HybridDistribution over [..., A].
 
@@ -110,8 +116,9 @@ class MultiHeadActor(nn.Module):
         self.action_bound = None if action_bound is None else float(action_bound)
         if std_mode not in STD_MODES:
             raise ValueError(f"unknown std_mode {std_mode!r}; allowed: {', '.join(STD_MODES)}")
-        if std_mode == "bounded" and not 0.0 < min_std < init_noise_std < max_std:
-            raise ValueError(f"bounded std needs 0 < min_std < init_noise_std < max_std, got {min_std}, {init_noise_std}, {max_std}")
+        start_std = initial_std(init_noise_std, action_bound)
+        if std_mode == "bounded" and not 0.0 < min_std < start_std < max_std:
+            raise ValueError(f"bounded std needs 0 < min_std < initial std < max_std, got {min_std}, {start_std}, {max_std}")
         self.num_agents = num_agents
         self.in_dim = in_dim
         self.num_choices = num_choices
@@ -127,10 +134,10 @@ class MultiHeadActor(nn.Module):
         self.std_mode = std_mode
         self.log_min_std, self.log_max_std = math.log(min_std), math.log(max_std)
         if std_mode == "bounded":
-            fraction = (math.log(init_noise_std) - self.log_min_std) / (self.log_max_std - self.log_min_std)
-            initial = math.log(fraction / (1.0 - fraction))  # sigmoid^-1: the std starts at init_noise_std
+            fraction = (math.log(start_std) - self.log_min_std) / (self.log_max_std - self.log_min_std)
+            initial = math.log(fraction / (1.0 - fraction))  # sigmoid^-1: the std starts at start_std
         else:
-            initial = math.log(init_noise_std)
+            initial = math.log(start_std)
         self.std_param = nn.Parameter(torch.full((std_rows, action_dim), initial))
 
     def log_std(self) -> torch.Tensor:
