@@ -15,9 +15,12 @@ if [ -n "${BASE:-}" ] && [ ! -f "$B/train_base_4096.json" ]; then
   PYTHONPATH="$HOME/wq-site:$BASE" python3 -m warp_quad.bench train --device "$DEVICE" --num-envs 4096 --methods ours \
     --iterations 3 --out "$B/train_base_4096.json"
 fi
-[ -f "$B/train.json" ] || { stamp "bench train 4096,16384"; python3 -m warp_quad.bench train --device "$DEVICE" --num-envs 4096,16384 --iterations 3 --out "$B/train.json"; }
-[ -f "$B/env.json" ] || { stamp "bench env 4096,16384"; python3 -m warp_quad.bench env --device "$DEVICE" --num-envs 4096,16384 --steps 100 --out "$B/env.json"; }
-[ -f "$B/profile_4096.json" ] || { stamp "bench profile 4096"; python3 -m warp_quad.bench profile --device "$DEVICE" --num-envs 4096 --steps 30 --out "$B/profile_4096.json"; }
+SIZES=${TRAIN_SIZES:-4096,16384}
+[ -f "$B/train.json" ] || { stamp "bench train $SIZES"; python3 -m warp_quad.bench train --device "$DEVICE" --num-envs "$SIZES" --iterations 3 --out "$B/train.json"; }
+[ -f "$B/env.json" ] || { stamp "bench env $SIZES"; python3 -m warp_quad.bench env --device "$DEVICE" --num-envs "$SIZES" --steps 100 --out "$B/env.json"; }
+if [ "${PROFILE:-0}" = 1 ] && [ ! -f "$B/profile_4096.json" ]; then
+  stamp "bench profile 4096"; python3 -m warp_quad.bench profile --device "$DEVICE" --num-envs 4096 --steps 30 --out "$B/profile_4096.json"
+fi
 if [ ! -f "$RUNS/queue.tsv" ]; then
   save="learner.save_interval=${SAVE_INTERVAL:-15}"
   gauss="learner.distribution=gaussian learner.std_mode=bounded"
@@ -25,6 +28,7 @@ if [ ! -f "$RUNS/queue.tsv" ]; then
     printf '# name\tgroup\ttask\tmethod\tseed\toverrides\n'
     printf 'walk4_ours_seed0\ttable1\twalk4\tours\t0\t%s\n' "$save"
     printf 'walk4_ours-gaussian_seed0\tstd\twalk4\tours\t0\t%s %s\n' "$save" "$gauss"
+    printf 'walk4_ours-gaussfree0_seed0\tstd\twalk4\tours\t0\t%s %s\n' "$save" "learner.distribution=gaussian learner.std_mode=free learner.entropy_coef_continuous=0"
     printf 'walk3_ours_seed0\ttable1\twalk3\tours\t0\t%s\n' "$save"
     for t in walk4 walk3; do for m in mappo ppo; do printf '%s_%s_seed0\ttable1\t%s\t%s\t0\t%s\n' $t $m $t $m "$save"; done; done
     printf 'walk3_ours-gaussian_seed0\tstd\twalk3\tours\t0\t%s %s\n' "$save" "$gauss"

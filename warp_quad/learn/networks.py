@@ -4,7 +4,7 @@ Actor, per agent i: features = MLP(o_i [, one-hot i]) shared by two heads,
   - a categorical head: logits over the K discrete choices (the RMP that drives the leg),
   - a Gaussian head: the mean of the C continuous outputs (the leg's joint offsets), with a learned,
     state-independent std, either rsl_rl's free log-std (`std_mode="free"`) or squashed into [min_std, max_std]
-    (`std_mode="bounded"`); with `action_bound=b` the env receives b * tanh(u) (a tanh-squashed Gaussian,
+    (`std_mode="bounded"`); with an action bound b the env receives b * tanh(u) (a tanh-squashed Gaussian,
     learn/distributions.py), else u itself; docs/LEARNER.md says which and why.
 With num_choices = 0 the actor is continuous only (the mappo / ppo baselines).
 
