@@ -16,7 +16,7 @@ if [ -n "${BASE:-}" ] && [ ! -f "$B/train_base_4096.json" ]; then
     --iterations 3 --out "$B/train_base_4096.json"
 fi
 SIZES=${TRAIN_SIZES:-4096,16384}
-[ -f "$B/train.json" ] || { stamp "bench train $SIZES"; python3 -m warp_quad.bench train --device "$DEVICE" --num-envs "$SIZES" --iterations 3 --out "$B/train.json"; }
+[ -f "$B/train.json" ] || { stamp "bench train $SIZES"; python3 -m warp_quad.bench train --device "$DEVICE" --num-envs "$SIZES" --methods "${BENCH_METHODS:-ours,mappo,ppo}" --iterations 3 --out "$B/train.json"; }
 [ -f "$B/env.json" ] || { stamp "bench env $SIZES"; python3 -m warp_quad.bench env --device "$DEVICE" --num-envs "$SIZES" --steps 100 --out "$B/env.json"; }
 if [ "${PROFILE:-0}" = 1 ] && [ ! -f "$B/profile_4096.json" ]; then
   stamp "bench profile 4096"; python3 -m warp_quad.bench profile --device "$DEVICE" --num-envs 4096 --steps 30 --out "$B/profile_4096.json"
