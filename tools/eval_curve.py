@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 
 from warp_quad.eval.metrics import first_episode_outcome, wilson_interval  # noqa: E402
 from warp_quad.eval.rollout import load_policy, make_eval_env  # noqa: E402
-from warp_quad.evaluate import rollout_first_episodes  # noqa: E402
+from warp_quad.eval.engine import rollout_first_episodes  # noqa: E402
 from warp_quad.utils.atomic_io import write_json_atomic  # noqa: E402
 
 TRACKING_TOLERANCE_M = 0.10

@@ -1,4 +1,4 @@
-"""What every command shares: the `--overwrite` flag, output and input checks made before any work, and one error
+"""What every command shares: the `--device`, `--seed`, output and `--overwrite` flags, output and input checks made before any work, and one error
 wrapper around `main`.
 
     @command(PROG, CheckpointError)
@@ -26,6 +26,9 @@ from typing import Callable, Iterable
 
 from warp_quad.learn.run_dir import run_of_file
 from warp_quad.utils.atomic_io import OutputPathError, check_output_directory, check_output_file
+from warp_quad.utils.cli_args import (  # noqa: F401  (the commands' flags, declared once)
+    add_device_argument, add_output_argument, add_seed_argument, device_arg,
+)
 from warp_quad.utils.config import ConfigError
 from warp_quad.utils.file_kinds import (
     CHECKPOINT_KINDS, EVALUATION_JSON, SIM2SIM_JSON, USD_STAGE, VIDEO, file_kind, with_article,

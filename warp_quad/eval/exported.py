@@ -11,6 +11,7 @@ from pathlib import Path
 from warp_quad.export.load import load_torchscript_policy
 from warp_quad.learn.checkpoint import CheckpointError
 from warp_quad.learn.config import TrainConfig, update_from_dict
+from warp_quad.learn.methods import method_traits
 
 
 def exported_policy(path: str | Path, device: str):
@@ -22,13 +23,14 @@ def exported_policy(path: str | Path, device: str):
     except Exception as error:
         raise CheckpointError(f"exported policy {str(path)!r} holds a config this version cannot use: {error}") from None
     method = metadata["method"]
+    traits = method_traits(method)
 
     def make_act(env):
         def act(obs, state):
-            if method == "ours":
+            if traits.has_choice:
                 choice, offsets = module(obs)
                 return (choice, offsets), choice
-            return module(state if method == "ppo" else obs), None
+            return module(state if traits.state_input else obs), None
 
         return act
 

@@ -17,6 +17,7 @@ import torch
 
 from warp_quad.learn.checkpoint import CheckpointError
 from warp_quad.learn.config import TASKS, TrainConfig, for_device, update_from_dict
+from warp_quad.learn.methods import records_choice
 
 SCRIPTED_POLICIES = ("zero", "random")
 
@@ -35,6 +36,11 @@ class Policy:
     make_act: Callable[[object], ActFn]  # env -> act function
     record_extra: Callable[[], dict] | None = None  # what the evaluation record's `extra` should add (after the run)
     max_batch_size: int | None = None  # most worlds one batch may hold (the default batch size never exceeds it)
+
+    @property
+    def records_choice(self) -> bool:
+        """Whether its evaluation records the RMP choice (a method with the choice head)."""
+        return records_choice(self.method)
 
 
 def load_policy(checkpoint: str | Path, device: str) -> Policy:

@@ -75,8 +75,8 @@ class OffsetsActor(_ActorCore):
 def deterministic_actor(policy: ActorCritic, view: MethodView, legs: int = 4) -> nn.Module:
     """The export module of a policy (a copy: later changes to ``policy`` do not reach it), in eval mode on the CPU."""
     policy = copy.deepcopy(policy).cpu().eval()
-    if view.method == "ours":
+    if view.has_choice:
         module = HybridActor(policy)
     else:
-        module = OffsetsActor(policy, legs, view.action_dim * view.num_agents // legs, state_input=view.method == "ppo")
+        module = OffsetsActor(policy, legs, view.action_dim * view.num_agents // legs, state_input=view.state_input)
     return module.eval()

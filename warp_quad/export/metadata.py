@@ -32,7 +32,7 @@ def layout_fields(layout) -> list[dict]:
 
 def input_spec(view: MethodView) -> dict:
     """Name, shape and feature layout of the one input: per-leg observations (ours / mappo), the critic state (ppo)."""
-    if view.method == "ppo":
+    if view.state_input:
         return {"name": "state", "shape": ["batch", STATE_DIM], "fields": layout_fields(STATE_LAYOUT)}
     return {"name": "obs", "shape": ["batch", len(LEGS), OBS_DIM], "fields": layout_fields(OBS_LAYOUT),
             "legs": "axis 1 holds the legs in the order of 'legs'"}
@@ -41,7 +41,7 @@ def input_spec(view: MethodView) -> dict:
 def output_specs(view: MethodView) -> list[dict]:
     offsets = {"name": "joint_offsets", "shape": ["batch", len(LEGS), 3], "dtype": "float32",
                "meaning": "continuous head's mean: joint-position offsets per leg (HAA, HFE, KFE), before action_scale"}
-    if view.method != "ours":
+    if not view.has_choice:
         return [offsets]
     choice = {"name": "rmp_choice", "shape": ["batch", len(LEGS)], "dtype": "int64",
               "meaning": "argmax of the discrete head: the RMP that drives each leg", "values": list(CHOICE_NAMES)}
@@ -69,7 +69,7 @@ def build_metadata(view: MethodView, train_config: TrainConfig, *, checkpoint: s
         "damping": env.sim.damping,
         "effort_limit": env.sim.effort_limit,
         "control_dt": env.sim.dt * env.sim.decimation,
-        "rmp_layer": view.method == "ours",
+        "rmp_layer": view.has_choice,
         "train_config": train_config.to_dict(),  # rebuilds the training environment (evaluate uses it)
     }
 

@@ -8,6 +8,10 @@ reward [N, A_env]. A method maps it onto the learner's agents and back:
 | ours   | A_env          | obs [N, A, d]      | choice K + C cont.    | (choice [N,A], u [N,A,C])  | team or own      |
 | mappo  | A_env          | obs [N, A, d]      | C continuous          | u [N, A, C]                | team or own      |
 | ppo    | 1              | state [N, 1, s]    | A_env*C continuous    | u [N, A_env*C]             | team (sum)       |
+
+Code elsewhere asks a method what it is (`has_choice`, `state_input`, `env_action_mode`) through MethodView or,
+with only a method's name at hand (an exported policy, an evaluation record), through `method_traits`; it never
+compares method names itself.
 """
 
 from __future__ import annotations
@@ -16,7 +20,28 @@ from dataclasses import dataclass
 
 import torch
 
-from warp_quad.learn.config import METHODS, REWARD_MODES
+from warp_quad.learn.config import ENV_ACTION_MODE, METHODS, REWARD_MODES
+
+
+@dataclass(frozen=True)
+class MethodTraits:
+    """What differs per method beyond the shapes: the discrete RMP-choice head, the actor's input, the env's actions."""
+
+    has_choice: bool  # an RMP choice per leg (the discrete head): the env runs the RMP layer and reports the choice
+    state_input: bool  # the actor sees the critic state (ppo's one agent), not the per-leg observations
+    env_action_mode: str  # env.action.mode the method needs ("ours": choice + offsets, "offsets")
+
+
+def method_traits(method: str) -> MethodTraits:
+    """The traits of a learning method; any other policy (scripted, the MPC) has neither choice nor state input."""
+    if method not in METHODS:
+        return MethodTraits(has_choice=False, state_input=False, env_action_mode="offsets")
+    return MethodTraits(has_choice=method == "ours", state_input=method == "ppo", env_action_mode=ENV_ACTION_MODE[method])
+
+
+def records_choice(method: str) -> bool:
+    """Whether an evaluation of a policy of ``method`` records the RMP choice (the rmp_frac_* metrics)."""
+    return method_traits(method).has_choice
 
 
 @dataclass(frozen=True)
@@ -35,9 +60,31 @@ class MethodView:
     def num_values(self) -> int:
         return 1 if self.team_reward else self.num_agents
 
+    @property
+    def traits(self) -> MethodTraits:
+        return method_traits(self.method)
+
+    @property
+    def has_choice(self) -> bool:
+        """The discrete RMP-choice head: the env runs the RMP layer, evaluations record the choice."""
+        return self.traits.has_choice
+
+    @property
+    def records_choice(self) -> bool:
+        return self.traits.has_choice
+
+    @property
+    def state_input(self) -> bool:
+        """The actor's input is the critic state (one agent), not the per-leg observations."""
+        return self.traits.state_input
+
+    @property
+    def env_action_mode(self) -> str:
+        return self.traits.env_action_mode
+
     def actor_obs(self, obs: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
         """[N, A, obs_dim] actor input (a view where possible; the storage copies it)."""
-        return state.unsqueeze(1) if self.method == "ppo" else obs
+        return state.unsqueeze(1) if self.state_input else obs
 
     def agent_rewards(self, reward: torch.Tensor) -> torch.Tensor:
         """Env reward [N, A_env] -> per-learner-agent reward [N, A]."""
@@ -47,9 +94,9 @@ class MethodView:
 
     def env_actions(self, choice: torch.Tensor | None, continuous: torch.Tensor):
         """Learner actions -> the action format env.step accepts for this method."""
-        if self.method == "ours":
+        if self.has_choice:
             return choice, continuous
-        if self.method == "ppo":
+        if self.state_input:
             return continuous.reshape(continuous.shape[0], -1)  # [N, 1, A_env*C] -> [N, A_env*C]
         return continuous
 

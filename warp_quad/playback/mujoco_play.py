@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from warp_quad.eval.engine import evaluate
 from warp_quad.eval.progress import StepProgress
 from warp_quad.eval.record import DETAIL_HEADER, detail_row
 from warp_quad.eval.rollout import Policy, make_eval_env
@@ -59,14 +60,11 @@ def engine_table(records: dict[str, dict]) -> str:
     return "\n".join([f"| engine {header}", f"|---{rule}", *rows])
 
 
-def play_mujoco(policy: Policy, evaluate, *, episodes: int, seed: int, randomize: bool, device: str,
+def play_mujoco(policy: Policy, *, episodes: int, seed: int, randomize: bool, device: str,
                 out: str | Path, video: str | Path | None, envs: int, seconds: float, fps: float, width: int,
                 height: int, episode_seconds: float | None = None, progress: bool = True) -> dict:
-    """Run both engines on the same episodes; write the JSON of both records (and a video of the MuJoCo run).
-
-    ``evaluate`` is warp_quad.evaluate.evaluate, the Newton evaluation; the play command passes it in (it lives in
-    a command module, which this layer does not import).
-    """
+    """Run both engines on the same episodes (the Newton side through eval.engine.evaluate); write the JSON of both
+    records (and a video of the MuJoCo run)."""
     policy = with_episode_seconds(policy, episode_seconds)
     out = Path(out)
     torch.manual_seed(seed)

@@ -61,7 +61,7 @@ def rollout_mujoco(engine: MujocoQuadruped, act, *, initial=None, keep_qpos: boo
 
 
 def mujoco_record(policy, rollout: dict, engine: MujocoQuadruped, *, seed: int, randomize: bool) -> dict:
-    record_choice = policy.method == "ours"
+    record_choice = policy.records_choice
     summary = summarize_episodes(rollout["com_error"], rollout["terminated"], rollout["truncated"],
                                  rollout["rmp_choice"] if record_choice else None,
                                  leg_contact=rollout["leg_contact"] > 0.5,

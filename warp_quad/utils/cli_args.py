@@ -1,4 +1,5 @@
-"""argparse value types shared by the command-line modules; each error names the value and what is allowed."""
+"""argparse value types shared by the command-line modules (each error names the value and what is allowed), and the
+one declaration of the flags every command has: --device, --seed and the output flags."""
 
 from __future__ import annotations
 
@@ -8,6 +9,8 @@ import re
 
 import torch
 
+from warp_quad.utils.config import ConfigError
+from warp_quad.utils.devices import DEVICE_FORMAT, canonical_device
 
 MAX_COUNT = 2**63  # counts are stored in int64 tensors and checkpoints
 
@@ -60,3 +63,31 @@ def default_device() -> str:
     """cuda:0 where torch sees a GPU, else cpu: the default of every command's --device."""
     return "cuda:0" if torch.cuda.is_available() else "cpu"
 
+
+
+DEVICE_HELP = "cpu or cuda:N (default: cuda:0 if available, else cpu)"
+
+
+def device_arg(text: str) -> str:
+    """A device name of the right format (whether torch and Warp see it is checked later, by check_device)."""
+    try:
+        canonical_device(text)
+    except ConfigError:
+        raise argparse.ArgumentTypeError(f"must be {DEVICE_FORMAT}, got {text!r}") from None
+    return text
+
+
+def add_device_argument(parser: argparse.ArgumentParser, help: str = DEVICE_HELP, **kwargs) -> None:
+    """The one --device flag of the commands and bench subcommands (``kwargs``: a default, a type)."""
+    parser.add_argument("--device", help=help, **kwargs)
+
+
+def add_seed_argument(parser: argparse.ArgumentParser, help: str = "seed (default 0)", *, default: int | None = 0,
+                      type=nonnegative_int) -> None:
+    """The one --seed flag of the commands and bench subcommands."""
+    parser.add_argument("--seed", type=type, default=default, help=help)
+
+
+def add_output_argument(parser: argparse.ArgumentParser, help: str, *, flag: str = "--out", **kwargs) -> None:
+    """An output flag (--out FILE, --video FILE, --out DIR); ``kwargs``: metavar, default, required."""
+    parser.add_argument(flag, help=help, **kwargs)
