@@ -1,0 +1,54 @@
+task: walk4
+method: ours
+device: cpu
+num_envs: 128
+max_samples: 230400
+seed: 1
+run_dir: /tmp/cmp/new_s1
+progress: false
+episode_window: 100
+torch_threads: 1
+env: {}
+learner:
+  num_steps_per_env: 24
+  num_learning_epochs: 5
+  num_mini_batches: 4
+  learning_rate: 0.001
+  schedule: adaptive
+  desired_kl: 0.01
+  min_learning_rate: 1.0e-05
+  max_learning_rate: 0.01
+  gamma: 0.99
+  lam: 0.95
+  clip_param: 0.2
+  value_loss_coef: 1.0
+  use_clipped_value_loss: true
+  entropy_coef_continuous: 0.01
+  entropy_coef_discrete: 0.01
+  max_grad_norm: 1.0
+  normalize_advantages: true
+  actor_hidden_dims:
+  - 128
+  - 64
+  - 32
+  critic_hidden_dims:
+  - 128
+  - 64
+  - 32
+  activation: elu
+  distribution: tanh
+  action_bound: 2.0
+  init_noise_std: 1.0
+  std_mode: free
+  min_std: 0.05
+  max_std: 1.2
+  precision: tf32
+  share_actor_parameters: true
+  agent_id_input: auto
+  normalize_observations: true
+  observation_clip: 10.0
+  normalize_values: true
+  value_norm_beta: 0.99
+  reward_mode: team
+  num_choices: 2
+  save_interval: 25
