@@ -10,6 +10,7 @@ import torch
 
 from warp_quad import evaluate as evaluate_cli
 from warp_quad import export_usd
+from warp_quad.usd import capture as usd_capture
 from warp_quad import report
 from warp_quad import train
 from warp_quad.env.config import ActionConfig, ConfigError, EnvConfig, SimConfig
@@ -132,7 +133,7 @@ def _no_rollout(monkeypatch):
         raise AssertionError("the rollout ran before the output path was checked")
 
     monkeypatch.setattr(evaluate_cli, "evaluate", fail)
-    monkeypatch.setattr(export_usd, "make_eval_env", fail)
+    monkeypatch.setattr(usd_capture, "make_eval_env", fail)
 
 
 @pytest.mark.parametrize("command", ["evaluate", "export_usd"])

@@ -10,6 +10,7 @@ from pxr import Gf, Usd, UsdGeom
 
 from warp_quad import evaluate as evaluate_cli
 from warp_quad import export_usd
+from warp_quad.usd import capture as usd_capture
 from warp_quad.eval.record import validate_record
 from warp_quad.learn.config import for_device
 from warp_quad.eval.rollout import load_policy, make_eval_env, scripted_policy
@@ -82,8 +83,8 @@ def test_export_rejects_unknown_extension_before_simulating(tmp_path, capsys):
 def test_exported_stage_matches_the_simulated_poses_contacts_and_asset(checkpoint, tmp_path):
     policy = load_policy(checkpoint, "cpu")
     env = make_eval_env(policy, num_envs=2, device="cpu", seed=1, randomize=True)
-    body_names, shapes, markers = export_usd.robot_geometry(env)
-    captured = export_usd.capture(env, policy.make_act(env), samples=6)
+    body_names, shapes, markers = usd_capture.robot_geometry(env)
+    captured = usd_capture.capture(env, policy.make_act(env), samples=6)
     path = write_stage(tmp_path / "gait.usdc", body_names=body_names, shapes=shapes,
                        body_poses=captured["body_poses"], com_targets=captured["com_targets"],
                        foot_contact=captured["foot_contact"], foot_markers=markers,
