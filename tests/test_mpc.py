@@ -20,7 +20,7 @@ from warp_quad.mpc.controller import MPCController
 from warp_quad.mpc.planner import SamplingPlanner
 from warp_quad.mpc.spline import spline_basis, spline_shift
 from warp_quad.mpc.update import candidate_weights, combine_candidates
-from warp_quad.report import table1_markdown
+from warp_quad.eval.report import table1_markdown
 
 # tiny and greedy (sharp temperature): it pays within a short episode, which is all a CPU test can run
 TINY = dict(samples=6, horizon=6, knots=3, replan_every=2, noise=0.3, temperature=0.1)

@@ -18,6 +18,8 @@ import pytest
 
 from warp_quad import evaluate as evaluate_cli
 from warp_quad import export_policy, export_usd, play, report, train
+from warp_quad.eval import report as report_tables
+from warp_quad.usd import capture as usd_capture
 from warp_quad.utils import file_kinds
 from warp_quad.utils.file_kinds import file_kind
 
@@ -51,7 +53,7 @@ def no_work(monkeypatch):
     def fail(*args, **kwargs):
         raise AssertionError("work started before the arguments were checked")
 
-    for module, name in [(evaluate_cli, "evaluate"), (export_usd, "make_eval_env"), (export_policy, "export_checkpoint"),
+    for module, name in [(evaluate_cli, "evaluate"), (export_usd, "capture_stage"), (export_policy, "export_checkpoint"),
                          (train, "make_env")]:
         monkeypatch.setattr(module, name, fail)
 
@@ -274,7 +276,7 @@ def test_ctrl_c_or_sigterm_ends_with_one_line_and_no_partial_output(capsys, monk
 
 
 def test_table1_marks_evaluations_off_the_papers_protocol():
-    from warp_quad.report import table1_markdown
+    from warp_quad.eval.report import table1_markdown
 
     full = _record(task="walk4", episodes=300)
     full["extra"].update(episode_seconds_override=False)
@@ -314,7 +316,8 @@ def test_ctrl_c_in_any_command_ends_with_one_line_and_leaves_nothing(capsys, mon
         "export_usd": (export_usd.main, ["--policy", "zero", "--device", "cpu", "--out", str(tmp_path / "g.usda")]),
         "report": (report.main, ["--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out")]),
     }[command]
-    target = {"train": (train, "make_env"), "export_usd": (export_usd, "capture"), "report": (report, "table1_markdown")}
+    target = {"train": (train, "make_env"), "export_usd": (usd_capture, "capture"),
+              "report": (report_tables, "table1_markdown")}
     monkeypatch.setattr(*target[command], _send(signal.SIGINT))
     before = _snapshot(tmp_path)
     assert "stopped by SIGINT; no output was written" in _one_line(capsys, main, argv, code=130)

@@ -8,7 +8,8 @@ import yaml
 
 from warp_quad.eval.record import SCHEMA, build_record, read_record, validate_record
 from warp_quad.eval.metrics import summarize_episodes
-from warp_quad.report import TrainingRun, main, seed_band, table1_markdown, find_evaluations, write_report
+from warp_quad.eval.report import TrainingRun, seed_band, table1_markdown, find_evaluations
+from warp_quad.report import main, write_report
 
 
 def _record(task="walk2", method="ours", seed=0, offset=(0.01, 0.02, 0.03), falls=0, episodes=10, train_seed=0,
@@ -214,7 +215,7 @@ def test_group_by_run_names_rows_and_curves_after_run_directories(tmp_path):
 def test_run_label_strips_task_and_seed():
     from pathlib import Path
 
-    from warp_quad.report import run_label
+    from warp_quad.eval.report import run_label
 
     assert run_label(Path("walk2_ours_choice-random_seed0"), "walk2") == "ours_choice-random"
     assert run_label(Path("walk4_ppo_seed12"), "walk4") == "ppo"
