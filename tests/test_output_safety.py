@@ -19,6 +19,7 @@ import pytest
 from warp_quad import evaluate as evaluate_cli
 from warp_quad import export_policy, export_usd, play, report, train
 from warp_quad.eval import report as report_tables
+from warp_quad.learn import launch
 from warp_quad.usd import capture as usd_capture
 from warp_quad.utils import file_kinds
 from warp_quad.utils.file_kinds import file_kind
@@ -54,7 +55,7 @@ def no_work(monkeypatch):
         raise AssertionError("work started before the arguments were checked")
 
     for module, name in [(evaluate_cli, "evaluate"), (export_usd, "capture_stage"), (export_policy, "export_checkpoint"),
-                         (train, "make_env")]:
+                         (launch, "make_env")]:
         monkeypatch.setattr(module, name, fail)
 
 
@@ -316,7 +317,7 @@ def test_ctrl_c_in_any_command_ends_with_one_line_and_leaves_nothing(capsys, mon
         "export_usd": (export_usd.main, ["--policy", "zero", "--device", "cpu", "--out", str(tmp_path / "g.usda")]),
         "report": (report.main, ["--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out")]),
     }[command]
-    target = {"train": (train, "make_env"), "export_usd": (usd_capture, "capture"),
+    target = {"train": (launch, "make_env"), "export_usd": (usd_capture, "capture"),
               "report": (report_tables, "table1_markdown")}
     monkeypatch.setattr(*target[command], _send(signal.SIGINT))
     before = _snapshot(tmp_path)

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from warp_quad import train
-from warp_quad.learn.run_dir import LOCK_FILE, RunDirBusy, check_not_in_use, hold_run_dir
+from warp_quad.learn.run_dir import LOCK_FILE, RunDirBusy, RunDirError, check_not_in_use, hold_run_dir
 
 sys.path.insert(0, str(Path(__file__).parent))
 from test_bad_inputs import TINY  # noqa: E402
@@ -81,7 +81,7 @@ def test_the_lock_is_held_by_one_holder_and_a_directory_it_made_is_removed_if_le
     with hold_run_dir(run):
         pass
     assert sorted(p.name for p in run.iterdir()) == [LOCK_FILE, "mine.txt"]
-    assert issubclass(RunDirBusy, train.RunDirError)
+    assert issubclass(RunDirBusy, RunDirError)
 
 
 @pytest.fixture(scope="module")
