@@ -24,6 +24,7 @@ from warp_quad.env.config import ActionConfig, EnvConfig
 from warp_quad.env.model import quiet_iteration_warnings
 from warp_quad.env.quadruped import QuadrupedEnv
 from warp_quad.env.robot import RobotLayout, default_joint_q, load_robot_builder
+from warp_quad.utils.cli_args import add_device_argument
 
 
 def _sync(device: wp.context.Device):
@@ -170,7 +171,7 @@ def format_row(row: dict, modes=("offsets", "ours")) -> str:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--device", default="cpu", help="cpu or cuda:N")
+    add_device_argument(parser, "cpu or cuda:N", default="cpu")
     parser.add_argument("--num-envs", default="16,64", help="comma-separated world counts (e.g. 256,1024,4096,16384)")
     parser.add_argument("--steps", type=int, default=100, help="timed control steps per measurement")
     parser.add_argument("--modes", default="offsets,ours", help="action modes of our env to time: offsets, ours")

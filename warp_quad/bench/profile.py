@@ -21,6 +21,8 @@ from pathlib import Path
 import torch
 import warp as wp
 
+from warp_quad.utils.cli_args import add_device_argument
+
 PHASE_ORDER = ("policy inference", "rmp", "joint targets", "pd", "physics", "measurements", "rewards", "observations",
                "resets", "ppo update")
 
@@ -113,7 +115,7 @@ def format_table(result: dict) -> str:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--device", default="cpu", help="cpu or cuda:N")
+    add_device_argument(parser, "cpu or cuda:N", default="cpu")
     parser.add_argument("--num-envs", type=int, default=64, help="worlds")
     parser.add_argument("--steps", type=int, default=20, help="profiled control steps")
     parser.add_argument("--method", default="ours", choices=("ours", "mappo", "ppo"))

@@ -33,6 +33,7 @@ from warp_quad.utils.config import ConfigError
 from warp_quad.utils.devices import check_device
 from warp_quad.utils.provenance import device_name, git_commit
 from warp_quad.kernels.rmp.batched import closest_points_kernel, collision_rmp_kernel, target_rmp_kernel
+from warp_quad.utils.cli_args import add_device_argument, add_seed_argument
 
 CASES = ("composite", "composite_blend", "target_leaf", "collision_leaf", "closest_points")
 SCHEMA = "warp_quad.bench.rmp/1"
@@ -40,7 +41,7 @@ DT = 0.02
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--device", default="cpu", help="cpu or cuda:N (default cpu)")
+    add_device_argument(parser, "cpu or cuda:N (default cpu)", default="cpu")
     parser.add_argument("--batch", default="1024,16384,262144,1048576",
                         help="comma-separated batch sizes in legs, multiples of 4 (default %(default)s)")
     parser.add_argument("--cases", default=",".join(CASES), help="comma-separated subset of: " + ", ".join(CASES))
@@ -49,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--torch-threads", type=int, default=1,
                         help="torch intra-op threads on the CPU; 0 keeps torch's default (default 1, like Warp)")
     parser.add_argument("--out", default=None, help="JSON output path (default runs/bench/rmp_<device>.json)")
-    parser.add_argument("--seed", type=int, default=0)
+    add_seed_argument(parser, None, type=int)
 
 
 def _parse_list(text: str, name: str, allowed=None, cast=str) -> list:

@@ -28,6 +28,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from warp_quad.utils.cli_args import add_device_argument, add_seed_argument
+
 EXTREME_ACTION = 1e4  # far beyond sim.clip_actions (100): the clip, not the policy, bounds the joint targets
 BURST_STEPS = (1, 50)
 BURST_PROBABILITY = 0.02  # per step, when no burst is running
@@ -194,11 +196,11 @@ def format_summary(record: dict) -> str:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--device", default="cpu", help="cpu or cuda:N (default cpu)")
+    add_device_argument(parser, "cpu or cuda:N (default cpu)", default="cpu")
     parser.add_argument("--minutes", type=float, default=20.0, help="how long to soak (default 20)")
     parser.add_argument("--num-envs", type=int, default=64, help="worlds (default 64)")
     parser.add_argument("--phase-steps", type=int, default=500, help="control steps per phase (default 500)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the first phase (default 0)")
+    add_seed_argument(parser, "seed of the first phase (default 0)", type=int)
     parser.add_argument("--out", default=None, help="JSON output path (default runs/bench/soak_<device>.json)")
 
 

@@ -15,6 +15,8 @@ from pathlib import Path
 import torch
 import warp as wp
 
+from warp_quad.utils.cli_args import add_device_argument
+
 METHODS = ("ours", "mappo", "ppo")
 
 
@@ -44,7 +46,7 @@ def time_training(method: str, device: str, num_envs: int, iterations: int, task
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--device", default="cpu", help="cpu or cuda:N")
+    add_device_argument(parser, "cpu or cuda:N", default="cpu")
     parser.add_argument("--num-envs", default="64", help="comma-separated world counts")
     parser.add_argument("--iterations", type=int, default=3, help="timed iterations per method (after one warm-up)")
     parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated: ours, mappo, ppo")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import torch
@@ -26,39 +27,55 @@ CHECK_EVERY = 50  # steps between host-side checks whether every world's first e
 CPU_BATCH = 32
 
 
-def rollout_first_episodes(env, act, record_choice: bool, on_step=None) -> dict[str, np.ndarray]:
+def rollout_first_episodes(env, act, record_choice: bool, on_step=None, *, initial=None, keep: tuple[str, ...] = (),
+                           snapshots: dict[str, Callable[[], np.ndarray]] | None = None,
+                           extra_steps: int = EXTRA_STEPS, check_every: int = CHECK_EVERY) -> dict[str, np.ndarray]:
     """Run every world until its first episode ends; per-step records [T, N, ...] as numpy arrays.
 
+    The one rollout loop of the evaluations: the Newton env (evaluate, tools/eval_curve.py, the MPC) and the MuJoCo
+    engine of the sim-to-sim check (whose step returns no reward), which passes ``initial`` to its reset.
     The RMP choice recorded is the one the env applied (`info["rmp_choice"]`, which differs from the policy's
-    under an `action.choice` override) when the env reports it; leg contacts are recorded when it reports them.
+    under an `action.choice` override) when the env reports it; leg contacts are recorded when it reports them,
+    and the info entries named in ``keep`` as they are. ``snapshots`` (name -> function) are host arrays taken
+    after the reset and after every step ([T + 1, ...]).
 
-    Records stay on the env's device during the rollout (preallocated, one device copy per step);
-    the host syncs only every CHECK_EVERY steps and from the time limit on, to see whether every
-    world's first episode has ended.
+    Records stay on the env's device during the rollout (preallocated, one device copy per step); the host syncs
+    only every ``check_every`` steps and from the time limit on, to see whether every world's first episode has
+    ended; the env gets ``extra_steps`` past its time limit to report its time-outs.
     """
     n, limit = env.num_envs, env.max_episode_length
-    horizon = limit + EXTRA_STEPS
+    horizon = limit + extra_steps
     device = env.device
     com_error = torch.zeros(horizon, n, 3, device=device)
     terminated = torch.zeros(horizon, n, dtype=torch.bool, device=device)
     truncated = torch.zeros(horizon, n, dtype=torch.bool, device=device)
     choice = torch.zeros(horizon, n, env.num_agents, dtype=torch.int8, device=device) if record_choice else None
     leg_contact = None
+    kept: dict[str, torch.Tensor] = {}
+    taken = {name: [] for name in snapshots or {}}
     ended = torch.zeros(n, dtype=torch.bool, device=device)
-    obs, state = env.reset()
+    obs, state = env.reset() if initial is None else env.reset(initial)
+    for name, take in (snapshots or {}).items():
+        taken[name].append(take())
     steps = 0
     with torch.inference_mode():
         while steps < horizon:
             action, rmp_choice = act(obs, state)
             if choice is not None and rmp_choice is None:
                 raise ValueError("the policy returned no RMP choice but the method records one")
-            obs, state, _reward, term, trunc, info = env.step(action)
+            obs, state, *_reward, term, trunc, info = env.step(action)
             if choice is not None:
                 choice[steps].copy_(info.get("rmp_choice", rmp_choice))
             if "leg_contact" in info:
                 if leg_contact is None:
                     leg_contact = torch.zeros(horizon, n, info["leg_contact"].shape[-1], dtype=torch.bool, device=device)
                 leg_contact[steps].copy_(info["leg_contact"] > 0.5)
+            for name in keep:
+                if name not in kept:
+                    kept[name] = torch.zeros((horizon, *info[name].shape), dtype=info[name].dtype, device=device)
+                kept[name][steps].copy_(info[name])
+            for name, take in (snapshots or {}).items():
+                taken[name].append(take())
             com_error[steps].copy_(info["com_error"])
             terminated[steps].copy_(term)
             truncated[steps].copy_(trunc)
@@ -66,14 +83,17 @@ def rollout_first_episodes(env, act, record_choice: bool, on_step=None) -> dict[
             steps += 1
             if on_step is not None:
                 on_step()
-            if (steps >= limit or steps % CHECK_EVERY == 0) and bool(ended.all()):
+            if (steps >= limit or steps % check_every == 0) and bool(ended.all()):
                 break
     out = {"com_error": com_error[:steps], "terminated": terminated[:steps], "truncated": truncated[:steps]}
     if choice is not None:
         out["rmp_choice"] = choice[:steps]
     if leg_contact is not None:
         out["leg_contact"] = leg_contact[:steps]
-    return {k: v.cpu().numpy() for k, v in out.items()}
+    out.update({name: values[:steps] for name, values in kept.items()})
+    records = {k: v.cpu().numpy() for k, v in out.items()}
+    records.update({name: np.stack(values) for name, values in taken.items()})
+    return records
 
 
 def evaluate(policy: Policy, *, episodes: int, device: str, seed: int, randomize: bool,

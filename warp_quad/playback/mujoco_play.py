@@ -76,6 +76,7 @@ def play_mujoco(policy: Policy, *, episodes: int, seed: int, randomize: bool, de
     with StepProgress(engine.max_episode_length + 1, f"mujoco {policy.train_config.task}/{policy.method}",
                       enabled=progress) as bar:
         rollout = rollout_mujoco(engine, policy.make_act(engine), initial=initial, keep_qpos=video is not None,
+                                 record_choice=policy.records_choice,
                                  on_step=bar.step)
     mujoco = mujoco_record(policy, rollout, engine, seed=seed, randomize=randomize)
     newton = evaluate(newton_policy, episodes=episodes, device=device, seed=seed, randomize=randomize,

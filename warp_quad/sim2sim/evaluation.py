@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-import torch
 
+from warp_quad.eval.engine import rollout_first_episodes
 from warp_quad.eval.metrics import summarize_episodes
 from warp_quad.eval.record import build_record
 from warp_quad.learn.config import update_from_dict
@@ -28,43 +28,22 @@ def mujoco_engine(policy, *, episodes: int, seed: int, randomize: bool) -> Mujoc
     return MujocoQuadruped(env_config(cfg), episodes)
 
 
-def rollout_mujoco(engine: MujocoQuadruped, act, *, initial=None, keep_qpos: bool = False,
+def rollout_mujoco(engine: MujocoQuadruped, act, *, initial=None, keep_qpos: bool = False, record_choice: bool = False,
                    on_step=None) -> dict[str, np.ndarray]:
-    """Step until every world's first episode ended; per-step records [T, K, ...] (and the qpos when kept)."""
-    horizon, k = engine.max_episode_length + 1, engine.num_envs
-    records = {name: [] for name in ("com_error", "com_target", "terminated", "truncated", "leg_contact",
-                                     "foot_contact", "rmp_choice")}
-    qpos = []
-    obs, state = engine.reset(initial)
-    if keep_qpos:
-        qpos.append(np.stack([d.qpos.copy() for d in engine.datas]))
-    ended = np.zeros(k, dtype=bool)
-    with torch.inference_mode():
-        for _ in range(horizon):
-            action, _choice = act(obs, state)
-            obs, state, terminated, truncated, info = engine.step(action)
-            for name in ("com_error", "com_target", "leg_contact", "foot_contact", "rmp_choice"):
-                records[name].append(info[name].numpy())
-            records["terminated"].append(terminated.numpy())
-            records["truncated"].append(truncated.numpy())
-            if keep_qpos:
-                qpos.append(np.stack([d.qpos.copy() for d in engine.datas]))
-            if on_step is not None:
-                on_step()
-            ended |= terminated.numpy() | truncated.numpy()
-            if ended.all():
-                break
-    out = {name: np.stack(values) for name, values in records.items()}
-    if keep_qpos:
-        out["qpos"] = np.stack(qpos)
-    return out
+    """Step until every world's first episode ended (eval.engine's rollout loop, checking every step: an ended
+    MuJoCo world stands still); per-step records [T, K, ...], with the COM targets and foot contacts, and the qpos
+    [T + 1, K, nq] when kept."""
+    snapshots = {"qpos": lambda: np.stack([d.qpos.copy() for d in engine.datas])} if keep_qpos else None
+    return rollout_first_episodes(engine, act, record_choice, on_step, initial=initial,
+                                  keep=("com_target", "foot_contact"), snapshots=snapshots, extra_steps=1,
+                                  check_every=1)
 
 
 def mujoco_record(policy, rollout: dict, engine: MujocoQuadruped, *, seed: int, randomize: bool) -> dict:
     record_choice = policy.records_choice
     summary = summarize_episodes(rollout["com_error"], rollout["terminated"], rollout["truncated"],
                                  rollout["rmp_choice"] if record_choice else None,
-                                 leg_contact=rollout["leg_contact"] > 0.5,
+                                 leg_contact=rollout["leg_contact"],
                                  penalised_legs=tuple(engine.task.penalised_legs))
     terms = [t for t in EPISODE_TERMS if randomize and getattr(engine.cfg.randomization, t)]
     return build_record(
