@@ -1,7 +1,7 @@
 """The package's layers: no module imports a layer above its own, and the module import graph has no cycles.
 
-Layers, low to high (docs/ARCHITECTURE.md): utils < kernels < rmp < env < learn < eval / usd / bench / mpc / export /
-render / sim2sim / playback < the command modules (warp_quad/<name>.py). Every import counts, those inside functions too.
+Layers, low to high (docs/ARCHITECTURE.md): utils < kernels < rmp < env < learn < export / mpc / render / bench < eval <
+sim2sim / usd < playback < the command modules (warp_quad/<name>.py). Every import counts, those inside functions too.
 """
 
 import ast
@@ -16,9 +16,12 @@ LAYERS = {
     "rmp": 2,
     "env": 3,
     "learn": 4,
-    "eval": 5, "usd": 5, "bench": 5, "mpc": 5, "export": 5, "render": 5, "sim2sim": 5, "playback": 5,
+    "export": 5, "mpc": 5, "render": 5, "bench": 5,
+    "eval": 6,
+    "sim2sim": 7, "usd": 7,
+    "playback": 8,
 }
-COMMAND_LAYER = 6
+COMMAND_LAYER = 9
 
 
 def module_name(path: Path) -> str:
