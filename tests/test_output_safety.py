@@ -54,7 +54,8 @@ def no_work(monkeypatch):
     def fail(*args, **kwargs):
         raise AssertionError("work started before the arguments were checked")
 
-    for module, name in [(evaluate_cli, "evaluate"), (export_usd, "capture_stage"), (export_policy, "export_checkpoint"),
+    for module, name in [(evaluate_cli, "evaluate"), (export_usd, "capture_stage"),
+                         (export_policy, "export_checkpoint"),
                          (launch, "make_env")]:
         monkeypatch.setattr(module, name, fail)
 

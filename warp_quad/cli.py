@@ -1,5 +1,6 @@
-"""What every command shares: the `--device`, `--seed`, output and `--overwrite` flags, output and input checks made before any work, and one error
-wrapper around `main`.
+"""What every command shares: the `--device`, `--seed`, output and `--overwrite` flags (the first three declared in
+warp_quad.utils.cli_args, which the bench subcommands use too), output and input checks made before any work, and
+one error wrapper around `main`.
 
     @command(PROG, CheckpointError)
     def main(argv=None) -> int:

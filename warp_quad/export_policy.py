@@ -16,7 +16,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from warp_quad.cli import add_overwrite_flag, check_input, check_output, command
+from warp_quad.cli import add_output_argument, add_overwrite_flag, check_input, check_output, command
 from warp_quad.export.from_checkpoint import SUFFIX_FORMAT, export_checkpoint
 from warp_quad.export.writers import FORMATS, MissingExportDependency
 from warp_quad.learn.checkpoint import CheckpointError
@@ -31,8 +31,8 @@ def build_parser() -> argparse.ArgumentParser:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--checkpoint", metavar="CKPT", required=True, help="learner checkpoint (.pt)")
     parser.add_argument("--format", choices=FORMATS, help="output format (default: from the extension of --out)")
-    parser.add_argument("--out", metavar="FILE", required=True,
-                        help="output file (.onnx; .pt, .ts or .torchscript for TorchScript)")
+    add_output_argument(parser, "output file (.onnx; .pt, .ts or .torchscript for TorchScript)", metavar="FILE",
+                        required=True)
     add_overwrite_flag(parser)
     return parser
 

@@ -24,7 +24,7 @@ from warp_quad.env.config import ActionConfig, EnvConfig
 from warp_quad.env.model import quiet_iteration_warnings
 from warp_quad.env.quadruped import QuadrupedEnv
 from warp_quad.env.robot import RobotLayout, default_joint_q, load_robot_builder
-from warp_quad.utils.cli_args import add_device_argument
+from warp_quad.utils.cli_args import add_device_argument, add_output_argument
 
 
 def _sync(device: wp.context.Device):
@@ -175,7 +175,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--num-envs", default="16,64", help="comma-separated world counts (e.g. 256,1024,4096,16384)")
     parser.add_argument("--steps", type=int, default=100, help="timed control steps per measurement")
     parser.add_argument("--modes", default="offsets,ours", help="action modes of our env to time: offsets, ours")
-    parser.add_argument("--out", default=None, help="JSON output path (default runs/bench/env_<device>.json)")
+    add_output_argument(parser, "JSON output path (default runs/bench/env_<device>.json)")
 
 
 def main(args: argparse.Namespace) -> int:

@@ -21,7 +21,7 @@ from pathlib import Path
 import torch
 import warp as wp
 
-from warp_quad.utils.cli_args import add_device_argument
+from warp_quad.utils.cli_args import add_device_argument, add_output_argument
 
 PHASE_ORDER = ("policy inference", "rmp", "joint targets", "pd", "physics", "measurements", "rewards", "observations",
                "resets", "ppo update")
@@ -120,7 +120,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=int, default=20, help="profiled control steps")
     parser.add_argument("--method", default="ours", choices=("ours", "mappo", "ppo"))
     parser.add_argument("--task", default="walk4", choices=("walk4", "walk3", "walk2", "walk1"))
-    parser.add_argument("--out", default=None, help="JSON output path (default runs/bench/profile_<device>.json)")
+    add_output_argument(parser, "JSON output path (default runs/bench/profile_<device>.json)")
 
 
 def main(args: argparse.Namespace) -> int:

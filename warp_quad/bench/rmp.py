@@ -33,7 +33,7 @@ from warp_quad.utils.config import ConfigError
 from warp_quad.utils.devices import check_device
 from warp_quad.utils.provenance import device_name, git_commit
 from warp_quad.kernels.rmp.batched import closest_points_kernel, collision_rmp_kernel, target_rmp_kernel
-from warp_quad.utils.cli_args import add_device_argument, add_seed_argument
+from warp_quad.utils.cli_args import add_device_argument, add_output_argument, add_seed_argument
 
 CASES = ("composite", "composite_blend", "target_leaf", "collision_leaf", "closest_points")
 SCHEMA = "warp_quad.bench.rmp/1"
@@ -49,7 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="keep repeating a timed call until this many seconds are spent (default 1.0)")
     parser.add_argument("--torch-threads", type=int, default=1,
                         help="torch intra-op threads on the CPU; 0 keeps torch's default (default 1, like Warp)")
-    parser.add_argument("--out", default=None, help="JSON output path (default runs/bench/rmp_<device>.json)")
+    add_output_argument(parser, "JSON output path (default runs/bench/rmp_<device>.json)")
     add_seed_argument(parser, None, type=int)
 
 

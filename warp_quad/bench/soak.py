@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from warp_quad.utils.cli_args import add_device_argument, add_seed_argument
+from warp_quad.utils.cli_args import add_device_argument, add_output_argument, add_seed_argument
 
 EXTREME_ACTION = 1e4  # far beyond sim.clip_actions (100): the clip, not the policy, bounds the joint targets
 BURST_STEPS = (1, 50)
@@ -201,7 +201,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--num-envs", type=int, default=64, help="worlds (default 64)")
     parser.add_argument("--phase-steps", type=int, default=500, help="control steps per phase (default 500)")
     add_seed_argument(parser, "seed of the first phase (default 0)", type=int)
-    parser.add_argument("--out", default=None, help="JSON output path (default runs/bench/soak_<device>.json)")
+    add_output_argument(parser, "JSON output path (default runs/bench/soak_<device>.json)")
 
 
 def main(args: argparse.Namespace) -> int:

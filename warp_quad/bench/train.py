@@ -15,7 +15,7 @@ from pathlib import Path
 import torch
 import warp as wp
 
-from warp_quad.utils.cli_args import add_device_argument
+from warp_quad.utils.cli_args import add_device_argument, add_output_argument
 
 METHODS = ("ours", "mappo", "ppo")
 
@@ -50,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--num-envs", default="64", help="comma-separated world counts")
     parser.add_argument("--iterations", type=int, default=3, help="timed iterations per method (after one warm-up)")
     parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated: ours, mappo, ppo")
-    parser.add_argument("--out", default=None, help="JSON output path (default runs/bench/train_<device>.json)")
+    add_output_argument(parser, "JSON output path (default runs/bench/train_<device>.json)")
 
 
 def main(args: argparse.Namespace) -> int:

@@ -36,7 +36,8 @@ def method_traits(method: str) -> MethodTraits:
     """The traits of a learning method; any other policy (scripted, the MPC) has neither choice nor state input."""
     if method not in METHODS:
         return MethodTraits(has_choice=False, state_input=False, env_action_mode="offsets")
-    return MethodTraits(has_choice=method == "ours", state_input=method == "ppo", env_action_mode=ENV_ACTION_MODE[method])
+    return MethodTraits(has_choice=method == "ours", state_input=method == "ppo",
+                        env_action_mode=ENV_ACTION_MODE[method])
 
 
 def records_choice(method: str) -> bool:

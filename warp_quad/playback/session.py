@@ -14,7 +14,8 @@ MP4_FPS, GIF_FPS = 30.0, 25.0
 
 def check_engine_flags(engine: str, *, out, episode_seconds) -> None:
     """--out and --episode-seconds belong to the sim-to-sim check."""
-    mujoco_only = [flag for flag, value in (("--out", out), ("--episode-seconds", episode_seconds)) if value is not None]
+    given = (("--out", out), ("--episode-seconds", episode_seconds))
+    mujoco_only = [flag for flag, value in given if value is not None]
     if engine == "newton" and mujoco_only:
         raise ValueError(f"{', '.join(mujoco_only)} belong to --engine mujoco (the sim-to-sim check)")
 
