@@ -5,5 +5,5 @@ reimplemented here on the host in numpy; the RMP layer runs through the public `
 Nothing here uses Newton, so a policy that exploits a quirk of Newton's contact or actuation model shows it as
 a gap between the two engines' metrics (docs/PLAY.md lists the differences found).
 
-Layer: above env / rmp / learn (configs, geometry, layouts), at the level of eval.
+Layer: above env / rmp / learn (configs, geometry, layouts) and eval (the rollout loop, the record); below playback.
 """

@@ -1,1 +1,4 @@
-"""OpenUSD stages of gaits: shapes, time-sampled transforms and contact markers."""
+"""OpenUSD stages of gaits: shapes, time-sampled transforms and contact markers, captured from a policy's rollout.
+
+Layer: above eval (policies and their env); below the export_usd command.
+"""
