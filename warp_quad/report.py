@@ -8,7 +8,8 @@ Searches every --runs directory recursively for
 - training runs: a directory with ``metrics.csv`` (columns ``samples`` and ``mean_episode_length``)
   and ``config.yaml`` (``task``, ``method``, ``seed``), -> OUT/figure4.png and OUT/figure4.svg (episode length vs
   samples) and, when the CSVs have ``wall_time`` and ``success_fraction``, OUT/figure4_wall.png / .svg (training-time
-  success vs wall-clock time).
+  success vs wall-clock time); runs that log the exploration noise also -> OUT/learning.png / .svg (noise, training
+  vs deterministic-evaluation success, episode length; warp_quad.eval.learning).
 
 ``--group-by run`` compares variants of one method (a study: std bound on / off, RMP choice overrides): rows and
 curves are then named after the run directory, without its task prefix and ``_seed<k>`` suffix
@@ -36,7 +37,7 @@ PROG = "python -m warp_quad.report"
 
 
 def write_report(roots, out_dir: str | Path, group_by: str = "method", overwrite: bool = False) -> list[Path]:
-    """Write table1.md, figure4.png/.svg and figure4_wall.png/.svg for whatever the roots hold; return the paths.
+    """Write table1.md and the figures (figure4, figure4_wall, learning) for whatever the roots hold; return the paths.
 
     Every output is checked before any input is read; all are written together at the end (atomic_path each).
     """

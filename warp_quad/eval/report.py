@@ -23,6 +23,7 @@ from warp_quad.eval.record import (
     DETAIL_HEADER, PROTOCOL_EPISODES, PROTOCOL_MARKS, detail_row, format_percent_ci, protocol_deviations, read_record,
 )
 from warp_quad.eval.metrics import wilson_interval
+from warp_quad.eval.learning import learning_figure, read_learning_run
 
 TASK_ORDER = ("walk4", "walk3", "walk2", "walk1")
 METHOD_ORDER = ("ours", "ppo", "mappo", "mpc")
@@ -401,7 +402,7 @@ def save_figure(figure, path: Path) -> Path:
 
 # what --out receives, and the kind of each file (file_kinds; None: not told apart)
 REPORT_FILES = {"table1.md": None, "figure4.png": PNG_IMAGE, "figure4.svg": None, "figure4_wall.png": PNG_IMAGE,
-                "figure4_wall.svg": None}
+                "figure4_wall.svg": None, "learning.png": PNG_IMAGE, "learning.svg": None}
 
 
 def report_outputs(roots: list[Path], group_by: str = "method") -> dict[str, object]:
@@ -422,6 +423,10 @@ def report_outputs(roots: list[Path], group_by: str = "method") -> dict[str, obj
         timed = [r for r in runs if r.wall_time is not None and r.wall_time.size]
         if timed:
             outputs["figure4_wall"] = figure4(timed, x="wall_time", y="success_fraction")
+        learning = [read_learning_run(r.directory, r.task, r.method, r.seed) for r in runs]
+        learning = [r for r in learning if r is not None]  # runs whose CSV logs the exploration noise
+        if learning:
+            outputs["learning"] = learning_figure(learning)
     return outputs
 
 
