@@ -193,13 +193,12 @@ def test_evaluate_cli_refuses_bad_mpc_settings_with_exit_2(tmp_path, capsys):
 
 
 def test_rmp_variant_plans_on_top_of_the_target_rmp_in_both_envs():
-    from warp_quad.learn.env_factory import make_env
-    from warp_quad.mpc.controller import mpc_train_config
+    from warp_quad.mpc.controller import mpc_env_config
 
     cfg = PlannerConfig(**TINY, rmp=True)
-    run = dataclasses.replace(mpc_train_config("walk4", "cpu", 0, cfg), num_envs=1)
-    assert run.method == "ours"
-    env = make_env(run)
+    env_cfg = dataclasses.replace(mpc_env_config("walk4", 0, cfg), num_envs=1)
+    assert env_cfg.action.mode == "ours"
+    env = QuadrupedEnv(env_cfg)
     controller = MPCController(env, cfg, seed=0)
     planning = controller.planner.planning
     assert planning.cfg.action.mode == "ours" and planning.cfg.action.choice == "target"

@@ -245,11 +245,12 @@ def test_sizes_that_cannot_fit_are_refused_before_allocating_with_the_estimate(c
 
 
 def test_the_default_sizes_fit():
+    from warp_quad.env.config import EnvConfig
     from warp_quad.learn.config import for_device
     from warp_quad.sizes import evaluate_bytes, train_bytes
 
     assert train_bytes(for_device("cpu"))["cpu"] < 64 * 2**20  # 128 worlds
-    assert evaluate_bytes(for_device("cpu"), episodes=300, batch_size=32, device="cpu")["cpu"] < 64 * 2**20
+    assert evaluate_bytes(EnvConfig(), episodes=300, batch_size=32, device="cpu")["cpu"] < 64 * 2**20
     assert set(train_bytes(for_device("cuda:0"))) == {"cuda:0", "cpu"}
 
 

@@ -72,7 +72,7 @@ def evaluate_run(run_dir: Path, episodes: int, device: str, seed: int, every: in
         rows.append(row)
         print(f"{run_dir.name} {path.name}: {row['samples'] / 1e6:.1f}M samples, success {row['success']:.3f}, "
               f"tracking {row['tracking_success']:.3f}, planar COM {100 * row['planar_com_dev_m']:.1f} cm", flush=True)
-    return {"run": run_dir.name, "task": first.train_config.task, "method": first.method, "seed": seed,
+    return {"run": run_dir.name, "task": first.task, "method": first.method, "seed": seed,
             "device": device, "randomization": True, "tracking_tolerance_m": TRACKING_TOLERANCE_M, "curve": rows}
 
 

@@ -70,7 +70,7 @@ def main(argv=None) -> int:
     policy = command_policy(args.checkpoint, args.policy, args.task, device, args.seed, args.mpc)
     out = check_output(args.out or default_output(policy, args.seed), "--out", writes=EVALUATION_JSON,
                        suffixes=(".json",), overwrite=args.overwrite, inputs=[args.checkpoint])
-    check_evaluate_size(policy.train_config, episodes=args.episodes, device=device,
+    check_evaluate_size(policy.env_config, episodes=args.episodes, device=device,
                         batch_size=args.batch_size or default_batch_size(policy, args.episodes, device),
                         episode_seconds=args.episode_seconds)
     record = evaluate(policy, episodes=args.episodes, device=device, seed=args.seed,

@@ -39,7 +39,7 @@ def export(policy: Policy, out: str | Path, *, device: str, seconds: float, envs
     out = check_output(out, "--out", writes=USD_STAGE, suffixes=FORMATS, overwrite=overwrite,
                        inputs=[policy.checkpoint] if policy is not None else [])
     check_spacing(spacing)
-    check_usd_size(policy.train_config, seconds=seconds, envs=envs, device=device)
+    check_usd_size(policy.env_config, seconds=seconds, envs=envs, device=device)
     return capture_stage(policy, out, device=device, seconds=seconds, envs=envs, seed=seed, randomize=randomize,
                          spacing=spacing)
 

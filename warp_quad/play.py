@@ -28,7 +28,7 @@ from warp_quad.cli import (  # noqa: E402
 )
 from warp_quad.eval.rollout import SCRIPTED_POLICIES, policy_from_args  # noqa: E402
 from warp_quad.learn.checkpoint import CheckpointError  # noqa: E402
-from warp_quad.learn.config import TASKS  # noqa: E402
+from warp_quad.env.config import TASKS  # noqa: E402
 from warp_quad.playback.mujoco_play import default_output  # noqa: E402
 from warp_quad.playback.session import ENGINES, check_engine_flags, check_renderer, play, video_settings  # noqa: E402
 from warp_quad.render.video_writer import VIDEO_FORMATS, MissingVideoDependency, check_video_path  # noqa: E402
@@ -86,11 +86,11 @@ def main(argv=None) -> int:
         check_output(video, "--video", writes=VIDEO, suffixes=VIDEO_FORMATS, overwrite=args.overwrite,
                      inputs=[args.checkpoint, out])
         check_video_path(video, args.width, args.height)
-        check_play_size(policy.train_config, seconds=args.seconds, envs=args.envs, device=device, fps=fps,
+        check_play_size(policy.env_config, seconds=args.seconds, envs=args.envs, device=device, fps=fps,
                         width=args.width, height=args.height, gif=gif)
         check_renderer()
     if args.engine == "mujoco":
-        check_evaluate_size(policy.train_config, episodes=2 * args.episodes, batch_size=2 * args.episodes,
+        check_evaluate_size(policy.env_config, episodes=2 * args.episodes, batch_size=2 * args.episodes,
                             device=device, episode_seconds=args.episode_seconds)
     summary, written = play(policy, args.engine, video, out, device=device, seconds=args.seconds, envs=args.envs,
                             episodes=args.episodes, seed=args.seed, randomize=not args.no_randomization, fps=fps,

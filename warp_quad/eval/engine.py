@@ -20,7 +20,7 @@ from warp_quad.eval.progress import StepProgress
 from warp_quad.eval.record import build_record
 from warp_quad.eval.rollout import Policy, make_eval_env, policy_from_args
 from warp_quad.mpc.config import apply_overrides as planner_overrides, for_device as planner_defaults
-from warp_quad.mpc.controller import MPCController, mpc_train_config
+from warp_quad.mpc.controller import MPCController, mpc_env_config
 
 EXTRA_STEPS = 4  # steps past the time limit allowed for the env to report its time-outs
 CHECK_EVERY = 50  # steps between host-side checks whether every world's first episode has ended
@@ -118,7 +118,7 @@ def evaluate(policy: Policy, *, episodes: int, device: str, seed: int, randomize
     rollout_seconds, control_steps = 0.0, 0
     batch_starts = range(0, episodes, batch_size)
     horizon = env.max_episode_length + EXTRA_STEPS
-    with StepProgress(len(batch_starts) * horizon, f"evaluate {policy.train_config.task}/{policy.method}",
+    with StepProgress(len(batch_starts) * horizon, f"evaluate {policy.task}/{policy.method}",
                       enabled=progress) as bar:
         for index, start in enumerate(batch_starts):
             count = min(batch_size, episodes - start)
@@ -145,10 +145,10 @@ def evaluate(policy: Policy, *, episodes: int, device: str, seed: int, randomize
                                  leg_contact=stacked("leg_contact") if has_contact else None,
                                  penalised_legs=tuple(getattr(getattr(env, "task", None), "penalised_legs", ())))
     return build_record(
-        summary, task=policy.train_config.task, method=policy.method, checkpoint=policy.checkpoint, seed=seed,
+        summary, task=policy.task, method=policy.method, checkpoint=policy.checkpoint, seed=seed,
         device=device, randomization=randomize, control_dt=env.control_dt,
         max_episode_length=env.max_episode_length,
-        extra={"batch_size": batch_size, "train_samples": policy.samples, "train_seed": policy.train_config.seed,
+        extra={"batch_size": batch_size, "train_samples": policy.samples, "train_seed": policy.train_seed,
                "episode_seconds": env.max_episode_length * env.control_dt,
                "episode_seconds_override": episode_seconds is not None,
                "rollout_seconds": rollout_seconds, "control_steps": control_steps,
@@ -169,7 +169,7 @@ def mpc_policy(task: str, device: str, seed: int, overrides: list[str]) -> Polic
     def record_extra() -> dict:
         return {"planner": dataclasses.asdict(cfg), "planner_cost": controllers[-1].cost()}
 
-    return Policy("mpc", mpc_train_config(task, device, seed, cfg), None, None, make_act, record_extra,
+    return Policy("mpc", mpc_env_config(task, seed, cfg), None, None, make_act, record_extra,
                   max_batch_size=max(1, cfg.max_planning_worlds // cfg.samples))
 
 
@@ -179,7 +179,7 @@ def default_output(policy: Policy, seed: int) -> Path:
         checkpoint = Path(policy.checkpoint)
         run_dir = checkpoint.parent.parent if checkpoint.parent.name == "checkpoints" else checkpoint.parent
         return run_dir / "eval" / f"{checkpoint.stem}_seed{seed}.json"
-    return Path(f"eval_{policy.train_config.task}_{policy.method}_seed{seed}.json")
+    return Path(f"eval_{policy.task}_{policy.method}_seed{seed}.json")
 
 
 def default_batch_size(policy: Policy, episodes: int, device: str) -> int:

@@ -1,23 +1,26 @@
 """What evaluate and export_usd share: a policy to run (a trained checkpoint or a scripted one) and
 the environment it runs in.
 
-A checkpoint is loaded with the learner's own `policy_from_checkpoint` and its environment built with
-the trainer's own `make_env`, from the checkpoint's config, so evaluation sees the environment the
-policy was trained in (only the number of worlds, device, seed and randomisation change).
+A checkpoint is loaded with the learner's own `policy_from_checkpoint`, and its environment is the EnvConfig of
+the checkpoint's stored run config (`learn.config.stored_env_config`), so evaluation sees the environment the
+policy was trained in (only the number of worlds, device, seed and randomisation change). Nothing here builds a
+training config.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 import torch
 
+from warp_quad.env.config import TASKS, ActionConfig, EnvConfig, TaskConfig
+from warp_quad.env.quadruped import QuadrupedEnv
 from warp_quad.learn.checkpoint import CheckpointError
-from warp_quad.learn.config import TASKS, TrainConfig, for_device, update_from_dict
+from warp_quad.learn.config import stored_env_config
 from warp_quad.learn.methods import records_choice
+from warp_quad.utils.config import apply_overrides
 
 SCRIPTED_POLICIES = ("zero", "random")
 
@@ -30,12 +33,21 @@ class Policy:
     """A runnable policy and what it is (for the evaluation record and the USD metadata)."""
 
     method: str  # ours / mappo / ppo, or the scripted policy's name
-    train_config: TrainConfig  # the config the env is built from
+    env_config: EnvConfig  # the environment's settings (device cpu; make_eval_env sets worlds, device and seed)
     checkpoint: str | None
     samples: int | None  # environment samples the checkpoint was trained on
     make_act: Callable[[object], ActFn]  # env -> act function
     record_extra: Callable[[], dict] | None = None  # what the evaluation record's `extra` should add (after the run)
     max_batch_size: int | None = None  # most worlds one batch may hold (the default batch size never exceeds it)
+
+    @property
+    def task(self) -> str:
+        return self.env_config.task.name
+
+    @property
+    def train_seed(self) -> int:
+        """The seed of the run it was trained in (the env's seed is the run's)."""
+        return self.env_config.seed
 
     @property
     def records_choice(self) -> bool:
@@ -54,11 +66,11 @@ def load_policy(checkpoint: str | Path, device: str) -> Policy:
 
     path = Path(checkpoint)
     if is_torchscript_policy(path):
-        method, train_config, samples, make_act = exported_policy(path, device)
-        return Policy(method, train_config, str(path), samples, make_act)
+        method, env_config, samples, make_act = exported_policy(path, device)
+        return Policy(method, env_config, str(path), samples, make_act)
     policy, view, config = policy_from_checkpoint(path, device=device)
     try:
-        train_config = update_from_dict(TrainConfig(), config, source=f"checkpoint {str(path)!r}")
+        env_config, _ = stored_env_config(config, source=f"checkpoint {str(path)!r}")
     except Exception as error:  # ConfigError and friends: the stored config does not fit this code
         raise CheckpointError(f"checkpoint {str(path)!r} holds a config this version cannot use: {error}") from None
     samples = int(load_checkpoint(path, map_location="cpu").get("samples", 0))
@@ -70,7 +82,7 @@ def load_policy(checkpoint: str | Path, device: str) -> Policy:
 
         return act
 
-    return Policy(view.method, train_config, str(path), samples, make_act)
+    return Policy(view.method, env_config, str(path), samples, make_act)
 
 
 def scripted_policy(name: str, task: str, device: str, seed: int = 0) -> Policy:
@@ -79,7 +91,7 @@ def scripted_policy(name: str, task: str, device: str, seed: int = 0) -> Policy:
         raise ValueError(f"unknown policy {name!r}; allowed: {', '.join(SCRIPTED_POLICIES)} (or a --checkpoint)")
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; allowed: {', '.join(TASKS)}")
-    train_config = dataclasses.replace(for_device(device), task=task, method="mappo", seed=seed)
+    env_config = EnvConfig(seed=seed, task=TaskConfig(name=task), action=ActionConfig(mode="offsets"))
 
     def make_act(env) -> ActFn:
         offsets = torch.zeros(env.num_envs, env.num_agents, 3, device=env.device)
@@ -93,34 +105,31 @@ def scripted_policy(name: str, task: str, device: str, seed: int = 0) -> Policy:
 
         return act
 
-    return Policy(name, train_config, None, None, make_act)
+    return Policy(name, env_config, None, None, make_act)
 
 
 def policy_from_args(checkpoint: str | None, scripted: str | None, task: str | None, device: str, seed: int) -> Policy:
     """The policy a command line names: a checkpoint (whose task --task may only repeat) or a scripted policy."""
     if checkpoint is not None:
         policy = load_policy(checkpoint, device)
-        if task is not None and task != policy.train_config.task:
-            raise ValueError(f"--task {task} differs from the checkpoint's task {policy.train_config.task!r}; drop --task")
+        if task is not None and task != policy.task:
+            raise ValueError(f"--task {task} differs from the checkpoint's task {policy.task!r}; drop --task")
         return policy
     return scripted_policy(scripted, task or "walk4", device, seed=seed)
 
 
 def make_eval_env(policy: Policy, *, num_envs: int, device: str, seed: int, randomize: bool,
                   episode_seconds: float | None = None):
-    """The policy's training environment (the trainer's own make_env) with evaluation's world count,
-    device, seed and randomisation.
+    """The policy's training environment (its EnvConfig) with evaluation's world count, device, seed and
+    randomisation.
 
     ``episode_seconds`` overrides the task's time limit (short smoke runs and docs examples only: Table 1
     numbers use the task's own limit, which the evaluation record states). A training-only episode end
     (``task.end_on_penalised_contact``) is switched off: every method is judged by the same falls, and its
     penalised-leg contact is measured rather than ended.
     """
-    from warp_quad.learn.env_factory import make_env
-
-    env_changes = {"randomization": {"enabled": bool(randomize)}, "task": {"end_on_penalised_contact": False}}
+    changes = {"num_envs": int(num_envs), "device": device, "seed": int(seed),
+               "randomization": {"enabled": bool(randomize)}, "task": {"end_on_penalised_contact": False}}
     if episode_seconds is not None:
-        env_changes["task"]["episode_seconds"] = float(episode_seconds)
-    cfg = update_from_dict(policy.train_config, {"num_envs": int(num_envs), "device": device, "seed": int(seed),
-                                                 "env": env_changes}, source="evaluation")
-    return make_env(cfg)
+        changes["task"]["episode_seconds"] = float(episode_seconds)
+    return QuadrupedEnv(apply_overrides(policy.env_config, changes, source="evaluation"))

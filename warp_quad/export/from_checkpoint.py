@@ -10,7 +10,7 @@ from warp_quad.export.actor import deterministic_actor
 from warp_quad.export.metadata import build_metadata
 from warp_quad.export.writers import FORMATS, write_onnx, write_torchscript
 from warp_quad.learn.checkpoint import CheckpointError, load_checkpoint, policy_from_checkpoint
-from warp_quad.learn.config import TrainConfig, update_from_dict
+from warp_quad.learn.config import stored_env_config
 from warp_quad.utils.provenance import git_revision
 
 SUFFIX_FORMAT = {".onnx": "onnx", ".pt": "torchscript", ".ts": "torchscript", ".torchscript": "torchscript"}
@@ -34,11 +34,11 @@ def load_trained_actor(checkpoint: str | Path):
     path = Path(checkpoint)
     policy, view, config = policy_from_checkpoint(path, device="cpu")
     try:
-        train_config = update_from_dict(TrainConfig(), config, source=f"checkpoint {str(path)!r}")
+        env, stored = stored_env_config(config, source=f"checkpoint {str(path)!r}")
     except Exception as error:  # the stored config does not fit this code
         raise CheckpointError(f"checkpoint {str(path)!r} holds a config this version cannot use: {error}") from None
     samples = int(load_checkpoint(path, map_location="cpu").get("samples", 0))
-    metadata = build_metadata(view, train_config, checkpoint=str(path), samples=samples, revision=git_revision())
+    metadata = build_metadata(view, env, stored, checkpoint=str(path), samples=samples, revision=git_revision())
     module = deterministic_actor(policy, view)
     example = torch.zeros([2, *metadata["input"]["shape"][1:]])
     return module, metadata, example

@@ -11,11 +11,9 @@ from __future__ import annotations
 
 import json
 
-from warp_quad.env.config import LEGS
+from warp_quad.env.config import LEGS, EnvConfig
 from warp_quad.env.robot import JOINT_NAMES, default_joint_q
 from warp_quad.kernels.env.observations import OBS_DIM, OBS_LAYOUT, STATE_DIM, STATE_LAYOUT
-from warp_quad.learn.config import TrainConfig
-from warp_quad.learn.config import env_config
 from warp_quad.learn.methods import MethodView
 
 FORMAT = "warp_quad.policy/1"
@@ -48,12 +46,13 @@ def output_specs(view: MethodView) -> list[dict]:
     return [choice, offsets]
 
 
-def build_metadata(view: MethodView, train_config: TrainConfig, *, checkpoint: str, samples: int,
+def build_metadata(view: MethodView, env: EnvConfig, stored_config: dict, *, checkpoint: str, samples: int,
                    revision: str) -> dict:
-    env = env_config(train_config)
+    """The metadata of an export: `env` is the run's EnvConfig, `stored_config` its stored run config (kept whole,
+    so evaluating the export rebuilds the environment)."""
     return {
         "format": FORMAT,
-        "task": train_config.task,
+        "task": env.task.name,
         "method": view.method,
         "checkpoint": checkpoint,
         "train_samples": int(samples),
@@ -70,7 +69,7 @@ def build_metadata(view: MethodView, train_config: TrainConfig, *, checkpoint: s
         "effort_limit": env.sim.effort_limit,
         "control_dt": env.sim.dt * env.sim.decimation,
         "rmp_layer": view.has_choice,
-        "train_config": train_config.to_dict(),  # rebuilds the training environment (evaluate uses it)
+        "train_config": stored_config,  # rebuilds the training environment (evaluate uses it)
     }
 
 

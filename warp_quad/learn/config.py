@@ -243,6 +243,15 @@ ENV_ACTION_MODE = {"ours": "ours", "mappo": "offsets", "ppo": "offsets"}
 RUN_FIXED_ENV_FIELDS = ("num_envs", "device", "seed")
 
 
+def stored_env_config(values: dict[str, Any], source: str) -> tuple[EnvConfig, dict[str, Any]]:
+    """(the EnvConfig, the completed config dict) of a stored run config (a checkpoint's, an exported policy's),
+    for the code that runs a policy and never trains (evaluate, MPC, play, sim-to-sim, export). The EnvConfig is
+    the run's settings on the CPU (a stored run may name a GPU this machine lacks): whoever builds the env sets
+    the device. A ConfigError names `source` and the key."""
+    cfg = update_from_dict(TrainConfig(), complete_stored_config(values), source=source)
+    return _build_env_config(cfg, device="cpu"), cfg.to_dict()
+
+
 def env_config(cfg: TrainConfig) -> EnvConfig:
     """The environment's EnvConfig: cfg.env over what the run fixes (task, num_envs, device, seed, action mode)."""
     return _build_env_config(cfg, cfg.device)

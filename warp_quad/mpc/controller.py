@@ -1,6 +1,6 @@
 """The MPC as a policy: act(obs, state) -> joint offsets, replanning every R control steps.
 
-    controller = MPCController(env, for_device("cpu"), seed=0)
+    controller = MPCController(env, for_device("cpu"), seed=0)   # warp_quad.mpc.config.for_device
     obs, state = env.reset()
     for _ in range(steps):
         actions, _ = controller(obs, state)
@@ -12,22 +12,18 @@ perfect model does). `cost()` states what it spent per control step.
 
 from __future__ import annotations
 
-import dataclasses
-
 import torch
 
-from warp_quad.learn.config import TrainConfig, for_device as train_defaults, update_from_dict
+from warp_quad.env.config import ActionConfig, EnvConfig, TaskConfig
 from warp_quad.mpc.config import PlannerConfig
 from warp_quad.mpc.planner import SamplingPlanner
 
 
-def mpc_train_config(task: str, device: str, seed: int, cfg: PlannerConfig) -> TrainConfig:
-    """The run config whose environment the MPC is evaluated in: joint offsets, or with cfg.rmp the RMP layer with
-    every leg on the target RMP (the planner adds its joint offsets on top)."""
-    run = dataclasses.replace(train_defaults(device), task=task, method="ours" if cfg.rmp else "mappo", seed=seed)
-    if cfg.rmp:
-        run = update_from_dict(run, {"env": {"action": {"choice": "target"}}}, source="mpc.rmp")
-    return run
+def mpc_env_config(task: str, seed: int, cfg: PlannerConfig) -> EnvConfig:
+    """The environment the MPC is evaluated in (device cpu: the evaluation sets worlds and device): joint offsets,
+    or with cfg.rmp the RMP layer with every leg on the target RMP (the planner adds its joint offsets on top)."""
+    action = ActionConfig(mode="ours", choice="target") if cfg.rmp else ActionConfig(mode="offsets")
+    return EnvConfig(seed=seed, task=TaskConfig(name=task), action=action)
 
 
 class MPCController:

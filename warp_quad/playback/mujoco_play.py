@@ -12,12 +12,12 @@ from warp_quad.eval.engine import evaluate
 from warp_quad.eval.progress import StepProgress
 from warp_quad.eval.record import DETAIL_HEADER, detail_row
 from warp_quad.eval.rollout import Policy, make_eval_env
-from warp_quad.learn.config import update_from_dict
 from warp_quad.playback.trajectory import Trajectory
 from warp_quad.playback.video import render_video
 from warp_quad.render.scene import build_scene
 from warp_quad.sim2sim.initial_states import newton_initial_states
 from warp_quad.sim2sim.evaluation import mujoco_engine, mujoco_record, rollout_mujoco, shared_randomization
+from warp_quad.utils.config import apply_overrides
 from warp_quad.utils.atomic_io import write_json_atomic
 
 SCHEMA = "warp_quad.sim2sim/1"
@@ -29,16 +29,16 @@ def default_output(policy: Policy, seed: int) -> Path:
         checkpoint = Path(policy.checkpoint)
         run_dir = checkpoint.parent.parent if checkpoint.parent.name == "checkpoints" else checkpoint.parent
         return run_dir / "eval" / f"{checkpoint.stem}_sim2sim_seed{seed}.json"
-    return Path(f"sim2sim_{policy.train_config.task}_{policy.method}_seed{seed}.json")
+    return Path(f"sim2sim_{policy.task}_{policy.method}_seed{seed}.json")
 
 
 def with_episode_seconds(policy: Policy, seconds: float | None) -> Policy:
     """The policy with a shorter time limit (smoke tests only: Table 1 uses the task's own)."""
     if seconds is None:
         return policy
-    config = update_from_dict(policy.train_config, {"env": {"task": {"episode_seconds": float(seconds)}}},
-                              source="--episode-seconds")
-    return dataclasses.replace(policy, train_config=config)
+    config = apply_overrides(policy.env_config, {"task": {"episode_seconds": float(seconds)}},
+                             source="--episode-seconds")
+    return dataclasses.replace(policy, env_config=config)
 
 
 def mujoco_trajectory(rollout: dict, engine, worlds: int, steps: int) -> Trajectory:
@@ -68,12 +68,12 @@ def play_mujoco(policy: Policy, *, episodes: int, seed: int, randomize: bool, de
     policy = with_episode_seconds(policy, episode_seconds)
     out = Path(out)
     torch.manual_seed(seed)
-    newton_policy = dataclasses.replace(policy, train_config=shared_randomization(policy.train_config, randomize))
+    newton_policy = dataclasses.replace(policy, env_config=shared_randomization(policy.env_config, randomize))
     # the Newton env's own reset draws start the MuJoCo episodes: same poses, targets, gains and joint errors
     initial = newton_initial_states(make_eval_env(newton_policy, num_envs=episodes, device=device, seed=seed,
                                                   randomize=randomize))
     engine = mujoco_engine(policy, episodes=episodes, seed=seed, randomize=randomize)
-    with StepProgress(engine.max_episode_length + 1, f"mujoco {policy.train_config.task}/{policy.method}",
+    with StepProgress(engine.max_episode_length + 1, f"mujoco {policy.task}/{policy.method}",
                       enabled=progress) as bar:
         rollout = rollout_mujoco(engine, policy.make_act(engine), initial=initial, keep_qpos=video is not None,
                                  record_choice=policy.records_choice,

@@ -24,7 +24,7 @@ def video_settings(policy: Policy, engine: str, video: str | None, fps: float | 
     """(video path, frame rate, whether it is a GIF): the newton engine's default play_<task>_<method>.mp4, none for
     mujoco unless given; 30 fps for MP4, 25 for GIF (whose frame times are in 1/100 s)."""
     if video is None and engine == "newton":
-        video = f"play_{policy.train_config.task}_{policy.method}.mp4"
+        video = f"play_{policy.task}_{policy.method}.mp4"
     gif = video is not None and Path(video).suffix.lower() == ".gif"
     return video, fps or (GIF_FPS if gif else MP4_FPS), gif
 
@@ -44,7 +44,7 @@ def play(policy: Policy, engine: str, video: str | None, out: Path | None, *, de
 
         result = play_newton(policy, video, device=device, seconds=seconds, envs=envs, seed=seed,
                              randomize=randomize, fps=fps, width=width, height=height, progress=progress)
-        return (f"{policy.train_config.task}/{policy.method}: {result['steps']} control steps in {envs} "
+        return (f"{policy.task}/{policy.method}: {result['steps']} control steps in {envs} "
                 f"world(s), {result['resets']} episode reset(s), {result['frames']} frames at {fps:g} fps",
                 [Path(video)])
     from warp_quad.playback.mujoco_play import play_mujoco

@@ -7,25 +7,25 @@ import numpy as np
 from warp_quad.eval.engine import rollout_first_episodes
 from warp_quad.eval.metrics import summarize_episodes
 from warp_quad.eval.record import build_record
-from warp_quad.learn.config import update_from_dict
-from warp_quad.learn.config import env_config
+from warp_quad.env.config import EnvConfig
 from warp_quad.sim2sim.engine import MujocoQuadruped
+from warp_quad.utils.config import apply_overrides
 
 # randomisation terms the MuJoCo engine draws per episode; the others change model parameters (see engine.py)
 EPISODE_TERMS = ("init_position", "init_yaw", "gains", "joint_bias")
 MODEL_TERMS = ("friction", "mass", "com_height")
 
 
-def shared_randomization(train_config, randomize: bool):
-    """The training config with only the randomisation both engines apply, so that their metrics compare."""
+def shared_randomization(env_config: EnvConfig, randomize: bool) -> EnvConfig:
+    """The env config with only the randomisation both engines apply, so that their metrics compare."""
     settings = {"randomization": {"enabled": bool(randomize), **{term: False for term in MODEL_TERMS}}}
-    return update_from_dict(train_config, {"env": settings}, source="sim-to-sim randomisation")
+    return apply_overrides(env_config, settings, source="sim-to-sim randomisation")
 
 
 def mujoco_engine(policy, *, episodes: int, seed: int, randomize: bool) -> MujocoQuadruped:
-    cfg = update_from_dict(shared_randomization(policy.train_config, randomize),
-                           {"num_envs": int(episodes), "device": "cpu", "seed": int(seed)}, source="sim-to-sim check")
-    return MujocoQuadruped(env_config(cfg), episodes)
+    cfg = apply_overrides(shared_randomization(policy.env_config, randomize),
+                          {"num_envs": int(episodes), "device": "cpu", "seed": int(seed)}, source="sim-to-sim check")
+    return MujocoQuadruped(cfg, episodes)
 
 
 def rollout_mujoco(engine: MujocoQuadruped, act, *, initial=None, keep_qpos: bool = False, record_choice: bool = False,
@@ -47,11 +47,11 @@ def mujoco_record(policy, rollout: dict, engine: MujocoQuadruped, *, seed: int, 
                                  penalised_legs=tuple(engine.task.penalised_legs))
     terms = [t for t in EPISODE_TERMS if randomize and getattr(engine.cfg.randomization, t)]
     return build_record(
-        summary, task=policy.train_config.task, method=policy.method, checkpoint=policy.checkpoint, seed=seed,
+        summary, task=policy.task, method=policy.method, checkpoint=policy.checkpoint, seed=seed,
         device="cpu", randomization=randomize, control_dt=engine.control_dt,
         max_episode_length=engine.max_episode_length,
         extra={"engine": "mujoco", "mujoco_version": _mujoco_version(), "randomized_terms": terms,
-               "train_samples": policy.samples, "train_seed": policy.train_config.seed,
+               "train_samples": policy.samples, "train_seed": policy.train_seed,
                "episode_seconds": engine.max_episode_length * engine.control_dt},
     )
 

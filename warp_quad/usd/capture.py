@@ -97,7 +97,7 @@ def capture_stage(policy: Policy, out: Path, *, device: str, seconds: float, env
     body_names, shapes, markers = robot_geometry(env)
     captured = capture(env, policy.make_act(env), samples)
     metadata = {
-        "format": STAGE_FORMAT, "task": policy.train_config.task, "method": policy.method,
+        "format": STAGE_FORMAT, "task": policy.task, "method": policy.method,
         "checkpoint": policy.checkpoint or "", "seed": int(seed), "device": device, "git_revision": git_revision(),
         "control_dt": float(env.control_dt), "randomization": bool(randomize),
         "episode_resets": int(captured["done"].sum()),
