@@ -73,7 +73,7 @@ def test_wrong_types_and_unknown_keys_are_rejected():
 
 def test_env_settings_are_typed_and_validated_at_construction():
     cfg = TrainConfig(env={"sim": {"decimation": 11}})
-    assert cfg.env.sim.decimation == 11 and cfg.env.sim.dt is None  # None: the env's default
+    assert cfg.env == {"sim": {"decimation": 11}}  # only what the run changes; the rest is the env's default
     assert env_config(cfg).sim.decimation == 11 and env_config(cfg).sim.dt == 0.005
     with pytest.raises(ConfigError, match="bad environment settings: sim.dt must be > 0"):
         TrainConfig(env={"sim": {"dt": -1.0}})
@@ -102,7 +102,7 @@ def test_config_dicts_written_by_the_previous_code_still_load():
     # the previous TrainConfig.to_dict (dataclasses.asdict) stored env as a plain dict, learner in full
     stored = {**for_device("cpu").to_dict(), "env": {"randomization": {"enabled": False}, "sim": {"decimation": 11}}}
     cfg = update_from_dict(TrainConfig(), stored, source="checkpoint 'old.pt'")
-    assert cfg.env.randomization.enabled is False and env_config(cfg).sim.decimation == 11
+    assert cfg.env["randomization"]["enabled"] is False and env_config(cfg).sim.decimation == 11
     with pytest.raises(ConfigError, match="checkpoint 'old.pt': unknown key 'env.sim.frame_skip'"):
         update_from_dict(TrainConfig(), {**stored, "env": {"sim": {"frame_skip": 2}}}, source="checkpoint 'old.pt'")
 

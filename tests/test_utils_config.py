@@ -1,11 +1,11 @@
-"""The one config mechanism: from_dict / to_dict / overrides / override_of, type errors naming the dotted key."""
+"""The one config mechanism: from_dict / to_dict / overrides / changes_of, type errors naming the dotted key."""
 
 from dataclasses import dataclass, field
 
 import pytest
 
 from warp_quad.utils.config import (
-    ConfigError, apply_overrides, from_dict, override_of, parse_overrides, require, to_dict,
+    ConfigError, apply_overrides, changes_of, from_dict, parse_overrides, require, to_dict,
 )
 from warp_quad.utils.devices import canonical_device, check_device
 
@@ -63,17 +63,17 @@ def test_overrides_merge_into_a_copy():
         parse_overrides(["a=1", "a.b=2"])
 
 
-def test_override_of_holds_only_what_was_set():
-    OuterOverride = override_of(Outer)
-    empty = OuterOverride()
-    assert empty.count is None and empty.inner.rate is None and to_dict(empty) == {}
-    some = from_dict(OuterOverride, {"inner": {"rate": 3}, "flag": True})
-    assert to_dict(some) == {"flag": True, "inner": {"rate": 3.0}}
-    assert from_dict(Outer, to_dict(some)) == Outer(flag=True, inner=Inner(rate=3.0))
+def test_changes_of_holds_only_what_was_set():
+    assert changes_of(Outer, {}) == {} and changes_of(Outer, {"count": None, "inner": {}}) == {}
+    some = changes_of(Outer, {"inner": {"rate": 3, "pair": (1, "2e0")}, "flag": True})
+    assert some == {"flag": True, "inner": {"rate": 3.0, "pair": [1, 2.0]}}  # coerced, plain (YAML) values
+    assert from_dict(Outer, some) == Outer(flag=True, inner=Inner(rate=3.0, pair=(1, 2.0)))
     with pytest.raises(ConfigError, match="unknown key 'inner.speed'"):
-        from_dict(OuterOverride, {"inner": {"speed": 1}})
+        changes_of(Outer, {"inner": {"speed": 1}})
     with pytest.raises(ConfigError, match="inner.rate must be of type float"):
-        from_dict(OuterOverride, {"inner": {"rate": "fast"}})
+        changes_of(Outer, {"inner": {"rate": "fast"}})
+    with pytest.raises(ConfigError, match="inner must be a mapping of Inner fields"):
+        changes_of(Outer, {"inner": 3})
 
 
 def test_device_names_and_availability():

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from warp_quad.utils.config import (
-    ConfigError, check_positive, check_positive_int, check_range_pair, from_dict, is_integer, override_of, require,
+    ConfigError, check_positive, check_positive_int, check_range_pair, from_dict, is_integer, require,
     to_dict,
 )
 from warp_quad.kernels.conventions import LEGS
@@ -283,6 +283,3 @@ def _as_config(name: str, cls: type, value):
     raise TypeError(f"{name} must be an instance of {cls.__name__} or a mapping of its fields, "
                     f"got {type(value).__name__} {value!r}")
 
-
-EnvConfigOverride = override_of(EnvConfig, doc="""Changes to the env's EnvConfig, as a run stores them (TrainConfig.env):
-every field None (the env's default) unless set, sections nest (`env.sim.decimation=11`).""")

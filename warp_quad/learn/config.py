@@ -4,8 +4,8 @@ Defaults follow rsl_rl / legged_gym's ANYmal C PPO settings for 4096 worlds on a
 (`for_device("cuda:0")`) and a scaled-down variant for the 2-core CPU (`for_device("cpu")`).
 A run's resolved config is written to `<run_dir>/config.yaml` and can be passed back with
 `--config` to repeat the run. Dicts, YAML and `key=value` overrides go through the one config mechanism
-(`warp_quad.utils.config`) that the env's configs use too; `TrainConfig.env` is a typed override of the
-env's `EnvConfig`, and `env_config(cfg)` the EnvConfig a run builds its env from.
+(`warp_quad.utils.config`) that the env's configs use too; `TrainConfig.env` holds the changes a run makes to
+the env's `EnvConfig`, and `env_config(cfg)` the EnvConfig a run builds its env from.
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ from typing import Any
 
 import yaml
 
-from warp_quad.env.config import TASKS, EnvConfig, EnvConfigOverride
+from warp_quad.env.config import TASKS, EnvConfig
 from warp_quad.utils.config import (
-    ConfigError, apply_overrides, check_choice, check_nonnegative, check_positive, check_positive_int, from_dict,
+    ConfigError, apply_overrides, changes_of, check_choice, check_nonnegative, check_positive, check_positive_int, from_dict,
     is_integer, is_number, merge, nest, parse_override, require, to_dict,
 )
 from warp_quad.utils.devices import canonical_device
@@ -187,9 +187,10 @@ class TrainConfig:
     torch_threads: int = 1
     """torch CPU threads on device "cpu" (1 is fastest for these small networks, more so on shared cores;
     0 keeps torch's default)."""
-    env: EnvConfigOverride = field(default_factory=EnvConfigOverride)
-    """Changes to the environment's EnvConfig (e.g. env.sim.decimation=11, env.randomization.enabled=false);
-    task name, num_envs, device, seed and the action mode come from this config (see `env_config`)."""
+    env: dict = field(default_factory=dict)
+    """Changes to the environment's EnvConfig (e.g. env.sim.decimation=11, env.randomization.enabled=false), a
+    nested mapping checked against EnvConfig's fields (`utils.config.changes_of`); task name, num_envs, device,
+    seed and the action mode come from this config (see `env_config`)."""
     learner: LearnerConfig = field(default_factory=LearnerConfig)
     """PPO / MAPPO hyper-parameters."""
 
@@ -197,7 +198,7 @@ class TrainConfig:
         if isinstance(self.learner, dict):
             self.learner = from_dict(LearnerConfig, self.learner, where="learner")
         if isinstance(self.env, dict):
-            self.env = from_dict(EnvConfigOverride, self.env, where="env")
+            self.env = changes_of(EnvConfig, self.env, where="env")
         self.validate()
 
     def validate(self) -> None:
@@ -213,7 +214,7 @@ class TrainConfig:
         require(isinstance(self.run_dir, str), f"run_dir must be a path, got {self.run_dir!r}")
         require(isinstance(self.learner, LearnerConfig), f"learner must be a LearnerConfig, got {self.learner!r}")
         self.learner.validate()
-        require(isinstance(self.env, EnvConfigOverride), f"env must be a mapping of environment settings, got {self.env!r}")
+        require(isinstance(self.env, dict), f"env must be a mapping of environment settings, got {self.env!r}")
         rollout = self.num_envs * self.learner.num_steps_per_env
         require(self.learner.num_mini_batches <= rollout,
                 f"learner.num_mini_batches={self.learner.num_mini_batches} exceeds the rollout's num_envs * "

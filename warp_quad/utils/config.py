@@ -9,8 +9,8 @@ config that exists is valid, and errors name the field (`sim.dt must be > 0, got
 - `to_dict(cfg)` is the way back (tuples become lists, for YAML).
 - `parse_overrides(["sim.dt=0.004"])` turns command-line items into a nested mapping (values parsed as YAML);
   `apply_overrides(cfg, items_or_mapping)` returns a new, validated config with them merged in.
-- `override_of(cls)` is the typed "changes to a cls" config: every field None (keep cls's value) unless set, nested
-  sections nest; `to_dict` of it holds only what was set. TrainConfig.env is the override of the env's EnvConfig.
+- `changes_of(cls, data)` checks a nested mapping of changes to a `cls` (keys known, values of the field types) and
+  returns it as a plain dict, without building a `cls`: TrainConfig.env, the env settings a run changes, is one.
 """
 
 from __future__ import annotations
@@ -73,29 +73,20 @@ def check_range_pair(name: str, value, lo_bound: float | None = None) -> None:
 
 # --------------------------------------------------------------------------------------- dicts and types
 
-_OVERRIDE_OF = "__override_of__"  # set on classes made by override_of: the config class they change
+def _plain(value):
+    """A config value as YAML holds it: dataclasses as dicts, tuples as lists."""
+    if dataclasses.is_dataclass(value):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
 
 
 def to_dict(cfg) -> dict:
-    """Plain nested dict of a config dataclass (tuples become lists); an override keeps only its set fields."""
-
-    def plain(value):
-        if dataclasses.is_dataclass(value):
-            skip_unset = hasattr(type(value), _OVERRIDE_OF)
-            out = {}
-            for f in dataclasses.fields(value):
-                item = plain(getattr(value, f.name))
-                if skip_unset and (item is None or item == {}):
-                    continue
-                out[f.name] = item
-            return out
-        if isinstance(value, (tuple, list)):
-            return [plain(v) for v in value]
-        if isinstance(value, dict):
-            return {k: plain(v) for k, v in value.items()}
-        return value
-
-    return plain(cfg)
+    """Plain nested dict of a config dataclass (tuples become lists)."""
+    return _plain(cfg)
 
 
 # a number as people write it; YAML 1.1 (PyYAML) reads 1e-4, 3e-4, 2E3 and +1e5 as strings
@@ -177,39 +168,32 @@ def merge(base: dict, update: dict) -> dict:
     return out
 
 
-def override_of(cls, doc: str | None = None):
-    """The dataclass of changes to a `cls`: each field of `cls`, None unless set; nested config sections nest."""
+def changes_of(cls, data: dict | None, where: str = "") -> dict:
+    """`data`, a nested mapping of changes to a `cls`, checked and as a plain dict: unknown keys and values of the
+    wrong type are errors naming the dotted key (as `from_dict`'s), values are coerced to the field types (numbers
+    written as text, lists for tuples), and None (keep cls's value) and empty sections are dropped. Nothing is
+    built, so the checks of values together (ranges, combinations) run where the config it changes is built."""
+    data = {} if data is None else data
+    prefix = f"{where}." if where else ""
+    require(isinstance(data, dict), f"{where or cls.__name__} must be a mapping of {cls.__name__} fields, got {data!r}")
     hints = typing.get_type_hints(cls)
-    fields = []
-    for f in dataclasses.fields(cls):
-        hint = hints[f.name]
+    names = [f.name for f in dataclasses.fields(cls) if f.init]
+    unknown = [key for key in data if key not in names]
+    if unknown:
+        raise ConfigError(f"unknown key {prefix + str(unknown[0])!r} for {cls.__name__}; allowed: {', '.join(names)}")
+    out = {}
+    for key, value in data.items():
+        hint = hints[key]
+        if value is None:
+            continue
         if dataclasses.is_dataclass(hint):
-            section = override_of(hint)
-            fields.append((f.name, section, dataclasses.field(default_factory=section)))
+            require(isinstance(value, dict), f"{prefix + key} must be a mapping of {hint.__name__} fields, got {value!r}")
+            value = changes_of(hint, value, where=prefix + key)
+            if value:
+                out[key] = value
         else:
-            fields.append((f.name, typing.Optional[hint], dataclasses.field(default=None)))
-
-    def __post_init__(self):  # a section given as a dict (TrainConfig(env={"sim": {...}})) becomes its override
-        for name, section_hint, _ in fields:
-            if dataclasses.is_dataclass(section_hint) and isinstance(getattr(self, name), dict):
-                setattr(self, name, from_dict(section_hint, getattr(self, name), where=name))
-
-    override = dataclasses.make_dataclass(f"{cls.__name__}Override", fields, namespace={"__post_init__": __post_init__})
-    override.__doc__ = doc or f"Changes to a {cls.__name__}: fields left None keep its value."
-    override.__module__ = cls.__module__
-    setattr(override, _OVERRIDE_OF, cls)
-    for _, section, _ in fields:  # pickle finds a section's class as an attribute of its parent's (Env...Override.Sim...)
-        if dataclasses.is_dataclass(section):
-            setattr(override, section.__name__, section)
-            _nest_qualname(section, override.__name__)
-    return override
-
-
-def _nest_qualname(override, parent: str) -> None:
-    override.__qualname__ = f"{parent}.{override.__name__}"
-    for f in dataclasses.fields(override):
-        if dataclasses.is_dataclass(f.type) and hasattr(f.type, _OVERRIDE_OF):
-            _nest_qualname(f.type, override.__qualname__)
+            out[key] = _plain(_coerce(value, hint, prefix + key))
+    return out
 
 
 # --------------------------------------------------------------------------------------- YAML and overrides
