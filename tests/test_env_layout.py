@@ -70,7 +70,7 @@ def expected_fields(env, actions):
         "com_to_target": rotate_inv(rot, target - com),
         "target_velocity": rotate_inv(rot, heading * env.task.target_speed),
         "trunk_height": X[:, 2:3],
-        "posture_axis": rotate_inv(rot, np.array(env.task.posture_axis)),
+        "posture_axis": rotate_inv(rot, np.array(env.task.posture_vector)),
     }
     per_leg = {
         "joint_pos": q[:, L.joint_coord] - env.default_q,  # [N, 4, 3]

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from warp_quad.utils.config import (
     ConfigError, check_positive, check_positive_int, check_range_pair, from_dict, is_integer, require,
     to_dict,
@@ -26,6 +28,7 @@ TASKS = ("walk4", "walk3", "walk2", "walk1")
 ACTION_MODES = ("ours", "offsets")
 RMP_COMPOSITIONS = ("select", "blend")
 POSTURE_AXES = ("z", "x")
+POSTURE_AXIS_VECTORS = {"z": (0.0, 0.0, 1.0), "x": (1.0, 0.0, 0.0)}  # the trunk-frame axis of each posture_axis
 
 
 @dataclass
@@ -87,7 +90,8 @@ TASK_DEFAULTS: dict[str, dict[str, Any]] = {
 
 @dataclass
 class TaskConfig:
-    """Which task, and its reward and termination. Fields left as None take the task's default."""
+    """Which task, and its reward and termination. Fields left as None take the task's default. The env reads it as
+    it is (`env.task`), and `env.kernel_args.task_args` fills the kernels' TaskParams from it."""
 
     name: str = "walk4"
     """One of walk4, walk3, walk2, walk1."""
@@ -137,6 +141,16 @@ class TaskConfig:
         check_positive("task.contact_height", self.contact_height)
         require(isinstance(self.end_on_penalised_contact, bool),
                 f"task.end_on_penalised_contact must be true or false, got {self.end_on_penalised_contact!r}")
+
+    @property
+    def penalised_mask(self) -> np.ndarray:
+        """[4] float32, 1 for the penalised legs, in LEGS order."""
+        return np.array([1.0 if leg in self.penalised_legs else 0.0 for leg in LEGS], dtype=np.float32)
+
+    @property
+    def posture_vector(self) -> tuple:
+        """The trunk-frame axis that should point along world z (posture_axis as a vector)."""
+        return POSTURE_AXIS_VECTORS[self.posture_axis]
 
     def override_base(self, update: dict) -> dict:
         """The dict `apply_overrides` merges `update` onto: a new task name drops the old task's defaults."""

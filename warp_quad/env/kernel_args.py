@@ -1,5 +1,5 @@
-"""The structs the env kernels take (`warp_quad.kernels.env.params`), filled from the configs, the task and the
-model once per environment (and again by `set_world_offset`, outside any captured step)."""
+"""The structs the env kernels take (`warp_quad.kernels.env.params`), filled from the configs (the task's from its
+TaskConfig) and the model once per environment (and again by `set_world_offset`, outside any captured step)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,8 @@ import warp as wp
 
 import newton
 
-from warp_quad.env.config import EnvConfig
+from warp_quad.env.config import EnvConfig, TaskConfig
 from warp_quad.env.robot import RobotLayout
-from warp_quad.env.tasks import Task
 from warp_quad.kernels.env.params import ActuationParams, Robot, TaskParams
 from warp_quad.kernels.env.resets import ResetParams
 
@@ -40,10 +39,10 @@ def robot_args(layout: RobotLayout, model: newton.Model, default_q: np.ndarray) 
     return r
 
 
-def task_args(task: Task, cfg: EnvConfig, control_dt: float, max_episode_steps: int) -> TaskParams:
+def task_args(task: TaskConfig, cfg: EnvConfig, control_dt: float, max_episode_steps: int) -> TaskParams:
     t = TaskParams()
     t.penalised = wp.vec4(*task.penalised_mask.tolist())
-    t.posture_axis = wp.vec3(*task.posture_axis)
+    t.posture_axis = wp.vec3(*task.posture_vector)
     t.target_speed = task.target_speed
     t.gap_decay = task.gap_decay
     t.contact_height = task.contact_height
@@ -71,7 +70,7 @@ def actuation_args(cfg: EnvConfig) -> ActuationParams:
     return a
 
 
-def reset_args(cfg: EnvConfig, task: Task, standing_height: float, com_offset: np.ndarray) -> ResetParams:
+def reset_args(cfg: EnvConfig, task: TaskConfig, standing_height: float, com_offset: np.ndarray) -> ResetParams:
     r = cfg.randomization
     on = r.enabled
     p = ResetParams()

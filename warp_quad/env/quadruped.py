@@ -31,7 +31,6 @@ from warp_quad.env.model import (build_model, capacity_overflow_bits, make_solve
                                  standing_com_offset)
 from warp_quad.env.randomization import ModelRandomizer
 from warp_quad.env.robot import RobotLayout, default_joint_q, standing_base_height
-from warp_quad.env.tasks import make_task
 from warp_quad.kernels.conventions import LEGS, RMP_CHOICES
 from warp_quad.kernels.env.actuation import (advance_counter, collect_capacity_overflow, joint_targets_from_offsets,
                                              pd_torques)
@@ -53,7 +52,7 @@ class QuadrupedEnv:
                  device: str | None = None, seed: int | None = None, randomize: bool | None = None, **config_fields):
         self.cfg = cfg = _resolve_config(config, task, num_envs, device, seed, randomize, config_fields)
         quiet_warp_module_log()
-        self.task = make_task(cfg.task)
+        self.task = cfg.task  # the TaskConfig: the kernels' TaskParams are filled from it (env/kernel_args.py)
         self.num_envs = cfg.num_envs
         self.device = torch.device(cfg.device)
         self.wp_device = wp.get_device(cfg.device)

@@ -23,7 +23,6 @@ import torch
 
 from warp_quad.env.config import EnvConfig
 from warp_quad.env.robot import default_joint_q, standing_base_height
-from warp_quad.env.tasks import make_task
 from warp_quad.kernels.env.observations import OBS_DIM, STATE_DIM
 from warp_quad.sim2sim.env_kernels import EnvKernels
 from warp_quad.sim2sim.initial_states import InitialStates
@@ -44,7 +43,7 @@ class MujocoQuadruped:
     num_agents = 4
 
     def __init__(self, cfg: EnvConfig, episodes: int):
-        self.cfg, self.task = cfg, make_task(cfg.task)
+        self.cfg, self.task = cfg, cfg.task
         self.num_envs = int(episodes)
         self.device = torch.device("cpu")
         self.obs_dim, self.state_dim = OBS_DIM, STATE_DIM
