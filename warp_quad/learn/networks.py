@@ -25,6 +25,7 @@ import math
 import torch
 from torch import nn
 
+from warp_quad.learn.config import STD_MODES, LearnerConfig
 from warp_quad.learn.distributions import HybridDistribution
 from warp_quad.learn.normalization import RunningMeanStd
 
@@ -76,9 +77,6 @@ def agent_mlp(num_agents: int, shared: bool, in_features: int, hidden_dims: list
         layers += [agent_layer(num_agents, shared, width, hidden, math.sqrt(2.0)), activation_module(activation)]
         width = hidden
     return nn.Sequential(*layers)
-
-
-STD_MODES = ("bounded", "free")
 
 
 def initial_std(init_noise_std: float, action_bound: float | None) -> float:
@@ -270,6 +268,31 @@ LEGACY_SPEC_DEFAULTS = {"std_mode": "free", "action_bound": None}
 def complete_policy_spec(spec: dict) -> dict:
     """A stored `policy_spec` with the keys older checkpoints lack filled in as those checkpoints were trained."""
     return {**LEGACY_SPEC_DEFAULTS, **spec}
+
+
+def policy_spec(learner: LearnerConfig, view, append_agent_id: bool) -> dict:
+    """The ActorCritic's constructor arguments, the one object the network settings reach it as (and the
+    `policy_spec` a checkpoint stores): the sizes from the method's view of the env, the rest from `learner`."""
+    return dict(
+        num_agents=view.num_agents,
+        obs_dim=view.obs_dim,
+        state_dim=view.state_dim,
+        num_choices=view.num_choices,
+        action_dim=view.action_dim,
+        num_values=view.num_values,
+        actor_hidden_dims=list(learner.actor_hidden_dims),
+        critic_hidden_dims=list(learner.critic_hidden_dims),
+        activation=learner.activation,
+        share_actor_parameters=learner.share_actor_parameters,
+        append_agent_id=append_agent_id,
+        init_noise_std=learner.init_noise_std,
+        std_mode=learner.std_mode,
+        min_std=learner.min_std,
+        max_std=learner.max_std,
+        action_bound=learner.action_bound if learner.distribution == "tanh" else None,
+        normalize_observations=learner.normalize_observations,
+        observation_clip=learner.observation_clip,
+    )
 
 
 def build_policy(spec: dict, device: torch.device | str) -> ActorCritic:

@@ -39,7 +39,7 @@ from warp_quad.learn.episodes import EpisodeTracker
 from warp_quad.learn.logger import TrainingLogger, write_run_files
 from warp_quad.learn.mappo import MAPPO
 from warp_quad.learn.methods import method_view
-from warp_quad.learn.networks import agent_id_column, build_policy, complete_policy_spec
+from warp_quad.learn.networks import agent_id_column, build_policy, complete_policy_spec, policy_spec
 from warp_quad.learn.run_dir import check_run_dir
 from warp_quad.utils.atomic_io import remove_orphaned_temp_files
 
@@ -87,26 +87,7 @@ class Runner:
         self._check_env_tensors(obs, state)
         self.env_obs_agent_id_column = agent_id_column(obs)
         self.append_agent_id = self._decide_agent_id(self.view.actor_obs(obs, state))
-        self.policy_spec = dict(
-            num_agents=self.view.num_agents,
-            obs_dim=self.view.obs_dim,
-            state_dim=self.view.state_dim,
-            num_choices=self.view.num_choices,
-            action_dim=self.view.action_dim,
-            num_values=self.view.num_values,
-            actor_hidden_dims=list(cfg.learner.actor_hidden_dims),
-            critic_hidden_dims=list(cfg.learner.critic_hidden_dims),
-            activation=cfg.learner.activation,
-            share_actor_parameters=cfg.learner.share_actor_parameters,
-            append_agent_id=self.append_agent_id,
-            init_noise_std=cfg.learner.init_noise_std,
-            std_mode=cfg.learner.std_mode,
-            min_std=cfg.learner.min_std,
-            max_std=cfg.learner.max_std,
-            action_bound=cfg.learner.action_bound if cfg.learner.distribution == "tanh" else None,
-            normalize_observations=cfg.learner.normalize_observations,
-            observation_clip=cfg.learner.observation_clip,
-        )
+        self.policy_spec = policy_spec(cfg.learner, self.view, self.append_agent_id)
         self.policy = build_policy(self.policy_spec, self.device)
         self.alg = MAPPO(self.policy, cfg.learner, self.num_envs, self.device, ranks=ranks)
 
