@@ -27,10 +27,22 @@ TIMING = ("wall_time", "samples_per_s", "rollout_time", "update_time")
 
 def toy_config(run_dir: Path, num_envs: int = NUM_ENVS) -> TrainConfig:
     return TrainConfig(
-        task="walk4", method="ours", device="cpu", num_envs=num_envs, max_samples=10**6, seed=3,
-        run_dir=str(run_dir), progress=False, episode_window=16,
-        learner=LearnerConfig(num_steps_per_env=STEPS, num_learning_epochs=2, num_mini_batches=2,
-                              actor_hidden_dims=[32, 32], critic_hidden_dims=[32, 32]),
+        task="walk4",
+        method="ours",
+        device="cpu",
+        num_envs=num_envs,
+        max_samples=10**6,
+        seed=3,
+        run_dir=str(run_dir),
+        progress=False,
+        episode_window=16,
+        learner=LearnerConfig(
+            num_steps_per_env=STEPS,
+            num_learning_epochs=2,
+            num_mini_batches=2,
+            actor_hidden_dims=[32, 32],
+            critic_hidden_dims=[32, 32],
+        ),
     )
 
 
@@ -88,15 +100,18 @@ def main(out_dir: Path) -> None:
         stopped.request_stop("SIGINT")
     stopped.learn(max_samples=10**6)
 
-    torch.save({
-        "stopped": {"iteration": stopped.iteration, "reason": stopped.stop_reason},
-        "first_obs": first_obs,
-        "straight": learner_snapshot(straight),
-        "straight_rows": straight_rows,
-        "resumed": resumed_snapshot,
-        "resumed_rows": resumed_rows,
-        "refused": refused,
-    }, out_dir / f"rank{ranks.rank}.pt")
+    torch.save(
+        {
+            "stopped": {"iteration": stopped.iteration, "reason": stopped.stop_reason},
+            "first_obs": first_obs,
+            "straight": learner_snapshot(straight),
+            "straight_rows": straight_rows,
+            "resumed": resumed_snapshot,
+            "resumed_rows": resumed_rows,
+            "refused": refused,
+        },
+        out_dir / f"rank{ranks.rank}.pt",
+    )
     ranks.close()
 
 

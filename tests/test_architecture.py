@@ -16,9 +16,13 @@ LAYERS = {
     "rmp": 2,
     "env": 3,
     "learn": 4,
-    "export": 5, "mpc": 5, "render": 5, "bench": 5,
+    "export": 5,
+    "mpc": 5,
+    "render": 5,
+    "bench": 5,
     "eval": 6,
-    "sim2sim": 7, "usd": 7,
+    "sim2sim": 7,
+    "usd": 7,
     "playback": 8,
 }
 COMMAND_LAYER = 9
@@ -82,7 +86,16 @@ GRAPH = import_graph()
 def test_every_module_has_a_layer():
     for module in MODULES:
         layer_of(module)
-    assert {m.split(".")[1] for m in MODULES if "." in m} >= {"utils", "kernels", "rmp", "env", "learn", "eval", "usd", "bench"}
+    assert {m.split(".")[1] for m in MODULES if "." in m} >= {
+        "utils",
+        "kernels",
+        "rmp",
+        "env",
+        "learn",
+        "eval",
+        "usd",
+        "bench",
+    }
 
 
 @pytest.mark.parametrize("module", sorted(MODULES))
@@ -100,7 +113,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
         path.append(node)
         for target in sorted(graph[node]):
             if state[target] == 1:
-                return path[path.index(target):] + [target]
+                return path[path.index(target) :] + [target]
             if state[target] == 0 and (cycle := visit(target)):
                 return cycle
         path.pop()
@@ -144,7 +157,11 @@ def documented_tree() -> set[str]:
 
 def test_architecture_doc_lists_every_module():
     tree = documented_tree()
-    modules = {str(p.relative_to(PACKAGE.parent)) for p in PACKAGE.rglob("*.py") if p.name not in ("__init__.py", "__main__.py")}
+    modules = {
+        str(p.relative_to(PACKAGE.parent))
+        for p in PACKAGE.rglob("*.py")
+        if p.name not in ("__init__.py", "__main__.py")
+    }
     folders = {str(p.parent.relative_to(PACKAGE.parent)) for p in PACKAGE.rglob("__init__.py")}
     missing = sorted((modules | folders) - tree)
     assert not missing, f"docs/ARCHITECTURE.md's tree lacks {missing}: give each its line"

@@ -1,12 +1,19 @@
 """Our ANYmal C description: names, masses, and agreement between Newton and plain MuJoCo."""
 
 import mujoco
+import newton
 import numpy as np
 import pytest
-
-import newton
 from newton.solvers import SolverMuJoCo
-from warp_quad.env.robot import BODY_NAMES, JOINT_NAMES, AssetError, RobotLayout, load_robot_builder, standing_base_height
+
+from warp_quad.env.robot import (
+    BODY_NAMES,
+    JOINT_NAMES,
+    AssetError,
+    RobotLayout,
+    load_robot_builder,
+    standing_base_height,
+)
 
 URDF_TOTAL_MASS = 52.13485  # docs/ROBOT.md, "Mass"
 
@@ -51,7 +58,9 @@ def test_layout_maps_joints_and_shapes_by_name(newton_model):
 
 def test_standing_height_matches_facts(newton_model):
     geometry = RobotLayout(newton_model).leg_geometry(newton_model)
-    assert standing_base_height(geometry) == pytest.approx(0.5488, abs=5e-4)  # docs/ROBOT.md, "Standing pose and heights"
+    assert standing_base_height(geometry) == pytest.approx(
+        0.5488, abs=5e-4
+    )  # docs/ROBOT.md, "Standing pose and heights"
 
 
 def test_newton_and_mujoco_agree_on_leg_mass_matrix(asset_path, newton_model):
@@ -82,7 +91,9 @@ def test_newton_and_mujoco_agree_on_leg_mass_matrix(asset_path, newton_model):
         state.joint_q.assign(q.ravel())
         newton.eval_fk(newton_model, state.joint_q, state.joint_qd, state)
         H = newton.eval_mass_matrix(newton_model, state).numpy()[0]
-        np.testing.assert_allclose(H[np.ix_(newton_dof, newton_dof)], full[np.ix_(leg_dof, leg_dof)], rtol=1e-4, atol=1e-5)
+        np.testing.assert_allclose(
+            H[np.ix_(newton_dof, newton_dof)], full[np.ix_(leg_dof, leg_dof)], rtol=1e-4, atol=1e-5
+        )
 
 
 def test_missing_asset_is_a_clear_error(tmp_path):

@@ -9,15 +9,27 @@ import pytest
 import torch
 
 from warp_quad import evaluate as evaluate_cli
-from warp_quad import export_usd
-from warp_quad.usd import capture as usd_capture
-from warp_quad import report
-from warp_quad import train
+from warp_quad import export_usd, report, train
 from warp_quad.env.config import ActionConfig, ConfigError, EnvConfig, SimConfig
+from warp_quad.usd import capture as usd_capture
 
-TINY = ["--device", "cpu", "--num-envs", "2", "--max-samples", "16", "--seed", "0", "--no-progress",
-        "learner.num_steps_per_env=4", "learner.num_mini_batches=2", "learner.num_learning_epochs=1",
-        "learner.actor_hidden_dims=[16]", "learner.critic_hidden_dims=[16]", "env.randomization.enabled=false"]
+TINY = [
+    "--device",
+    "cpu",
+    "--num-envs",
+    "2",
+    "--max-samples",
+    "16",
+    "--seed",
+    "0",
+    "--no-progress",
+    "learner.num_steps_per_env=4",
+    "learner.num_mini_batches=2",
+    "learner.num_learning_epochs=1",
+    "learner.actor_hidden_dims=[16]",
+    "learner.critic_hidden_dims=[16]",
+    "env.randomization.enabled=false",
+]
 COMMANDS = {"train": train.main, "evaluate": evaluate_cli.main, "export_usd": export_usd.main}
 
 
@@ -66,12 +78,15 @@ def test_config_that_is_binary_or_a_directory(capsys, tmp_path):
     assert "is a directory" in err and "does not exist" not in err
 
 
-@pytest.mark.parametrize("override, expected", [
-    ("learning_rate=.inf", ["learner.learning_rate", "finite", "inf"]),
-    ("learner.max_grad_norm=.nan", ["learner.max_grad_norm", "nan"]),
-    ("learner.entropy_coef_discrete=.inf", ["learner.entropy_coef_discrete", "finite"]),
-    ("num_mini_batches=1000000", ["num_mini_batches=1000000", "num_envs * num_steps_per_env", "2 * 4 = 8"]),
-])
+@pytest.mark.parametrize(
+    "override, expected",
+    [
+        ("learning_rate=.inf", ["learner.learning_rate", "finite", "inf"]),
+        ("learner.max_grad_norm=.nan", ["learner.max_grad_norm", "nan"]),
+        ("learner.entropy_coef_discrete=.inf", ["learner.entropy_coef_discrete", "finite"]),
+        ("num_mini_batches=1000000", ["num_mini_batches=1000000", "num_envs * num_steps_per_env", "2 * 4 = 8"]),
+    ],
+)
 def test_learner_values_that_fail_only_in_training_are_refused_before_it(capsys, tmp_path, override, expected):
     run_dir = tmp_path / "run"
     err = _one_line_error(capsys, train.main, [*TINY, "--run-dir", str(run_dir), override])
@@ -120,8 +135,11 @@ def test_files_that_are_not_checkpoints_get_one_line_without_torch_hints(capsys,
 @pytest.mark.skipif(torch.cuda.is_available(), reason="needs a machine without CUDA")
 @pytest.mark.parametrize("command", ["evaluate", "export_usd"])
 def test_cuda_device_on_a_cpu_machine_is_named_as_such(capsys, trained_run, command):
-    err = _one_line_error(capsys, COMMANDS[command], ["--checkpoint", str(trained_run / "checkpoints" / "latest.pt"),
-                                                      "--device", "cuda:0"])
+    err = _one_line_error(
+        capsys,
+        COMMANDS[command],
+        ["--checkpoint", str(trained_run / "checkpoints" / "latest.pt"), "--device", "cuda:0"],
+    )
     assert "cuda:0" in err and "no CUDA device" in err and "corrupt" not in err
 
 
@@ -153,12 +171,23 @@ def test_output_paths_are_checked_before_the_rollout(capsys, monkeypatch, tmp_pa
 def test_export_spacing_must_be_finite(capsys, monkeypatch, tmp_path):
     _no_rollout(monkeypatch)
     for value in ("nan", "inf", "-inf"):
-        err = _one_line_error(capsys, export_usd.main, ["--policy", "zero", "--device", "cpu", f"--spacing={value}",
-                                                        "--out", str(tmp_path / "gait.usda")])
+        err = _one_line_error(
+            capsys,
+            export_usd.main,
+            ["--policy", "zero", "--device", "cpu", f"--spacing={value}", "--out", str(tmp_path / "gait.usda")],
+        )
         assert "--spacing" in err and "finite" in err
     with pytest.raises(ValueError, match="spacing"):
-        export_usd.export(None, tmp_path / "gait.usda", device="cpu", seconds=1.0, envs=1, seed=0, randomize=False,
-                          spacing=float("nan"))
+        export_usd.export(
+            None,
+            tmp_path / "gait.usda",
+            device="cpu",
+            seconds=1.0,
+            envs=1,
+            seed=0,
+            randomize=False,
+            spacing=float("nan"),
+        )
 
 
 def test_report_out_that_is_a_file(capsys, tmp_path):
@@ -173,8 +202,13 @@ def test_report_out_that_is_a_file(capsys, tmp_path):
 
 
 def test_env_config_takes_plain_mappings_for_its_sections():
-    cfg = EnvConfig(num_envs=2, action={"mode": "ours", "rmp_clip": 0.25}, sim={"decimation": 2}, task={"name": "walk2"},
-                    randomization={"enabled": False})
+    cfg = EnvConfig(
+        num_envs=2,
+        action={"mode": "ours", "rmp_clip": 0.25},
+        sim={"decimation": 2},
+        task={"name": "walk2"},
+        randomization={"enabled": False},
+    )
     assert isinstance(cfg.action, ActionConfig) and cfg.action.mode == "ours" and cfg.action.rmp_clip == 0.25
     assert isinstance(cfg.sim, SimConfig) and cfg.sim.decimation == 2 and cfg.sim.dt == SimConfig().dt
     assert cfg.task.name == "walk2" and cfg.task.target_height == 0.75 and cfg.randomization.enabled is False
@@ -218,13 +252,15 @@ def test_env_api_hides_the_warp_module_log_unless_asked(monkeypatch):
         wp.config.log_level = previous
 
 
-
-@pytest.mark.parametrize("row, message", [
-    ("16,inf", "mean_episode_length must be a finite length"),
-    ("16,-3", "mean_episode_length must be a finite length >= 0"),
-    ("16,1e30", "mean_episode_length 1e+30 exceeds the 8 control steps each of the 2 worlds"),
-    ("inf,4", "samples must be a finite count"),
-])
+@pytest.mark.parametrize(
+    "row, message",
+    [
+        ("16,inf", "mean_episode_length must be a finite length"),
+        ("16,-3", "mean_episode_length must be a finite length >= 0"),
+        ("16,1e30", "mean_episode_length 1e+30 exceeds the 8 control steps each of the 2 worlds"),
+        ("inf,4", "samples must be a finite count"),
+    ],
+)
 def test_report_refuses_training_csvs_no_run_can_produce(capsys, tmp_path, row, message):
     run = tmp_path / "runs" / "walk4_ours_seed0"
     run.mkdir(parents=True)

@@ -17,7 +17,8 @@ def test_bench_env_records_ours_and_bare_newton(tmp_path, capsys):
     for key in ("bare_newton", "offsets", "ours"):
         assert row[key]["env_steps_per_s"] > 0
     assert row["ours"]["overhead_vs_bare"] == pytest.approx(
-        row["bare_newton"]["env_steps_per_s"] / row["ours"]["env_steps_per_s"])
+        row["bare_newton"]["env_steps_per_s"] / row["ours"]["env_steps_per_s"]
+    )
     assert "bare Newton" in capsys.readouterr().out
 
 
@@ -36,12 +37,23 @@ def test_bench_profile_times_every_phase_of_the_control_step(tmp_path, capsys):
     assert bench.main(["profile", "--device", "cpu", "--num-envs", "2", "--steps", "2", "--out", str(out)]) == 0
     (result,) = json.loads(out.read_text())["results"]
     phases = result["ms_per_control_step"]
-    assert list(phases) == ["policy inference", "rmp", "joint targets", "pd", "physics", "measurements", "rewards",
-                            "observations", "resets", "ppo update"]
+    assert list(phases) == [
+        "policy inference",
+        "rmp",
+        "joint targets",
+        "pd",
+        "physics",
+        "measurements",
+        "rewards",
+        "observations",
+        "resets",
+        "ppo update",
+    ]
     assert all(value > 0 for value in phases.values())
     assert sum(result["share"].values()) == pytest.approx(1.0)
-    assert result["env_phases_uncaptured_ms"] == pytest.approx(sum(
-        v for k, v in phases.items() if k not in ("policy inference", "ppo update")))
+    assert result["env_phases_uncaptured_ms"] == pytest.approx(
+        sum(v for k, v in phases.items() if k not in ("policy inference", "ppo update"))
+    )
     assert "| physics |" in capsys.readouterr().out
 
 
@@ -68,11 +80,14 @@ def test_control_step_phases_in_order_are_one_step():
     assert torch.equal(stepped.obs, phased.obs) and torch.equal(stepped.reward, phased.reward)
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["env", "--device", "tpu"], "unknown device"),
-    (["env", "--modes", "fast"], "unknown mode"),
-    (["train", "--methods", "sac"], "unknown method"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["env", "--device", "tpu"], "unknown device"),
+        (["env", "--modes", "fast"], "unknown mode"),
+        (["train", "--methods", "sac"], "unknown method"),
+    ],
+)
 def test_bench_rejects_bad_arguments(argv, message):
     with pytest.raises(SystemExit, match=message):
         bench.main(argv)
@@ -80,12 +95,30 @@ def test_bench_rejects_bad_arguments(argv, message):
 
 def test_bench_soak_survives_extreme_and_nonfinite_actions_and_its_counters_add_up(tmp_path, capsys):
     out = tmp_path / "soak.json"
-    assert bench.main(["soak", "--device", "cpu", "--minutes", "0.02", "--num-envs", "2", "--phase-steps", "60",
-                       "--out", str(out)]) == 0
+    assert (
+        bench.main(
+            [
+                "soak",
+                "--device",
+                "cpu",
+                "--minutes",
+                "0.02",
+                "--num-envs",
+                "2",
+                "--phase-steps",
+                "60",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     record = json.loads(out.read_text())
     assert record["crashes"] == 0 and all(record["checks"].values())
     assert record["phases"] >= 1 and record["steps"] == sum(p["steps"] for p in record["phase_records"]) > 0
-    assert record["injected_nonfinite_actions"] == record["counted_nonfinite_actions"] > 0  # every phase opens with a burst
+    assert (
+        record["injected_nonfinite_actions"] == record["counted_nonfinite_actions"] > 0
+    )  # every phase opens with a burst
     assert record["env_steps"] == 2 * record["steps"]
     assert "checks: buffers_finite ok" in capsys.readouterr().out
 

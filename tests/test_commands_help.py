@@ -23,7 +23,9 @@ def has_main_block(path: Path) -> bool:
 
 
 def command_modules() -> list[str]:
-    modules = [f"warp_quad.{p.stem}" for p in sorted(PACKAGE.glob("*.py")) if p.stem != "__init__" and has_main_block(p)]
+    modules = [
+        f"warp_quad.{p.stem}" for p in sorted(PACKAGE.glob("*.py")) if p.stem != "__init__" and has_main_block(p)
+    ]
     modules += [f"warp_quad.{p.parent.name}" for p in sorted(PACKAGE.glob("*/__main__.py"))]
     return modules
 
@@ -51,7 +53,13 @@ def run_help(module: str, argv: list[str], capsys) -> str:
 
 def test_commands_are_discovered():
     found = command_modules()
-    assert {"warp_quad.train", "warp_quad.evaluate", "warp_quad.report", "warp_quad.export_usd", "warp_quad.bench"} <= set(found)
+    assert {
+        "warp_quad.train",
+        "warp_quad.evaluate",
+        "warp_quad.report",
+        "warp_quad.export_usd",
+        "warp_quad.bench",
+    } <= set(found)
     assert {"rmp", "env", "train"} <= set(bench_subcommands())
 
 

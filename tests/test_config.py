@@ -49,7 +49,9 @@ def test_task_defaults_fill_in():
 
 
 def test_yaml_and_overrides_round_trip(tmp_path):
-    cfg = apply_overrides(EnvConfig(), ["num_envs=8", "task.name=walk2", "sim.decimation=11", "randomization.gains=false"])
+    cfg = apply_overrides(
+        EnvConfig(), ["num_envs=8", "task.name=walk2", "sim.decimation=11", "randomization.gains=false"]
+    )
     assert cfg.num_envs == 8 and cfg.task.name == "walk2" and cfg.sim.decimation == 11 and not cfg.randomization.gains
     assert cfg.task.target_height == TaskConfig(name="walk2").target_height
     path = tmp_path / "env.yaml"

@@ -75,12 +75,16 @@ def test_mpc_planning_loop_has_no_host_sync_and_its_rollout_is_one_graph():
 def test_random_rmp_choice_is_drawn_inside_the_graph_as_on_the_cpu():
     draws = {}
     for device in ("cpu", "cuda:0"):
-        env = QuadrupedEnv(EnvConfig(num_envs=8, device=device, seed=2, action=ActionConfig(mode="ours", choice="random")),
-                           randomize=False)
+        env = QuadrupedEnv(
+            EnvConfig(num_envs=8, device=device, seed=2, action=ActionConfig(mode="ours", choice="random")),
+            randomize=False,
+        )
         env.reset()
         policy_choice = torch.zeros(8, 4, dtype=torch.long, device=device)
         offsets = torch.zeros(8, 4, 3, device=device)
-        draws[device] = torch.stack([env.step((policy_choice, offsets))[5]["rmp_choice"].cpu().clone() for _ in range(6)])
+        draws[device] = torch.stack(
+            [env.step((policy_choice, offsets))[5]["rmp_choice"].cpu().clone() for _ in range(6)]
+        )
         if device != "cpu":
             assert env._graph is not None  # the draws below came from graph replays
     assert torch.equal(draws["cpu"], draws["cuda:0"])  # keyed by (seed, world, leg, step), not by device or launch

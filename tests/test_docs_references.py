@@ -40,9 +40,13 @@ def python_text(path: Path) -> str:
     source = path.read_text(encoding="utf-8")
     parts = []
     for node in ast.walk(ast.parse(source)):
-        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and ast.get_docstring(node):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and ast.get_docstring(
+            node
+        ):
             parts.append(ast.get_docstring(node))
-    parts += [tok.string for tok in tokenize.generate_tokens(io.StringIO(source).readline) if tok.type == tokenize.COMMENT]
+    parts += [
+        tok.string for tok in tokenize.generate_tokens(io.StringIO(source).readline) if tok.type == tokenize.COMMENT
+    ]
     return "\n".join(parts)
 
 
@@ -124,7 +128,9 @@ def test_a_wrong_example_would_be_caught():
 
 # ------------------------------------------------------------------------------------------- file references
 
-PATH = re.compile(r"(?<![\w./<>*-])((?:\.\./|/)?[\w.-]+(?:/[\w.-]+)*(?:\.(?:md|py|yaml|yml|xml|sh|toml|txt|png|json|usda)\b|/))")
+PATH = re.compile(
+    r"(?<![\w./<>*-])((?:\.\./|/)?[\w.-]+(?:/[\w.-]+)*(?:\.(?:md|py|yaml|yml|xml|sh|toml|txt|png|json|usda)\b|/))"
+)
 DOC_NAME = re.compile(r"^[A-Z][A-Z0-9_]*\.md$")
 MD_LINK = re.compile(r"\]\(([^)\s#]+)")
 
@@ -134,7 +140,11 @@ def reference_problem(path: Path, mention: str) -> str | None:
     if mention.startswith("/"):  # system paths (/tmp, /dev/null) are fine; a workspace path is someone's machine
         return "absolute path outside the repository" if mention.split("/")[1] in ("work", "home", "root") else None
     if mention.startswith("../") or mention.split("/")[0] == "shared":
-        return None if (path.parent / mention).resolve().is_relative_to(REPO) and (path.parent / mention).exists() else "outside the repository"
+        return (
+            None
+            if (path.parent / mention).resolve().is_relative_to(REPO) and (path.parent / mention).exists()
+            else "outside the repository"
+        )
     head = mention.split("/")[0]
     bare = "/" not in mention.rstrip("/")
     if DOC_NAME.match(mention):

@@ -113,9 +113,13 @@ def test_penalised_foot_on_ground_triggers_penalty():
     for _ in range(10):
         obs, state, reward, terminated, truncated, info = env.step(zero)
     assert torch.all(info["foot_contact"][:, 0] == 1.0)
-    assert torch.allclose(info["reward_terms"]["contact_penalty"], torch.full((N,), env.task.reward_weights["contact_penalty"]))
+    assert torch.allclose(
+        info["reward_terms"]["contact_penalty"], torch.full((N,), env.task.reward_weights["contact_penalty"])
+    )
     # the penalised leg's agent gets exactly w_c less than the others
-    assert torch.allclose(reward[:, 1] - reward[:, 0], torch.full((N,), -env.task.reward_weights["contact_penalty"]), atol=1e-6)
+    assert torch.allclose(
+        reward[:, 1] - reward[:, 0], torch.full((N,), -env.task.reward_weights["contact_penalty"]), atol=1e-6
+    )
     # lift the LF foot high above the ground: the penalty goes away
     q = standing_pose(env, height=1.0)
     env.set_joint_state(q, np.zeros((N, env.layout.dofs_per_world)))
@@ -223,7 +227,7 @@ def test_time_limit_truncates():
     env = QuadrupedEnv(EnvConfig(num_envs=2, task=TaskConfig(name="walk4", episode_seconds=0.2)), randomize=False)
     env.reset()
     assert env.max_episode_length == 10
-    for t in range(10):
+    for _ in range(10):
         obs, state, reward, terminated, truncated, info = env.step(torch.zeros(2, 4, 3))
     assert truncated.all() and not terminated.any()
     assert torch.all(info["episode_length"] == 10)

@@ -83,9 +83,19 @@ def test_contact_overflow_is_detected_on_the_device_reported_and_warned_once(mon
     env.step(torch.zeros(N, 4, 3))
     assert all(bits != 0 for bits in env.info["contact_overflow"].tolist())
 
-    cfg = TrainConfig(method="mappo", num_envs=N, max_samples=2 * N * 2, progress=False,
-                      learner=LearnerConfig(num_steps_per_env=2, num_mini_batches=1, num_learning_epochs=1,
-                                            actor_hidden_dims=[8], critic_hidden_dims=[8]))
+    cfg = TrainConfig(
+        method="mappo",
+        num_envs=N,
+        max_samples=2 * N * 2,
+        progress=False,
+        learner=LearnerConfig(
+            num_steps_per_env=2,
+            num_mini_batches=1,
+            num_learning_epochs=1,
+            actor_hidden_dims=[8],
+            critic_hidden_dims=[8],
+        ),
+    )
     runner = Runner(env, cfg)
     real_step = env.step
 
@@ -106,9 +116,19 @@ def test_training_metrics_count_nonfinite_actions_and_warn_once(monkeypatch):
     from warp_quad.learn.runner import Runner
 
     env = QuadrupedEnv(num_envs=N, device="cpu", seed=0, randomize=False)
-    cfg = TrainConfig(method="mappo", num_envs=N, max_samples=2 * N * 2, progress=False,
-                      learner=LearnerConfig(num_steps_per_env=2, num_mini_batches=1, num_learning_epochs=1,
-                                            actor_hidden_dims=[8], critic_hidden_dims=[8]))
+    cfg = TrainConfig(
+        method="mappo",
+        num_envs=N,
+        max_samples=2 * N * 2,
+        progress=False,
+        learner=LearnerConfig(
+            num_steps_per_env=2,
+            num_mini_batches=1,
+            num_learning_epochs=1,
+            actor_hidden_dims=[8],
+            critic_hidden_dims=[8],
+        ),
+    )
     runner = Runner(env, cfg)
     real_step = env.step
 

@@ -61,8 +61,7 @@ def expected_fields(env, actions):
     shape_body = m.shape_body.numpy()
     radius = m.shape_scale.numpy()[:, 0]
     feet = np.arange(N)[:, None] * L.shapes_per_world + L.leg_shapes[:, 2][None]  # [N, 4] foot spheres
-    foot_z = transform_point(env.state_0.body_q.numpy()[shape_body[feet]],
-                             shapes[feet][..., :3])[..., 2] - radius[feet]
+    foot_z = transform_point(env.state_0.body_q.numpy()[shape_body[feet]], shapes[feet][..., :3])[..., 2] - radius[feet]
     trunk = {
         "projected_gravity": rotate_inv(rot, np.array([0.0, 0.0, -1.0])),
         "linear_velocity": rotate_inv(rot, twist[:, :3]),

@@ -10,10 +10,10 @@ from pxr import Gf, Usd, UsdGeom
 
 from warp_quad import evaluate as evaluate_cli
 from warp_quad import export_usd
-from warp_quad.usd import capture as usd_capture
 from warp_quad.eval.record import validate_record
-from warp_quad.learn.config import for_device
 from warp_quad.eval.rollout import load_policy, make_eval_env, scripted_policy
+from warp_quad.learn.config import for_device
+from warp_quad.usd import capture as usd_capture
 from warp_quad.usd.stage import CONTACT_COLOR, NO_CONTACT_COLOR, validation_errors, write_stage
 
 EPISODE_SECONDS = "0.2"  # 10 control steps at 50 Hz
@@ -22,20 +22,37 @@ EPISODE_SECONDS = "0.2"  # 10 control steps at 50 Hz
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory):
     """An untrained mappo checkpoint written by the learner's own Runner (the format evaluate must read)."""
-    from warp_quad.learn.runner import Runner
     from warp_quad.learn.env_factory import make_env
+    from warp_quad.learn.runner import Runner
 
     run_dir = tmp_path_factory.mktemp("run")
-    cfg = dataclasses.replace(for_device("cpu"), task="walk4", method="mappo", num_envs=2, seed=3,
-                              run_dir=str(run_dir), progress=False)
+    cfg = dataclasses.replace(
+        for_device("cpu"), task="walk4", method="mappo", num_envs=2, seed=3, run_dir=str(run_dir), progress=False
+    )
     runner = Runner(make_env(cfg), cfg, run_dir=run_dir)
     return runner.save(run_dir / "checkpoints" / "iter_000000.pt")
 
 
 def test_evaluate_cli_writes_a_valid_record_and_prints_its_row(checkpoint, tmp_path, capsys):
     out = tmp_path / "eval.json"
-    rc = evaluate_cli.main(["--checkpoint", str(checkpoint), "--episodes", "3", "--batch-size", "2",
-                            "--episode-seconds", EPISODE_SECONDS, "--device", "cpu", "--seed", "5", "--out", str(out)])
+    rc = evaluate_cli.main(
+        [
+            "--checkpoint",
+            str(checkpoint),
+            "--episodes",
+            "3",
+            "--batch-size",
+            "2",
+            "--episode-seconds",
+            EPISODE_SECONDS,
+            "--device",
+            "cpu",
+            "--seed",
+            "5",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     record = validate_record(json.loads(out.read_text()), str(out))
     assert (record["task"], record["method"], record["seed"], record["episodes"]) == ("walk4", "mappo", 5, 3)
@@ -85,10 +102,18 @@ def test_exported_stage_matches_the_simulated_poses_contacts_and_asset(checkpoin
     env = make_eval_env(policy, num_envs=2, device="cpu", seed=1, randomize=True)
     body_names, shapes, markers = usd_capture.robot_geometry(env)
     captured = usd_capture.capture(env, policy.make_act(env), samples=6)
-    path = write_stage(tmp_path / "gait.usdc", body_names=body_names, shapes=shapes,
-                       body_poses=captured["body_poses"], com_targets=captured["com_targets"],
-                       foot_contact=captured["foot_contact"], foot_markers=markers,
-                       capture_rate=1.0 / env.control_dt, metadata={"task": "walk4"}, spacing=1.5)
+    path = write_stage(
+        tmp_path / "gait.usdc",
+        body_names=body_names,
+        shapes=shapes,
+        body_poses=captured["body_poses"],
+        com_targets=captured["com_targets"],
+        foot_contact=captured["foot_contact"],
+        foot_markers=markers,
+        capture_rate=1.0 / env.control_dt,
+        metadata={"task": "walk4"},
+        spacing=1.5,
+    )
     assert validation_errors(path) == []
     stage = Usd.Stage.Open(str(path))
     assert (stage.GetStartTimeCode(), stage.GetEndTimeCode(), stage.GetTimeCodesPerSecond()) == (0, 5, 50)
@@ -107,15 +132,20 @@ def test_exported_stage_matches_the_simulated_poses_contacts_and_asset(checkpoin
             assert np.allclose(np.array(local), np.array(expected), atol=1e-6)
         for f, leg in enumerate(("LF", "RF", "LH", "RH")):
             gprim = UsdGeom.Gprim(stage.GetPrimAtPath(f"/World/robot_{k}/{leg}_SHANK/{leg}_contact"))
-            assert tuple(gprim.GetDisplayColorAttr().Get(last)[0]) == (CONTACT_COLOR if contact[k, f] else NO_CONTACT_COLOR)
+            assert tuple(gprim.GetDisplayColorAttr().Get(last)[0]) == (
+                CONTACT_COLOR if contact[k, f] else NO_CONTACT_COLOR
+            )
     # Collision geometry equals the asset's (robot.py's leg geometry, read from the Newton model).
     shank = UsdGeom.Capsule(stage.GetPrimAtPath("/World/robot_0/LF_SHANK/LF_SHANK_capsule"))
     half = shank.GetHeightAttr().Get() / 2
-    ends = [np.array(shank.GetLocalTransformation(Usd.TimeCode.Default()).Transform(Gf.Vec3d(0, 0, s * half)))
-            for s in (-1, 1)]
+    ends = [
+        np.array(shank.GetLocalTransformation(Usd.TimeCode.Default()).Transform(Gf.Vec3d(0, 0, s * half)))
+        for s in (-1, 1)
+    ]
     a, b = env.geometry.shank_a[0], env.geometry.shank_b[0]
     assert (np.allclose(ends[0], a, atol=1e-6) and np.allclose(ends[1], b, atol=1e-6)) or (
-        np.allclose(ends[0], b, atol=1e-6) and np.allclose(ends[1], a, atol=1e-6))
+        np.allclose(ends[0], b, atol=1e-6) and np.allclose(ends[1], a, atol=1e-6)
+    )
     assert shank.GetRadiusAttr().Get() == pytest.approx(float(env.geometry.shank_radius[0]))
     box = UsdGeom.Cube(stage.GetPrimAtPath("/World/robot_0/base/base_box"))
     corner = box.GetLocalTransformation(Usd.TimeCode.Default()).Transform(Gf.Vec3d(0.5, 0.5, 0.5))
@@ -127,8 +157,27 @@ def test_exported_stage_matches_the_simulated_poses_contacts_and_asset(checkpoin
 
 def test_export_cli_scripted_policy_writes_usdz_with_metadata(tmp_path, capsys):
     out = tmp_path / "asset.usdz"
-    assert export_usd.main(["--policy", "random", "--task", "walk2", "--envs", "2", "--seconds", "0.1",
-                            "--device", "cpu", "--seed", "4", "--out", str(out)]) == 0
+    assert (
+        export_usd.main(
+            [
+                "--policy",
+                "random",
+                "--task",
+                "walk2",
+                "--envs",
+                "2",
+                "--seconds",
+                "0.1",
+                "--device",
+                "cpu",
+                "--seed",
+                "4",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert [p.name for p in tmp_path.iterdir()] == ["asset.usdz"]
     stage = Usd.Stage.Open(str(out))
     data = stage.GetRootLayer().customLayerData
@@ -139,11 +188,12 @@ def test_export_cli_scripted_policy_writes_usdz_with_metadata(tmp_path, capsys):
 
 
 def test_ours_records_rmp_choices_and_repeats_exactly_with_the_same_seed(tmp_path):
-    from warp_quad.learn.runner import Runner
     from warp_quad.learn.env_factory import make_env
+    from warp_quad.learn.runner import Runner
 
-    cfg = dataclasses.replace(for_device("cpu"), task="walk3", method="ours", num_envs=2, seed=0,
-                              run_dir=str(tmp_path), progress=False)
+    cfg = dataclasses.replace(
+        for_device("cpu"), task="walk3", method="ours", num_envs=2, seed=0, run_dir=str(tmp_path), progress=False
+    )
     path = Runner(make_env(cfg), cfg, run_dir=tmp_path).save(tmp_path / "ours.pt")
     policy = load_policy(path, "cpu")
     kwargs = dict(episodes=2, device="cpu", seed=2, randomize=True, episode_seconds=float(EPISODE_SECONDS))
@@ -161,11 +211,19 @@ def test_ours_records_rmp_choices_and_repeats_exactly_with_the_same_seed(tmp_pat
 
 
 def test_evaluation_ends_episodes_by_falls_only_even_for_a_policy_trained_with_contact_terminations(tmp_path):
-    from warp_quad.learn.runner import Runner
     from warp_quad.learn.env_factory import make_env
+    from warp_quad.learn.runner import Runner
 
-    cfg = dataclasses.replace(for_device("cpu"), task="walk1", method="ours", num_envs=2, seed=0, run_dir=str(tmp_path),
-                              progress=False, env={"task": {"end_on_penalised_contact": True}})
+    cfg = dataclasses.replace(
+        for_device("cpu"),
+        task="walk1",
+        method="ours",
+        num_envs=2,
+        seed=0,
+        run_dir=str(tmp_path),
+        progress=False,
+        env={"task": {"end_on_penalised_contact": True}},
+    )
     train_env = make_env(cfg)
     assert train_env.task.end_on_penalised_contact
     path = Runner(train_env, cfg, run_dir=tmp_path).save(tmp_path / "walk1_endcontact.pt")
@@ -175,14 +233,28 @@ def test_evaluation_ends_episodes_by_falls_only_even_for_a_policy_trained_with_c
 
 
 def test_evaluation_records_the_rmp_the_env_applied_under_a_choice_override(tmp_path):
-    from warp_quad.learn.runner import Runner
     from warp_quad.learn.env_factory import make_env
+    from warp_quad.learn.runner import Runner
 
-    cfg = dataclasses.replace(for_device("cpu"), task="walk4", method="ours", num_envs=2, seed=0, run_dir=str(tmp_path),
-                              progress=False, env={"action": {"choice": "collision"}})
+    cfg = dataclasses.replace(
+        for_device("cpu"),
+        task="walk4",
+        method="ours",
+        num_envs=2,
+        seed=0,
+        run_dir=str(tmp_path),
+        progress=False,
+        env={"action": {"choice": "collision"}},
+    )
     path = Runner(make_env(cfg), cfg, run_dir=tmp_path).save(tmp_path / "ours_collision.pt")
-    record = evaluate_cli.evaluate(load_policy(path, "cpu"), episodes=2, device="cpu", seed=0, randomize=False,
-                                   episode_seconds=float(EPISODE_SECONDS))
+    record = evaluate_cli.evaluate(
+        load_policy(path, "cpu"),
+        episodes=2,
+        device="cpu",
+        seed=0,
+        randomize=False,
+        episode_seconds=float(EPISODE_SECONDS),
+    )
     assert record["rmp_choice"]["overall"] == [0.0, 1.0]  # the untrained policy picks both; the env ran collision
     assert record["leg_contact"]["penalised_legs"] == [] and record["leg_contact"]["penalised_any"] is None
 

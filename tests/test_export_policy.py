@@ -12,8 +12,8 @@ from warp_quad import export_policy
 from warp_quad.env.config import LEGS
 from warp_quad.export.load import is_torchscript_policy, load_torchscript_policy
 from warp_quad.kernels.env.observations import OBS_DIM, STATE_DIM
-from warp_quad.learn.config import for_device
 from warp_quad.learn.checkpoint import policy_from_checkpoint
+from warp_quad.learn.config import for_device
 
 METHODS = ("ours", "mappo", "ppo")
 
@@ -24,8 +24,9 @@ def _untrained_but_nontrivial_checkpoint(run_dir, method):
     from warp_quad.learn.env_factory import make_env
     from warp_quad.learn.runner import Runner
 
-    cfg = dataclasses.replace(for_device("cpu"), task="walk4", method=method, num_envs=2, seed=1,
-                              run_dir=str(run_dir), progress=False)
+    cfg = dataclasses.replace(
+        for_device("cpu"), task="walk4", method=method, num_envs=2, seed=1, run_dir=str(run_dir), progress=False
+    )
     runner = Runner(make_env(cfg), cfg, run_dir=run_dir)
     policy = runner.policy
     generator = torch.Generator().manual_seed(0)
@@ -59,7 +60,10 @@ def _random_input(method, batch=64):
 @pytest.mark.parametrize("method", METHODS)
 def test_torchscript_export_equals_act_inference(method, checkpoints, tmp_path):
     out = tmp_path / f"{method}.pt"
-    assert export_policy.main(["--checkpoint", str(checkpoints[method]), "--format", "torchscript", "--out", str(out)]) == 0
+    assert (
+        export_policy.main(["--checkpoint", str(checkpoints[method]), "--format", "torchscript", "--out", str(out)])
+        == 0
+    )
     module, metadata = load_torchscript_policy(out)
     obs = _random_input(method)
     choice, offsets = _reference(checkpoints[method], obs)
@@ -86,7 +90,11 @@ def test_metadata_states_layout_action_scale_and_run(checkpoints, tmp_path):
     assert {"joint_pos", "leg_id", "phase"} <= {f["name"] for f in fields}
     assert [o["name"] for o in metadata["outputs"]] == ["rmp_choice", "joint_offsets"]
     assert metadata["outputs"][0]["values"] == ["target", "collision"]
-    assert metadata["action_scale"] == 0.5 and metadata["stiffness"] == 85.0 and metadata["control_dt"] == pytest.approx(0.02)
+    assert (
+        metadata["action_scale"] == 0.5
+        and metadata["stiffness"] == 85.0
+        and metadata["control_dt"] == pytest.approx(0.02)
+    )
     assert metadata["legs"] == list(LEGS) and len(metadata["joints"]) == 12
     assert np.asarray(metadata["default_joint_q"]).shape == (4, 3)
     assert (metadata["task"], metadata["method"], metadata["train_config"]["seed"]) == ("walk4", "ours", 1)
@@ -102,7 +110,9 @@ def test_onnx_export_equals_act_inference(method, checkpoints, tmp_path):
     metadata = json.loads(session.get_modelmeta().custom_metadata_map["warp_quad"])
     assert [i.name for i in session.get_inputs()] == [metadata["input"]["name"]]
     obs = _random_input(method, batch=33)  # a batch size other than the export example's
-    outputs = dict(zip([o.name for o in session.get_outputs()], session.run(None, {metadata["input"]["name"]: obs.numpy()})))
+    outputs = dict(
+        zip([o.name for o in session.get_outputs()], session.run(None, {metadata["input"]["name"]: obs.numpy()}))
+    )
     choice, offsets = _reference(checkpoints[method], obs)
     np.testing.assert_allclose(outputs["joint_offsets"], offsets.numpy(), atol=1e-5, rtol=0)
     if method == "ours":
@@ -116,8 +126,26 @@ def test_evaluate_runs_an_exported_policy_with_the_checkpoints_metrics(checkpoin
     records = {}
     for name, source in (("checkpoint", checkpoints["ours"]), ("exported", exported)):
         out = tmp_path / f"{name}.json"
-        assert evaluate_cli.main(["--checkpoint", str(source), "--episodes", "3", "--episode-seconds", "0.3",
-                                  "--device", "cpu", "--seed", "2", "--out", str(out), "--no-progress"]) == 0
+        assert (
+            evaluate_cli.main(
+                [
+                    "--checkpoint",
+                    str(source),
+                    "--episodes",
+                    "3",
+                    "--episode-seconds",
+                    "0.3",
+                    "--device",
+                    "cpu",
+                    "--seed",
+                    "2",
+                    "--out",
+                    str(out),
+                    "--no-progress",
+                ]
+            )
+            == 0
+        )
         records[name] = json.loads(out.read_text())
     a, b = records["checkpoint"], records["exported"]
     assert (b["task"], b["method"], b["checkpoint"]) == ("walk4", "ours", str(exported))

@@ -50,7 +50,11 @@ def test_state_and_commands_come_from_the_files_a_run_leaves(queue):
     assert command[command.index("--max-samples") + 1] == "5000000" and "--resume" not in command
     (entry.run_dir / "checkpoints").mkdir(parents=True)
     (entry.run_dir / "checkpoints" / "latest.pt").write_bytes(b"")
-    assert queue.train_command(entry)[2:5] == ["warp_quad.train", "--resume", str(entry.run_dir / "checkpoints" / "latest.pt")]
+    assert queue.train_command(entry)[2:5] == [
+        "warp_quad.train",
+        "--resume",
+        str(entry.run_dir / "checkpoints" / "latest.pt"),
+    ]
     (entry.run_dir / "trained.ok").write_text("")
     assert entry.state() == "trained"
     (entry.run_dir / "eval.running").write_text("")

@@ -9,7 +9,13 @@ import pytest
 import torch
 
 from warp_quad.learn.checkpoint import (
-    CheckpointError, export_policy, from_saveable, load_checkpoint, policy_from_checkpoint, save_checkpoint, to_saveable,
+    CheckpointError,
+    export_policy,
+    from_saveable,
+    load_checkpoint,
+    policy_from_checkpoint,
+    save_checkpoint,
+    to_saveable,
 )
 from warp_quad.learn.config import LearnerConfig, TrainConfig
 from warp_quad.learn.runner import Runner
@@ -23,9 +29,20 @@ TIMING_COLUMNS = {"wall_time", "samples_per_s", "rollout_time", "update_time"}
 
 def _config(run_dir, iterations, method="ours"):
     return TrainConfig(
-        method=method, num_envs=N, max_samples=N * T * iterations, seed=3, run_dir=str(run_dir), progress=False,
-        learner=LearnerConfig(num_steps_per_env=T, num_mini_batches=2, num_learning_epochs=2,
-                              actor_hidden_dims=[16], critic_hidden_dims=[16], save_interval=2),
+        method=method,
+        num_envs=N,
+        max_samples=N * T * iterations,
+        seed=3,
+        run_dir=str(run_dir),
+        progress=False,
+        learner=LearnerConfig(
+            num_steps_per_env=T,
+            num_mini_batches=2,
+            num_learning_epochs=2,
+            actor_hidden_dims=[16],
+            critic_hidden_dims=[16],
+            save_interval=2,
+        ),
     )
 
 
@@ -41,7 +58,9 @@ def test_resume_continues_bit_exactly(method, tmp_path):
     checkpoint = tmp_path / "straight" / "checkpoints" / "iter_000002.pt"
     assert checkpoint.exists() and (tmp_path / "straight" / "checkpoints" / "latest.pt").exists()
 
-    resumed = Runner(ToyTeamEnv(num_envs=N, seed=99), _config(tmp_path / "resumed", 4, method))  # other env seed: state comes from the checkpoint
+    resumed = Runner(
+        ToyTeamEnv(num_envs=N, seed=99), _config(tmp_path / "resumed", 4, method)
+    )  # other env seed: state comes from the checkpoint
     resumed.load(checkpoint)
     assert (resumed.iteration, resumed.samples) == (2, 2 * N * T)
     resumed.learn()
@@ -126,10 +145,20 @@ def test_truncated_and_foreign_checkpoints_are_rejected(tmp_path):
 
 
 def test_atomic_save_leaves_no_temp_files_and_numpy_round_trips(tmp_path):
-    state = {"rng": np.random.RandomState(0).get_state(), "array": np.arange(6, dtype=np.float32).reshape(2, 3), "x": np.int64(3)}
+    state = {
+        "rng": np.random.RandomState(0).get_state(),
+        "array": np.arange(6, dtype=np.float32).reshape(2, 3),
+        "x": np.int64(3),
+    }
     back = from_saveable(to_saveable(state))
-    assert back["rng"][0] == "MT19937" and np.array_equal(back["rng"][1], state["rng"][1]) and back["rng"][1].dtype == np.uint32
+    assert (
+        back["rng"][0] == "MT19937"
+        and np.array_equal(back["rng"][1], state["rng"][1])
+        and back["rng"][1].dtype == np.uint32
+    )
     assert np.array_equal(back["array"], state["array"]) and back["x"] == 3
-    path = save_checkpoint(tmp_path / "c.pt", {"config": {}, "iteration": 0, "samples": 0, "algorithm": {}, "rng": state, "runner": {}})
+    path = save_checkpoint(
+        tmp_path / "c.pt", {"config": {}, "iteration": 0, "samples": 0, "algorithm": {}, "rng": state, "runner": {}}
+    )
     assert [p.name for p in tmp_path.iterdir()] == ["c.pt"]
     assert np.array_equal(load_checkpoint(path)["rng"]["rng"][1], state["rng"][1])

@@ -26,14 +26,23 @@ def test_device_defaults_are_valid_and_scaled():
 
 
 def test_resolved_yaml_round_trips_to_the_same_config():
-    cfg = update_from_dict(for_device("cpu"), parse_overrides(["learner.gamma=0.98", "env.sim.decimation=11", "seed=4"]))
+    cfg = update_from_dict(
+        for_device("cpu"), parse_overrides(["learner.gamma=0.98", "env.sim.decimation=11", "seed=4"])
+    )
     again = update_from_dict(TrainConfig(), yaml.safe_load(config_to_yaml(cfg)))
     assert again == cfg and again.learner.gamma == 0.98 and to_dict(again.env) == {"sim": {"decimation": 11}}
 
 
 def test_overrides_nest_and_accept_bare_learner_fields():
-    nested = parse_overrides(["gamma=0.9", "num_envs=8", "env.randomization.enabled=false", "env.task.penalised_legs=[RH]",
-                              "learner.actor_hidden_dims=[32, 32]"])
+    nested = parse_overrides(
+        [
+            "gamma=0.9",
+            "num_envs=8",
+            "env.randomization.enabled=false",
+            "env.task.penalised_legs=[RH]",
+            "learner.actor_hidden_dims=[32, 32]",
+        ]
+    )
     assert nested == {
         "learner": {"gamma": 0.9, "actor_hidden_dims": [32, 32]},
         "num_envs": 8,
@@ -88,8 +97,10 @@ def test_env_settings_are_typed_and_validated_at_construction():
 
 
 def test_run_fixed_env_fields_come_from_the_run():
-    cfg = update_from_dict(for_device("cpu"), {"task": "walk2", "method": "mappo", "num_envs": 3, "seed": 5,
-                                               "env": {"task": {"episode_seconds": 2.0}}})
+    cfg = update_from_dict(
+        for_device("cpu"),
+        {"task": "walk2", "method": "mappo", "num_envs": 3, "seed": 5, "env": {"task": {"episode_seconds": 2.0}}},
+    )
     env = env_config(cfg)
     assert (env.task.name, env.action.mode, env.num_envs, env.seed) == ("walk2", "offsets", 3, 5)
     assert env.task.target_height == 0.75 and env.task.episode_seconds == 2.0  # walk2's default, the override

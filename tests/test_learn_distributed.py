@@ -24,12 +24,17 @@ TIMING = {"wall_time", "samples_per_s", "rollout_time", "update_time"}
 
 def torchrun(*args: str, timeout: float = 300.0) -> subprocess.CompletedProcess:
     """Two processes on this machine (--standalone: a free port), importing this checkout's warp_quad."""
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
-           "OMP_NUM_THREADS": "1"}
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
+        "OMP_NUM_THREADS": "1",
+    }
     command = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2", *args]
     done = subprocess.run(command, cwd=REPO, env=env, capture_output=True, text=True, timeout=timeout)
     rank_lines = "\n".join(line for line in done.stderr.splitlines() if line.startswith("[rank"))
-    assert done.returncode == 0, f"torchrun failed ({done.returncode}):\n{done.stdout[-2000:]}\n{rank_lines[-6000:]}\n{done.stderr[-2000:]}"
+    assert done.returncode == 0, (
+        f"torchrun failed ({done.returncode}):\n{done.stdout[-2000:]}\n{rank_lines[-6000:]}\n{done.stderr[-2000:]}"
+    )
     return done
 
 
@@ -64,7 +69,7 @@ def test_two_ranks_resume_bit_exactly_from_one_checkpoint(toy_ranks):
     (rank0, rank1), out = toy_ranks
     for rank in (rank0, rank1):
         assert torch.equal(rank["resumed"]["flat"], rank["straight"]["flat"])
-        assert rank["resumed_rows"] == rank["straight_rows"][toy_worker.SPLIT_AT:]
+        assert rank["resumed_rows"] == rank["straight_rows"][toy_worker.SPLIT_AT :]
     payload = torch.load(out / "split.pt", weights_only=True)
     assert payload["world_size"] == 2 and len(payload["rank_states"]) == 1
 
@@ -84,7 +89,9 @@ def test_a_stop_asked_of_one_rank_stops_every_rank_at_the_same_iteration(toy_ran
 
 def test_two_ranks_of_n_worlds_count_like_one_process_of_2n_worlds(toy_ranks, tmp_path):
     (rank0, _), _ = toy_ranks
-    single = Runner(ToyTeamEnv(num_envs=2 * toy_worker.NUM_ENVS, seed=100), toy_worker.toy_config(tmp_path, 2 * toy_worker.NUM_ENVS))
+    single = Runner(
+        ToyTeamEnv(num_envs=2 * toy_worker.NUM_ENVS, seed=100), toy_worker.toy_config(tmp_path, 2 * toy_worker.NUM_ENVS)
+    )
     for _ in range(toy_worker.ITERATIONS):
         single.iterate()
     one_process = toy_worker.learner_snapshot(single)
@@ -94,8 +101,18 @@ def test_two_ranks_of_n_worlds_count_like_one_process_of_2n_worlds(toy_ranks, tm
 
 # ------------------------------------------------------------------------------------------------ real env
 
-_TINY = ["--device", "cpu", "--seed", "0", "--no-progress", "learner.num_steps_per_env=4", "learner.num_mini_batches=2",
-         "learner.num_learning_epochs=1", "learner.actor_hidden_dims=[16]", "learner.critic_hidden_dims=[16]"]
+_TINY = [
+    "--device",
+    "cpu",
+    "--seed",
+    "0",
+    "--no-progress",
+    "learner.num_steps_per_env=4",
+    "learner.num_mini_batches=2",
+    "learner.num_learning_epochs=1",
+    "learner.actor_hidden_dims=[16]",
+    "learner.critic_hidden_dims=[16]",
+]
 
 
 def test_torchrun_trains_the_quadruped_like_one_process_of_all_the_worlds(tmp_path, capsys):
@@ -112,8 +129,10 @@ def test_torchrun_trains_the_quadruped_like_one_process_of_all_the_worlds(tmp_pa
     assert ckpt_two["world_size"] == 2 and ckpt_one["world_size"] == 1
     for name in ("obs_normalizer.count", "state_normalizer.count"):
         assert torch.equal(ckpt_two["algorithm"]["policy"][name], ckpt_one["algorithm"]["policy"][name]), name
-    assert torch.equal(ckpt_two["algorithm"]["value_normalizer"]["debiasing_term"],
-                       ckpt_one["algorithm"]["value_normalizer"]["debiasing_term"])
+    assert torch.equal(
+        ckpt_two["algorithm"]["value_normalizer"]["debiasing_term"],
+        ckpt_one["algorithm"]["value_normalizer"]["debiasing_term"],
+    )
 
     # rank r simulates worlds 2r, 2r+1 of the 4-world env: the same randomisation, and no two ranks alike
     envs_two = load_checkpoint(two / "checkpoints" / "latest.pt")
@@ -130,8 +149,20 @@ def test_torchrun_trains_the_quadruped_like_one_process_of_all_the_worlds(tmp_pa
     # worlds restart, and the warning says so
     other = tmp_path / "one_process"
     with pytest.warns(UserWarning, match="written by 2 process.*this run has 1.*not continue bit-exactly"):
-        assert main(["--resume", str(two / "checkpoints" / "iter_000002.pt"), "--max-samples", "40",
-                     "--run-dir", str(other), "--no-progress"]) == 0
+        assert (
+            main(
+                [
+                    "--resume",
+                    str(two / "checkpoints" / "iter_000002.pt"),
+                    "--max-samples",
+                    "40",
+                    "--run-dir",
+                    str(other),
+                    "--no-progress",
+                ]
+            )
+            == 0
+        )
     assert [(r["iteration"], r["samples"]) for r in csv_rows(other)] == [("3", "40")]
 
 
@@ -142,4 +173,3 @@ def test_incomplete_torchrun_environment_is_a_one_line_error(capsys, monkeypatch
     assert main(["--device", "cpu", "--num-envs", "2", "--max-samples", "8"]) == 2
     err = capsys.readouterr().err
     assert "RANK" in err and "torchrun" in err and len(err.strip().splitlines()) == 1
-

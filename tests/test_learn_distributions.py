@@ -88,5 +88,8 @@ def test_mode_is_argmax_and_mean():
     logits, mean, std = _random_params()
     choice, action = HybridDistribution(logits, mean, std).mode()
     assert torch.equal(choice, logits.argmax(-1)) and torch.equal(action, mean)
-    assert math.isclose(float(HybridDistribution(logits, mean, std).entropy().mean()), float(
-        (Categorical(logits=logits).entropy() + Independent(Normal(mean, std), 1).entropy()).mean()), rel_tol=1e-6)
+    assert math.isclose(
+        float(HybridDistribution(logits, mean, std).entropy().mean()),
+        float((Categorical(logits=logits).entropy() + Independent(Normal(mean, std), 1).entropy()).mean()),
+        rel_tol=1e-6,
+    )

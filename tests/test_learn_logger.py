@@ -9,8 +9,13 @@ from warp_quad.learn.logger import TrainingLogger, write_run_files
 
 
 def _row(iteration, **extra):
-    return {"iteration": iteration, "samples": 10 * iteration, "samples_per_s": 5.0,
-            "mean_episode_length": math.nan if iteration == 1 else 2.0 * iteration, **extra}
+    return {
+        "iteration": iteration,
+        "samples": 10 * iteration,
+        "samples_per_s": 5.0,
+        "mean_episode_length": math.nan if iteration == 1 else 2.0 * iteration,
+        **extra,
+    }
 
 
 def _csv(path):

@@ -15,11 +15,19 @@ from toy_env import ToyTeamEnv  # noqa: E402
 
 
 def _algorithm(num_choices=2, N=16, T=8, A=4, **overrides):
-    settings = dict(num_steps_per_env=T, num_mini_batches=2, num_learning_epochs=4, schedule="fixed",
-                    learning_rate=3e-3, actor_hidden_dims=[32], critic_hidden_dims=[32])
+    settings = dict(
+        num_steps_per_env=T,
+        num_mini_batches=2,
+        num_learning_epochs=4,
+        schedule="fixed",
+        learning_rate=3e-3,
+        actor_hidden_dims=[32],
+        critic_hidden_dims=[32],
+    )
     cfg = LearnerConfig(**{**settings, **overrides})
-    policy = ActorCritic(A, 5, 6, num_choices, 3, 1, cfg.actor_hidden_dims, cfg.critic_hidden_dims,
-                         append_agent_id=True)
+    policy = ActorCritic(
+        A, 5, 6, num_choices, 3, 1, cfg.actor_hidden_dims, cfg.critic_hidden_dims, append_agent_id=True
+    )
     return MAPPO(policy, cfg, N, "cpu")
 
 

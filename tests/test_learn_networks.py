@@ -56,21 +56,34 @@ def test_agent_id_detection_and_appending():
     assert agent_id_column(obs) is None
     with_id = torch.cat([obs, torch.eye(4).expand(6, 4, 4)], dim=-1)
     assert agent_id_column(with_id) == 5
-    in_the_middle = torch.cat([obs[..., :2], torch.eye(4).expand(6, 4, 4), obs[..., 2:]], dim=-1)  # like the env's columns 31-34
+    in_the_middle = torch.cat(
+        [obs[..., :2], torch.eye(4).expand(6, 4, 4), obs[..., 2:]], dim=-1
+    )  # like the env's columns 31-34
     assert agent_id_column(in_the_middle) == 2
     wrong = with_id.clone()
     wrong[3, 1, -4:] = torch.tensor([0.0, 0.0, 1.0, 0.0])
     assert agent_id_column(wrong) is None
 
-    policy = ActorCritic(4, 5, 7, num_choices=2, action_dim=3, num_values=1, actor_hidden_dims=[8],
-                         critic_hidden_dims=[8], append_agent_id=True)
+    policy = ActorCritic(
+        4,
+        5,
+        7,
+        num_choices=2,
+        action_dim=3,
+        num_values=1,
+        actor_hidden_dims=[8],
+        critic_hidden_dims=[8],
+        append_agent_id=True,
+    )
     actor_input = policy.actor_input(obs)
     assert actor_input.shape == (6, 4, 9) and agent_id_column(actor_input) == 5
     assert policy.values(policy.critic_input(torch.randn(6, 7))).shape == (6, 4)  # team value broadcast
 
 
 def test_actor_input_normalises_with_running_statistics():
-    policy = ActorCritic(2, 3, 4, num_choices=0, action_dim=3, num_values=2, actor_hidden_dims=[8], critic_hidden_dims=[8])
+    policy = ActorCritic(
+        2, 3, 4, num_choices=0, action_dim=3, num_values=2, actor_hidden_dims=[8], critic_hidden_dims=[8]
+    )
     obs = torch.randn(100, 2, 3) * 5 + 2
     normalized = policy.actor_input(obs, update_stats=True)
     torch.testing.assert_close(normalized.reshape(-1, 3).mean(0), torch.zeros(3), atol=1e-4, rtol=0)
@@ -95,8 +108,18 @@ def _push_std(actor: MultiHeadActor, direction: float, steps: int = 300) -> torc
 @pytest.mark.parametrize("shared", [True, False])
 def test_bounded_std_starts_at_its_initial_value_and_never_leaves_its_bounds(shared):
     torch.manual_seed(0)
-    actor = MultiHeadActor(4, in_dim=6, num_choices=2, action_dim=3, hidden_dims=[16], shared=shared,
-                           init_noise_std=1.0, std_mode="bounded", min_std=0.05, max_std=1.2)
+    actor = MultiHeadActor(
+        4,
+        in_dim=6,
+        num_choices=2,
+        action_dim=3,
+        hidden_dims=[16],
+        shared=shared,
+        init_noise_std=1.0,
+        std_mode="bounded",
+        min_std=0.05,
+        max_std=1.2,
+    )
     torch.testing.assert_close(actor(torch.randn(2, 4, 6)).std, torch.ones(2, 4, 3))
     up = _push_std(actor, +1.0)
     assert up.max() <= 1.2 + 1e-6 and up.min() > 1.15  # pushed to the top bound, not past it

@@ -53,8 +53,9 @@ def _numerical_entropy(mean: float, std: float, bound: float, points: int = 200_
 def test_entropy_estimate_is_unbiased_against_quadrature(mean, std):
     torch.manual_seed(1)
     n = 400_000
-    dist = HybridDistribution(None, torch.full((n, 1), mean, dtype=torch.float64),
-                              torch.full((n, 1), std, dtype=torch.float64), bound=BOUND)
+    dist = HybridDistribution(
+        None, torch.full((n, 1), mean, dtype=torch.float64), torch.full((n, 1), std, dtype=torch.float64), bound=BOUND
+    )
     samples = dist.continuous_entropy()
     standard_error = float(samples.std()) / math.sqrt(n)
     assert float(samples.mean()) == pytest.approx(_numerical_entropy(mean, std, BOUND), abs=4 * standard_error)
@@ -67,8 +68,9 @@ def test_squashed_entropy_has_a_maximum_so_the_bonus_cannot_grow_the_std_forever
     # and its gradient through the reparameterised sample points the same way: at std 10 the bonus shrinks std
     log_std = torch.tensor(math.log(10.0), dtype=torch.float64, requires_grad=True)
     torch.manual_seed(2)
-    dist = HybridDistribution(None, torch.zeros(100_000, 1, dtype=torch.float64), log_std.exp().expand(100_000, 1),
-                              bound=BOUND)
+    dist = HybridDistribution(
+        None, torch.zeros(100_000, 1, dtype=torch.float64), log_std.exp().expand(100_000, 1), bound=BOUND
+    )
     dist.continuous_entropy().mean().backward()
     assert log_std.grad < 0
 
@@ -113,7 +115,29 @@ def _host_rule(lr: float, kl: float, cfg: LearnerConfig) -> float:
 
 def test_device_learning_rate_rule_matches_the_host_rule():
     cfg = LearnerConfig(learning_rate=1e-3, desired_kl=0.01, min_learning_rate=1e-4, max_learning_rate=3e-3)
-    kls = [0.05, 0.05, 0.0, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.01, 0.02, 0.0201, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.004]
+    kls = [
+        0.05,
+        0.05,
+        0.0,
+        0.001,
+        0.001,
+        0.001,
+        0.001,
+        0.001,
+        0.001,
+        0.01,
+        0.02,
+        0.0201,
+        1.0,
+        1.0,
+        1.0,
+        1.0,
+        1.0,
+        1.0,
+        1.0,
+        1.0,
+        0.004,
+    ]
     lr_host = cfg.learning_rate
     lr_device = torch.tensor(cfg.learning_rate, dtype=torch.float64)
     seen = set()

@@ -16,8 +16,15 @@ def _fill(storage, values, rewards, terminated, truncated, bootstrap):
     N, A = storage.num_envs, storage.num_agents
     for t in range(storage.num_steps):
         storage.add_policy_step(
-            torch.zeros(N, A, 2), torch.zeros(N, 2), None, torch.zeros(N, A, 1), torch.zeros(N, A),
-            values[t], None, torch.zeros(N, A, 1), torch.ones(N, A, 1),
+            torch.zeros(N, A, 2),
+            torch.zeros(N, 2),
+            None,
+            torch.zeros(N, A, 1),
+            torch.zeros(N, A),
+            values[t],
+            None,
+            torch.zeros(N, A, 1),
+            torch.ones(N, A, 1),
         )
         storage.add_env_step(rewards[t], terminated[t], truncated[t], bootstrap[t])
 
@@ -65,8 +72,17 @@ def test_storage_copies_values_instead_of_keeping_references():
     for t in range(2):
         env_reward.fill_(float(t + 1))
         env_terminated.fill_(t == 0)
-        storage.add_policy_step(torch.zeros(2, 1, 2), torch.zeros(2, 2), None, torch.zeros(2, 1, 1), torch.zeros(2, 1),
-                                torch.zeros(2, 1), None, torch.zeros(2, 1, 1), torch.ones(2, 1, 1))
+        storage.add_policy_step(
+            torch.zeros(2, 1, 2),
+            torch.zeros(2, 2),
+            None,
+            torch.zeros(2, 1, 1),
+            torch.zeros(2, 1),
+            torch.zeros(2, 1),
+            None,
+            torch.zeros(2, 1, 1),
+            torch.ones(2, 1, 1),
+        )
         storage.add_env_step(env_reward, env_terminated, env_terminated, torch.zeros(2, 1))
     env_reward.fill_(99.0)
     assert storage.rewards[:, :, 0].tolist() == [[1.0, 1.0], [2.0, 2.0]]
@@ -77,11 +93,26 @@ def test_full_storage_and_partial_rollout_raise():
     storage = _storage(T=1, N=1, A=1)
     with pytest.raises(RuntimeError, match="full rollout"):
         storage.compute_returns(torch.zeros(1, 1), GAMMA, LAM)
-    _fill(storage, torch.zeros(1, 1, 1), torch.zeros(1, 1, 1), torch.zeros(1, 1, dtype=torch.bool),
-          torch.zeros(1, 1, dtype=torch.bool), torch.zeros(1, 1, 1))
+    _fill(
+        storage,
+        torch.zeros(1, 1, 1),
+        torch.zeros(1, 1, 1),
+        torch.zeros(1, 1, dtype=torch.bool),
+        torch.zeros(1, 1, dtype=torch.bool),
+        torch.zeros(1, 1, 1),
+    )
     with pytest.raises(RuntimeError, match="full"):
-        storage.add_policy_step(torch.zeros(1, 1, 2), torch.zeros(1, 2), None, torch.zeros(1, 1, 1), torch.zeros(1, 1),
-                                torch.zeros(1, 1), None, torch.zeros(1, 1, 1), torch.ones(1, 1, 1))
+        storage.add_policy_step(
+            torch.zeros(1, 1, 2),
+            torch.zeros(1, 2),
+            None,
+            torch.zeros(1, 1, 1),
+            torch.zeros(1, 1),
+            torch.zeros(1, 1),
+            None,
+            torch.zeros(1, 1, 1),
+            torch.ones(1, 1, 1),
+        )
 
 
 def test_mini_batches_cover_every_env_step_once_per_epoch():
@@ -89,10 +120,20 @@ def test_mini_batches_cover_every_env_step_once_per_epoch():
     storage = RolloutStorage(T, N, 2, 1, 1, num_choices=3, action_dim=1, device="cpu")
     for t in range(T):
         index = (t * N + torch.arange(N)).float()  # unique id per env-step
-        storage.add_policy_step(index.view(N, 1, 1).expand(N, 2, 1), index.view(N, 1), torch.zeros(N, 2, dtype=torch.long),
-                                torch.zeros(N, 2, 1), torch.zeros(N, 2), torch.zeros(N, 2), torch.zeros(N, 2, 3),
-                                torch.zeros(N, 2, 1), torch.ones(N, 2, 1))
-        storage.add_env_step(torch.zeros(N, 2), torch.zeros(N, dtype=torch.bool), torch.zeros(N, dtype=torch.bool), torch.zeros(N, 2))
+        storage.add_policy_step(
+            index.view(N, 1, 1).expand(N, 2, 1),
+            index.view(N, 1),
+            torch.zeros(N, 2, dtype=torch.long),
+            torch.zeros(N, 2, 1),
+            torch.zeros(N, 2),
+            torch.zeros(N, 2),
+            torch.zeros(N, 2, 3),
+            torch.zeros(N, 2, 1),
+            torch.ones(N, 2, 1),
+        )
+        storage.add_env_step(
+            torch.zeros(N, 2), torch.zeros(N, dtype=torch.bool), torch.zeros(N, dtype=torch.bool), torch.zeros(N, 2)
+        )
     torch.manual_seed(0)
     batches = list(storage.mini_batches(num_mini_batches=3, num_epochs=2))
     assert len(batches) == 6
@@ -100,5 +141,7 @@ def test_mini_batches_cover_every_env_step_once_per_epoch():
         ids = torch.cat([b["critic_inputs"][:, 0] for b in batches[3 * epoch : 3 * epoch + 3]])
         assert sorted(ids.long().tolist()) == list(range(T * N))
     b = batches[0]
-    assert b["actor_inputs"].shape == (8, 2, 1) and b["choices"].shape == (8, 2) and b["choice_logits"].shape == (8, 2, 3)
+    assert (
+        b["actor_inputs"].shape == (8, 2, 1) and b["choices"].shape == (8, 2) and b["choice_logits"].shape == (8, 2, 3)
+    )
     assert torch.equal(b["actor_inputs"][:, 0, 0], b["critic_inputs"][:, 0])  # agents of one env-step stay together

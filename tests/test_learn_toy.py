@@ -18,9 +18,18 @@ MAX_ITERATIONS = 80  # the runs below solve it in ~15-40 iterations (0.1-0.3 s e
 
 def toy_config(method: str, tmp_path, **learner) -> TrainConfig:
     return TrainConfig(
-        task="walk4", method=method, device="cpu", num_envs=NUM_ENVS, max_samples=NUM_ENVS * STEPS * MAX_ITERATIONS,
-        seed=0, run_dir=str(tmp_path / method), progress=False, episode_window=32,
-        learner=LearnerConfig(num_steps_per_env=STEPS, actor_hidden_dims=[64, 64], critic_hidden_dims=[64, 64], **learner),
+        task="walk4",
+        method=method,
+        device="cpu",
+        num_envs=NUM_ENVS,
+        max_samples=NUM_ENVS * STEPS * MAX_ITERATIONS,
+        seed=0,
+        run_dir=str(tmp_path / method),
+        progress=False,
+        episode_window=32,
+        learner=LearnerConfig(
+            num_steps_per_env=STEPS, actor_hidden_dims=[64, 64], critic_hidden_dims=[64, 64], **learner
+        ),
     )
 
 
@@ -41,14 +50,22 @@ def train_until_solved(runner: Runner, need_choice: bool) -> tuple[bool, list[di
 
 @pytest.mark.parametrize(
     "method, learner",
-    [("ours", {}), ("ours", {"share_actor_parameters": False}), ("mappo", {}), ("ppo", {}), ("mappo", {"reward_mode": "agent"})],
+    [
+        ("ours", {}),
+        ("ours", {"share_actor_parameters": False}),
+        ("mappo", {}),
+        ("ppo", {}),
+        ("mappo", {"reward_mode": "agent"}),
+    ],
     ids=["ours-shared", "ours-per-agent", "mappo", "ppo", "mappo-agent-reward"],
 )
 def test_learner_solves_toy_team_task(method, learner, tmp_path):
     runner = Runner(ToyTeamEnv(num_envs=NUM_ENVS, seed=0), toy_config(method, tmp_path, **learner))
     solved, rows = train_until_solved(runner, need_choice=(method == "ours"))
     first = rows[0]
-    summary = [(r["iteration"], round(r["mean_episode_length"], 1), round(r.get("reward_choice", 0.0), 2)) for r in rows[::5]]
+    summary = [
+        (r["iteration"], round(r["mean_episode_length"], 1), round(r.get("reward_choice", 0.0), 2)) for r in rows[::5]
+    ]
     assert solved, f"{method} {learner} did not solve the toy task in {MAX_ITERATIONS} iterations: {summary}"
     # a random policy fails early: learning really happened
     assert first["mean_episode_length"] < 20.0 and not math.isnan(first["mean_episode_length"])

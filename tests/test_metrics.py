@@ -42,8 +42,9 @@ def test_fall_at_known_step_ends_the_episode_and_later_steps_are_ignored():
     outcome = first_episode_outcome(terminated, truncated)
     assert outcome.length.tolist() == [3, 8]
     assert outcome.fell.tolist() == [True, False] and outcome.timed_out.tolist() == [False, True]
-    np.testing.assert_allclose(com_abs_deviation(com_error, alive_mask(outcome.length, horizon)),
-                               [[0.0, 0.0, 0.3], [0.1, 0.0, 0.0]])
+    np.testing.assert_allclose(
+        com_abs_deviation(com_error, alive_mask(outcome.length, horizon)), [[0.0, 0.0, 0.3], [0.1, 0.0, 0.0]]
+    )
     assert summary.successes == 1 and summary.falls == 1 and summary.success_rate == 0.5
     assert summary.mean_episode_length == 5.5
     np.testing.assert_allclose(summary.com_abs_dev_mean, [0.05, 0.0, 0.15])
@@ -114,8 +115,12 @@ def test_torch_inputs_give_the_same_summary_as_numpy():
     truncated[-1] = True
     choice = rng.integers(0, 2, (horizon, num_worlds, 4))
     from_numpy = summarize_episodes(com_error, terminated, truncated, choice)
-    from_torch = summarize_episodes(torch.from_numpy(com_error).float(), torch.from_numpy(terminated),
-                                    torch.from_numpy(truncated), torch.from_numpy(choice))
+    from_torch = summarize_episodes(
+        torch.from_numpy(com_error).float(),
+        torch.from_numpy(terminated),
+        torch.from_numpy(truncated),
+        torch.from_numpy(choice),
+    )
     np.testing.assert_allclose(from_torch.com_abs_dev_mean, from_numpy.com_abs_dev_mean, rtol=1e-6)
     np.testing.assert_allclose(from_torch.rmp_choice_per_leg, from_numpy.rmp_choice_per_leg)
     assert from_torch.successes == from_numpy.successes

@@ -10,9 +10,9 @@ import warp as wp
 
 from warp_quad import evaluate as evaluate_cli
 from warp_quad.env.config import ActionConfig, EnvConfig, RandomizationConfig, TaskConfig
-from warp_quad.utils.config import ConfigError
 from warp_quad.env.quadruped import QuadrupedEnv
 from warp_quad.eval.record import validate_record
+from warp_quad.eval.report import table1_markdown
 from warp_quad.eval.rollout import scripted_policy
 from warp_quad.mpc.cloning import WorldCloner
 from warp_quad.mpc.config import PlannerConfig, apply_overrides, check_planning_budget, for_device
@@ -20,13 +20,14 @@ from warp_quad.mpc.controller import MPCController
 from warp_quad.mpc.planner import SamplingPlanner
 from warp_quad.mpc.spline import spline_basis, spline_shift
 from warp_quad.mpc.update import candidate_weights, combine_candidates
-from warp_quad.eval.report import table1_markdown
+from warp_quad.utils.config import ConfigError
 
 # tiny and greedy (sharp temperature): it pays within a short episode, which is all a CPU test can run
 TINY = dict(samples=6, horizon=6, knots=3, replan_every=2, noise=0.3, temperature=0.1)
 
 
 # ------------------------------------------------------------------------------------------------ maths
+
 
 def test_spline_passes_through_its_knots_and_shift_moves_a_ramp_on():
     basis = spline_basis(9, 3)  # knots at steps 0, 4, 8
@@ -55,10 +56,15 @@ def test_mppi_weights_favour_high_returns_and_best_of_picks_the_argmax():
 
 
 def test_bad_planner_settings_are_clear_errors():
-    for fields, words in [({"samples": 0}, "mpc.samples"), ({"horizon": 0}, "mpc.horizon"),
-                          ({"horizon": 4, "replan_every": 5}, "exceeds mpc.horizon"),
-                          ({"horizon": 4, "knots": 5}, "mpc.knots=5"), ({"update": "cem"}, "mppi, best"),
-                          ({"noise": -1.0}, "mpc.noise"), ({"noise_decay": 0.0}, "noise_decay")]:
+    for fields, words in [
+        ({"samples": 0}, "mpc.samples"),
+        ({"horizon": 0}, "mpc.horizon"),
+        ({"horizon": 4, "replan_every": 5}, "exceeds mpc.horizon"),
+        ({"horizon": 4, "knots": 5}, "mpc.knots=5"),
+        ({"update": "cem"}, "mppi, best"),
+        ({"noise": -1.0}, "mpc.noise"),
+        ({"noise_decay": 0.0}, "noise_decay"),
+    ]:
         with pytest.raises(ConfigError, match=words):
             PlannerConfig(**fields)
     with pytest.raises(ConfigError, match="samples"):
@@ -80,11 +86,18 @@ def test_defaults_per_device_are_tiny_on_cpu_and_dial_mpc_scale_on_cuda():
 
 # ------------------------------------------------------------------------------------------------ cloning
 
+
 @pytest.mark.parametrize("mode", ["offsets", "ours"])
 def test_cloned_world_reproduces_the_source_steps_bit_for_bit(mode):
     # randomised model, gains and joint static errors; the per-step actuator noise is what the planner leaves out
-    cfg = EnvConfig(task=TaskConfig(name="walk3"), num_envs=2, device="cpu", seed=3, action=ActionConfig(mode=mode),
-                    randomization=RandomizationConfig(joint_dynamic_error=0.0))
+    cfg = EnvConfig(
+        task=TaskConfig(name="walk3"),
+        num_envs=2,
+        device="cpu",
+        seed=3,
+        action=ActionConfig(mode=mode),
+        randomization=RandomizationConfig(joint_dynamic_error=0.0),
+    )
     source = QuadrupedEnv(cfg)
     planning = QuadrupedEnv(dataclasses.replace(cfg, num_envs=6))
     source.reset()
@@ -124,6 +137,7 @@ def test_cloned_world_reproduces_the_source_steps_bit_for_bit(mode):
 
 # ------------------------------------------------------------------------------------------------ planner
 
+
 @pytest.mark.parametrize("update", ["mppi", "best"])
 def test_planner_improves_the_objective_over_its_nominal_sequence(update):
     env = QuadrupedEnv(task="walk4", num_envs=2, device="cpu", seed=1, randomize=True)
@@ -135,7 +149,9 @@ def test_planner_improves_the_objective_over_its_nominal_sequence(update):
     planner = SamplingPlanner(env, cfg, seed=0)
 
     def nominal_return():
-        return planner.rollout_returns(planner.nominal.unsqueeze(1).expand(-1, cfg.samples, -1, -1).clone())[:, 0].clone()
+        return planner.rollout_returns(planner.nominal.unsqueeze(1).expand(-1, cfg.samples, -1, -1).clone())[
+            :, 0
+        ].clone()
 
     before = nominal_return()
     assert torch.count_nonzero(planner.nominal) == 0
@@ -155,9 +171,25 @@ def test_mpc_follows_the_com_target_better_than_zero_actions_and_joins_table1(tm
     common = dict(episodes=2, device="cpu", seed=0, randomize=True, episode_seconds=0.5)
     zero = evaluate_cli.evaluate(scripted_policy("zero", "walk4", "cpu"), **common)
     out = tmp_path / "mpc.json"
-    rc = evaluate_cli.main(["--policy", "mpc", "--task", "walk4", "--episodes", "2", "--episode-seconds", "0.5",
-                            "--device", "cpu", "--seed", "0", "--out", str(out),
-                            *[f"--mpc={k}={v}" for k, v in TINY.items()]])
+    rc = evaluate_cli.main(
+        [
+            "--policy",
+            "mpc",
+            "--task",
+            "walk4",
+            "--episodes",
+            "2",
+            "--episode-seconds",
+            "0.5",
+            "--device",
+            "cpu",
+            "--seed",
+            "0",
+            "--out",
+            str(out),
+            *[f"--mpc={k}={v}" for k, v in TINY.items()],
+        ]
+    )
     assert rc == 0
     mpc = validate_record(json.loads(out.read_text()), str(out))
     assert mpc["method"] == "mpc" and mpc["checkpoint"] is None and mpc["success"]["count"] == 2
@@ -180,10 +212,12 @@ def test_mpc_follows_the_com_target_better_than_zero_actions_and_joins_table1(tm
 
 def test_evaluate_cli_refuses_bad_mpc_settings_with_exit_2(tmp_path, capsys):
     out = tmp_path / "never.json"
-    for argv, words in [(["--mpc", "samples=0"], "mpc.samples"),
-                        (["--mpc", "horizon=4", "--mpc", "replan_every=6"], "exceeds mpc.horizon"),
-                        (["--mpc", "max_planning_worlds=8", "--batch-size", "2"], "16 planning worlds"),
-                        (["--mpc", "samples=10000000", "--mpc", "max_planning_worlds=100000000"], "GiB free")]:
+    for argv, words in [
+        (["--mpc", "samples=0"], "mpc.samples"),
+        (["--mpc", "horizon=4", "--mpc", "replan_every=6"], "exceeds mpc.horizon"),
+        (["--mpc", "max_planning_worlds=8", "--batch-size", "2"], "16 planning worlds"),
+        (["--mpc", "samples=10000000", "--mpc", "max_planning_worlds=100000000"], "GiB free"),
+    ]:
         rc = evaluate_cli.main(["--policy", "mpc", "--episodes", "2", "--device", "cpu", "--out", str(out), *argv])
         err = capsys.readouterr().err
         assert rc == 2 and words in err and err.count("\n") == 1, err

@@ -54,9 +54,12 @@ def no_work(monkeypatch):
     def fail(*args, **kwargs):
         raise AssertionError("work started before the arguments were checked")
 
-    for module, name in [(evaluate_cli, "evaluate"), (export_usd, "capture_stage"),
-                         (export_policy, "export_checkpoint"),
-                         (launch, "make_env")]:
+    for module, name in [
+        (evaluate_cli, "evaluate"),
+        (export_usd, "capture_stage"),
+        (export_policy, "export_checkpoint"),
+        (launch, "make_env"),
+    ]:
         monkeypatch.setattr(module, name, fail)
 
 
@@ -65,15 +68,25 @@ def files(trained_run, tmp_path):  # noqa: F811
     """A copy of the tiny run, an exported policy and one file of each other kind the project writes."""
     run = tmp_path / "run"
     shutil.copytree(trained_run, run)
-    assert export_policy.main(["--checkpoint", str(run / "checkpoints" / "latest.pt"),
-                               "--out", str(tmp_path / "policy.pt")]) == 0
+    assert (
+        export_policy.main(
+            ["--checkpoint", str(run / "checkpoints" / "latest.pt"), "--out", str(tmp_path / "policy.pt")]
+        )
+        == 0
+    )
     (tmp_path / "policy.onnx").write_bytes(b"\x08\x07\x12\x07pytorch")  # an ONNX ModelProto starts with ir_version
     _write(tmp_path / "eval.json", _record())
     (tmp_path / "gait.usda").write_text("#usda 1.0\n")
     (tmp_path / "notes.json").write_text('{"mine": true}\n')
-    return {"run": run, "latest": run / "checkpoints" / "latest.pt", "policy": tmp_path / "policy.pt",
-            "onnx": tmp_path / "policy.onnx", "eval": tmp_path / "eval.json", "usd": tmp_path / "gait.usda",
-            "notes": tmp_path / "notes.json"}
+    return {
+        "run": run,
+        "latest": run / "checkpoints" / "latest.pt",
+        "policy": tmp_path / "policy.pt",
+        "onnx": tmp_path / "policy.onnx",
+        "eval": tmp_path / "eval.json",
+        "usd": tmp_path / "gait.usda",
+        "notes": tmp_path / "notes.json",
+    }
 
 
 # ------------------------------------------------------------------------------------------------ kinds of file
@@ -82,7 +95,8 @@ def files(trained_run, tmp_path):  # noqa: F811
 def test_every_written_file_says_what_it_is(files, tmp_path):
     from warp_quad.eval.record import SCHEMA
     from warp_quad.export.metadata import TORCHSCRIPT_EXTRA_FILE
-    from warp_quad.learn.checkpoint import CHECKPOINT_FORMAT, export_policy as policy_only
+    from warp_quad.learn.checkpoint import CHECKPOINT_FORMAT
+    from warp_quad.learn.checkpoint import export_policy as policy_only
     from warp_quad.playback.mujoco_play import SCHEMA as SIM2SIM
 
     assert CHECKPOINT_FORMAT.encode().startswith(file_kinds.CHECKPOINT_MARKER)
@@ -96,19 +110,41 @@ def test_every_written_file_says_what_it_is(files, tmp_path):
     assert file_kind(files["notes"]) is None and file_kind(files["run"] / "config.yaml") is None
 
 
-@pytest.mark.parametrize("main, argv, got, needs", [
-    (train.main, ["--resume", "eval"], "an evaluation JSON", "--resume needs a training checkpoint"),
-    (train.main, ["--resume", "policy"], "an exported policy (TorchScript)", "--resume needs a training checkpoint"),
-    (train.main, ["--config", "latest"], "a training checkpoint", "--config needs a YAML config"),
-    (export_policy.main, ["--checkpoint", "policy", "--out", "OUT/p.onnx"], "an exported policy (TorchScript)",
-     "--checkpoint needs a training checkpoint"),
-    (evaluate_cli.main, ["--checkpoint", "onnx", "--out", "OUT/e.json"], "an exported policy (ONNX)",
-     "needs a training checkpoint or an exported TorchScript policy"),
-    (export_usd.main, ["--checkpoint", "usd", "--out", "OUT/g.usda"], "a USD stage", "needs a training checkpoint"),
-    (report.main, ["--runs", "policy", "--out", "OUT"], "an exported policy", "needs run directories or evaluation"),
-])
-def test_a_file_of_the_wrong_kind_is_named_with_the_kind_it_needs(capsys, files, tmp_path, no_work, main, argv, got,
-                                                                 needs):
+@pytest.mark.parametrize(
+    "main, argv, got, needs",
+    [
+        (train.main, ["--resume", "eval"], "an evaluation JSON", "--resume needs a training checkpoint"),
+        (
+            train.main,
+            ["--resume", "policy"],
+            "an exported policy (TorchScript)",
+            "--resume needs a training checkpoint",
+        ),
+        (train.main, ["--config", "latest"], "a training checkpoint", "--config needs a YAML config"),
+        (
+            export_policy.main,
+            ["--checkpoint", "policy", "--out", "OUT/p.onnx"],
+            "an exported policy (TorchScript)",
+            "--checkpoint needs a training checkpoint",
+        ),
+        (
+            evaluate_cli.main,
+            ["--checkpoint", "onnx", "--out", "OUT/e.json"],
+            "an exported policy (ONNX)",
+            "needs a training checkpoint or an exported TorchScript policy",
+        ),
+        (export_usd.main, ["--checkpoint", "usd", "--out", "OUT/g.usda"], "a USD stage", "needs a training checkpoint"),
+        (
+            report.main,
+            ["--runs", "policy", "--out", "OUT"],
+            "an exported policy",
+            "needs run directories or evaluation",
+        ),
+    ],
+)
+def test_a_file_of_the_wrong_kind_is_named_with_the_kind_it_needs(
+    capsys, files, tmp_path, no_work, main, argv, got, needs
+):
     argv = [str(files[a]) if a in files else a.replace("OUT", str(tmp_path / "out")) for a in argv]
     before = _snapshot(tmp_path)
     err = _one_line(capsys, main, argv + ([] if main in (report.main, export_policy.main) else ["--device", "cpu"]))
@@ -124,10 +160,12 @@ def test_the_library_loader_names_the_kind_too(files):
 
 
 def test_format_flag_and_suffix_must_agree(capsys, files, tmp_path, no_work):
-    for argv, message in [(["--format", "onnx", "--out", "p.pt"], "--format onnx but --out"),
-                          (["--format", "torchscript", "--out", "p.onnx"], "has the suffix of onnx"),
-                          (["--format", "torchscript", "--out", "p.bin"], "--format torchscript is not written as"),
-                          (["--out", "p"], "cannot tell the format")]:
+    for argv, message in [
+        (["--format", "onnx", "--out", "p.pt"], "--format onnx but --out"),
+        (["--format", "torchscript", "--out", "p.onnx"], "has the suffix of onnx"),
+        (["--format", "torchscript", "--out", "p.bin"], "--format torchscript is not written as"),
+        (["--out", "p"], "cannot tell the format"),
+    ]:
         argv = [a if a.startswith("-") or a in ("onnx", "torchscript") else str(tmp_path / "out" / a) for a in argv]
         assert message in _one_line(capsys, export_policy.main, ["--checkpoint", str(files["latest"]), *argv])
     assert not (tmp_path / "out").exists()
@@ -140,16 +178,22 @@ def test_an_output_is_never_the_input_checkpoint_or_a_run_file_flag_or_not(capsy
     run, latest = files["run"], files["latest"]
     before = _snapshot(run)
     for overwrite in ([], ["--overwrite"]):
-        for main, out in [(evaluate_cli.main, latest), (evaluate_cli.main, run / "metrics.csv"),
-                          (export_policy.main, latest), (export_policy.main, run / "checkpoints" / "policy.pt"),
-                          (export_usd.main, run / "config.yaml"), (evaluate_cli.main, run / "run_info.yaml")]:
+        for main, out in [
+            (evaluate_cli.main, latest),
+            (evaluate_cli.main, run / "metrics.csv"),
+            (export_policy.main, latest),
+            (export_policy.main, run / "checkpoints" / "policy.pt"),
+            (export_usd.main, run / "config.yaml"),
+            (evaluate_cli.main, run / "run_info.yaml"),
+        ]:
             err = _one_line(capsys, main, ["--checkpoint", str(latest), "--out", str(out), *overwrite])
             assert str(out) in err and ("input" in err or "files of the run directory" in err), err
     assert _snapshot(run) == before
 
 
-def test_an_existing_output_needs_overwrite_and_a_file_of_another_kind_is_never_replaced(capsys, files, tmp_path,
-                                                                                         no_work):
+def test_an_existing_output_needs_overwrite_and_a_file_of_another_kind_is_never_replaced(
+    capsys, files, tmp_path, no_work
+):
     shutil.copy(files["latest"], tmp_path / "x.json")  # a checkpoint named .json
     zero = ["--policy", "zero", "--device", "cpu", "--out"]
     before = _snapshot(tmp_path)
@@ -158,8 +202,11 @@ def test_an_existing_output_needs_overwrite_and_a_file_of_another_kind_is_never_
         (export_usd.main, [*zero, files["usd"]], "exists; pass --overwrite"),
         (export_policy.main, ["--checkpoint", files["latest"], "--out", files["policy"]], "exists; pass --overwrite"),
         (evaluate_cli.main, [*zero, tmp_path / "x.json", "--overwrite"], "is a training checkpoint and this command"),
-        (play.main, ["--engine", "mujoco", *zero, files["eval"], "--overwrite"],
-         "is an evaluation JSON and this command writes a sim-to-sim JSON"),
+        (
+            play.main,
+            ["--engine", "mujoco", *zero, files["eval"], "--overwrite"],
+            "is an evaluation JSON and this command writes a sim-to-sim JSON",
+        ),
     ]:
         assert message in _one_line(capsys, main, [str(a) for a in argv])
     assert _snapshot(tmp_path) == before
@@ -167,8 +214,19 @@ def test_an_existing_output_needs_overwrite_and_a_file_of_another_kind_is_never_
 
 def test_overwrite_replaces_an_existing_output_of_the_same_kind(capsys, tmp_path):
     out = tmp_path / "eval.json"
-    argv = ["--policy", "zero", "--device", "cpu", "--episodes", "1", "--episode-seconds", "0.1", "--no-progress",
-            "--out", str(out)]
+    argv = [
+        "--policy",
+        "zero",
+        "--device",
+        "cpu",
+        "--episodes",
+        "1",
+        "--episode-seconds",
+        "0.1",
+        "--no-progress",
+        "--out",
+        str(out),
+    ]
     assert evaluate_cli.main(argv) == 0
     first = out.read_bytes()
     assert "exists; pass --overwrite" in _one_line(capsys, evaluate_cli.main, argv)
@@ -177,14 +235,17 @@ def test_overwrite_replaces_an_existing_output_of_the_same_kind(capsys, tmp_path
     assert sorted(p.name for p in tmp_path.iterdir()) == ["eval.json"]
 
 
-def test_places_that_cannot_be_written_are_found_before_the_work_and_named_by_the_users_path(capsys, files, tmp_path,
-                                                                                            no_work):
+def test_places_that_cannot_be_written_are_found_before_the_work_and_named_by_the_users_path(
+    capsys, files, tmp_path, no_work
+):
     blocker = tmp_path / "a_file"
     blocker.write_text("x")
     unwritable = Path("/proc/warp_quad_test/out.json")  # no file can be made in /proc, not even by root
-    for main, argv, out in [(export_policy.main, ["--checkpoint", str(files["latest"])], blocker / "p.pt"),
-                            (evaluate_cli.main, ["--policy", "zero", "--device", "cpu"], unwritable),
-                            (play.main, ["--policy", "zero", "--device", "cpu", "--engine", "mujoco"], unwritable)]:
+    for main, argv, out in [
+        (export_policy.main, ["--checkpoint", str(files["latest"])], blocker / "p.pt"),
+        (evaluate_cli.main, ["--policy", "zero", "--device", "cpu"], unwritable),
+        (play.main, ["--policy", "zero", "--device", "cpu", "--engine", "mujoco"], unwritable),
+    ]:
         err = _one_line(capsys, main, [*argv, "--out", str(out)])
         assert str(out) in err and "cannot be created" in err and ".tmp" not in err, err
     from warp_quad.utils.atomic_io import OutputPathError, write_json_atomic
@@ -212,9 +273,16 @@ def test_numbers_as_people_write_them_are_floats(tmp_path):
 
     config = tmp_path / "c.yaml"
     config.write_text("learner:\n  learning_rate: 3e-4\n  max_grad_norm: 2E0\nmax_samples: 2E3\n")
-    args = train.build_parser().parse_intermixed_args(["--config", str(config), "--device", "cpu",
-                                                       "learner.entropy_coef_discrete=1e-3",
-                                                       "env.randomization.gain_scale_range=[5e-1, 1.5]"])
+    args = train.build_parser().parse_intermixed_args(
+        [
+            "--config",
+            str(config),
+            "--device",
+            "cpu",
+            "learner.entropy_coef_discrete=1e-3",
+            "env.randomization.gain_scale_range=[5e-1, 1.5]",
+        ]
+    )
     cfg = train.resolve_config(args)
     assert cfg.learner.learning_rate == 3e-4 and cfg.learner.max_grad_norm == 2.0 and cfg.max_samples == 2000
     assert cfg.learner.entropy_coef_discrete == 1e-3 and cfg.env["randomization"]["gain_scale_range"] == [0.5, 1.5]
@@ -228,16 +296,20 @@ def test_numbers_as_people_write_them_are_floats(tmp_path):
 # ------------------------------------------------------------------------------------------------------- sizes
 
 
-@pytest.mark.parametrize("main, argv, what", [
-    (train.main, ["--num-envs", "1e9"], "--num-envs 1000000000 needs about"),
-    (evaluate_cli.main, ["--policy", "zero", "--episodes", "1000000000"], "--episodes 1000000000"),
-    (evaluate_cli.main, ["--policy", "zero", "--episode-seconds", "1e12"], "--episode-seconds 1e+12"),
-    (export_usd.main, ["--policy", "zero", "--seconds", "1e9"], "--seconds 1e+09 with --envs 1 needs about"),
-    (export_usd.main, ["--policy", "zero", "--envs", "100000000"], "--envs 100000000 needs about"),
-    (play.main, ["--policy", "zero", "--seconds", "1e7", "--video", "OUT.gif"], "--seconds 1e+07 with --envs 1"),
-])
-def test_sizes_that_cannot_fit_are_refused_before_allocating_with_the_estimate(capsys, monkeypatch, tmp_path, no_work,
-                                                                                main, argv, what):
+@pytest.mark.parametrize(
+    "main, argv, what",
+    [
+        (train.main, ["--num-envs", "1e9"], "--num-envs 1000000000 needs about"),
+        (evaluate_cli.main, ["--policy", "zero", "--episodes", "1000000000"], "--episodes 1000000000"),
+        (evaluate_cli.main, ["--policy", "zero", "--episode-seconds", "1e12"], "--episode-seconds 1e+12"),
+        (export_usd.main, ["--policy", "zero", "--seconds", "1e9"], "--seconds 1e+09 with --envs 1 needs about"),
+        (export_usd.main, ["--policy", "zero", "--envs", "100000000"], "--envs 100000000 needs about"),
+        (play.main, ["--policy", "zero", "--seconds", "1e7", "--video", "OUT.gif"], "--seconds 1e+07 with --envs 1"),
+    ],
+)
+def test_sizes_that_cannot_fit_are_refused_before_allocating_with_the_estimate(
+    capsys, monkeypatch, tmp_path, no_work, main, argv, what
+):
     monkeypatch.chdir(tmp_path)
     err = _one_line(capsys, main, [a.replace("OUT", "clip") for a in argv] + ["--device", "cpu"])
     assert what in err and "of memory on the host (estimate)" in err and "available" in err, err
@@ -268,9 +340,24 @@ def test_ctrl_c_or_sigterm_ends_with_one_line_and_no_partial_output(capsys, monk
 
     monkeypatch.setattr(evaluate_cli, "write_json_atomic", interrupted_write)
     handler = signal.getsignal(signal.SIGTERM)
-    err = _one_line(capsys, evaluate_cli.main, ["--policy", "zero", "--device", "cpu", "--episodes", "1",
-                                                "--episode-seconds", "0.1", "--no-progress",
-                                                "--out", str(tmp_path / "e.json")], code=128 + sig)
+    err = _one_line(
+        capsys,
+        evaluate_cli.main,
+        [
+            "--policy",
+            "zero",
+            "--device",
+            "cpu",
+            "--episodes",
+            "1",
+            "--episode-seconds",
+            "0.1",
+            "--no-progress",
+            "--out",
+            str(tmp_path / "e.json"),
+        ],
+        code=128 + sig,
+    )
     assert f"stopped by {signal.Signals(sig).name}" in err and "no output was written" in err
     assert list(tmp_path.iterdir()) == [] and signal.getsignal(signal.SIGTERM) is handler
 
@@ -292,8 +379,11 @@ def test_table1_marks_evaluations_off_the_papers_protocol():
     on, off = table.split("## Domain randomisation off")
 
     def ours(section):  # task -> the "ours" cell
-        return {line.split("|")[1].strip(): line.split("|")[2].strip() for line in section.splitlines()
-                if line.startswith("| walk")}
+        return {
+            line.split("|")[1].strip(): line.split("|")[2].strip()
+            for line in section.splitlines()
+            if line.startswith("| walk")
+        }
 
     assert ours(on)["walk4"].endswith("(n=300)")  # the paper's protocol: unmarked
     assert ours(on)["walk3"].endswith(") *") and ours(on)["walk2"].endswith(") \u2020")
@@ -319,8 +409,11 @@ def test_ctrl_c_in_any_command_ends_with_one_line_and_leaves_nothing(capsys, mon
         "export_usd": (export_usd.main, ["--policy", "zero", "--device", "cpu", "--out", str(tmp_path / "g.usda")]),
         "report": (report.main, ["--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out")]),
     }[command]
-    target = {"train": (launch, "make_env"), "export_usd": (usd_capture, "capture"),
-              "report": (report_tables, "table1_markdown")}
+    target = {
+        "train": (launch, "make_env"),
+        "export_usd": (usd_capture, "capture"),
+        "report": (report_tables, "table1_markdown"),
+    }
     monkeypatch.setattr(*target[command], _send(signal.SIGINT))
     before = _snapshot(tmp_path)
     assert "stopped by SIGINT; no output was written" in _one_line(capsys, main, argv, code=130)

@@ -7,8 +7,9 @@ from warp_quad import play
 from warp_quad.render.gl_backend import renderer_unavailable_reason
 
 imageio = pytest.importorskip("imageio.v3")
-pytestmark = pytest.mark.skipif(renderer_unavailable_reason() is not None,
-                                reason=f"no offscreen OpenGL: {renderer_unavailable_reason()}")
+pytestmark = pytest.mark.skipif(
+    renderer_unavailable_reason() is not None, reason=f"no offscreen OpenGL: {renderer_unavailable_reason()}"
+)
 
 
 def _decode(path):
@@ -20,8 +21,29 @@ def _decode(path):
 @pytest.mark.parametrize("suffix", [".mp4", ".gif"])
 def test_play_writes_a_video_with_the_right_frames_that_show_a_moving_robot(suffix, tmp_path, capsys):
     out = tmp_path / f"clip{suffix}"
-    rc = play.main(["--policy", "random", "--task", "walk3", "--seconds", "0.4", "--fps", "25", "--envs", "2",
-                    "--width", "192", "--height", "96", "--device", "cpu", "--no-progress", "--video", str(out)])
+    rc = play.main(
+        [
+            "--policy",
+            "random",
+            "--task",
+            "walk3",
+            "--seconds",
+            "0.4",
+            "--fps",
+            "25",
+            "--envs",
+            "2",
+            "--width",
+            "192",
+            "--height",
+            "96",
+            "--device",
+            "cpu",
+            "--no-progress",
+            "--video",
+            str(out),
+        ]
+    )
     assert rc == 0
     frames = _decode(out)
     assert frames.shape == (10, 96, 192, 3)  # 0.4 s at 25 fps; two 96x96 views side by side
@@ -34,10 +56,12 @@ def test_play_writes_a_video_with_the_right_frames_that_show_a_moving_robot(suff
 
 def _colour_counts(image):
     r, g, b = (image[..., k].astype(int) for k in range(3))
-    return {"yellow": int(((r > 170) & (g > 130) & (b < 90) & (r - b > 120)).sum()),  # COM target (1, 0.85, 0), shaded
-            "green": int(((g > 120) & (g > r + 60) & (g > b + 60)).sum()),  # foot markers without contact
-            "red": int(((r > 150) & (r > g + 90) & (r > b + 90)).sum()),  # foot markers with contact
-            "purple": int(((b > 110) & (r > 70) & (g < r - 30) & (g < b - 60)).sum())}  # penalised legs
+    return {
+        "yellow": int(((r > 170) & (g > 130) & (b < 90) & (r - b > 120)).sum()),  # COM target (1, 0.85, 0), shaded
+        "green": int(((g > 120) & (g > r + 60) & (g > b + 60)).sum()),  # foot markers without contact
+        "red": int(((r > 150) & (r > g + 90) & (r > b + 90)).sum()),  # foot markers with contact
+        "purple": int(((b > 110) & (r > 70) & (g < r - 30) & (g < b - 60)).sum()),
+    }  # penalised legs
 
 
 def test_a_rendered_frame_shows_the_markers_and_the_tinted_penalised_legs():
@@ -50,12 +74,20 @@ def test_a_rendered_frame_shows_the_markers_and_the_tinted_penalised_legs():
     scene = build_scene(env.cfg.asset, 320, 240)
     trajectory = capture_newton(env, lambda obs, state: (np.zeros((1, 4, 3), np.float32), None), 2, scene)
     counts = {}
-    for name, penalised, contact in (("plain", (), None), ("air", trajectory.penalised_legs, np.zeros(4, bool)),
-                                     ("ground", trajectory.penalised_legs, np.ones(4, bool))):
+    for name, penalised, contact in (
+        ("plain", (), None),
+        ("air", trajectory.penalised_legs, np.zeros(4, bool)),
+        ("ground", trajectory.penalised_legs, np.ones(4, bool)),
+    ):
         renderer = GaitRenderer(build_scene(env.cfg.asset, 320, 240), 320, 240, penalised_legs=penalised)
         try:
-            image = renderer.frame(trajectory.qpos[2, 0], TrackingCamera(), jump=True, foot_contact=contact,
-                                   com_target=None if name == "plain" else trajectory.com_target[2, 0])
+            image = renderer.frame(
+                trajectory.qpos[2, 0],
+                TrackingCamera(),
+                jump=True,
+                foot_contact=contact,
+                com_target=None if name == "plain" else trajectory.com_target[2, 0],
+            )
         finally:
             renderer.close()
         counts[name] = _colour_counts(image)
@@ -97,16 +129,25 @@ def test_frames_sample_simulated_time_at_the_video_rate():
     from warp_quad.playback.trajectory import Trajectory
 
     steps = 10
-    trajectory = Trajectory(qpos=np.zeros((steps + 1, 1, 19)), com_target=np.zeros((steps + 1, 1, 3)), foot_contact=np.zeros((steps + 1, 1, 4), bool),
-                            reset=np.zeros((steps + 1, 1), bool), control_dt=0.02, penalised_legs=())
+    trajectory = Trajectory(
+        qpos=np.zeros((steps + 1, 1, 19)),
+        com_target=np.zeros((steps + 1, 1, 3)),
+        foot_contact=np.zeros((steps + 1, 1, 4), bool),
+        reset=np.zeros((steps + 1, 1), bool),
+        control_dt=0.02,
+        penalised_legs=(),
+    )
     assert trajectory.frame_states(25.0).tolist() == [0, 2, 4, 6, 8]  # 0.2 s at 25 fps, 50 Hz control
     assert trajectory.frame_states(100.0).tolist() == [0, 0, 1, 2, 2, 2, 3, 4, 4, 4, 5, 6, 6, 6, 7, 8, 8, 8, 9, 10][:20]
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--video", "clip.avi"], "unknown video extension '.avi'"),
-    (["--video", "clip.mp4", "--width", "161"], "even width and height"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--video", "clip.avi"], "unknown video extension '.avi'"),
+        (["--video", "clip.mp4", "--width", "161"], "even width and height"),
+    ],
+)
 def test_bad_video_arguments_exit_2_before_simulating(argv, message, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert play.main(["--policy", "zero", "--device", "cpu", *argv]) == 2

@@ -6,10 +6,9 @@ import pytest
 
 from warp_quad import train
 from warp_quad.env.config import TASKS
-from warp_quad.utils.config import ConfigError
-from warp_quad.learn.config import METHODS
-from warp_quad.learn.config import env_config
+from warp_quad.learn.config import METHODS, env_config
 from warp_quad.learn.presets import config_path, preset_dir, preset_names
+from warp_quad.utils.config import ConfigError
 
 PRESETS = preset_names()
 
@@ -21,8 +20,9 @@ def test_there_is_one_preset_per_task_and_method():
 @pytest.mark.parametrize("name", PRESETS)
 def test_every_preset_resolves_to_its_run_with_the_paper_settings(name):
     task, method = name.split("_")
-    cfg = train.resolve_config(train.build_parser().parse_args(["--config", str(preset_dir() / f"{name}.yaml"),
-                                                                "--device", "cpu"]))
+    cfg = train.resolve_config(
+        train.build_parser().parse_args(["--config", str(preset_dir() / f"{name}.yaml"), "--device", "cpu"])
+    )
     assert (cfg.task, cfg.method, cfg.device) == (task, method, "cpu")
     assert cfg.num_envs == 4096 and cfg.learner.actor_hidden_dims == [512, 256, 128]  # the file, not CPU defaults
     env = env_config(cfg)  # the environment settings are valid too
@@ -32,8 +32,9 @@ def test_every_preset_resolves_to_its_run_with_the_paper_settings(name):
 
 
 def test_a_preset_is_found_by_name_and_command_line_flags_win_over_it():
-    args = train.build_parser().parse_args(["--config", "walk2_ppo", "--device", "cpu", "--num-envs", "8",
-                                            "learner.gamma=0.9"])
+    args = train.build_parser().parse_args(
+        ["--config", "walk2_ppo", "--device", "cpu", "--num-envs", "8", "learner.gamma=0.9"]
+    )
     cfg = train.resolve_config(args)
     assert (cfg.task, cfg.method, cfg.num_envs, cfg.learner.gamma) == ("walk2", "ppo", 8, 0.9)
     assert config_path("walk2_ppo") == preset_dir() / "walk2_ppo.yaml"

@@ -18,8 +18,18 @@ def test_step_progress_counts_steps_and_skips_ahead_but_never_back():
 
 @pytest.mark.parametrize("hidden", [False, True])
 def test_evaluate_shows_its_bar_on_stderr_unless_told_not_to(hidden, tmp_path, capsys):
-    argv = ["--policy", "zero", "--episodes", "2", "--episode-seconds", "0.1", "--device", "cpu",
-            "--out", str(tmp_path / "eval.json")] + (["--no-progress"] if hidden else [])
+    argv = [
+        "--policy",
+        "zero",
+        "--episodes",
+        "2",
+        "--episode-seconds",
+        "0.1",
+        "--device",
+        "cpu",
+        "--out",
+        str(tmp_path / "eval.json"),
+    ] + (["--no-progress"] if hidden else [])
     assert evaluate_cli.main(argv) == 0
     captured = capsys.readouterr()
     assert ("evaluate walk4/zero" in captured.err) is not hidden

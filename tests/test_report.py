@@ -6,14 +6,22 @@ import numpy as np
 import pytest
 import yaml
 
-from warp_quad.eval.record import SCHEMA, build_record, read_record, validate_record
 from warp_quad.eval.metrics import summarize_episodes
-from warp_quad.eval.report import TrainingRun, seed_band, table1_markdown, find_evaluations
+from warp_quad.eval.record import SCHEMA, build_record, read_record, validate_record
+from warp_quad.eval.report import TrainingRun, find_evaluations, seed_band, table1_markdown
 from warp_quad.report import main, write_report
 
 
-def _record(task="walk2", method="ours", seed=0, offset=(0.01, 0.02, 0.03), falls=0, episodes=10, train_seed=0,
-            contact_steps=None):
+def _record(
+    task="walk2",
+    method="ours",
+    seed=0,
+    offset=(0.01, 0.02, 0.03),
+    falls=0,
+    episodes=10,
+    train_seed=0,
+    contact_steps=None,
+):
     """contact_steps: steps (of the 5) on which every episode's LF leg is down, all other legs always down."""
     horizon = 5
     com_error = np.broadcast_to(np.asarray(offset), (horizon, episodes, 3)).copy()
@@ -28,11 +36,27 @@ def _record(task="walk2", method="ours", seed=0, offset=(0.01, 0.02, 0.03), fall
         contact = np.ones((horizon, episodes, 4), bool)
         contact[contact_steps:, :, 0] = False
     penalised = {"walk2": ("LF", "RF"), "walk1": ("LF", "RF", "RH")}.get(task, ())
-    summary = summarize_episodes(com_error, terminated, truncated, choice if method == "ours" else None,
-                                 leg_contact=contact, penalised_legs=penalised)
-    return build_record(summary, task=task, method=method, checkpoint=f"runs/{method}/model.pt", seed=seed,
-                        device="cpu", randomization=True, control_dt=0.02, max_episode_length=horizon,
-                        revision="abc123", extra={"train_seed": train_seed})
+    summary = summarize_episodes(
+        com_error,
+        terminated,
+        truncated,
+        choice if method == "ours" else None,
+        leg_contact=contact,
+        penalised_legs=penalised,
+    )
+    return build_record(
+        summary,
+        task=task,
+        method=method,
+        checkpoint=f"runs/{method}/model.pt",
+        seed=seed,
+        device="cpu",
+        randomization=True,
+        control_dt=0.02,
+        max_episode_length=horizon,
+        revision="abc123",
+        extra={"train_seed": train_seed},
+    )
 
 
 def _write(path, obj):
@@ -122,8 +146,8 @@ def _run(samples, lengths, seed=0):
 
 
 def test_seed_band_averages_only_seeds_that_reached_each_sample_count():
-    slow = _run([0, 100, 200], [0, 100, 200], seed=0)   # length = samples
-    fast = _run([0, 100], [0, 300], seed=1)             # length = 3 * samples, shorter run
+    slow = _run([0, 100, 200], [0, 100, 200], seed=0)  # length = samples
+    fast = _run([0, 100], [0, 300], seed=1)  # length = 3 * samples, shorter run
     grid, mean, std, counted = seed_band([slow, fast], points=3)
     assert grid.tolist() == [0, 100, 200]
     assert mean.tolist() == [0, 200, 200] and counted.tolist() == [2, 2, 1]
@@ -132,8 +156,9 @@ def test_seed_band_averages_only_seeds_that_reached_each_sample_count():
 
 def _training_dir(root, task, method, seed, scale):
     root.mkdir(parents=True)
-    (root / "config.yaml").write_text(yaml.safe_dump({"task": {"name": task}, "method": method,
-                                                      "learner": {"seed": seed}}))
+    (root / "config.yaml").write_text(
+        yaml.safe_dump({"task": {"name": task}, "method": method, "learner": {"seed": seed}})
+    )
     rows = ["iteration,samples,mean_episode_length,mean_reward"]
     rows.append("0,0,,0.0")  # no episode ended yet: skipped
     rows += [f"{i},{i * 1000},{scale * i},1.0" for i in range(1, 6)]
@@ -199,16 +224,25 @@ def test_group_by_run_names_rows_and_curves_after_run_directories(tmp_path):
     with pytest.raises(ValueError, match="two evaluations"):  # by method, seed 0 of both variants collide
         write_report([runs], tmp_path / "by_method")
     written = write_report([runs], tmp_path / "study", group_by="run")
-    assert sorted(p.name for p in written) == ["figure4.png", "figure4.svg", "figure4_wall.png", "figure4_wall.svg",
-                                               "table1.md"]
+    assert sorted(p.name for p in written) == [
+        "figure4.png",
+        "figure4.svg",
+        "figure4_wall.png",
+        "figure4_wall.svg",
+        "table1.md",
+    ]
     table = (tmp_path / "study" / "table1.md").read_text()
     header = next(line for line in table.splitlines() if line.startswith("| task |"))
     assert "| ours | ours (paper) |" in header and "| ours_choice-random |" in header
     walk2 = [c.strip() for c in next(l for l in table.splitlines() if l.startswith("| walk2 |")).strip("|").split("|")]
     assert "n=20, 2 runs" in walk2[1]  # the two seeds of plain ours pool; the variant is a cell of its own
     wall_svg = (tmp_path / "study" / "figure4_wall.svg").read_text()
-    for label in ("training wall-clock time [s]", "training-time success fraction", "ours (2 seeds)",
-                  "ours_choice-random (1 seed)"):
+    for label in (
+        "training wall-clock time [s]",
+        "training-time success fraction",
+        "ours (2 seeds)",
+        "ours_choice-random (1 seed)",
+    ):
         assert label in wall_svg
 
 

@@ -30,9 +30,18 @@ def test_rmp_correction_reaches_joint_targets(env):
     target = torch.from_numpy(layer.com_target_trunk.numpy())
     env.step((choice, offsets))
     dq_env = torch.from_numpy(env.action_layer.joint_correction.numpy())
-    dq_ref, _ = leg_rmp(q, qd, com, target, choice, env.geometry, dt=env.control_dt,
-                        correction_clip=env.cfg.action.rmp_clip, correction_scale=env.cfg.action.rmp_scale,
-                        reg=env.cfg.action.resolve_lambda)
+    dq_ref, _ = leg_rmp(
+        q,
+        qd,
+        com,
+        target,
+        choice,
+        env.geometry,
+        dt=env.control_dt,
+        correction_clip=env.cfg.action.rmp_clip,
+        correction_scale=env.cfg.action.rmp_scale,
+        reg=env.cfg.action.resolve_lambda,
+    )
     np.testing.assert_allclose(dq_env.numpy(), dq_ref.numpy(), atol=1e-6)
     assert dq_env.abs().max() > 1e-4  # the RMPs do act
     assert not torch.allclose(dq_env[0], dq_env[1])  # and the choice matters
@@ -56,8 +65,18 @@ def _rmp_reference(env, choice):
     layer = env.action_layer
     q, qd = torch.from_numpy(layer.leg_q.numpy()), torch.from_numpy(layer.leg_qd.numpy())
     com, target = torch.from_numpy(layer.com_trunk.numpy()), torch.from_numpy(layer.com_target_trunk.numpy())
-    dq, _ = leg_rmp(q, qd, com, target, choice, env.geometry, dt=env.control_dt, correction_clip=env.cfg.action.rmp_clip,
-                    correction_scale=env.cfg.action.rmp_scale, reg=env.cfg.action.resolve_lambda)
+    dq, _ = leg_rmp(
+        q,
+        qd,
+        com,
+        target,
+        choice,
+        env.geometry,
+        dt=env.control_dt,
+        correction_clip=env.cfg.action.rmp_clip,
+        correction_scale=env.cfg.action.rmp_scale,
+        reg=env.cfg.action.resolve_lambda,
+    )
     return dq
 
 
@@ -72,7 +91,9 @@ def test_choice_mode_decides_the_rmp_the_env_applies(mode):
         step_choice = info["rmp_choice"].clone().long()
         applied.append(step_choice)
         # the correction the joint targets got is the RMP of the applied choice
-        np.testing.assert_allclose(env.action_layer.joint_correction.numpy(), _rmp_reference(env, step_choice).numpy(), atol=1e-6)
+        np.testing.assert_allclose(
+            env.action_layer.joint_correction.numpy(), _rmp_reference(env, step_choice).numpy(), atol=1e-6
+        )
         assert torch.equal(env.obs[:, :, 28].long(), step_choice)  # the agents observe the applied choice
     applied = torch.stack(applied)  # [T, N, 4]
     if mode == "learned":
@@ -86,8 +107,9 @@ def test_choice_mode_decides_the_rmp_the_env_applies(mode):
 
 def test_random_choice_is_keyed_by_seed_and_global_world():
     def draws(num_envs, offset, seed):
-        env = QuadrupedEnv(EnvConfig(num_envs=num_envs, seed=seed, action=ActionConfig(mode="ours", choice="random")),
-                           randomize=False)
+        env = QuadrupedEnv(
+            EnvConfig(num_envs=num_envs, seed=seed, action=ActionConfig(mode="ours", choice="random")), randomize=False
+        )
         env.set_world_offset(offset)
         env.reset()
         return torch.stack([env.step(torch.zeros(num_envs, 4, 3))[5]["rmp_choice"].clone() for _ in range(6)])

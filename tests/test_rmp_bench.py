@@ -1,4 +1,6 @@
-"""`python -m warp_quad.bench rmp`: runs every case, writes the JSON record, Warp and torch agree (no timing asserts)."""
+"""`python -m warp_quad.bench rmp`: runs every case, writes the JSON record, Warp and torch agree.
+
+No timing asserts."""
 
 import json
 
@@ -10,8 +12,9 @@ from warp_quad.bench.rmp import CASES, SCHEMA
 
 def test_bench_rmp_writes_a_record_of_every_case(tmp_path, capsys):
     out = tmp_path / "rmp.json"
-    rc = bench.main(["rmp", "--device", "cpu", "--batch", "8,16", "--min-time", "0", "--torch-threads", "0",
-                     "--out", str(out)])
+    rc = bench.main(
+        ["rmp", "--device", "cpu", "--batch", "8,16", "--min-time", "0", "--torch-threads", "0", "--out", str(out)]
+    )
     assert rc == 0
     record = json.loads(out.read_text())
     assert record["schema"] == SCHEMA and record["device"] == "cpu" and record["device_name"]
@@ -25,11 +28,14 @@ def test_bench_rmp_writes_a_record_of_every_case(tmp_path, capsys):
     assert "composite_blend" in printed and "warp legs/s" in printed
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["rmp", "--batch", "6"], "multiples of 4"),
-    (["rmp", "--cases", "composite,bogus"], "unknown case 'bogus'"),
-    (["rmp", "--device", "cuda:7"], "unknown device 'cuda:7': this machine has cpu"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["rmp", "--batch", "6"], "multiples of 4"),
+        (["rmp", "--cases", "composite,bogus"], "unknown case 'bogus'"),
+        (["rmp", "--device", "cuda:7"], "unknown device 'cuda:7': this machine has cpu"),
+    ],
+)
 def test_bench_rmp_rejects_bad_arguments(argv, message):
     with pytest.raises(SystemExit, match=message):
         bench.main(argv)

@@ -1,4 +1,6 @@
-"""Leg forward kinematics in the trunk frame: the figures of docs/ROBOT.md, finite differences, the reference, Newton's eval_fk."""
+"""Leg forward kinematics in the trunk frame.
+
+Against the figures of docs/ROBOT.md, finite differences, the reference and Newton's eval_fk."""
 
 import numpy as np
 import pytest
@@ -22,9 +24,13 @@ def test_fk_reproduces_the_facts_figures():
     kin = rmp.leg_forward_kinematics(torch.stack((torch.zeros(4, 3), DEFAULT_Q)), GEOM)
     zero, stance = 0, 1
     torch.testing.assert_close(kin.hfe_position[zero], SIGNS * torch.tensor([0.3598, 0.18781, 0.0]), atol=1e-5, rtol=0)
-    torch.testing.assert_close(kin.kfe_position[zero], SIGNS * torch.tensor([0.3598, 0.28811, -0.285]), atol=1e-5, rtol=0)
+    torch.testing.assert_close(
+        kin.kfe_position[zero], SIGNS * torch.tensor([0.3598, 0.28811, -0.285]), atol=1e-5, rtol=0
+    )
     torch.testing.assert_close(kin.foot[zero], SIGNS * torch.tensor([0.44775, 0.30116, -0.60047]), atol=1e-5, rtol=0)
-    torch.testing.assert_close(kin.kfe_position[stance], SIGNS * torch.tensor([0.24882, 0.28811, -0.26250]), atol=1e-4, rtol=0)
+    torch.testing.assert_close(
+        kin.kfe_position[stance], SIGNS * torch.tensor([0.24882, 0.28811, -0.26250]), atol=1e-4, rtol=0
+    )
     torch.testing.assert_close(kin.foot[stance], SIGNS * torch.tensor([0.45267, 0.30116, -0.51882]), atol=1e-4, rtol=0)
 
 

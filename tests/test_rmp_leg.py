@@ -29,8 +29,14 @@ def _state(N, seed, spread=0.35, speed=1.5):
 
 
 def _reference(q, qd, com, com_target, choice, **kw):
-    kw = {"dt": DT, "target_params": TP, "collision_params": CP, "reg": rmp.DEFAULT_RESOLVE_REG,
-          "curvature_fd_step": rmp.DEFAULT_CURVATURE_FD_STEP, **kw}
+    kw = {
+        "dt": DT,
+        "target_params": TP,
+        "collision_params": CP,
+        "reg": rmp.DEFAULT_RESOLVE_REG,
+        "curvature_fd_step": rmp.DEFAULT_CURVATURE_FD_STEP,
+        **kw,
+    }
     return ref.leg_rmp(q.double(), qd.double(), com.double(), com_target.double(), choice, G64, **kw)
 
 
@@ -85,8 +91,9 @@ def test_correction_is_the_scaled_clipped_position_step():
 def test_collision_choice_does_nothing_when_every_pair_is_beyond_the_radius():
     q, qd, com, com_target, _ = _state(8, seed=3, spread=0.05)
     tiny = dataclasses.replace(CP, metric_modulation_radius=1e-3)
-    dq, qdd = rmp.leg_rmp(q, qd, com, com_target, torch.ones(8, 4, dtype=torch.int32), GEOM, dt=DT,
-                          collision_params=tiny)
+    dq, qdd = rmp.leg_rmp(
+        q, qd, com, com_target, torch.ones(8, 4, dtype=torch.int32), GEOM, dt=DT, collision_params=tiny
+    )
     assert torch.equal(qdd, torch.zeros_like(qdd))
     torch.testing.assert_close(dq, qd * DT)
 
@@ -96,8 +103,9 @@ def test_blend_sums_the_leaves_by_their_metrics():
     zeros, ones = torch.zeros(16, 4, dtype=torch.int32), torch.ones(16, 4, dtype=torch.int32)
     args = (q, qd, com, com_target)
     # blend with a silent collision leaf == target only, and with a silent target leaf == collision only
-    _, blend_no_collision = rmp.leg_rmp(*args, ones, GEOM, dt=DT, blend=True,
-                                        collision_params=dataclasses.replace(CP, metric_scalar=0.0))
+    _, blend_no_collision = rmp.leg_rmp(
+        *args, ones, GEOM, dt=DT, blend=True, collision_params=dataclasses.replace(CP, metric_scalar=0.0)
+    )
     _, target_only = rmp.leg_rmp(*args, zeros, GEOM, dt=DT)
     torch.testing.assert_close(blend_no_collision, target_only)
     silent_target = dataclasses.replace(TP, max_metric_scalar=0.0, min_metric_scalar=0.0)
@@ -140,11 +148,21 @@ def test_collision_curvature_is_the_second_derivative_of_the_clearance():
 
     def clearance(tau):
         kin = ref.leg_kinematics(q + tau * qd, qd, G64)
-        shank = {"a": kin["shank_a"], "b": kin["shank_b"], "a_vel": kin["shank_a_velocity"],
-                 "b_vel": kin["shank_b_velocity"], "radius": G64["shank_radius"]}
+        shank = {
+            "a": kin["shank_a"],
+            "b": kin["shank_b"],
+            "a_vel": kin["shank_a_velocity"],
+            "b_vel": kin["shank_b_velocity"],
+            "radius": G64["shank_radius"],
+        }
         zero = torch.zeros_like(q)
-        trunk = {"a": G64["trunk_a"][0].expand_as(q), "b": G64["trunk_b"][0].expand_as(q), "a_vel": zero,
-                 "b_vel": zero, "radius": G64["trunk_radius"][0]}
+        trunk = {
+            "a": G64["trunk_a"][0].expand_as(q),
+            "b": G64["trunk_b"][0].expand_as(q),
+            "a_vel": zero,
+            "b_vel": zero,
+            "radius": G64["trunk_radius"][0],
+        }
         dist, rate, _ = ref.capsule_clearance(shank, trunk)
         return dist, rate
 
@@ -166,8 +184,9 @@ def test_no_nan_for_coincident_geometry_zero_velocity_or_huge_velocity():
                 dq, qdd = rmp.leg_rmp(q, velocity, com, com.clone(), choice, geometry, dt=DT, blend=blend)
                 assert torch.isfinite(dq).all() and torch.isfinite(qdd).all()
     same = DEFAULT_Q.expand(2, 4, 3).contiguous()  # legs at identical angles: still well defined
-    dq, qdd = rmp.leg_rmp(same, torch.zeros_like(same), com[:2], com_target[:2], choice[:2], collapsed, dt=DT,
-                          blend=True)
+    dq, qdd = rmp.leg_rmp(
+        same, torch.zeros_like(same), com[:2], com_target[:2], choice[:2], collapsed, dt=DT, blend=True
+    )
     assert torch.isfinite(qdd).all()
 
 
@@ -182,12 +201,22 @@ def test_leg_rmp_class_reuses_its_buffers_and_matches_the_function():
     dq2 = layer(q, -qd, com, com_target, 1 - choice)
     assert dq2.data_ptr() == ptr and not torch.equal(dq2, want_dq)
     # the Warp entry point the environment uses, on arrays it made once
-    layer.launch(wp.from_torch(q, dtype=wp.vec3), wp.from_torch(qd, dtype=wp.vec3), wp.from_torch(com, dtype=wp.vec3),
-                 wp.from_torch(com_target, dtype=wp.vec3), wp.from_torch(choice, dtype=wp.int32))
+    layer.launch(
+        wp.from_torch(q, dtype=wp.vec3),
+        wp.from_torch(qd, dtype=wp.vec3),
+        wp.from_torch(com, dtype=wp.vec3),
+        wp.from_torch(com_target, dtype=wp.vec3),
+        wp.from_torch(choice, dtype=wp.int32),
+    )
     torch.testing.assert_close(layer.dq_torch, want_dq, rtol=0, atol=0)
     with pytest.raises(rmp.RMPInputError, match=r"q must be a wp.array of vec3f with shape \(8, 4\)"):
-        layer.launch(wp.zeros((4, 4), dtype=wp.vec3), *([wp.zeros((8, 4), dtype=wp.vec3)] * 1),
-                     wp.zeros(8, dtype=wp.vec3), wp.zeros(8, dtype=wp.vec3), wp.zeros((8, 4), dtype=wp.int32))
+        layer.launch(
+            wp.zeros((4, 4), dtype=wp.vec3),
+            *([wp.zeros((8, 4), dtype=wp.vec3)] * 1),
+            wp.zeros(8, dtype=wp.vec3),
+            wp.zeros(8, dtype=wp.vec3),
+            wp.zeros((8, 4), dtype=wp.int32),
+        )
     lean = rmp.LegRMP(8, GEOM, dt=DT, keep_qdd=False)
     torch.testing.assert_close(lean(q, qd, com, com_target, choice), want_dq, rtol=0, atol=0)
 
@@ -230,6 +259,10 @@ def test_leg_rmp_on_cuda_stays_on_cuda_and_matches_the_cpu():
     # leaves, segments and algebra on CUDA tensors
     s, t, d = rmp.closest_points(*(torch.randn(32, 3, device="cuda") for _ in range(4)))
     assert s.device.type == "cuda" and torch.isfinite(d).all()
-    f, M = rmp.pullback(torch.randn(32, 2, 3, device="cuda"), torch.randn(32, 2, device="cuda"),
-                        torch.randn(32, 2, device="cuda"), torch.eye(2, device="cuda").expand(32, 2, 2).contiguous())
+    f, M = rmp.pullback(
+        torch.randn(32, 2, 3, device="cuda"),
+        torch.randn(32, 2, device="cuda"),
+        torch.randn(32, 2, device="cuda"),
+        torch.eye(2, device="cuda").expand(32, 2, 2).contiguous(),
+    )
     assert rmp.resolve(f, M).device.type == "cuda"

@@ -23,8 +23,11 @@ COMMAND = [sys.executable, "-m", "warp_quad.train"]
 
 
 def _snapshot(folder: Path, skip=(LOCK_FILE,)) -> dict[str, bytes]:
-    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
-            if p.is_file() and p.name not in skip}
+    return {
+        str(p.relative_to(folder)): p.read_bytes()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and p.name not in skip
+    }
 
 
 def _iterations(run_dir: Path) -> list[int]:
@@ -42,8 +45,13 @@ def _wait_for(condition, process, seconds=120.0):
 
 def test_a_second_train_into_a_run_being_trained_gets_one_line_naming_the_other_process(capsys, tmp_path):
     run = tmp_path / "run"
-    first = subprocess.Popen([*COMMAND, "--run-dir", str(run), *TINY, "--max-samples", "1e9", "learner.save_interval=1"],
-                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = subprocess.Popen(
+        [*COMMAND, "--run-dir", str(run), *TINY, "--max-samples", "1e9", "learner.save_interval=1"],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         latest = run / "checkpoints" / "latest.pt"
         _wait_for(latest.exists, first)
@@ -72,8 +80,15 @@ def test_the_lock_is_held_by_one_holder_and_a_directory_it_made_is_removed_if_le
     run = tmp_path / "fresh"
     with hold_run_dir(run):
         assert (run / LOCK_FILE).read_text().startswith(f"{os.getpid()}\n")
-        probe = subprocess.run([sys.executable, "-c", "import sys; from warp_quad.learn.run_dir import "
-                                f"check_not_in_use; check_not_in_use({str(run)!r})"], capture_output=True, text=True)
+        probe = subprocess.run(
+            [
+                sys.executable,
+                "-c",
+                f"import sys; from warp_quad.learn.run_dir import check_not_in_use; check_not_in_use({str(run)!r})",
+            ],
+            capture_output=True,
+            text=True,
+        )
         assert probe.returncode == 1 and "RunDirBusy" in probe.stderr and f"process {os.getpid()}" in probe.stderr
     assert not run.exists()
     run.mkdir()

@@ -59,9 +59,19 @@ def test_the_default_command_twice_keeps_the_first_run(capsys, monkeypatch, tmp_
 
 
 def test_runner_itself_refuses_to_start_over_a_run(tmp_path):
-    cfg = TrainConfig(num_envs=4, max_samples=16, run_dir=str(tmp_path / "run"), progress=False,
-                      learner=LearnerConfig(num_steps_per_env=4, num_mini_batches=2, num_learning_epochs=1,
-                                            actor_hidden_dims=[8], critic_hidden_dims=[8]))
+    cfg = TrainConfig(
+        num_envs=4,
+        max_samples=16,
+        run_dir=str(tmp_path / "run"),
+        progress=False,
+        learner=LearnerConfig(
+            num_steps_per_env=4,
+            num_mini_batches=2,
+            num_learning_epochs=1,
+            actor_hidden_dims=[8],
+            critic_hidden_dims=[8],
+        ),
+    )
     Runner(ToyTeamEnv(num_envs=4), cfg).learn()
     with pytest.raises(RunDirError, match="already holds a run"):
         Runner(ToyTeamEnv(num_envs=4), cfg).learn()
@@ -78,7 +88,9 @@ def test_resume_outside_a_runs_checkpoints_dir_needs_its_own_run_dir(capsys, run
     assert "holds another run" in capsys.readouterr().err
     assert _snapshot(run_copy) == before
     continued = tmp_path / "continued"
-    assert train.main(["--resume", str(loose), "--max-samples", "24", "--run-dir", str(continued), "--no-progress"]) == 0
+    assert (
+        train.main(["--resume", str(loose), "--max-samples", "24", "--run-dir", str(continued), "--no-progress"]) == 0
+    )
     assert _iterations(continued) == [3] and _snapshot(run_copy) == before
 
 
@@ -103,8 +115,21 @@ def test_resume_with_the_original_command_line_is_accepted(capsys, run_copy):
 def test_resume_refuses_each_changed_value_naming_the_checkpoints(capsys, run_copy):
     latest = run_copy / "checkpoints" / "latest.pt"
     before = _snapshot(run_copy)
-    argv = ["--resume", str(latest), "--max-samples", "24", "--num-envs", "2", "--seed", "5", "--task", "walk2",
-            "learner.gamma=0.9", "env.sim.decimation=4", "learner.num_steps_per_env=4"]
+    argv = [
+        "--resume",
+        str(latest),
+        "--max-samples",
+        "24",
+        "--num-envs",
+        "2",
+        "--seed",
+        "5",
+        "--task",
+        "walk2",
+        "learner.gamma=0.9",
+        "env.sim.decimation=4",
+        "learner.num_steps_per_env=4",
+    ]
     assert train.main(argv) == 2
     err = capsys.readouterr().err
     assert "--seed 5 (checkpoint: 0)" in err and "--task walk2 (checkpoint: 'walk4')" in err
@@ -123,8 +148,11 @@ def test_resume_refuses_a_changed_environment_setting(capsys, run_copy):
 
 def test_orphaned_temp_files_of_a_killed_run_are_removed_on_resume(run_copy):
     checkpoints = run_copy / "checkpoints"
-    orphans = [checkpoints / f".iter_000004.pt.{DEAD_PID}.tmp", checkpoints / f".latest.{DEAD_PID}.k2j3l_x.tmp.pt",
-               run_copy / f".config.{DEAD_PID}.a1b2c3.tmp.yaml"]
+    orphans = [
+        checkpoints / f".iter_000004.pt.{DEAD_PID}.tmp",
+        checkpoints / f".latest.{DEAD_PID}.k2j3l_x.tmp.pt",
+        run_copy / f".config.{DEAD_PID}.a1b2c3.tmp.yaml",
+    ]
     live = checkpoints / f".iter_000004.pt.{os.getppid()}.tmp"  # a running process's file stays
     for path in (*orphans, live):
         path.write_bytes(b"half a checkpoint")
@@ -166,8 +194,10 @@ def test_a_signal_ends_the_iteration_with_a_checkpoint_and_closed_logs(capsys, m
 def test_a_second_ctrl_c_aborts_without_writing_a_checkpoint(capsys, monkeypatch, tmp_path):
     run_dir = tmp_path / "run"
     _signal_during_iteration(monkeypatch, [signal.SIGINT, signal.SIGINT], at_iteration=2)
-    assert train.main(["--run-dir", str(run_dir), *TINY, "--max-samples", "40",
-                       "learner.save_interval=1"]) == 128 + signal.SIGINT
+    assert (
+        train.main(["--run-dir", str(run_dir), *TINY, "--max-samples", "40", "learner.save_interval=1"])
+        == 128 + signal.SIGINT
+    )
     assert "aborted during iteration 2" in capsys.readouterr().err
     assert _iterations(run_dir) == [1]
     assert load_checkpoint(run_dir / "checkpoints" / "latest.pt")["iteration"] == 1

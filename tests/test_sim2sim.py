@@ -21,16 +21,36 @@ from warp_quad.sim2sim.measure import lowest_z
 def _pair(task="walk4", num_envs=1, randomize=False, mode="offsets", choice="learned"):
     # with randomisation, only the per-episode terms the MuJoCo engine applies (MODEL_TERMS change the MjModel)
     randomization = RandomizationConfig(enabled=randomize, **{term: False for term in MODEL_TERMS})
-    env = QuadrupedEnv(task=task, num_envs=num_envs, device="cpu", seed=4, action=ActionConfig(mode=mode, choice=choice),
-                       randomization=randomization)
+    env = QuadrupedEnv(
+        task=task,
+        num_envs=num_envs,
+        device="cpu",
+        seed=4,
+        action=ActionConfig(mode=mode, choice=choice),
+        randomization=randomization,
+    )
     return env, MujocoQuadruped(env.cfg, num_envs)
 
 
 def test_geometry_read_from_mujoco_equals_the_envs():
     env, engine = _pair()
-    for field in ("haa_origin", "hfe_origin", "kfe_origin", "foot_center", "foot_radius", "thigh_a", "thigh_b",
-                  "shank_a", "shank_b", "trunk_a", "trunk_b", "trunk_radius"):
-        np.testing.assert_allclose(getattr(engine.geometry, field), getattr(env.geometry, field), atol=1e-6, err_msg=field)
+    for field in (
+        "haa_origin",
+        "hfe_origin",
+        "kfe_origin",
+        "foot_center",
+        "foot_radius",
+        "thigh_a",
+        "thigh_b",
+        "shank_a",
+        "shank_b",
+        "trunk_a",
+        "trunk_b",
+        "trunk_radius",
+    ):
+        np.testing.assert_allclose(
+            getattr(engine.geometry, field), getattr(env.geometry, field), atol=1e-6, err_msg=field
+        )
     np.testing.assert_allclose(engine.com_offset, env.com_offset, atol=1e-6)
 
 
@@ -81,9 +101,9 @@ def test_host_measurements_equal_the_measurement_kernel_on_the_same_state():
     L, index = env.layout, engine.index
     joint_q = env.state_0.joint_q.numpy().reshape(3, -1).astype(np.float64)
     for w, data in enumerate(engine.datas):
-        root = joint_q[w, L.root_coord:L.root_coord + 7]
-        data.qpos[index.root_qpos:index.root_qpos + 3] = root[:3]
-        data.qpos[index.root_qpos + 3:index.root_qpos + 7] = np.concatenate([root[6:], root[3:6]])  # wxyz
+        root = joint_q[w, L.root_coord : L.root_coord + 7]
+        data.qpos[index.root_qpos : index.root_qpos + 3] = root[:3]
+        data.qpos[index.root_qpos + 3 : index.root_qpos + 7] = np.concatenate([root[6:], root[3:6]])  # wxyz
         data.qpos[index.joint_qpos.ravel()] = joint_q[w, L.joint_coord.ravel()]
         mujoco.mj_kinematics(engine.model, data)
         mujoco.mj_comPos(engine.model, data)
@@ -122,8 +142,21 @@ def test_play_mujoco_engine_writes_both_engines_records_and_a_video(tmp_path, ca
     from warp_quad.render.gl_backend import renderer_unavailable_reason
 
     out = tmp_path / "sim2sim.json"
-    argv = ["--policy", "zero", "--task", "walk4", "--engine", "mujoco", "--episodes", "2", "--episode-seconds", "0.2",
-            "--out", str(out), "--no-progress"]
+    argv = [
+        "--policy",
+        "zero",
+        "--task",
+        "walk4",
+        "--engine",
+        "mujoco",
+        "--episodes",
+        "2",
+        "--episode-seconds",
+        "0.2",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
     can_render = renderer_unavailable_reason() is None and importlib.util.find_spec("imageio") is not None
     if can_render:
         argv += ["--video", str(tmp_path / "mujoco.gif"), "--fps", "10", "--width", "64", "--height", "48"]
@@ -135,6 +168,8 @@ def test_play_mujoco_engine_writes_both_engines_records_and_a_video(tmp_path, ca
         assert (record["task"], record["episodes"], record["max_episode_length"]) == ("walk4", 2, 10)
         assert record["extra"]["engine"] == engine and record["success"]["count"] == 2  # standing still succeeds
     printed = capsys.readouterr().out.strip().splitlines()
-    assert printed[-1].startswith(f"written {out}") and any(line.startswith("| mujoco | walk4 | zero") for line in printed)
+    assert printed[-1].startswith(f"written {out}") and any(
+        line.startswith("| mujoco | walk4 | zero") for line in printed
+    )
     if can_render:
         assert printed[-1] == f"written {out}, {tmp_path / 'mujoco.gif'}"

@@ -84,16 +84,32 @@ def test_config_file_with_unknown_key(capsys, tmp_path):
 
 
 def test_help_lists_tasks_methods_and_examples():
-    out = subprocess.run([sys.executable, "-m", "warp_quad.train", "--help"], capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "warp_quad.train", "--help"], capture_output=True, text=True, check=True
+    ).stdout
     for text in ("walk4", "walk1", "ours", "mappo", "ppo", "--resume", "key=value", "--device cpu"):
         assert text in out
 
 
 # ------------------------------------------------------------------------------------------------ real env
 
-_TINY = ["--device", "cpu", "--num-envs", "2", "--max-samples", "16", "--seed", "0", "--no-progress",
-         "learner.num_steps_per_env=4", "learner.num_mini_batches=2", "learner.num_learning_epochs=1",
-         "learner.actor_hidden_dims=[16]", "learner.critic_hidden_dims=[16]", "env.randomization.enabled=false"]
+_TINY = [
+    "--device",
+    "cpu",
+    "--num-envs",
+    "2",
+    "--max-samples",
+    "16",
+    "--seed",
+    "0",
+    "--no-progress",
+    "learner.num_steps_per_env=4",
+    "learner.num_mini_batches=2",
+    "learner.num_learning_epochs=1",
+    "learner.actor_hidden_dims=[16]",
+    "learner.critic_hidden_dims=[16]",
+    "env.randomization.enabled=false",
+]
 
 
 @pytest.mark.parametrize("method", ["ours", "mappo", "ppo"])

@@ -4,13 +4,14 @@ import numpy as np
 import torch
 
 from warp_quad.learn.config import for_device, update_from_dict
-from warp_quad.learn.runner import Runner
 from warp_quad.learn.env_factory import make_env
+from warp_quad.learn.runner import Runner
 
 
 def test_diverged_world_is_counted_and_training_goes_on(tmp_path):
-    cfg = update_from_dict(for_device("cpu"), {"num_envs": 3, "run_dir": str(tmp_path), "progress": False,
-                                               "max_samples": 3 * 24 * 2})
+    cfg = update_from_dict(
+        for_device("cpu"), {"num_envs": 3, "run_dir": str(tmp_path), "progress": False, "max_samples": 3 * 24 * 2}
+    )
     cfg.learner.num_steps_per_env = 4
     env = make_env(cfg)
     runner = Runner(env, cfg)

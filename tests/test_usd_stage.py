@@ -40,9 +40,17 @@ def _capture(horizon=12, robots=2, seed=0):
         SphereShape("RF_FOOT", "RF_SHANK", FOOT, 0.03),
     ]
     markers = [FootMarker("LF", "LF_SHANK", FOOT, 0.036), FootMarker("RF", "RF_SHANK", FOOT, 0.036)]
-    kwargs = dict(body_names=BODIES, shapes=shapes, body_poses=poses, com_targets=com_targets,
-                  foot_contact=contact, foot_markers=markers, capture_rate=25.0, spacing=2.0,
-                  metadata={"task": "walk2", "method": "ours", "checkpoint": "runs/a/model_10.pt", "seed": 7})
+    kwargs = dict(
+        body_names=BODIES,
+        shapes=shapes,
+        body_poses=poses,
+        com_targets=com_targets,
+        foot_contact=contact,
+        foot_markers=markers,
+        capture_rate=25.0,
+        spacing=2.0,
+        metadata={"task": "walk2", "method": "ours", "checkpoint": "runs/a/model_10.pt", "seed": 7},
+    )
     return kwargs
 
 
@@ -57,8 +65,12 @@ def test_stage_reads_back_units_time_range_poses_and_contact_colours(tmp_path, s
     assert (stage.GetStartTimeCode(), stage.GetEndTimeCode()) == (0.0, 11.0)
     assert stage.GetTimeCodesPerSecond() == 25.0
     data = stage.GetRootLayer().customLayerData
-    assert (data["task"], data["method"], data["checkpoint"], data["seed"]) == ("walk2", "ours",
-                                                                                 "runs/a/model_10.pt", 7)
+    assert (data["task"], data["method"], data["checkpoint"], data["seed"]) == (
+        "walk2",
+        "ours",
+        "runs/a/model_10.pt",
+        7,
+    )
     poses, contact = kwargs["body_poses"], kwargs["foot_contact"]
     cache = UsdGeom.XformCache()
     for k in range(2):
@@ -69,8 +81,7 @@ def test_stage_reads_back_units_time_range_poses_and_contact_colours(tmp_path, s
             assert translate_attr.GetNumTimeSamples() == 12
             for t in (0, 5, 11):
                 local = xform.GetLocalTransformation(Usd.TimeCode(t))
-                expected = Gf.Matrix4d().SetRotate(Gf.Quatd(float(poses[t, k, b, 6]),
-                                                            *map(float, poses[t, k, b, 3:6])))
+                expected = Gf.Matrix4d().SetRotate(Gf.Quatd(float(poses[t, k, b, 6]), *map(float, poses[t, k, b, 3:6])))
                 expected.SetTranslateOnly(Gf.Vec3d(*map(float, poses[t, k, b, :3])))
                 assert np.allclose(np.array(local), np.array(expected), atol=1e-9)
                 cache.SetTime(Usd.TimeCode(t))
@@ -85,7 +96,8 @@ def test_stage_reads_back_units_time_range_poses_and_contact_colours(tmp_path, s
                 assert tuple(attr.Get(Usd.TimeCode(t))[0]) == expected
         target = stage.GetPrimAtPath(f"/World/robot_{k}/com_target")
         assert tuple(target.GetAttribute("xformOp:translate").Get(Usd.TimeCode(3))) == pytest.approx(
-            kwargs["com_targets"][3, k].tolist())
+            kwargs["com_targets"][3, k].tolist()
+        )
     assert validation_errors(path) == []
 
 

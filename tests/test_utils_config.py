@@ -5,7 +5,13 @@ from dataclasses import dataclass, field
 import pytest
 
 from warp_quad.utils.config import (
-    ConfigError, apply_overrides, changes_of, from_dict, parse_overrides, require, to_dict,
+    ConfigError,
+    apply_overrides,
+    changes_of,
+    from_dict,
+    parse_overrides,
+    require,
+    to_dict,
 )
 from warp_quad.utils.devices import canonical_device, check_device
 
@@ -36,16 +42,19 @@ def test_from_dict_coerces_by_field_type_and_round_trips():
     assert to_dict(cfg)["inner"]["pair"] == [1, 2]  # tuples become lists, for YAML
 
 
-@pytest.mark.parametrize("data, message", [
-    ({"cont": 1}, "unknown key 'cont' for Outer; allowed: count, flag, inner"),
-    ({"inner": {"rat": 1}}, "unknown key 'inner.rat' for Inner"),
-    ({"count": "many"}, "count must be of type int"),
-    ({"count": True}, "count must be of type int"),
-    ({"flag": "yes"}, "flag must be true or false"),
-    ({"inner": {"sizes": [1, "x"]}}, r"inner.sizes\[1\] must be of type int"),
-    ({"inner": 3}, "inner must be a mapping of Inner fields"),
-    ({"inner": {"rate": -1}}, "inner.rate must be > 0"),
-])
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        ({"cont": 1}, "unknown key 'cont' for Outer; allowed: count, flag, inner"),
+        ({"inner": {"rat": 1}}, "unknown key 'inner.rat' for Inner"),
+        ({"count": "many"}, "count must be of type int"),
+        ({"count": True}, "count must be of type int"),
+        ({"flag": "yes"}, "flag must be true or false"),
+        ({"inner": {"sizes": [1, "x"]}}, r"inner.sizes\[1\] must be of type int"),
+        ({"inner": 3}, "inner must be a mapping of Inner fields"),
+        ({"inner": {"rate": -1}}, "inner.rate must be > 0"),
+    ],
+)
 def test_bad_values_name_the_dotted_key(data, message):
     with pytest.raises(ConfigError, match=message):
         from_dict(Outer, data)

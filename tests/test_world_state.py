@@ -13,14 +13,54 @@ from warp_quad.kernels.env.world_state import WORLD_STATE, StepOutputs
 
 SIM = ("joint_q", "joint_qd", "body_q", "body_qd")
 # the env_state keys of checkpoints written before the state structs (a checkpoint must still restore)
-SNAPSHOT_KEYS = {f"buffer/{name}" for name in (
-    "actions", "choice", "applied_choice", "joint_target", "last_action", "joint_static_error", "joint_error_scale",
-    "stiffness_scale", "damping_scale", "step_counter", "com", "com_vel", "foot_contact", "leg_contact", "trunk_lowest",
-    "diverged", "target_origin", "target_heading", "episode_step", "episode_count", "obs", "state", "terminal_obs",
-    "terminal_state", "reward", "reward_terms", "com_error", "com_target", "foot_contact_out", "leg_contact_out",
-    "terminated", "truncated", "episode_length", "diverged_resets", "nonfinite_actions", "invalid_choices",
-    "contact_overflow", "done_mask", "all_worlds_mask")} | {f"sim/{name}" for name in (*SIM, "joint_f")} | {
-    "solver/qacc_warmstart"}
+SNAPSHOT_KEYS = (
+    {
+        f"buffer/{name}"
+        for name in (
+            "actions",
+            "choice",
+            "applied_choice",
+            "joint_target",
+            "last_action",
+            "joint_static_error",
+            "joint_error_scale",
+            "stiffness_scale",
+            "damping_scale",
+            "step_counter",
+            "com",
+            "com_vel",
+            "foot_contact",
+            "leg_contact",
+            "trunk_lowest",
+            "diverged",
+            "target_origin",
+            "target_heading",
+            "episode_step",
+            "episode_count",
+            "obs",
+            "state",
+            "terminal_obs",
+            "terminal_state",
+            "reward",
+            "reward_terms",
+            "com_error",
+            "com_target",
+            "foot_contact_out",
+            "leg_contact_out",
+            "terminated",
+            "truncated",
+            "episode_length",
+            "diverged_resets",
+            "nonfinite_actions",
+            "invalid_choices",
+            "contact_overflow",
+            "done_mask",
+            "all_worlds_mask",
+        )
+    }
+    | {f"sim/{name}" for name in (*SIM, "joint_f")}
+    | {"solver/qacc_warmstart"}
+)
 
 
 @pytest.fixture(scope="module")
@@ -32,8 +72,11 @@ def _scramble(env, seed):
     """Distinct values in every per-world state field and the simulator state, as a host array per name."""
     rng = np.random.default_rng(seed)
     values = {}
-    for name, array in [*env.buffers.world_state().items(), *((n, getattr(env.state_0, n)) for n in SIM),
-                        ("qacc_warmstart", solver_warm_start(env.solver))]:
+    for name, array in [
+        *env.buffers.world_state().items(),
+        *((n, getattr(env.state_0, n)) for n in SIM),
+        ("qacc_warmstart", solver_warm_start(env.solver)),
+    ]:
         shape = array.numpy().shape
         value = rng.integers(0, 2, shape) if array.dtype == bool else rng.integers(1, 1000, shape)
         values[name] = value.astype(array.numpy().dtype)
@@ -79,8 +122,9 @@ def test_clone_copies_every_struct_field_and_the_simulator_state(config):
     for name in SIM:
         got = getattr(planning.state_0, name).numpy().reshape(6, -1)
         np.testing.assert_array_equal(got, np.repeat(values[name].reshape(2, -1), 3, axis=0), err_msg=name)
-    np.testing.assert_array_equal(solver_warm_start(planning.solver).numpy(),
-                                  np.repeat(values["qacc_warmstart"], 3, axis=0))
+    np.testing.assert_array_equal(
+        solver_warm_start(planning.solver).numpy(), np.repeat(values["qacc_warmstart"], 3, axis=0)
+    )
     np.testing.assert_array_equal(planning.buffers.step_counter.numpy(), counter)  # shared by all worlds: kept
     with pytest.raises(ValueError, match="expected 2 x 2"):
         planning.clone_worlds_from(source, copies=2)

@@ -82,7 +82,9 @@ class ToyTeamEnv:
         N, A = self.num_envs, self.num_agents
         m3 = mask.view(N, 1, 1)
         self.offset.copy_(torch.where(m3, (self._rand(N, A, 3) * 2 - 1) * 0.3, self.offset))
-        self.goal_velocity.copy_(torch.where(mask.view(N, 1), (self._rand(N, 3) * 2 - 1) * self.goal_speed, self.goal_velocity))
+        self.goal_velocity.copy_(
+            torch.where(mask.view(N, 1), (self._rand(N, 3) * 2 - 1) * self.goal_speed, self.goal_velocity)
+        )
         self.cue.copy_(torch.where(mask.view(N, 1), (self._rand(N, A) < 0.5).long(), self.cue))
         self.step_count.masked_fill_(mask, 0)
 
@@ -102,7 +104,10 @@ class ToyTeamEnv:
         if isinstance(actions, tuple):
             choice, move = actions
             if tuple(choice.shape) != (N, A) or tuple(move.shape) != (N, A, 3):
-                raise ValueError(f"hybrid actions must be (choice [{N},{A}], move [{N},{A},3]), got {tuple(choice.shape)}, {tuple(move.shape)}")
+                raise ValueError(
+                    f"hybrid actions must be (choice [{N},{A}], move [{N},{A},3]), got {tuple(choice.shape)}, "
+                    f"{tuple(move.shape)}"
+                )
             return choice.long() == self.cue, move
         if tuple(actions.shape) == (N, A * 3):
             actions = actions.view(N, A, 3)

@@ -12,7 +12,6 @@ mean planar COM deviation under TRACKING_TOLERANCE_M), the mean COM deviation an
 from __future__ import annotations
 
 import argparse
-import json
 import re
 import sys
 import time
@@ -24,9 +23,9 @@ import torch
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from warp_quad.eval.engine import rollout_first_episodes  # noqa: E402
 from warp_quad.eval.metrics import first_episode_outcome, wilson_interval  # noqa: E402
 from warp_quad.eval.rollout import load_policy, make_eval_env  # noqa: E402
-from warp_quad.eval.engine import rollout_first_episodes  # noqa: E402
 from warp_quad.utils.atomic_io import write_json_atomic  # noqa: E402
 
 TRACKING_TOLERANCE_M = 0.10
@@ -48,11 +47,16 @@ def score(batch: dict[str, np.ndarray]) -> dict:
     success = outcome.timed_out
     tracking = success & (planar_mean < TRACKING_TOLERANCE_M)
     n = int(success.size)
-    return {"episodes": n, "success": float(success.mean()), "success_ci95": list(wilson_interval(int(success.sum()), n)),
-            "tracking_success": float(tracking.mean()),
-            "tracking_success_ci95": list(wilson_interval(int(tracking.sum()), n)),
-            "planar_com_dev_m": float(planar_mean.mean()), "com_abs_dev_m": abs_dev.mean(axis=0).tolist(),
-            "mean_episode_length": float(outcome.length.mean())}
+    return {
+        "episodes": n,
+        "success": float(success.mean()),
+        "success_ci95": list(wilson_interval(int(success.sum()), n)),
+        "tracking_success": float(tracking.mean()),
+        "tracking_success_ci95": list(wilson_interval(int(tracking.sum()), n)),
+        "planar_com_dev_m": float(planar_mean.mean()),
+        "com_abs_dev_m": abs_dev.mean(axis=0).tolist(),
+        "mean_episode_length": float(outcome.length.mean()),
+    }
 
 
 def evaluate_run(run_dir: Path, episodes: int, device: str, seed: int, every: int) -> dict:
@@ -67,13 +71,29 @@ def evaluate_run(run_dir: Path, episodes: int, device: str, seed: int, every: in
         policy = load_policy(path, device)
         torch.manual_seed(seed)
         batch = rollout_first_episodes(env, policy.make_act(env), record_choice=False)
-        row = {"checkpoint": path.name, "iteration": int(re.findall(r"\d+", path.stem)[0]), "samples": policy.samples,
-               **score(batch), "seconds": time.perf_counter() - started}
+        row = {
+            "checkpoint": path.name,
+            "iteration": int(re.findall(r"\d+", path.stem)[0]),
+            "samples": policy.samples,
+            **score(batch),
+            "seconds": time.perf_counter() - started,
+        }
         rows.append(row)
-        print(f"{run_dir.name} {path.name}: {row['samples'] / 1e6:.1f}M samples, success {row['success']:.3f}, "
-              f"tracking {row['tracking_success']:.3f}, planar COM {100 * row['planar_com_dev_m']:.1f} cm", flush=True)
-    return {"run": run_dir.name, "task": first.task, "method": first.method, "seed": seed,
-            "device": device, "randomization": True, "tracking_tolerance_m": TRACKING_TOLERANCE_M, "curve": rows}
+        print(
+            f"{run_dir.name} {path.name}: {row['samples'] / 1e6:.1f}M samples, success {row['success']:.3f}, "
+            f"tracking {row['tracking_success']:.3f}, planar COM {100 * row['planar_com_dev_m']:.1f} cm",
+            flush=True,
+        )
+    return {
+        "run": run_dir.name,
+        "task": first.task,
+        "method": first.method,
+        "seed": seed,
+        "device": device,
+        "randomization": True,
+        "tracking_tolerance_m": TRACKING_TOLERANCE_M,
+        "curve": rows,
+    }
 
 
 def main(argv=None) -> int:

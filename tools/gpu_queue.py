@@ -8,9 +8,9 @@
     python tools/gpu_queue.py collect OUT  report, exported policies, CSVs, JSONs, logs -> a few tarballs in OUT
 
 Everything the stages know is in files under RUNS (default runs/gpu_session): queue.tsv, each run's directory
-(config.yaml, metrics.csv, checkpoints/, train.log, trained.ok, the evaluation JSON in eval/, eval.log), so every stage can
-be called twice and a fresh machine continues from what an earlier one left (a run cut off mid-way resumes from its
-latest checkpoint). Settings come from the environment (see tools/gpu_session.sh): DEVICE, NUM_ENVS, SAMPLES,
+(config.yaml, metrics.csv, checkpoints/, train.log, trained.ok, the evaluation JSON in eval/, eval.log), so every
+stage can be called twice and a fresh machine continues from what an earlier one left (a run cut off mid-way resumes
+from its latest checkpoint). Settings come from the environment (see tools/gpu_session.sh): DEVICE, NUM_ENVS, SAMPLES,
 EVAL_EPISODES, EVAL_PARALLEL, EXTRAS, MPC_TASKS, DRY_RUN.
 """
 
@@ -103,12 +103,21 @@ def default_plan() -> list[Entry]:
         entries.append(Entry(f"{task}_mpc", "mpc", task, "mpc", 0, []))
     if setting("EXTRAS", "1") == "1":
         entries += [
-            Entry("walk1_ours_endcontact_seed0", "walk1", "walk1", "ours", 0, ["env.task.end_on_penalised_contact=true"]),
+            Entry(
+                "walk1_ours_endcontact_seed0", "walk1", "walk1", "ours", 0, ["env.task.end_on_penalised_contact=true"]
+            ),
             Entry("walk4_ours_stdfree_seed0", "std", "walk4", "ours", 0, ["learner.std_mode=free"]),
             Entry("walk2_ours_choice-random_seed0", "choice", "walk2", "ours", 0, ["env.action.choice=random"]),
             Entry("walk2_ours_choice-target_seed0", "choice", "walk2", "ours", 0, ["env.action.choice=target"]),
             Entry("walk2_ours_choice-collision_seed0", "choice", "walk2", "ours", 0, ["env.action.choice=collision"]),
-            Entry("walk1_ours_contact5_seed0", "walk1", "walk1", "ours", 0, ["env.task.reward_weights.contact_penalty=-5.0"]),
+            Entry(
+                "walk1_ours_contact5_seed0",
+                "walk1",
+                "walk1",
+                "ours",
+                0,
+                ["env.task.reward_weights.contact_penalty=-5.0"],
+            ),
             Entry("walk2_ours_stdfree_seed0", "std", "walk2", "ours", 0, ["learner.std_mode=free"]),
         ]
     only = setting("PLAN_FILTER", "").split()  # e.g. "walk4_ours_seed0 walk2_": keep entries whose name holds one
@@ -126,7 +135,9 @@ def write_plan() -> None:
         return
     path.parent.mkdir(parents=True, exist_ok=True)
     lines = ["# name\tgroup\ttask\tmethod\tseed\toverrides (space separated); runs top to bottom, edit freely"]
-    lines += ["\t".join([e.name, e.group, e.task, e.method, str(e.seed), " ".join(e.overrides)]) for e in default_plan()]
+    lines += [
+        "\t".join([e.name, e.group, e.task, e.method, str(e.seed), " ".join(e.overrides)]) for e in default_plan()
+    ]
     write_text_atomic(path, "\n".join(lines) + "\n")
     print(f"wrote {path}: {len(lines) - 1} entries, {SAMPLES:,} samples per training run at {NUM_ENVS} worlds")
 
@@ -151,17 +162,59 @@ def read_queue() -> list[Entry]:
 def train_command(entry: Entry) -> list[str]:
     latest = entry.run_dir / "checkpoints" / "latest.pt"
     if latest.exists():  # an earlier lease (or a failed try) got this far: continue, do not start over
-        return [PYTHON, "-m", "warp_quad.train", "--resume", str(latest), "--max-samples", str(SAMPLES), "--no-progress"]
-    return [PYTHON, "-m", "warp_quad.train", "--task", entry.task, "--method", entry.method, "--seed", str(entry.seed),
-            "--device", DEVICE, "--num-envs", str(NUM_ENVS), "--max-samples", str(SAMPLES),
-            "--run-dir", str(entry.run_dir), "--no-progress", *entry.overrides]
+        return [
+            PYTHON,
+            "-m",
+            "warp_quad.train",
+            "--resume",
+            str(latest),
+            "--max-samples",
+            str(SAMPLES),
+            "--no-progress",
+        ]
+    return [
+        PYTHON,
+        "-m",
+        "warp_quad.train",
+        "--task",
+        entry.task,
+        "--method",
+        entry.method,
+        "--seed",
+        str(entry.seed),
+        "--device",
+        DEVICE,
+        "--num-envs",
+        str(NUM_ENVS),
+        "--max-samples",
+        str(SAMPLES),
+        "--run-dir",
+        str(entry.run_dir),
+        "--no-progress",
+        *entry.overrides,
+    ]
 
 
 def eval_command(entry: Entry) -> list[str]:
-    source = (["--checkpoint", str(entry.run_dir / "checkpoints" / "latest.pt")] if entry.trains
-              else ["--policy", "mpc", "--task", entry.task])
-    command = [PYTHON, "-m", "warp_quad.evaluate", *source, "--episodes", str(EVAL_EPISODES), "--device", DEVICE,
-               "--seed", "0", "--out", str(entry.eval_json)]
+    source = (
+        ["--checkpoint", str(entry.run_dir / "checkpoints" / "latest.pt")]
+        if entry.trains
+        else ["--policy", "mpc", "--task", entry.task]
+    )
+    command = [
+        PYTHON,
+        "-m",
+        "warp_quad.evaluate",
+        *source,
+        "--episodes",
+        str(EVAL_EPISODES),
+        "--device",
+        DEVICE,
+        "--seed",
+        "0",
+        "--out",
+        str(entry.eval_json),
+    ]
     if DRY:
         command += ["--episode-seconds", "0.2", "--batch-size", str(EVAL_EPISODES)]
     return command
@@ -173,8 +226,17 @@ CURVE_EVERY = int(setting("CURVE_EVERY", "0"))  # > 0: also evaluate every K-th 
 def curve_command(entry: Entry) -> list[str] | None:
     if CURVE_EVERY <= 0 or not entry.trains:
         return None
-    return [PYTHON, str(ROOT / "tools" / "eval_curve.py"), str(entry.run_dir), "--episodes", str(EVAL_EPISODES),
-            "--device", DEVICE, "--every", str(CURVE_EVERY)]
+    return [
+        PYTHON,
+        str(ROOT / "tools" / "eval_curve.py"),
+        str(entry.run_dir),
+        "--episodes",
+        str(EVAL_EPISODES),
+        "--device",
+        DEVICE,
+        "--every",
+        str(CURVE_EVERY),
+    ]
 
 
 def start_eval(entry: Entry) -> subprocess.Popen:
@@ -207,7 +269,9 @@ def train(entry: Entry) -> bool:
     (d / "train.running").write_text(str(time.time()))
     print(f"[{time.strftime('%H:%M:%S')}] train {entry.name}: {' '.join(train_command(entry)[2:])}", flush=True)
     with open(d / "train.log", "a") as log:
-        rc = subprocess.call(train_command(entry), stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=ROOT)
+        rc = subprocess.call(
+            train_command(entry), stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=ROOT
+        )
     (d / "train.running").unlink(missing_ok=True)
     if rc == 0:
         (d / "trained.ok").write_text("")
@@ -274,14 +338,25 @@ def rate_text(samples_per_s: float) -> str:
 
 
 def status_lines() -> list[str]:
-    lines = ["| run | state | samples | samples/s | train success | eval success | penalised contact |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| run | state | samples | samples/s | train success | eval success | penalised contact |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for entry in read_queue():
         row = last_row(entry.run_dir)
-        samples = "—" if not row else (f"{float(row['samples']) / 1e6:.1f}M" if float(row["samples"]) >= 1e5
-                                        else f"{float(row['samples']):.0f}")
+        samples = (
+            "—"
+            if not row
+            else (
+                f"{float(row['samples']) / 1e6:.1f}M"
+                if float(row["samples"]) >= 1e5
+                else f"{float(row['samples']):.0f}"
+            )
+        )
         rate = rate_text(float(row["samples_per_s"])) if row else "—"
-        success = f"{float(row['success_fraction']):.2f}" if row.get("success_fraction", "nan") != "nan" and row else "—"
+        success = (
+            f"{float(row['success_fraction']):.2f}" if row.get("success_fraction", "nan") != "nan" and row else "—"
+        )
         evaluated = contact = "—"
         if entry.eval_json.exists():
             record = json.loads(entry.eval_json.read_text())
@@ -325,8 +400,12 @@ def progress(seconds: float, every: float = 30.0) -> int:
         states = [e.state() for e in read_queue()]
         running = [e for e in read_queue() if e.state() == "training"]
         rate = last_row(running[0].run_dir).get("samples_per_s", "") if running else ""
-        print(f"[{time.strftime('%H:%M:%S')}] " + ", ".join(f"{s} {states.count(s)}" for s in sorted(set(states)))
-              + (f"; {running[0].name} at {rate_text(float(rate))} samples/s" if rate else ""), flush=True)
+        print(
+            f"[{time.strftime('%H:%M:%S')}] "
+            + ", ".join(f"{s} {states.count(s)}" for s in sorted(set(states)))
+            + (f"; {running[0].name} at {rate_text(float(rate))} samples/s" if rate else ""),
+            flush=True,
+        )
     print("\n".join(status_lines()), flush=True)
     return 0
 
@@ -337,7 +416,7 @@ RUN_FILES = ("config.yaml", "run_info.yaml", "metrics.csv", "train.log", "eval.l
 
 
 def collect(out: Path) -> int:
-    """the results/gpu tree (as it is to be committed) in a staging folder, packed into at most a few tarballs in `out`."""
+    """The results/gpu tree (as it is to be committed) in a staging folder, packed into a few tarballs in `out`."""
     sys.path.insert(0, str(ROOT))
     from warp_quad.learn.checkpoint import export_policy
 
@@ -384,12 +463,17 @@ def collect(out: Path) -> int:
     report(results)
 
     out.mkdir(parents=True, exist_ok=True)
-    written = pack(stage / "results_tree", out / "results.tar.gz") + pack(stage / "policies_tree", out / "policies.tar.gz")
+    written = pack(stage / "results_tree", out / "results.tar.gz") + pack(
+        stage / "policies_tree", out / "policies.tar.gz"
+    )
     total = sum(p.stat().st_size for p in written)
     print(f"collected into {out}: " + ", ".join(f"{p.name} ({p.stat().st_size / 1e6:.1f} MB)" for p in written))
     if len(written) > OUT_MAX_FILES or total > OUT_MAX_BYTES:
-        print(f"WARNING: {len(written)} files / {total / 1e6:.1f} MB exceed what $OUT returns "
-              f"({OUT_MAX_FILES} files, {OUT_MAX_BYTES / 1e6:.0f} MB): fetch in two calls (OUT_PART=policies)", flush=True)
+        print(
+            f"WARNING: {len(written)} files / {total / 1e6:.1f} MB exceed what $OUT returns "
+            f"({OUT_MAX_FILES} files, {OUT_MAX_BYTES / 1e6:.0f} MB): fetch in two calls (OUT_PART=policies)",
+            flush=True,
+        )
     table = results / "report" / "table1.md"
     if table.exists():
         print(table.read_text())
@@ -418,11 +502,22 @@ STUDIES = {  # results/<study>/ runs, beside the Table 1 runs they are compared 
 
 def report(results: Path) -> None:
     """Table 1 and Figure 4 over the Table 1 runs (and MPC), and one report per study (grouped by run)."""
+
     def run_report(roots: list[Path], out: Path, group_by: str) -> None:
         roots = [r for r in roots if r.exists()]
         if not roots:
             return
-        command = [PYTHON, "-m", "warp_quad.report", "--runs", *map(str, roots), "--out", str(out), "--group-by", group_by]
+        command = [
+            PYTHON,
+            "-m",
+            "warp_quad.report",
+            "--runs",
+            *map(str, roots),
+            "--out",
+            str(out),
+            "--group-by",
+            group_by,
+        ]
         done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
         out.mkdir(parents=True, exist_ok=True)
         (out / "report.log").write_text(done.stdout + done.stderr)

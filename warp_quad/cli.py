@@ -22,17 +22,26 @@ import functools
 import os
 import signal
 import sys
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Callable, Iterable
 
 from warp_quad.learn.run_dir import run_of_file
 from warp_quad.utils.atomic_io import OutputPathError, check_output_directory, check_output_file
 from warp_quad.utils.cli_args import (  # noqa: F401  (the commands' flags, declared once)
-    add_device_argument, add_output_argument, add_seed_argument, device_arg,
+    add_device_argument,
+    add_output_argument,
+    add_seed_argument,
+    device_arg,
 )
 from warp_quad.utils.config import ConfigError
 from warp_quad.utils.file_kinds import (
-    CHECKPOINT_KINDS, EVALUATION_JSON, SIM2SIM_JSON, USD_STAGE, VIDEO, file_kind, with_article,
+    CHECKPOINT_KINDS,
+    EVALUATION_JSON,
+    SIM2SIM_JSON,
+    USD_STAGE,
+    VIDEO,
+    file_kind,
+    with_article,
 )
 
 EXIT_ERROR = 2
@@ -50,9 +59,12 @@ class Terminated(KeyboardInterrupt):
 
 
 def add_overwrite_flag(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--overwrite", action="store_true",
-                        help="replace an existing output file (never a checkpoint, the input, a file of another "
-                             "kind, or a run directory's own files)")
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an existing output file (never a checkpoint, the input, a file of another "
+        "kind, or a run directory's own files)",
+    )
 
 
 # --------------------------------------------------------------------------------------------------- inputs
@@ -78,8 +90,15 @@ def _same_file(a: Path, b: str | os.PathLike) -> bool:
         return False
 
 
-def check_output(path: str | os.PathLike, flag: str, *, writes: str | None, suffixes: tuple[str, ...] = (),
-                 overwrite: bool = False, inputs: Iterable[str | os.PathLike | None] = ()) -> Path:
+def check_output(
+    path: str | os.PathLike,
+    flag: str,
+    *,
+    writes: str | None,
+    suffixes: tuple[str, ...] = (),
+    overwrite: bool = False,
+    inputs: Iterable[str | os.PathLike | None] = (),
+) -> Path:
     """Refuse, before any work, an output path that cannot or must not be written; return it as a Path.
 
     Refused always: a folder, a path below a file, a place that cannot be written, a suffix outside ``suffixes``,
@@ -90,22 +109,29 @@ def check_output(path: str | os.PathLike, flag: str, *, writes: str | None, suff
     name = str(path)
     for source in inputs:
         if source is not None and (_same_file(target, source) or target.absolute() == Path(source).absolute()):
-            raise OutputPathError(f"{flag} {name!r} is this command's input; it is never written over "
-                                  "(--overwrite or not): give another path")
+            raise OutputPathError(
+                f"{flag} {name!r} is this command's input; it is never written over "
+                "(--overwrite or not): give another path"
+            )
     run = run_of_file(target)
     if run is not None:
-        raise OutputPathError(f"{flag} {name!r} is one of the files of the run directory {str(run)!r}, which no "
-                              "command but train writes (--overwrite or not): give a path outside it, or in its eval/")
+        raise OutputPathError(
+            f"{flag} {name!r} is one of the files of the run directory {str(run)!r}, which no "
+            "command but train writes (--overwrite or not): give a path outside it, or in its eval/"
+        )
     if suffixes and target.suffix.lower() not in suffixes:
         label = SUFFIX_LABELS.get(writes, "output")
-        raise OutputPathError(f"{flag} {name!r}: unknown {label} extension {target.suffix or '(none)'!r}; "
-                              f"use {' or '.join(suffixes)}")
+        raise OutputPathError(
+            f"{flag} {name!r}: unknown {label} extension {target.suffix or '(none)'!r}; use {' or '.join(suffixes)}"
+        )
     if target.exists() or target.is_symlink():
         kind = file_kind(target)
         if kind is not None and (kind in CHECKPOINT_KINDS or kind != writes):
             wrote = f" and this command writes {with_article(writes)}" if writes else ""
-            raise OutputPathError(f"{flag} {name!r} is {with_article(kind)}{wrote}; a file of another kind is never "
-                                  "replaced (--overwrite or not): give another path")
+            raise OutputPathError(
+                f"{flag} {name!r} is {with_article(kind)}{wrote}; a file of another kind is never "
+                "replaced (--overwrite or not): give another path"
+            )
         if not overwrite:
             raise OutputPathError(f"{flag} {name!r} exists; pass --overwrite to replace it, or give another path")
     return target

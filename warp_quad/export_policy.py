@@ -27,12 +27,14 @@ KINDS = {"torchscript": EXPORTED_TORCHSCRIPT, "onnx": EXPORTED_ONNX}
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[2],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog=PROG, description=__doc__.split("\n\n")[2], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--checkpoint", metavar="CKPT", required=True, help="learner checkpoint (.pt)")
     parser.add_argument("--format", choices=FORMATS, help="output format (default: from the extension of --out)")
-    add_output_argument(parser, "output file (.onnx; .pt, .ts or .torchscript for TorchScript)", metavar="FILE",
-                        required=True)
+    add_output_argument(
+        parser, "output file (.onnx; .pt, .ts or .torchscript for TorchScript)", metavar="FILE", required=True
+    )
     add_overwrite_flag(parser)
     return parser
 
@@ -42,8 +44,9 @@ def output_format(out: str, requested: str | None) -> str:
     suffix = Path(out).suffix.lower()
     named = SUFFIX_FORMAT.get(suffix)
     if requested is not None and named is not None and named != requested:
-        raise ValueError(f"--format {requested} but --out {out!r} has the suffix of {named} ({suffix}); "
-                         "make them agree")
+        raise ValueError(
+            f"--format {requested} but --out {out!r} has the suffix of {named} ({suffix}); make them agree"
+        )
     if named is None:
         allowed = " / ".join(s for s, f in SUFFIX_FORMAT.items() if requested in (None, f))
         told = "cannot tell the format from" if requested is None else f"--format {requested} is not written as"
@@ -54,8 +57,12 @@ def output_format(out: str, requested: str | None) -> str:
 @command(PROG, CheckpointError, MissingExportDependency)
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    check_input(args.checkpoint, "--checkpoint", (TRAINING_CHECKPOINT, POLICY_CHECKPOINT),
-                "a training checkpoint (<run>/checkpoints/*.pt)")
+    check_input(
+        args.checkpoint,
+        "--checkpoint",
+        (TRAINING_CHECKPOINT, POLICY_CHECKPOINT),
+        "a training checkpoint (<run>/checkpoints/*.pt)",
+    )
     fmt = output_format(args.out, args.format)
     out = check_output(args.out, "--out", writes=KINDS[fmt], overwrite=args.overwrite, inputs=[args.checkpoint])
     path = export_checkpoint(args.checkpoint, out, fmt)

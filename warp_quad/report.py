@@ -15,8 +15,8 @@ Searches every --runs directory recursively for
 curves are then named after the run directory, without its task prefix and ``_seed<k>`` suffix
 (``walk2_ours_choice-random_seed0`` -> ``ours_choice-random``), so seeds of one variant still pool.
 
-Several evaluations of one task and method (different training or evaluation seeds) are pooled: COM deviations are averaged
-over the runs, successes are summed and their Wilson interval is taken over all pooled episodes.
+Several evaluations of one task and method (different training or evaluation seeds) are pooled: COM deviations are
+averaged over the runs, successes are summed and their Wilson interval is taken over all pooled episodes.
 Several training seeds are drawn as their mean with a band of +-1 standard deviation; at each sample
 count only the seeds that reached it are averaged. Cells whose evaluations differ from the paper's protocol (a
 changed episode length, fewer than 300 episodes, randomisation off) are marked, and a note under Table 1 lists
@@ -56,8 +56,12 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", nargs="+", required=True, help="directories (or JSON files) to search")
     add_output_argument(parser, "output directory", required=True)
-    parser.add_argument("--group-by", choices=GROUPINGS, default="method",
-                        help="method (Table 1) or run: name rows and curves after the run directories (studies)")
+    parser.add_argument(
+        "--group-by",
+        choices=GROUPINGS,
+        default="method",
+        help="method (Table 1) or run: name rows and curves after the run directories (studies)",
+    )
     add_overwrite_flag(parser)
     args = parser.parse_args(argv)
     written = write_report(args.runs, args.out, group_by=args.group_by, overwrite=args.overwrite)

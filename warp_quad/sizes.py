@@ -46,8 +46,9 @@ def check_train_size(cfg) -> None:
     check_fits(f"--num-envs {cfg.num_envs}", train_bytes(cfg), "lower --num-envs (or learner.num_steps_per_env)")
 
 
-def evaluate_bytes(env_config: EnvConfig, *, episodes: int, batch_size: int, device: str,
-                   episode_seconds: float | None = None) -> dict[str, int]:
+def evaluate_bytes(
+    env_config: EnvConfig, *, episodes: int, batch_size: int, device: str, episode_seconds: float | None = None
+) -> dict[str, int]:
     _dt, steps = control_steps(env_config, episode_seconds)
     horizon = steps + EXTRA_STEPS
     batch = min(batch_size, episodes)
@@ -55,29 +56,40 @@ def evaluate_bytes(env_config: EnvConfig, *, episodes: int, batch_size: int, dev
     return _both(device, on_device, 2 * episodes * horizon * RECORD_BYTES_PER_STEP)
 
 
-def check_evaluate_size(env_config: EnvConfig, *, episodes: int, batch_size: int, device: str,
-                        episode_seconds: float | None = None) -> None:
-    need = evaluate_bytes(env_config, episodes=episodes, batch_size=batch_size, device=device,
-                          episode_seconds=episode_seconds)
+def check_evaluate_size(
+    env_config: EnvConfig, *, episodes: int, batch_size: int, device: str, episode_seconds: float | None = None
+) -> None:
+    need = evaluate_bytes(
+        env_config, episodes=episodes, batch_size=batch_size, device=device, episode_seconds=episode_seconds
+    )
     seconds = "" if episode_seconds is None else f", --episode-seconds {episode_seconds:g}"
-    check_fits(f"--episodes {episodes} (batches of {min(batch_size, episodes)} worlds{seconds})", need,
-               "lower --episodes, --batch-size or --episode-seconds")
+    check_fits(
+        f"--episodes {episodes} (batches of {min(batch_size, episodes)} worlds{seconds})",
+        need,
+        "lower --episodes, --batch-size or --episode-seconds",
+    )
 
 
-def play_bytes(env_config: EnvConfig, *, seconds: float, envs: int, device: str, fps: float, width: int,
-               height: int, gif: bool) -> dict[str, int]:
+def play_bytes(
+    env_config: EnvConfig, *, seconds: float, envs: int, device: str, fps: float, width: int, height: int, gif: bool
+) -> dict[str, int]:
     _dt, steps = control_steps(env_config, seconds)
     frames = math.ceil(seconds * fps) + 1
     video = (2 * frames if gif else 2) * width * height * 3  # a GIF is encoded from all its frames at once
     return _both(device, envs * BYTES_PER_WORLD + (steps + 1) * envs * CAPTURE_BYTES_PER_STEP, video)
 
 
-def check_play_size(env_config: EnvConfig, *, seconds: float, envs: int, device: str, fps: float, width: int,
-                    height: int, gif: bool) -> None:
-    need = play_bytes(env_config, seconds=seconds, envs=envs, device=device, fps=fps, width=width, height=height,
-                      gif=gif)
-    check_fits(f"--seconds {seconds:g} with --envs {envs} at {width}x{height}, {fps:g} fps", need,
-               "lower --seconds, --envs, --fps or the frame size (or write .mp4, which is not held in memory)")
+def check_play_size(
+    env_config: EnvConfig, *, seconds: float, envs: int, device: str, fps: float, width: int, height: int, gif: bool
+) -> None:
+    need = play_bytes(
+        env_config, seconds=seconds, envs=envs, device=device, fps=fps, width=width, height=height, gif=gif
+    )
+    check_fits(
+        f"--seconds {seconds:g} with --envs {envs} at {width}x{height}, {fps:g} fps",
+        need,
+        "lower --seconds, --envs, --fps or the frame size (or write .mp4, which is not held in memory)",
+    )
 
 
 def usd_bytes(env_config: EnvConfig, *, seconds: float, envs: int, device: str) -> dict[str, int]:
@@ -86,5 +98,8 @@ def usd_bytes(env_config: EnvConfig, *, seconds: float, envs: int, device: str) 
 
 
 def check_usd_size(env_config: EnvConfig, *, seconds: float, envs: int, device: str) -> None:
-    check_fits(f"--seconds {seconds:g} with --envs {envs}", usd_bytes(env_config, seconds=seconds, envs=envs,
-                                                                      device=device), "lower --seconds or --envs")
+    check_fits(
+        f"--seconds {seconds:g} with --envs {envs}",
+        usd_bytes(env_config, seconds=seconds, envs=envs, device=device),
+        "lower --seconds or --envs",
+    )

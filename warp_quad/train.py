@@ -63,8 +63,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_intermixed_args(argv)  # key=value overrides may stand between flags
     check_input(args.resume, "--resume", (TRAINING_CHECKPOINT,), "a training checkpoint (<run>/checkpoints/*.pt)")
-    check_input(args.config, "--config", (), "a YAML config (a run's config.yaml or a preset); --resume continues "
-                                             "a checkpoint")
+    check_input(
+        args.config, "--config", (), "a YAML config (a run's config.yaml or a preset); --resume continues a checkpoint"
+    )
     cfg, checkpoint, iteration = run_config(args, PROG)
     if cfg is None:
         return 0

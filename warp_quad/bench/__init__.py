@@ -16,7 +16,10 @@ SUBCOMMANDS = {
     "env": ("warp_quad.bench.env", "env-steps/s of our environment against a bare Newton SolverMuJoCo loop"),
     "soak": ("warp_quad.bench.soak", "the environment under extreme, NaN/inf and end-of-range inputs for a given time"),
     "train": ("warp_quad.bench.train", "end-to-end training samples/s of ours, mappo and ppo"),
-    "profile": ("warp_quad.bench.profile", "where a control step's time goes: RMP, PD, physics, measurements, policy, PPO update"),
+    "profile": (
+        "warp_quad.bench.profile",
+        "where a control step's time goes: RMP, PD, physics, measurements, policy, PPO update",
+    ),
 }
 
 
@@ -39,4 +42,3 @@ def main(argv: list[str] | None = None) -> int:
         command = None  # argparse reports the unknown choice with the allowed names
     args = build_parser(command).parse_args(argv)
     return importlib.import_module(SUBCOMMANDS[args.command][0]).main(args)
-

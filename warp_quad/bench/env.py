@@ -14,10 +14,9 @@ import datetime
 import time
 from pathlib import Path
 
+import newton
 import torch
 import warp as wp
-
-import newton
 from newton.solvers import SolverMuJoCo
 
 from warp_quad.env.config import ActionConfig, EnvConfig
@@ -45,8 +44,12 @@ def time_env(num_envs: int, device: str, steps: int, mode: str = "offsets", warm
         env.step(actions)
     _sync(env.wp_device)
     seconds = time.perf_counter() - start
-    return {"env_steps_per_s": steps * num_envs / seconds, "ms_per_step": 1e3 * seconds / steps,
-            "graph": env.graph_captured, "memory": memory.read(num_envs)}
+    return {
+        "env_steps_per_s": steps * num_envs / seconds,
+        "ms_per_step": 1e3 * seconds / steps,
+        "graph": env.graph_captured,
+        "memory": memory.read(num_envs),
+    }
 
 
 def time_bare_newton(num_envs: int, device: str, steps: int, warmup: int = 5) -> dict:
@@ -71,8 +74,15 @@ def time_bare_newton(num_envs: int, device: str, steps: int, warmup: int = 5) ->
         q[:, layout.root_coord + 2] = 0.57
         q[:, layout.joint_coord.ravel()] = default_joint_q().ravel()
         model.joint_q.assign(q.ravel())
-        solver = SolverMuJoCo(model, njmax=cfg.sim.njmax, nconmax=cfg.sim.nconmax, iterations=cfg.sim.solver_iterations,
-                              ls_iterations=cfg.sim.ls_iterations, cone=cfg.sim.cone, impratio=cfg.sim.impratio)
+        solver = SolverMuJoCo(
+            model,
+            njmax=cfg.sim.njmax,
+            nconmax=cfg.sim.nconmax,
+            iterations=cfg.sim.solver_iterations,
+            ls_iterations=cfg.sim.ls_iterations,
+            cone=cfg.sim.cone,
+            impratio=cfg.sim.impratio,
+        )
         quiet_iteration_warnings(solver)
         s0, s1, control = model.state(), model.state(), model.control()
         control.joint_target_q.assign(model.joint_q)
@@ -99,8 +109,12 @@ def time_bare_newton(num_envs: int, device: str, steps: int, warmup: int = 5) ->
             run()
         _sync(dev)
         seconds = time.perf_counter() - start
-    return {"env_steps_per_s": steps * num_envs / seconds, "ms_per_step": 1e3 * seconds / steps, "graph": graph is not None,
-            "memory": memory.read(num_envs)}
+    return {
+        "env_steps_per_s": steps * num_envs / seconds,
+        "ms_per_step": 1e3 * seconds / steps,
+        "graph": graph is not None,
+        "memory": memory.read(num_envs),
+    }
 
 
 class _MemoryProbe:
@@ -131,9 +145,13 @@ class _MemoryProbe:
         warp_live = int(wp.get_mempool_used_mem_current(self.device)) - self.warp_before
         torch_peak = int(torch.cuda.max_memory_allocated(torch_device))
         free, total = torch.cuda.mem_get_info(torch_device)
-        return {"warp_live_bytes": warp_live, "torch_peak_bytes": torch_peak,
-                "bytes_per_world": (warp_live + torch_peak) / num_envs, "device_used_bytes": int(total - free),
-                "device_total_bytes": int(total)}
+        return {
+            "warp_live_bytes": warp_live,
+            "torch_peak_bytes": torch_peak,
+            "bytes_per_world": (warp_live + torch_peak) / num_envs,
+            "device_used_bytes": int(total - free),
+            "device_total_bytes": int(total),
+        }
 
 
 def run(device: str, num_envs: list[int], steps: int, modes=("offsets", "ours")) -> list[dict]:
@@ -151,8 +169,11 @@ def run(device: str, num_envs: list[int], steps: int, modes=("offsets", "ours"))
 
 
 def format_header(modes=("offsets", "ours")) -> str:
-    cols = (["worlds", "bare Newton env-steps/s"] + [f"{m} env-steps/s (x bare cost)" for m in modes]
-            + ["GPU memory per world (bare / " + " / ".join(modes) + ")"])
+    cols = (
+        ["worlds", "bare Newton env-steps/s"]
+        + [f"{m} env-steps/s (x bare cost)" for m in modes]
+        + ["GPU memory per world (bare / " + " / ".join(modes) + ")"]
+    )
     return "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols)
 
 
@@ -180,9 +201,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from warp_quad.utils.atomic_io import write_json_atomic
-    from warp_quad.utils.provenance import device_name, git_commit
     from warp_quad.utils.config import ConfigError
     from warp_quad.utils.devices import check_device
+    from warp_quad.utils.provenance import device_name, git_commit
 
     try:
         device = check_device(args.device)
@@ -201,12 +222,24 @@ def main(args: argparse.Namespace) -> int:
     wp.config.log_level = wp.LOG_WARNING
     info = {
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "device": device, "device_name": device_name(device), "warp_version": wp.__version__,
-        "newton_version": newton.__version__, "torch_version": torch.__version__, "git": git_commit(),
-        "settings": {"steps": args.steps, "decimation": EnvConfig().sim.decimation, "dt": EnvConfig().sim.dt,
-                     "randomize": True, "actions": "zeros"},
+        "device": device,
+        "device_name": device_name(device),
+        "warp_version": wp.__version__,
+        "newton_version": newton.__version__,
+        "torch_version": torch.__version__,
+        "git": git_commit(),
+        "settings": {
+            "steps": args.steps,
+            "decimation": EnvConfig().sim.decimation,
+            "dt": EnvConfig().sim.dt,
+            "randomize": True,
+            "actions": "zeros",
+        },
     }
-    print(f"env benchmark on {device} ({info['device_name']}); newton {info['newton_version']}, warp {info['warp_version']}")
+    print(
+        f"env benchmark on {device} ({info['device_name']}); newton {info['newton_version']}, warp "
+        f"{info['warp_version']}"
+    )
     print(format_header(modes))
     rows = run(device, sizes, args.steps, modes=modes)
     out = Path(args.out) if args.out else Path("runs") / "bench" / f"env_{device.replace(':', '')}.json"

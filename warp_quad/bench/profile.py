@@ -23,8 +23,18 @@ import warp as wp
 
 from warp_quad.utils.cli_args import add_device_argument, add_output_argument
 
-PHASE_ORDER = ("policy inference", "rmp", "joint targets", "pd", "physics", "measurements", "rewards", "observations",
-               "resets", "ppo update")
+PHASE_ORDER = (
+    "policy inference",
+    "rmp",
+    "joint targets",
+    "pd",
+    "physics",
+    "measurements",
+    "rewards",
+    "observations",
+    "resets",
+    "ppo update",
+)
 
 
 def _synchronizer(device: str):
@@ -46,8 +56,17 @@ def profile_control_step(method: str, device: str, num_envs: int, steps: int, ta
     sync = _synchronizer(device)
     cfg = for_device(device)
     with tempfile.TemporaryDirectory(prefix="wq_bench_profile_") as run_dir:
-        cfg = update_from_dict(cfg, {"task": task, "method": method, "num_envs": num_envs, "run_dir": run_dir,
-                                     "max_samples": 3 * cfg.learner.num_steps_per_env * num_envs, "progress": False})
+        cfg = update_from_dict(
+            cfg,
+            {
+                "task": task,
+                "method": method,
+                "num_envs": num_envs,
+                "run_dir": run_dir,
+                "max_samples": 3 * cfg.learner.num_steps_per_env * num_envs,
+                "progress": False,
+            },
+        )
         cfg.learner.save_interval = 10**9
         cfg.validate()
         env = make_env(cfg)
@@ -97,20 +116,28 @@ def profile_control_step(method: str, device: str, num_envs: int, steps: int, ta
     ms["ppo update"] = 1e3 * update_per_step
     total = sum(ms.values())
     env_phases = sum(v for k, v in ms.items() if k not in ("policy inference", "ppo update"))
-    return {"method": method, "task": task, "num_envs": num_envs, "steps": steps,
-            "ms_per_control_step": {k: ms[k] for k in PHASE_ORDER if k in ms},
-            "share": {k: ms[k] / total for k in PHASE_ORDER if k in ms},
-            "env_phases_uncaptured_ms": env_phases, "env_step_as_trained_ms": 1e3 * step_captured,
-            "env_step_graph": graph, "training_samples_per_s_estimate": num_envs / (1e-3 * (total - env_phases)
-                                                                                   + step_captured)}
+    return {
+        "method": method,
+        "task": task,
+        "num_envs": num_envs,
+        "steps": steps,
+        "ms_per_control_step": {k: ms[k] for k in PHASE_ORDER if k in ms},
+        "share": {k: ms[k] / total for k in PHASE_ORDER if k in ms},
+        "env_phases_uncaptured_ms": env_phases,
+        "env_step_as_trained_ms": 1e3 * step_captured,
+        "env_step_graph": graph,
+        "training_samples_per_s_estimate": num_envs / (1e-3 * (total - env_phases) + step_captured),
+    }
 
 
 def format_table(result: dict) -> str:
     lines = ["| phase | ms per control step | share |", "|---|---|---|"]
     for name, value in result["ms_per_control_step"].items():
         lines.append(f"| {name} | {value:.3f} | {result['share'][name]:.1%} |")
-    lines.append(f"| env step as trained ({'graph' if result['env_step_graph'] else 'no graph'}) | "
-                 f"{result['env_step_as_trained_ms']:.3f} | vs {result['env_phases_uncaptured_ms']:.3f} uncaptured |")
+    lines.append(
+        f"| env step as trained ({'graph' if result['env_step_graph'] else 'no graph'}) | "
+        f"{result['env_step_as_trained_ms']:.3f} | vs {result['env_phases_uncaptured_ms']:.3f} uncaptured |"
+    )
     return "\n".join(lines)
 
 
@@ -124,9 +151,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from warp_quad.utils.atomic_io import write_json_atomic
     from warp_quad.utils.config import ConfigError
     from warp_quad.utils.devices import check_device
-    from warp_quad.utils.atomic_io import write_json_atomic
     from warp_quad.utils.provenance import device_name, git_commit
 
     try:
@@ -136,12 +163,20 @@ def main(args: argparse.Namespace) -> int:
     if args.num_envs < 1 or args.steps < 1:
         raise SystemExit("bench profile: --num-envs and --steps must be positive")
     wp.config.log_level = wp.LOG_WARNING
-    print(f"control-step profile on {device} ({device_name(device)}): {args.method}, {args.task}, {args.num_envs} worlds")
+    print(
+        f"control-step profile on {device} ({device_name(device)}): {args.method}, {args.task}, {args.num_envs} worlds"
+    )
     result = profile_control_step(args.method, device, args.num_envs, args.steps, task=args.task)
     print(format_table(result), flush=True)
-    info = {"created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"), "device": device,
-            "device_name": device_name(device), "warp_version": wp.__version__, "torch_version": torch.__version__,
-            "git": git_commit(), "timing": "perf_counter between device synchronisations (torch and Warp)"}
+    info = {
+        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "device": device,
+        "device_name": device_name(device),
+        "warp_version": wp.__version__,
+        "torch_version": torch.__version__,
+        "git": git_commit(),
+        "timing": "perf_counter between device synchronisations (torch and Warp)",
+    }
     out = Path(args.out) if args.out else Path("runs") / "bench" / f"profile_{device.replace(':', '')}.json"
     write_json_atomic(out, {**info, "results": [result]})
     print(f"wrote {out}")

@@ -27,13 +27,13 @@ import torch
 import warp as wp
 
 from warp_quad import rmp
+from warp_quad.kernels.rmp.batched import closest_points_kernel, collision_rmp_kernel, target_rmp_kernel
 from warp_quad.rmp import reference as ref
 from warp_quad.utils.atomic_io import write_json_atomic
+from warp_quad.utils.cli_args import add_device_argument, add_output_argument, add_seed_argument
 from warp_quad.utils.config import ConfigError
 from warp_quad.utils.devices import check_device
 from warp_quad.utils.provenance import device_name, git_commit
-from warp_quad.kernels.rmp.batched import closest_points_kernel, collision_rmp_kernel, target_rmp_kernel
-from warp_quad.utils.cli_args import add_device_argument, add_output_argument, add_seed_argument
 
 CASES = ("composite", "composite_blend", "target_leaf", "collision_leaf", "closest_points")
 SCHEMA = "warp_quad.bench.rmp/1"
@@ -42,13 +42,24 @@ DT = 0.02
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_device_argument(parser, "cpu or cuda:N (default cpu)", default="cpu")
-    parser.add_argument("--batch", default="1024,16384,262144,1048576",
-                        help="comma-separated batch sizes in legs, multiples of 4 (default %(default)s)")
+    parser.add_argument(
+        "--batch",
+        default="1024,16384,262144,1048576",
+        help="comma-separated batch sizes in legs, multiples of 4 (default %(default)s)",
+    )
     parser.add_argument("--cases", default=",".join(CASES), help="comma-separated subset of: " + ", ".join(CASES))
-    parser.add_argument("--min-time", type=float, default=1.0,
-                        help="keep repeating a timed call until this many seconds are spent (default 1.0)")
-    parser.add_argument("--torch-threads", type=int, default=1,
-                        help="torch intra-op threads on the CPU; 0 keeps torch's default (default 1, like Warp)")
+    parser.add_argument(
+        "--min-time",
+        type=float,
+        default=1.0,
+        help="keep repeating a timed call until this many seconds are spent (default 1.0)",
+    )
+    parser.add_argument(
+        "--torch-threads",
+        type=int,
+        default=1,
+        help="torch intra-op threads on the CPU; 0 keeps torch's default (default 1, like Warp)",
+    )
     add_output_argument(parser, "JSON output path (default runs/bench/rmp_<device>.json)")
     add_seed_argument(parser, None, type=int)
 
@@ -124,8 +135,9 @@ def _case_functions(case: str, d: dict, device: str, geometry: dict, tp, cp):
     if case.startswith("composite"):
         blend = case == "composite_blend"
         n = d["q"].shape[0]
-        layer = rmp.LegRMP(n, geometry, dt=DT, device=device, blend=blend, target_params=tp, collision_params=cp,
-                           keep_qdd=False)
+        layer = rmp.LegRMP(
+            n, geometry, dt=DT, device=device, blend=blend, target_params=tp, collision_params=cp, keep_qdd=False
+        )
         args = (vec(d["q"]), vec(d["qd"]), vec(d["com"]), vec(d["com_target"]), wp.from_torch(d["choice"]))
         g = ref.geometry_tensors(rmp.geometry_arrays(geometry), device=device)
         out = {}
@@ -134,9 +146,20 @@ def _case_functions(case: str, d: dict, device: str, geometry: dict, tp, cp):
             layer.launch(*args)
 
         def torch_fn():
-            out["dq"], _ = ref.leg_rmp(d["q"], d["qd"], d["com"], d["com_target"], d["choice"], g, dt=DT,
-                                       target_params=tp, collision_params=cp, blend=blend,
-                                       reg=rmp.DEFAULT_RESOLVE_REG, curvature_fd_step=rmp.DEFAULT_CURVATURE_FD_STEP)
+            out["dq"], _ = ref.leg_rmp(
+                d["q"],
+                d["qd"],
+                d["com"],
+                d["com_target"],
+                d["choice"],
+                g,
+                dt=DT,
+                target_params=tp,
+                collision_params=cp,
+                blend=blend,
+                reg=rmp.DEFAULT_RESOLVE_REG,
+                curvature_fd_step=rmp.DEFAULT_CURVATURE_FD_STEP,
+            )
 
         return warp_fn, torch_fn, lambda: float((layer.dq_torch - out["dq"]).abs().max())
     if case == "target_leaf":
@@ -154,8 +177,13 @@ def _case_functions(case: str, d: dict, device: str, geometry: dict, tp, cp):
         return warp_fn, torch_fn, lambda: float((a - out["a"]).abs().max())
     if case == "collision_leaf":
         a, m = torch.empty(legs, device=device), torch.empty(legs, device=device)
-        inputs = [wp.from_torch(d["dist"]), wp.from_torch(d["dist_rate"]), cp.to_warp(), wp.from_torch(a),
-                  wp.from_torch(m)]
+        inputs = [
+            wp.from_torch(d["dist"]),
+            wp.from_torch(d["dist_rate"]),
+            cp.to_warp(),
+            wp.from_torch(a),
+            wp.from_torch(m),
+        ]
         out = {}
 
         def warp_fn():
@@ -167,8 +195,15 @@ def _case_functions(case: str, d: dict, device: str, geometry: dict, tp, cp):
         return warp_fn, torch_fn, lambda: float((m - out["m"]).abs().max())
     if case == "closest_points":
         s, t, dist = (torch.empty(legs, device=device) for _ in range(3))
-        inputs = [vec(d["p1"]), vec(d["q1"]), vec(d["p2"]), vec(d["q2"]), wp.from_torch(s), wp.from_torch(t),
-                  wp.from_torch(dist)]
+        inputs = [
+            vec(d["p1"]),
+            vec(d["q1"]),
+            vec(d["p2"]),
+            vec(d["q2"]),
+            wp.from_torch(s),
+            wp.from_torch(t),
+            wp.from_torch(dist),
+        ]
         out = {}
 
         def warp_fn():
@@ -181,8 +216,9 @@ def _case_functions(case: str, d: dict, device: str, geometry: dict, tp, cp):
     raise ValueError(f"unknown case {case!r}")
 
 
-def run(device: str, batches: list[int], cases: list[str], min_time: float = 1.0, seed: int = 0,
-        geometry=None, log=print) -> list[dict]:
+def run(
+    device: str, batches: list[int], cases: list[str], min_time: float = 1.0, seed: int = 0, geometry=None, log=print
+) -> list[dict]:
     """Measure every case at every batch size; returns one row per (case, batch)."""
     geometry = ref.anymal_c_geometry() if geometry is None else geometry
     tp, cp = rmp.TargetRMPParams(), rmp.CollisionRMPParams()
@@ -196,9 +232,16 @@ def run(device: str, batches: list[int], cases: list[str], min_time: float = 1.0
                 warp_s = measure(warp_fn, min_time)
                 torch_s = measure(torch_fn, min_time)
                 diff = compare()
-            row = {"case": case, "legs": legs, "warp_s": warp_s, "torch_s": torch_s,
-                   "warp_legs_per_s": legs / warp_s, "torch_legs_per_s": legs / torch_s,
-                   "warp_over_torch": torch_s / warp_s, "max_abs_diff": diff}
+            row = {
+                "case": case,
+                "legs": legs,
+                "warp_s": warp_s,
+                "torch_s": torch_s,
+                "warp_legs_per_s": legs / warp_s,
+                "torch_legs_per_s": legs / torch_s,
+                "warp_over_torch": torch_s / warp_s,
+                "max_abs_diff": diff,
+            }
             rows.append(row)
             log(format_row(row))
         del d
@@ -210,8 +253,10 @@ def format_header() -> str:
 
 
 def format_row(row: dict) -> str:
-    return (f"{row['case']:<16} {row['legs']:>9d} {row['warp_legs_per_s']:>13.4g} {row['torch_legs_per_s']:>13.4g} "
-            f"{row['warp_over_torch']:>9.1f}x {row['max_abs_diff']:>10.2g}")
+    return (
+        f"{row['case']:<16} {row['legs']:>9d} {row['warp_legs_per_s']:>13.4g} {row['torch_legs_per_s']:>13.4g} "
+        f"{row['warp_over_torch']:>9.1f}x {row['max_abs_diff']:>10.2g}"
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -243,12 +288,19 @@ def main(args: argparse.Namespace) -> int:
         "torch_threads": torch.get_num_threads(),
         "warp_cpu_threads": 1,
         "git": git_commit(),
-        "settings": {"min_time_s": args.min_time, "seed": args.seed, "dt": DT, "geometry": "ANYmal C (docs/ROBOT.md)",
-                     "params": "TargetRMPParams() / CollisionRMPParams() defaults"},
+        "settings": {
+            "min_time_s": args.min_time,
+            "seed": args.seed,
+            "dt": DT,
+            "geometry": "ANYmal C (docs/ROBOT.md)",
+            "params": "TargetRMPParams() / CollisionRMPParams() defaults",
+        },
     }
-    print(f"RMP benchmark on {device} ({info['device_name']}); warp {info['warp_version']}, torch "
-          f"{info['torch_version']} ({info['torch_threads']} threads); revision {info['git']['revision']}"
-          + (" (dirty)" if info["git"]["dirty"] else ""))
+    print(
+        f"RMP benchmark on {device} ({info['device_name']}); warp {info['warp_version']}, torch "
+        f"{info['torch_version']} ({info['torch_threads']} threads); revision {info['git']['revision']}"
+        + (" (dirty)" if info["git"]["dirty"] else "")
+    )
     print(format_header())
     rows = run(device, batches, cases, min_time=args.min_time, seed=args.seed)
     out = Path(args.out) if args.out else Path("runs") / "bench" / f"rmp_{device.replace(':', '')}.json"

@@ -53,8 +53,13 @@ def resident_bytes() -> int:
 def make_phase_env(num_envs: int, device: str, seed: int, gains: tuple[float, float]):
     from warp_quad.env import QuadrupedEnv
 
-    return QuadrupedEnv(num_envs=num_envs, device=device, seed=seed, action={"mode": "ours"},
-                        randomization={"enabled": True, "gain_scale_range": gains})
+    return QuadrupedEnv(
+        num_envs=num_envs,
+        device=device,
+        seed=seed,
+        action={"mode": "ours"},
+        randomization={"enabled": True, "gain_scale_range": gains},
+    )
 
 
 def nonfinite_buffers(env) -> list[str]:
@@ -62,8 +67,11 @@ def nonfinite_buffers(env) -> list[str]:
     left out: it holds what was sent, NaN bursts included)."""
     import warp as wp
 
-    bad = [name for name, tensor in vars(env.views).items()
-           if name != "actions" and tensor.dtype.is_floating_point and not bool(tensor.isfinite().all())]
+    bad = [
+        name
+        for name, tensor in vars(env.views).items()
+        if name != "actions" and tensor.dtype.is_floating_point and not bool(tensor.isfinite().all())
+    ]
     for name in ("joint_q", "joint_qd", "body_q", "body_qd"):
         if not bool(wp.to_torch(getattr(env.state_0, name)).isfinite().all()):
             bad.append(f"state.{name}")
@@ -131,19 +139,33 @@ def soak_phase(phase: int, num_envs: int, device: str, seed: int, steps: int) ->
         finished += (terminated | truncated).sum()
         taken += 1
     episodes = int(env.views.episode_count.sum())
-    counts = {key: int(value) for key, value in (("injected_nonfinite_actions", source.injected_nonfinite),
-                                                 ("counted_nonfinite_actions", counted_nonfinite),
-                                                 ("diverged_resets", diverged), ("contact_overflows", overflows),
-                                                 ("finished_episodes", finished))}
+    counts = {
+        key: int(value)
+        for key, value in (
+            ("injected_nonfinite_actions", source.injected_nonfinite),
+            ("counted_nonfinite_actions", counted_nonfinite),
+            ("diverged_resets", diverged),
+            ("contact_overflows", overflows),
+            ("finished_episodes", finished),
+        )
+    }
     bad_buffers = nonfinite_buffers(env)
     checks = {
         "buffers_finite": not bad_buffers,
         "nonfinite_actions_counted": counts["counted_nonfinite_actions"] == counts["injected_nonfinite_actions"],
         "episode_counter_adds_up": episodes == full_resets * num_envs + counts["finished_episodes"],
     }
-    return {"phase": phase, "gain_scale_range": list(gains), "seed": seed + phase, "steps": taken,
-            "full_resets": full_resets, "episode_counter": episodes, **counts, "nonfinite_buffers": bad_buffers,
-            "checks": checks}
+    return {
+        "phase": phase,
+        "gain_scale_range": list(gains),
+        "seed": seed + phase,
+        "steps": taken,
+        "full_resets": full_resets,
+        "episode_counter": episodes,
+        **counts,
+        "nonfinite_buffers": bad_buffers,
+        "checks": checks,
+    }
 
 
 def run(num_envs: int, device: str, minutes: float, phase_steps: int, seed: int) -> dict:
@@ -155,28 +177,54 @@ def run(num_envs: int, device: str, minutes: float, phase_steps: int, seed: int)
         try:
             phases.append(soak_phase(phase, num_envs, device, seed, phase_steps))
         except Exception as error:  # a soak counts crashes instead of stopping at the first
-            crashes.append({"phase": phase, "error": f"{type(error).__name__}: {error}",
-                            "where": traceback.format_exc().splitlines()[-3:]})
+            crashes.append(
+                {
+                    "phase": phase,
+                    "error": f"{type(error).__name__}: {error}",
+                    "where": traceback.format_exc().splitlines()[-3:],
+                }
+            )
         gc.collect()
         memory.append(resident_bytes())
         phase += 1
         if phases:
             last = phases[-1]
-            print(f"phase {last['phase']}: {last['steps']} steps, diverged {last['diverged_resets']}, "
-                  f"contact overflows {last['contact_overflows']}, checks "
-                  f"{'ok' if all(last['checks'].values()) else last['checks']}", flush=True)
+            print(
+                f"phase {last['phase']}: {last['steps']} steps, diverged {last['diverged_resets']}, "
+                f"contact overflows {last['contact_overflows']}, checks "
+                f"{'ok' if all(last['checks'].values()) else last['checks']}",
+                flush=True,
+            )
     growth = (memory[-1] - min(memory[1:])) if len(memory) > 2 else 0
     steps = sum(p["steps"] for p in phases)
-    totals = {key: sum(p[key] for p in phases) for key in
-              ("injected_nonfinite_actions", "counted_nonfinite_actions", "diverged_resets", "contact_overflows",
-               "finished_episodes", "full_resets")}
+    totals = {
+        key: sum(p[key] for p in phases)
+        for key in (
+            "injected_nonfinite_actions",
+            "counted_nonfinite_actions",
+            "diverged_resets",
+            "contact_overflows",
+            "finished_episodes",
+            "full_resets",
+        )
+    }
     checks = {name: all(p["checks"][name] for p in phases) for name in (phases[0]["checks"] if phases else {})}
     checks["memory_did_not_grow"] = growth <= MEMORY_GROWTH_LIMIT
     checks["no_crashes"] = not crashes
-    return {"minutes": (time.monotonic() - start) / 60.0, "num_envs": num_envs, "phases": len(phases) + len(crashes),
-            "steps": steps, "env_steps": steps * num_envs, **totals, "crashes": len(crashes),
-            "crash_details": crashes, "resident_bytes_after_each_phase": memory,
-            "memory_growth_bytes": growth, "checks": checks, "phase_records": phases}
+    return {
+        "minutes": (time.monotonic() - start) / 60.0,
+        "num_envs": num_envs,
+        "phases": len(phases) + len(crashes),
+        "steps": steps,
+        "env_steps": steps * num_envs,
+        **totals,
+        "crashes": len(crashes),
+        "crash_details": crashes,
+        "resident_bytes_after_each_phase": memory,
+        "memory_growth_bytes": growth,
+        "checks": checks,
+        "phase_records": phases,
+    }
 
 
 def format_summary(record: dict) -> str:
@@ -188,7 +236,7 @@ def format_summary(record: dict) -> str:
         f"diverged resets {record['diverged_resets']}, contact overflows {record['contact_overflows']}, "
         f"finished episodes {record['finished_episodes']}, full resets {record['full_resets']}, "
         f"crashes {record['crashes']}",
-        f"resident memory after each phase [MiB]: "
+        "resident memory after each phase [MiB]: "
         + ", ".join(f"{m / 2**20:.0f}" for m in record["resident_bytes_after_each_phase"]),
         "checks: " + ", ".join(f"{name} {'ok' if ok else 'FAILED'}" for name, ok in record["checks"].items()),
     ]
@@ -220,8 +268,14 @@ def main(args: argparse.Namespace) -> int:
     except (ConfigError, ValueError) as err:
         raise SystemExit(f"bench soak: {err}") from None
     record = run(args.num_envs, device, args.minutes, args.phase_steps, args.seed)
-    record = {"device": device, "device_name": device_name(device), "git": git_commit(), "seed": args.seed,
-              "phase_steps": args.phase_steps, **record}
+    record = {
+        "device": device,
+        "device_name": device_name(device),
+        "git": git_commit(),
+        "seed": args.seed,
+        "phase_steps": args.phase_steps,
+        **record,
+    }
     write_json_atomic(out, record)
     print(format_summary(record))
     print(f"written {out}")

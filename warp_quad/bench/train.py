@@ -22,14 +22,23 @@ METHODS = ("ours", "mappo", "ppo")
 
 def time_training(method: str, device: str, num_envs: int, iterations: int, task: str = "walk4") -> dict:
     from warp_quad.learn.config import for_device, update_from_dict
-    from warp_quad.learn.runner import Runner
     from warp_quad.learn.env_factory import make_env
+    from warp_quad.learn.runner import Runner
 
     cfg = for_device(device)
     steps = cfg.learner.num_steps_per_env
     with tempfile.TemporaryDirectory(prefix="wq_bench_train_") as run_dir:
-        cfg = update_from_dict(cfg, {"task": task, "method": method, "num_envs": num_envs, "run_dir": run_dir,
-                                     "max_samples": (iterations + 1) * steps * num_envs, "progress": False})
+        cfg = update_from_dict(
+            cfg,
+            {
+                "task": task,
+                "method": method,
+                "num_envs": num_envs,
+                "run_dir": run_dir,
+                "max_samples": (iterations + 1) * steps * num_envs,
+                "progress": False,
+            },
+        )
         cfg.learner.save_interval = 10**9
         cfg.validate()
         env = make_env(cfg)
@@ -39,10 +48,18 @@ def time_training(method: str, device: str, num_envs: int, iterations: int, task
     rollout = sum(r["rollout_time"] for r in timed)
     update = sum(r["update_time"] for r in timed)
     samples = len(timed) * steps * num_envs
-    return {"method": method, "num_envs": num_envs, "iterations": len(timed), "samples": samples,
-            "samples_per_s": samples / (rollout + update), "rollout_samples_per_s": samples / rollout,
-            "rollout_fraction": rollout / (rollout + update), "rollout_s": rollout, "update_s": update,
-            "peak_cuda_bytes": int(torch.cuda.max_memory_allocated()) if device.startswith("cuda") else None}
+    return {
+        "method": method,
+        "num_envs": num_envs,
+        "iterations": len(timed),
+        "samples": samples,
+        "samples_per_s": samples / (rollout + update),
+        "rollout_samples_per_s": samples / rollout,
+        "rollout_fraction": rollout / (rollout + update),
+        "rollout_s": rollout,
+        "update_s": update,
+        "peak_cuda_bytes": int(torch.cuda.max_memory_allocated()) if device.startswith("cuda") else None,
+    }
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -54,11 +71,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from warp_quad.utils.atomic_io import write_json_atomic
     from warp_quad.bench.env import time_env
-    from warp_quad.utils.provenance import device_name, git_commit
+    from warp_quad.utils.atomic_io import write_json_atomic
     from warp_quad.utils.config import ConfigError
     from warp_quad.utils.devices import check_device
+    from warp_quad.utils.provenance import device_name, git_commit
 
     try:
         device = check_device(args.device)
@@ -86,11 +103,19 @@ def main(args: argparse.Namespace) -> int:
             row["env_steps_per_s"] = stepping
             row["training_over_stepping"] = row["samples_per_s"] / stepping
             rows.append(row)
-            print(f"| {n} | {method} | {row['samples_per_s']:,.0f} | {row['rollout_fraction']:.0%} | {stepping:,.0f} | "
-                  f"{row['training_over_stepping']:.0%} |", flush=True)
-    info = {"created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"), "device": device,
-            "device_name": device_name(device), "warp_version": wp.__version__, "torch_version": torch.__version__,
-            "git": git_commit()}
+            print(
+                f"| {n} | {method} | {row['samples_per_s']:,.0f} | {row['rollout_fraction']:.0%} | {stepping:,.0f} | "
+                f"{row['training_over_stepping']:.0%} |",
+                flush=True,
+            )
+    info = {
+        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "device": device,
+        "device_name": device_name(device),
+        "warp_version": wp.__version__,
+        "torch_version": torch.__version__,
+        "git": git_commit(),
+    }
     out = Path(args.out) if args.out else Path("runs") / "bench" / f"train_{device.replace(':', '')}.json"
     write_json_atomic(out, {**info, "results": rows})
     print(f"wrote {out}")

@@ -62,8 +62,11 @@ class RMPActionLayer(ActionLayer):
 
     def apply(self) -> None:
         env, b, s = self.env, self.env.buffers, self.env.state_0
-        wp.launch(apply_choice_mode, dim=(env.num_envs, 4),
-                  inputs=[self.choice_mode, env.cfg.seed, env.cfg.world_offset, b.step_counter, b.actuation])
+        wp.launch(
+            apply_choice_mode,
+            dim=(env.num_envs, 4),
+            inputs=[self.choice_mode, env.cfg.seed, env.cfg.world_offset, b.step_counter, b.actuation],
+        )
         wp.launch(
             gather_leg_rmp_inputs,
             dim=env.num_envs,

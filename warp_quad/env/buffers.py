@@ -14,8 +14,15 @@ import numpy as np
 import warp as wp
 
 from warp_quad.kernels.env.observations import OBS_DIM, STATE_DIM
-from warp_quad.kernels.env.world_state import (STARTS_AT_ONE, WORLD_STATE, ActuationState, EpisodeState,
-                                               Measurements, StepOutputs, per_world_shape)
+from warp_quad.kernels.env.world_state import (
+    STARTS_AT_ONE,
+    WORLD_STATE,
+    ActuationState,
+    EpisodeState,
+    Measurements,
+    StepOutputs,
+    per_world_shape,
+)
 
 
 def struct_arrays(struct, instance) -> dict[str, wp.array]:
@@ -72,25 +79,48 @@ class EnvBuffers:
         out.episode_length, out.diverged_resets = wp.zeros(n, dtype=int), wp.zeros(1, dtype=int)
         episode, actuation, measured = (allocate_world_state(struct, n) for struct in WORLD_STATE)
         return cls(
-            episode=episode, actuation=actuation, measured=measured, step_counter=wp.zeros(1, dtype=int),
-            out=out, obs=f32(n, 4, OBS_DIM), state=f32(n, STATE_DIM), terminal_obs=f32(n, 4, OBS_DIM),
+            episode=episode,
+            actuation=actuation,
+            measured=measured,
+            step_counter=wp.zeros(1, dtype=int),
+            out=out,
+            obs=f32(n, 4, OBS_DIM),
+            state=f32(n, STATE_DIM),
+            terminal_obs=f32(n, 4, OBS_DIM),
             terminal_state=f32(n, STATE_DIM),
-            nonfinite_actions=wp.zeros(n, dtype=int), invalid_choices=wp.zeros(n, dtype=int),
+            nonfinite_actions=wp.zeros(n, dtype=int),
+            invalid_choices=wp.zeros(n, dtype=int),
             contact_overflow=wp.zeros(n, dtype=int),
-            done_mask=done_mask, all_worlds_mask=all_worlds_mask, all_worlds=all_worlds_mask[:n],
+            done_mask=done_mask,
+            all_worlds_mask=all_worlds_mask,
+            all_worlds=all_worlds_mask[:n],
         )
 
     def world_state(self) -> dict[str, wp.array]:
         """Every field of the per-world state structs, by name: what a clone of a world copies."""
         instances = (self.episode, self.actuation, self.measured)  # WORLD_STATE order
-        return {name: array for struct, instance in zip(WORLD_STATE, instances)
-                for name, array in struct_arrays(struct, instance).items()}
+        return {
+            name: array
+            for struct, instance in zip(WORLD_STATE, instances)
+            for name, array in struct_arrays(struct, instance).items()
+        }
 
     def arrays(self) -> dict[str, wp.array]:
         """Every buffer by name, the structs' fields included (the masks' [N] views too: `done`, `all_worlds`)."""
         named = {**self.world_state(), **struct_arrays(StepOutputs, self.out)}
-        for name in ("step_counter", "obs", "state", "terminal_obs", "terminal_state", "nonfinite_actions",
-                     "invalid_choices", "contact_overflow", "done_mask", "all_worlds_mask", "all_worlds"):
+        for name in (
+            "step_counter",
+            "obs",
+            "state",
+            "terminal_obs",
+            "terminal_state",
+            "nonfinite_actions",
+            "invalid_choices",
+            "contact_overflow",
+            "done_mask",
+            "all_worlds_mask",
+            "all_worlds",
+        ):
             named[name] = getattr(self, name)
         return named
 

@@ -9,9 +9,8 @@ and tells the solver on the host, so it never runs inside a rollout.
 
 from __future__ import annotations
 
-import warp as wp
-
 import newton
+import warp as wp
 
 from warp_quad.env.model import solver_warm_start
 from warp_quad.kernels.env.cloning import clone_rows
@@ -30,8 +29,12 @@ def check_pair(source, dst, copies: int) -> None:
 
 def clone_state(source, dst, copies: int) -> None:
     device, n = dst.wp_device, dst.num_envs
-    rows = {"joint_q": dst.layout.coords_per_world, "joint_qd": dst.layout.dofs_per_world,
-            "body_q": dst.layout.bodies_per_world, "body_qd": dst.layout.bodies_per_world}
+    rows = {
+        "joint_q": dst.layout.coords_per_world,
+        "joint_qd": dst.layout.dofs_per_world,
+        "body_q": dst.layout.bodies_per_world,
+        "body_qd": dst.layout.bodies_per_world,
+    }
     for name in SIM_STATE:
         _launch(getattr(source.state_0, name), getattr(dst.state_0, name), copies, n, rows[name], device)
     pairs = [(solver_warm_start(source.solver), solver_warm_start(dst.solver))]

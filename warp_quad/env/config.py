@@ -15,13 +15,19 @@ from typing import Any
 
 import numpy as np
 
-from warp_quad.utils.config import (
-    ConfigError, check_positive, check_positive_int, check_range_pair, from_dict, is_integer, require,
-    to_dict,
-)
 from warp_quad.kernels.conventions import LEGS
 from warp_quad.kernels.env.choice import CHOICE_MODES
 from warp_quad.kernels.env.rewards import REWARD_TERMS
+from warp_quad.utils.config import (
+    ConfigError,  # noqa: F401  (re-exported: warp_quad.env.ConfigError)
+    check_positive,
+    check_positive_int,
+    check_range_pair,
+    from_dict,
+    is_integer,
+    require,
+    to_dict,
+)
 from warp_quad.utils.devices import check_device
 
 TASKS = ("walk4", "walk3", "walk2", "walk1")
@@ -70,9 +76,20 @@ class SimConfig:
 
     def __post_init__(self):
         check_positive("sim.dt", self.dt)
-        require(is_integer(self.decimation) and self.decimation >= 1, f"sim.decimation must be an integer >= 1, got {self.decimation!r}")
+        require(
+            is_integer(self.decimation) and self.decimation >= 1,
+            f"sim.decimation must be an integer >= 1, got {self.decimation!r}",
+        )
         require(self.cone in ("elliptic", "pyramidal"), f"unknown sim.cone {self.cone!r}; allowed: elliptic, pyramidal")
-        for name in ("stiffness", "damping", "action_scale", "effort_limit", "clip_actions", "max_joint_velocity", "impratio"):
+        for name in (
+            "stiffness",
+            "damping",
+            "action_scale",
+            "effort_limit",
+            "clip_actions",
+            "max_joint_velocity",
+            "impratio",
+        ):
             check_positive(f"sim.{name}", getattr(self, name))
         for name in ("njmax", "nconmax", "solver_iterations", "ls_iterations"):
             value = getattr(self, name)
@@ -84,7 +101,9 @@ TASK_DEFAULTS: dict[str, dict[str, Any]] = {
     "walk4": dict(penalised_legs=(), target_height=0.45, target_speed=0.3, posture_axis="z", max_tilt=1.0),
     "walk3": dict(penalised_legs=("LF",), target_height=0.45, target_speed=0.2, posture_axis="z", max_tilt=1.0),
     "walk2": dict(penalised_legs=("LF", "RF"), target_height=0.75, target_speed=0.1, posture_axis="x", max_tilt=0.0),
-    "walk1": dict(penalised_legs=("LF", "RF", "RH"), target_height=0.70, target_speed=0.05, posture_axis="x", max_tilt=0.0),
+    "walk1": dict(
+        penalised_legs=("LF", "RF", "RH"), target_height=0.70, target_speed=0.05, posture_axis="x", max_tilt=0.0
+    ),
 }
 
 
@@ -139,8 +158,10 @@ class TaskConfig:
         self.reward_weights = _reward_weights(self.reward_weights)
         check_positive("task.min_base_height", self.min_base_height)
         check_positive("task.contact_height", self.contact_height)
-        require(isinstance(self.end_on_penalised_contact, bool),
-                f"task.end_on_penalised_contact must be true or false, got {self.end_on_penalised_contact!r}")
+        require(
+            isinstance(self.end_on_penalised_contact, bool),
+            f"task.end_on_penalised_contact must be true or false, got {self.end_on_penalised_contact!r}",
+        )
 
     @property
     def penalised_mask(self) -> np.ndarray:
@@ -168,8 +189,10 @@ def _reward_weights(given: dict | None) -> dict:
     unknown = sorted(set(given) - set(names))
     require(not unknown, f"unknown reward term(s) {unknown} in task.reward_weights; known: {', '.join(names)}")
     for name, value in given.items():
-        require(isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value),
-                f"task.reward_weights.{name} must be a finite number, got {value!r}")
+        require(
+            isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value),
+            f"task.reward_weights.{name} must be a finite number, got {value!r}",
+        )
     return {term.name: float(given.get(term.name, term.weight)) for term in REWARD_TERMS}
 
 
@@ -204,7 +227,10 @@ class RandomizationConfig:
     """Trunk centre-of-mass height offset [m] (paper: +-0.5 cm)."""
 
     def __post_init__(self):
-        require(self.init_position_range >= 0, f"randomization.init_position_range must be >= 0, got {self.init_position_range!r}")
+        require(
+            self.init_position_range >= 0,
+            f"randomization.init_position_range must be >= 0, got {self.init_position_range!r}",
+        )
         check_range_pair("randomization.init_yaw_range", self.init_yaw_range)
         check_range_pair("randomization.gain_scale_range", self.gain_scale_range, lo_bound=0.0)
         self.init_yaw_range = tuple(self.init_yaw_range)
@@ -234,10 +260,17 @@ class ActionConfig:
 
     def __post_init__(self):
         require(self.mode in ACTION_MODES, f"unknown action.mode {self.mode!r}; allowed: {', '.join(ACTION_MODES)}")
-        require(self.rmp_composition in RMP_COMPOSITIONS, f"unknown action.rmp_composition {self.rmp_composition!r}; allowed: {', '.join(RMP_COMPOSITIONS)}")
-        require(self.choice in CHOICE_MODES, f"unknown action.choice {self.choice!r}; allowed: {', '.join(CHOICE_MODES)}")
-        require(self.choice == "learned" or self.rmp_composition == "select",
-                f"action.choice={self.choice!r} overrides the selected RMP; it needs action.rmp_composition='select'")
+        require(
+            self.rmp_composition in RMP_COMPOSITIONS,
+            f"unknown action.rmp_composition {self.rmp_composition!r}; allowed: {', '.join(RMP_COMPOSITIONS)}",
+        )
+        require(
+            self.choice in CHOICE_MODES, f"unknown action.choice {self.choice!r}; allowed: {', '.join(CHOICE_MODES)}"
+        )
+        require(
+            self.choice == "learned" or self.rmp_composition == "select",
+            f"action.choice={self.choice!r} overrides the selected RMP; it needs action.rmp_composition='select'",
+        )
         require(self.rmp_scale >= 0, f"action.rmp_scale must be >= 0, got {self.rmp_scale!r}")
         check_positive("action.rmp_clip", self.rmp_clip)
         check_positive("action.resolve_lambda", self.resolve_lambda)
@@ -274,16 +307,28 @@ class EnvConfig:
     def __post_init__(self):
         check_positive_int("num_envs", self.num_envs)
         # the seed feeds numpy's SeedSequence (non-negative) and Warp's 32-bit kernel RNG
-        require(is_integer(self.seed) and 0 <= self.seed < 2**31, f"seed must be an integer in [0, 2**31), got {self.seed!r}")
-        for name, cls in (("task", TaskConfig), ("sim", SimConfig), ("randomization", RandomizationConfig),
-                          ("action", ActionConfig)):
+        require(
+            is_integer(self.seed) and 0 <= self.seed < 2**31,
+            f"seed must be an integer in [0, 2**31), got {self.seed!r}",
+        )
+        for name, cls in (
+            ("task", TaskConfig),
+            ("sim", SimConfig),
+            ("randomization", RandomizationConfig),
+            ("action", ActionConfig),
+        ):
             setattr(self, name, _as_config(name, cls, getattr(self, name)))
-        require(is_integer(self.world_offset) and self.world_offset >= 0,
-                f"world_offset must be a non-negative integer, got {self.world_offset!r}")
+        require(
+            is_integer(self.world_offset) and self.world_offset >= 0,
+            f"world_offset must be a non-negative integer, got {self.world_offset!r}",
+        )
         self.device = check_device(self.device)
         if not self.asset:
             self.asset = str(default_asset_path())
-        require(os.path.isfile(self.asset), f"asset file not found: {self.asset!r} (expected an MJCF file, e.g. {default_asset_path()})")
+        require(
+            os.path.isfile(self.asset),
+            f"asset file not found: {self.asset!r} (expected an MJCF file, e.g. {default_asset_path()})",
+        )
 
 
 def _as_config(name: str, cls: type, value):
@@ -294,6 +339,6 @@ def _as_config(name: str, cls: type, value):
         return from_dict(cls, value, where=name)
     if cls is TaskConfig and isinstance(value, str):
         return TaskConfig(name=value)
-    raise TypeError(f"{name} must be an instance of {cls.__name__} or a mapping of its fields, "
-                    f"got {type(value).__name__} {value!r}")
-
+    raise TypeError(
+        f"{name} must be an instance of {cls.__name__} or a mapping of its fields, got {type(value).__name__} {value!r}"
+    )

@@ -3,10 +3,9 @@ TaskConfig) and the model once per environment (and again by `set_world_offset`,
 
 from __future__ import annotations
 
+import newton
 import numpy as np
 import warp as wp
-
-import newton
 
 from warp_quad.env.config import EnvConfig, TaskConfig
 from warp_quad.env.robot import RobotLayout

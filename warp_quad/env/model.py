@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import warnings
 
+import newton
 import numpy as np
 import warp as wp
-
-import newton
 from newton.solvers import SolverMuJoCo
 
 from warp_quad.env.config import EnvConfig, SimConfig
@@ -32,9 +31,15 @@ def build_model(cfg: EnvConfig, device: wp.context.Device) -> newton.Model:
 # Most contacts MuJoCo makes for one geom pair, by the pair's types (unordered): a box on a plane touches at its 4
 # corners, two boxes at up to 8, capsules along a line at 2 points, anything with a sphere at 1.
 MAX_CONTACTS_PER_PAIR = {
-    frozenset({"PLANE", "SPHERE"}): 1, frozenset({"PLANE", "CAPSULE"}): 2, frozenset({"PLANE", "BOX"}): 4,
-    frozenset({"SPHERE"}): 1, frozenset({"SPHERE", "CAPSULE"}): 1, frozenset({"SPHERE", "BOX"}): 1,
-    frozenset({"CAPSULE"}): 2, frozenset({"CAPSULE", "BOX"}): 2, frozenset({"BOX"}): 8,
+    frozenset({"PLANE", "SPHERE"}): 1,
+    frozenset({"PLANE", "CAPSULE"}): 2,
+    frozenset({"PLANE", "BOX"}): 4,
+    frozenset({"SPHERE"}): 1,
+    frozenset({"SPHERE", "CAPSULE"}): 1,
+    frozenset({"SPHERE", "BOX"}): 1,
+    frozenset({"CAPSULE"}): 2,
+    frozenset({"CAPSULE", "BOX"}): 2,
+    frozenset({"BOX"}): 8,
 }
 MOST_CONTACTS_PER_PAIR = 8  # pair types not in the table (meshes, ...) are counted at the box-box maximum
 
@@ -44,8 +49,14 @@ def capacity_overflow_bits() -> int:
     import mujoco_warp as mjw
 
     kinds = mjw.OverflowType
-    return int(kinds.NEFC | kinds.NJMAX_NNZ | kinds.BROADPHASE | kinds.NARROWPHASE
-               | SolverMuJoCo.OverflowBits.SOLVER_NCONMAX | SolverMuJoCo.OverflowBits.CONTACT_PIPELINE)
+    return int(
+        kinds.NEFC
+        | kinds.NJMAX_NNZ
+        | kinds.BROADPHASE
+        | kinds.NARROWPHASE
+        | SolverMuJoCo.OverflowBits.SOLVER_NCONMAX
+        | SolverMuJoCo.OverflowBits.CONTACT_PIPELINE
+    )
 
 
 def worst_case_contacts(solver: SolverMuJoCo) -> tuple[int, int]:
@@ -56,8 +67,10 @@ def worst_case_contacts(solver: SolverMuJoCo) -> tuple[int, int]:
     mj_model, mjw_model = solver.mj_model, solver.mjw_model
     geom_type = mjw_model.geom_type.numpy()
     type_name = lambda g: mujoco.mjtGeom(int(geom_type[g])).name.removeprefix("mjGEOM_")  # noqa: E731
-    contacts = sum(MAX_CONTACTS_PER_PAIR.get(frozenset({type_name(a), type_name(b)}), MOST_CONTACTS_PER_PAIR)
-                   for a, b in mjw_model.nxn_geom_pair_filtered.numpy())
+    contacts = sum(
+        MAX_CONTACTS_PER_PAIR.get(frozenset({type_name(a), type_name(b)}), MOST_CONTACTS_PER_PAIR)
+        for a, b in mjw_model.nxn_geom_pair_filtered.numpy()
+    )
     condim = int(mj_model.geom_condim.max(initial=1))
     elliptic = mj_model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
     rows_per_contact = condim if elliptic else max(1, 2 * (condim - 1))
@@ -79,9 +92,11 @@ def make_solver(model: newton.Model, sim: SimConfig) -> SolverMuJoCo:
     quiet_iteration_warnings(solver)
     contacts, rows = worst_case_contacts(solver)
     if sim.nconmax < contacts or sim.njmax < rows:
-        warnings.warn(f"sim.nconmax={sim.nconmax} / sim.njmax={sim.njmax} are below this asset's worst case of {contacts} "
-                      f"contacts / {rows} constraint rows per world: overflows are counted in info['contact_overflow']",
-                      stacklevel=3)
+        warnings.warn(
+            f"sim.nconmax={sim.nconmax} / sim.njmax={sim.njmax} are below this asset's worst case of {contacts} "
+            f"contacts / {rows} constraint rows per world: overflows are counted in info['contact_overflow']",
+            stacklevel=3,
+        )
     return solver
 
 

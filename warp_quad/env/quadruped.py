@@ -14,26 +14,28 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-from typing import Callable
+from collections.abc import Callable
 
+import newton
 import numpy as np
 import torch
 import warp as wp
-
-import newton
 
 from warp_quad.env.actions import ActionLayer, make_action_layer
 from warp_quad.env.buffers import EnvBuffers, TorchViews
 from warp_quad.env.cloning import SIM_STATE, check_pair, clone_model, clone_state
 from warp_quad.env.config import EnvConfig, TaskConfig
 from warp_quad.env.kernel_args import actuation_args, reset_args, robot_args, task_args
-from warp_quad.env.model import (build_model, capacity_overflow_bits, make_solver, solver_warm_start,
-                                 standing_com_offset)
+from warp_quad.env.model import build_model, capacity_overflow_bits, make_solver, solver_warm_start, standing_com_offset
 from warp_quad.env.randomization import ModelRandomizer
 from warp_quad.env.robot import RobotLayout, default_joint_q, standing_base_height
 from warp_quad.kernels.conventions import LEGS, RMP_CHOICES
-from warp_quad.kernels.env.actuation import (advance_counter, collect_capacity_overflow, joint_targets_from_offsets,
-                                             pd_torques)
+from warp_quad.kernels.env.actuation import (
+    advance_counter,
+    collect_capacity_overflow,
+    joint_targets_from_offsets,
+    pd_torques,
+)
 from warp_quad.kernels.env.measurements import measure_worlds
 from warp_quad.kernels.env.observations import OBS_DIM, STATE_DIM, compute_observations
 from warp_quad.kernels.env.resets import reset_worlds
@@ -48,8 +50,17 @@ class QuadrupedEnv:
     agent_names = LEGS
     choice_names = RMP_CHOICES  # RMP chosen by the discrete action of `ours`
 
-    def __init__(self, config: EnvConfig | None = None, *, task: str | TaskConfig | None = None, num_envs: int | None = None,
-                 device: str | None = None, seed: int | None = None, randomize: bool | None = None, **config_fields):
+    def __init__(
+        self,
+        config: EnvConfig | None = None,
+        *,
+        task: str | TaskConfig | None = None,
+        num_envs: int | None = None,
+        device: str | None = None,
+        seed: int | None = None,
+        randomize: bool | None = None,
+        **config_fields,
+    ):
         self.cfg = cfg = _resolve_config(config, task, num_envs, device, seed, randomize, config_fields)
         quiet_warp_module_log()
         self.task = cfg.task  # the TaskConfig: the kernels' TaskParams are filled from it (env/kernel_args.py)
@@ -123,7 +134,9 @@ class QuadrupedEnv:
         return self.obs, self.state
 
     def step(self, actions):
-        """Advance one control step. `actions`: [N, 4, 3] or [N, 12] joint offsets, or (choice [N, 4], offsets [N, 4, 3]).
+        """Advance one control step.
+
+        `actions`: [N, 4, 3] or [N, 12] joint offsets, or (choice [N, 4], offsets [N, 4, 3]).
 
         Plain offsets are always valid; in an `ours` environment they keep each leg's last RMP choice.
         """
@@ -152,7 +165,9 @@ class QuadrupedEnv:
         invalid = (choice < 0) | (choice >= num_choices)  # before the copy into int32, which would wrap 2**32 to 0
         if not self.wp_device.is_cuda and bool(invalid.any()):
             bad = sorted(set(choice[invalid].tolist()))
-            raise ValueError(f"RMP choice ids must be in [0, {num_choices}) ({', '.join(self.choice_names)}), got {bad}")
+            raise ValueError(
+                f"RMP choice ids must be in [0, {num_choices}) ({', '.join(self.choice_names)}), got {bad}"
+            )
         self.views.invalid_choices.copy_(invalid.sum(dim=1))
         self.views.choice.copy_(choice.clamp(0, num_choices - 1))
 
@@ -167,8 +182,13 @@ class QuadrupedEnv:
         phases = [("rmp", self.action_layer.apply), ("joint targets", self._joint_targets)]  # rmp: no-op for offsets
         for _ in range(self.cfg.sim.decimation):
             phases += [("pd", self._pd_torques), ("physics", self._physics_substep)]
-        phases += [("physics", self._end_substeps), ("measurements", self._measure_all), ("rewards", self._rewards),
-                   ("observations", self._observe_all), ("resets", self._reset_done)]
+        phases += [
+            ("physics", self._end_substeps),
+            ("measurements", self._measure_all),
+            ("rewards", self._rewards),
+            ("observations", self._observe_all),
+            ("resets", self._reset_done),
+        ]
         return phases
 
     def _control_step(self):
@@ -183,11 +203,16 @@ class QuadrupedEnv:
         self._observe(mask=self.buffers.all_worlds, only_masked=False)
 
     def _physics_substep(self):
-        self.solver.step(self.state_0, self.state_1, self.control, None, self.cfg.sim.dt,
-                         observables=self._solver_observables)
+        self.solver.step(
+            self.state_0, self.state_1, self.control, None, self.cfg.sim.dt, observables=self._solver_observables
+        )
         self.state_0, self.state_1 = self.state_1, self.state_0
-        wp.launch(collect_capacity_overflow, dim=self.num_envs,
-                  inputs=[self._solver_observables.overflow, self._capacity_bits], outputs=[self.buffers.contact_overflow])
+        wp.launch(
+            collect_capacity_overflow,
+            dim=self.num_envs,
+            inputs=[self._solver_observables.overflow, self._capacity_bits],
+            outputs=[self.buffers.contact_overflow],
+        )
 
     def _end_substeps(self):
         if self.cfg.sim.decimation % 2:
@@ -217,39 +242,75 @@ class QuadrupedEnv:
         b = self.buffers
         b.nonfinite_actions.zero_()  # this step's fault counts start here (the first launch of a step)
         b.contact_overflow.zero_()
-        wp.launch(joint_targets_from_offsets, dim=(self.num_envs, 4, 3),
-                  inputs=[self.robot_args, self.actuation_args, self.action_layer.joint_correction, b.step_counter,
-                          b.episode, b.actuation, b.nonfinite_actions])
+        wp.launch(
+            joint_targets_from_offsets,
+            dim=(self.num_envs, 4, 3),
+            inputs=[
+                self.robot_args,
+                self.actuation_args,
+                self.action_layer.joint_correction,
+                b.step_counter,
+                b.episode,
+                b.actuation,
+                b.nonfinite_actions,
+            ],
+        )
 
     def _pd_torques(self):
         b, s = self.buffers, self.state_0
-        wp.launch(pd_torques, dim=(self.num_envs, 4, 3),
-                  inputs=[self.robot_args, self.actuation_args, s.joint_q, s.joint_qd, b.episode, b.actuation],
-                  outputs=[self.control.joint_f])
+        wp.launch(
+            pd_torques,
+            dim=(self.num_envs, 4, 3),
+            inputs=[self.robot_args, self.actuation_args, s.joint_q, s.joint_qd, b.episode, b.actuation],
+            outputs=[self.control.joint_f],
+        )
 
     def _measure(self, mask, only_masked: bool):
         b, s = self.buffers, self.state_0
-        wp.launch(measure_worlds, dim=self.num_envs,
-                  inputs=[self.robot_args, self.task_args, s.body_q, s.body_qd, mask, int(only_masked), b.measured])
+        wp.launch(
+            measure_worlds,
+            dim=self.num_envs,
+            inputs=[self.robot_args, self.task_args, s.body_q, s.body_qd, mask, int(only_masked), b.measured],
+        )
 
     def _rewards(self):
         b = self.buffers
-        wp.launch(rewards_and_terminations, dim=self.num_envs,
-                  inputs=[self.robot_args, self.task_args, self.state_0.body_q, b.measured, b.episode, b.out])
+        wp.launch(
+            rewards_and_terminations,
+            dim=self.num_envs,
+            inputs=[self.robot_args, self.task_args, self.state_0.body_q, b.measured, b.episode, b.out],
+        )
 
     def _observe(self, mask, only_masked: bool):
         b, s = self.buffers, self.state_0
-        wp.launch(compute_observations, dim=self.num_envs,
-                  inputs=[self.robot_args, self.task_args, s.joint_q, s.joint_qd, s.body_q, s.body_qd, b.measured,
-                          b.episode, b.actuation, mask, int(only_masked)],
-                  outputs=[self._obs_flat, self._state_flat])
+        wp.launch(
+            compute_observations,
+            dim=self.num_envs,
+            inputs=[
+                self.robot_args,
+                self.task_args,
+                s.joint_q,
+                s.joint_qd,
+                s.body_q,
+                s.body_qd,
+                b.measured,
+                b.episode,
+                b.actuation,
+                mask,
+                int(only_masked),
+            ],
+            outputs=[self._obs_flat, self._state_flat],
+        )
 
     def _reset_worlds(self, mask, solver_mask):
         """New episodes for the masked worlds: pose, target, per-episode randomisation, then FK and solver reset."""
         b, s = self.buffers, self.state_0
-        wp.launch(reset_worlds, dim=self.num_envs,
-                  inputs=[self.robot_args, self.reset_args, mask],
-                  outputs=[s.joint_q, s.joint_qd, b.episode, b.actuation])
+        wp.launch(
+            reset_worlds,
+            dim=self.num_envs,
+            inputs=[self.robot_args, self.reset_args, mask],
+            outputs=[s.joint_q, s.joint_qd, b.episode, b.actuation],
+        )
         newton.eval_fk(self.model, s.joint_q, s.joint_qd, s, mask=mask)
         self.solver.reset(s, world_mask=solver_mask, flags=0)
 
@@ -288,7 +349,9 @@ class QuadrupedEnv:
             raise ValueError(f"world offset must be a non-negative integer, got {offset!r}")
         cfg = self.cfg = dataclasses.replace(self.cfg, world_offset=offset)
         self.model_randomization = self._randomizer.apply(cfg.randomization, cfg.seed, cfg.world_offset)
-        self.solver.notify_model_changed(newton.ModelFlags.BODY_INERTIAL_PROPERTIES | newton.ModelFlags.SHAPE_PROPERTIES)
+        self.solver.notify_model_changed(
+            newton.ModelFlags.BODY_INERTIAL_PROPERTIES | newton.ModelFlags.SHAPE_PROPERTIES
+        )
         self.actuation_args = actuation_args(cfg)
         self.reset_args = reset_args(cfg, self.task, self.standing_height, self.com_offset)
         self.buffers.episode.episode_count.zero_()
@@ -368,18 +431,24 @@ class QuadrupedEnv:
                 raise ValueError(f"hybrid actions must be (choice [N, 4], offsets [N, 4, 3]); got {len(actions)} items")
             choice, actions = actions
             if not self.action_layer.uses_choice:
-                raise ValueError("this environment was built with action.mode='offsets'; build it with action.mode='ours' "
-                                 "to pass (choice, offsets) actions")
+                raise ValueError(
+                    "this environment was built with action.mode='offsets'; build it with action.mode='ours' "
+                    "to pass (choice, offsets) actions"
+                )
             choice = torch.as_tensor(choice, device=self.device)
             if choice.shape != (n, 4) or choice.dtype.is_floating_point:
-                raise ValueError(f"RMP choice must be an integer tensor of shape ({n}, 4), got {tuple(choice.shape)} {choice.dtype}")
+                raise ValueError(
+                    f"RMP choice must be an integer tensor of shape ({n}, 4), got {tuple(choice.shape)} {choice.dtype}"
+                )
         actions = torch.as_tensor(actions, device=self.device)
         if not actions.dtype.is_floating_point:
             raise ValueError(f"joint-offset actions must be floating point, got {actions.dtype}")
         if actions.shape == (n, 12):
             actions = actions.view(n, 4, 3)
         if actions.shape != (n, 4, 3):
-            raise ValueError(f"joint-offset actions must have shape ({n}, 4, 3) or ({n}, 12), got {tuple(actions.shape)}")
+            raise ValueError(
+                f"joint-offset actions must have shape ({n}, 4, 3) or ({n}, 12), got {tuple(actions.shape)}"
+            )
         return choice, actions
 
     def _capture(self):

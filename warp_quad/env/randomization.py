@@ -7,14 +7,20 @@ keyed by (seed, global world index), so a world gets the same parameters in any 
 
 from __future__ import annotations
 
-import numpy as np
-
 import newton
+import numpy as np
 
 from warp_quad.env.config import RandomizationConfig
 from warp_quad.env.robot import RobotLayout
 
-RANDOMIZED_MODEL_ARRAYS = ("body_mass", "body_inertia", "body_inv_mass", "body_inv_inertia", "body_com", "shape_material_mu")
+RANDOMIZED_MODEL_ARRAYS = (
+    "body_mass",
+    "body_inertia",
+    "body_inv_mass",
+    "body_inv_inertia",
+    "body_com",
+    "shape_material_mu",
+)
 
 
 class ModelRandomizer:
@@ -29,8 +35,9 @@ class ModelRandomizer:
         """Draw and write every world's parameters; returns the draws per world."""
         m, L = self.model, self.layout
         n = L.num_worlds
-        draws = np.stack([np.random.default_rng([seed, 7_777, world_offset + w]).uniform(-1.0, 1.0, 3)
-                          for w in range(n)])  # [N, 3]: mass, com height, friction
+        draws = np.stack(
+            [np.random.default_rng([seed, 7_777, world_offset + w]).uniform(-1.0, 1.0, 3) for w in range(n)]
+        )  # [N, 3]: mass, com height, friction
         on = r.enabled
         mass_scale = 1.0 + (r.mass_error * draws[:, 0] if on and r.mass else 0.0) * np.ones(n)
         com_dz = (r.com_height_error * draws[:, 1] if on and r.com_height else 0.0) * np.ones(n)

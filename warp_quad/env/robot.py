@@ -10,10 +10,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import newton
 import numpy as np
 import warp as wp
-
-import newton
 from newton.solvers import SolverMuJoCo
 
 from warp_quad.kernels.conventions import LEGS
@@ -128,7 +127,9 @@ class RobotLayout:
         joint_index = {name: joint_labels.index(name) for name in JOINT_NAMES}
         self.joint_coord = np.array([[q_start[joint_index[f"{l}_{j}"]] for j in LEG_JOINTS] for l in LEGS], np.int32)
         self.joint_dof = np.array([[qd_start[joint_index[f"{l}_{j}"]] for j in LEG_JOINTS] for l in LEGS], np.int32)
-        free = [i for i, t in enumerate(model.joint_type.numpy()[: self.joints_per_world]) if t == newton.JointType.FREE]
+        free = [
+            i for i, t in enumerate(model.joint_type.numpy()[: self.joints_per_world]) if t == newton.JointType.FREE
+        ]
         if len(free) != 1:
             raise AssetError(f"expected one floating base joint, found {len(free)}")
         self.root_coord = int(q_start[free[0]])
@@ -214,7 +215,12 @@ def standing_base_height(geometry: RobotGeometry, joint_q: np.ndarray | None = N
         rx = _rot_x(haa)
         r1 = rx @ _rot_y(hfe)
         r2 = r1 @ _rot_y(kfe)
-        foot = geometry.haa_origin[i] + rx @ geometry.hfe_origin[i] + r1 @ geometry.kfe_origin[i] + r2 @ geometry.foot_center[i]
+        foot = (
+            geometry.haa_origin[i]
+            + rx @ geometry.hfe_origin[i]
+            + r1 @ geometry.kfe_origin[i]
+            + r2 @ geometry.foot_center[i]
+        )
         lowest.append(foot[2] - geometry.foot_radius[i])
     return float(-min(lowest))
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import torch
@@ -19,7 +19,8 @@ from warp_quad.eval.metrics import summarize_episodes
 from warp_quad.eval.progress import StepProgress
 from warp_quad.eval.record import build_record
 from warp_quad.eval.rollout import Policy, make_eval_env, policy_from_args
-from warp_quad.mpc.config import apply_overrides as planner_overrides, for_device as planner_defaults
+from warp_quad.mpc.config import apply_overrides as planner_overrides
+from warp_quad.mpc.config import for_device as planner_defaults
 from warp_quad.mpc.controller import MPCController, mpc_env_config
 
 EXTRA_STEPS = 4  # steps past the time limit allowed for the env to report its time-outs
@@ -27,9 +28,18 @@ CHECK_EVERY = 50  # steps between host-side checks whether every world's first e
 CPU_BATCH = 32
 
 
-def rollout_first_episodes(env, act, record_choice: bool, on_step=None, *, initial=None, keep: tuple[str, ...] = (),
-                           snapshots: dict[str, Callable[[], np.ndarray]] | None = None,
-                           extra_steps: int = EXTRA_STEPS, check_every: int = CHECK_EVERY) -> dict[str, np.ndarray]:
+def rollout_first_episodes(
+    env,
+    act,
+    record_choice: bool,
+    on_step=None,
+    *,
+    initial=None,
+    keep: tuple[str, ...] = (),
+    snapshots: dict[str, Callable[[], np.ndarray]] | None = None,
+    extra_steps: int = EXTRA_STEPS,
+    check_every: int = CHECK_EVERY,
+) -> dict[str, np.ndarray]:
     """Run every world until its first episode ends; per-step records [T, N, ...] as numpy arrays.
 
     The one rollout loop of the evaluations: the Newton env (evaluate, tools/eval_curve.py, the MPC) and the MuJoCo
@@ -68,7 +78,9 @@ def rollout_first_episodes(env, act, record_choice: bool, on_step=None, *, initi
                 choice[steps].copy_(info.get("rmp_choice", rmp_choice))
             if "leg_contact" in info:
                 if leg_contact is None:
-                    leg_contact = torch.zeros(horizon, n, info["leg_contact"].shape[-1], dtype=torch.bool, device=device)
+                    leg_contact = torch.zeros(
+                        horizon, n, info["leg_contact"].shape[-1], dtype=torch.bool, device=device
+                    )
                 leg_contact[steps].copy_(info["leg_contact"] > 0.5)
             for name in keep:
                 if name not in kept:
@@ -96,8 +108,17 @@ def rollout_first_episodes(env, act, record_choice: bool, on_step=None, *, initi
     return records
 
 
-def evaluate(policy: Policy, *, episodes: int, device: str, seed: int, randomize: bool,
-             batch_size: int | None = None, episode_seconds: float | None = None, progress: bool = False) -> dict:
+def evaluate(
+    policy: Policy,
+    *,
+    episodes: int,
+    device: str,
+    seed: int,
+    randomize: bool,
+    batch_size: int | None = None,
+    episode_seconds: float | None = None,
+    progress: bool = False,
+) -> dict:
     """Evaluate ``policy`` on ``episodes`` episodes; returns the evaluation record (not yet written).
 
     ``progress`` shows a bar on stderr, in control steps of all batches.
@@ -110,16 +131,16 @@ def evaluate(policy: Policy, *, episodes: int, device: str, seed: int, randomize
         raise ValueError(f"batch size must be >= 1, got {batch_size}")
     batch_size = min(batch_size, episodes)
     torch.manual_seed(seed)
-    env = make_eval_env(policy, num_envs=batch_size, device=device, seed=seed, randomize=randomize,
-                        episode_seconds=episode_seconds)
+    env = make_eval_env(
+        policy, num_envs=batch_size, device=device, seed=seed, randomize=randomize, episode_seconds=episode_seconds
+    )
     act = policy.make_act(env)
     record_choice = policy.records_choice
     batches = []
     rollout_seconds, control_steps = 0.0, 0
     batch_starts = range(0, episodes, batch_size)
     horizon = env.max_episode_length + EXTRA_STEPS
-    with StepProgress(len(batch_starts) * horizon, f"evaluate {policy.task}/{policy.method}",
-                      enabled=progress) as bar:
+    with StepProgress(len(batch_starts) * horizon, f"evaluate {policy.task}/{policy.method}", enabled=progress) as bar:
         for index, start in enumerate(batch_starts):
             count = min(batch_size, episodes - start)
             env.set_world_offset(start)  # world k of the evaluation gets the same randomisation in any batch size
@@ -140,20 +161,35 @@ def evaluate(policy: Policy, *, episodes: int, device: str, seed: int, randomize
         return np.concatenate(parts, axis=1)
 
     has_contact = all("leg_contact" in b for b in batches)
-    summary = summarize_episodes(stacked("com_error"), stacked("terminated"), stacked("truncated"),
-                                 stacked("rmp_choice") if record_choice else None,
-                                 leg_contact=stacked("leg_contact") if has_contact else None,
-                                 penalised_legs=tuple(getattr(getattr(env, "task", None), "penalised_legs", ())))
+    summary = summarize_episodes(
+        stacked("com_error"),
+        stacked("terminated"),
+        stacked("truncated"),
+        stacked("rmp_choice") if record_choice else None,
+        leg_contact=stacked("leg_contact") if has_contact else None,
+        penalised_legs=tuple(getattr(getattr(env, "task", None), "penalised_legs", ())),
+    )
     return build_record(
-        summary, task=policy.task, method=policy.method, checkpoint=policy.checkpoint, seed=seed,
-        device=device, randomization=randomize, control_dt=env.control_dt,
+        summary,
+        task=policy.task,
+        method=policy.method,
+        checkpoint=policy.checkpoint,
+        seed=seed,
+        device=device,
+        randomization=randomize,
+        control_dt=env.control_dt,
         max_episode_length=env.max_episode_length,
-        extra={"batch_size": batch_size, "train_samples": policy.samples, "train_seed": policy.train_seed,
-               "episode_seconds": env.max_episode_length * env.control_dt,
-               "episode_seconds_override": episode_seconds is not None,
-               "rollout_seconds": rollout_seconds, "control_steps": control_steps,
-               "wall_s_per_control_step": rollout_seconds / control_steps,
-               **(policy.record_extra() if policy.record_extra is not None else {})},
+        extra={
+            "batch_size": batch_size,
+            "train_samples": policy.samples,
+            "train_seed": policy.train_seed,
+            "episode_seconds": env.max_episode_length * env.control_dt,
+            "episode_seconds_override": episode_seconds is not None,
+            "rollout_seconds": rollout_seconds,
+            "control_steps": control_steps,
+            "wall_s_per_control_step": rollout_seconds / control_steps,
+            **(policy.record_extra() if policy.record_extra is not None else {}),
+        },
     )
 
 
@@ -169,8 +205,15 @@ def mpc_policy(task: str, device: str, seed: int, overrides: list[str]) -> Polic
     def record_extra() -> dict:
         return {"planner": dataclasses.asdict(cfg), "planner_cost": controllers[-1].cost()}
 
-    return Policy("mpc", mpc_env_config(task, seed, cfg), None, None, make_act, record_extra,
-                  max_batch_size=max(1, cfg.max_planning_worlds // cfg.samples))
+    return Policy(
+        "mpc",
+        mpc_env_config(task, seed, cfg),
+        None,
+        None,
+        make_act,
+        record_extra,
+        max_batch_size=max(1, cfg.max_planning_worlds // cfg.samples),
+    )
 
 
 def default_output(policy: Policy, seed: int) -> Path:
@@ -188,8 +231,9 @@ def default_batch_size(policy: Policy, episodes: int, device: str) -> int:
     return batch_size if policy.max_batch_size is None else min(batch_size, policy.max_batch_size)
 
 
-def command_policy(checkpoint: str | None, scripted: str | None, task: str | None, device: str, seed: int,
-                   mpc: list[str] = ()) -> Policy:
+def command_policy(
+    checkpoint: str | None, scripted: str | None, task: str | None, device: str, seed: int, mpc: list[str] = ()
+) -> Policy:
     """The policy an evaluate command line names: a checkpoint, a scripted policy, or the MPC with its settings."""
     if mpc and scripted != "mpc":
         raise ValueError("--mpc settings need --policy mpc")

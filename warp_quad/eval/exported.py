@@ -1,6 +1,7 @@
 """An exported TorchScript policy (python -m warp_quad.export_policy) as a runnable Policy.
 
-The file's metadata holds the run's stored config, whose EnvConfig the policy runs in, as a checkpoint's does; evaluating the export reproduces the checkpoint's metrics (tests/test_export_policy.py).
+The file's metadata holds the run's stored config, whose EnvConfig the policy runs in, as a checkpoint's does;
+evaluating the export reproduces the checkpoint's metrics (tests/test_export_policy.py).
 """
 
 from __future__ import annotations
@@ -20,7 +21,9 @@ def exported_policy(path: str | Path, device: str):
     try:
         env_config, _ = stored_env_config(metadata["train_config"], source=f"exported policy {str(path)!r}")
     except Exception as error:
-        raise CheckpointError(f"exported policy {str(path)!r} holds a config this version cannot use: {error}") from None
+        raise CheckpointError(
+            f"exported policy {str(path)!r} holds a config this version cannot use: {error}"
+        ) from None
     method = metadata["method"]
     traits = method_traits(method)
 

@@ -53,20 +53,25 @@ def read_learning_run(directory: Path, task: str, label: str, seed: int) -> Lear
     for path in sorted((directory / "eval").glob("curve_seed*.json")):
         curve = json.loads(path.read_text(encoding="utf-8")).get("curve", [])
         evaluated += [(float(point["samples"]), float(point["success"])) for point in curve]
-    return LearningRun(directory, task, label, seed,
-                       samples=np.array([_float(r["samples"]) for r in rows]),
-                       noise=np.array([_float(r[column]) for r in rows]), noise_column=column,
-                       success=np.array([_float(r.get("success_fraction")) for r in rows]),
-                       episode_length=np.array([_float(r.get("mean_episode_length")) for r in rows]),
-                       evaluated=sorted(evaluated))
+    return LearningRun(
+        directory,
+        task,
+        label,
+        seed,
+        samples=np.array([_float(r["samples"]) for r in rows]),
+        noise=np.array([_float(r[column]) for r in rows]),
+        noise_column=column,
+        success=np.array([_float(r.get("success_fraction")) for r in rows]),
+        episode_length=np.array([_float(r.get("mean_episode_length")) for r in rows]),
+        evaluated=sorted(evaluated),
+    )
 
 
 def learning_figure(runs: list[LearningRun]):
     """Matplotlib figure: rows noise / success / episode length, one column per task."""
     from matplotlib.figure import Figure  # object API: no pyplot state, no display needed
 
-    tasks = [t for t in TASK_ORDER if any(r.task == t for r in runs)] + sorted(
-        {r.task for r in runs} - set(TASK_ORDER))
+    tasks = [t for t in TASK_ORDER if any(r.task == t for r in runs)] + sorted({r.task for r in runs} - set(TASK_ORDER))
     figure = Figure(figsize=(4.2 * len(tasks), 9.0), layout="constrained")
     axes = figure.subplots(3, len(tasks), squeeze=False)
     labels = sorted({r.label for r in runs})
@@ -80,8 +85,15 @@ def learning_figure(runs: list[LearningRun]):
             axes[1, column].plot(x, run.success, **style)
             if run.evaluated:
                 ex, ey = zip(*run.evaluated)
-                axes[1, column].plot(np.array(ex) / 1e6, ey, marker="o", linestyle="--", markersize=4,
-                                     color=colours[run.label], linewidth=0.8)
+                axes[1, column].plot(
+                    np.array(ex) / 1e6,
+                    ey,
+                    marker="o",
+                    linestyle="--",
+                    markersize=4,
+                    color=colours[run.label],
+                    linewidth=0.8,
+                )
             axes[2, column].plot(x, run.episode_length, **style)
         axes[0, column].set_title(task)
         axes[0, column].legend(loc="best", fontsize="small")

@@ -106,8 +106,9 @@ def com_abs_deviation(com_error, alive) -> np.ndarray:
     if com_error.ndim != 3 or com_error.shape[2] != 3:
         raise ValueError(f"com_error: expected shape [T, N, 3], got {list(com_error.shape)}")
     if com_error.shape[:2] != alive.shape:
-        raise ValueError(f"alive: expected shape {list(com_error.shape[:2])} (like com_error[..., 0]), "
-                         f"got {list(alive.shape)}")
+        raise ValueError(
+            f"alive: expected shape {list(com_error.shape[:2])} (like com_error[..., 0]), got {list(alive.shape)}"
+        )
     steps = alive.sum(axis=0)  # [N]
     if (steps == 0).any():
         raise ValueError(f"alive: episodes {np.flatnonzero(steps == 0)[:8].tolist()} have no alive step")
@@ -141,8 +142,9 @@ def rmp_choice_fractions(rmp_choice, alive, num_rmps: int = len(RMP_CHOICES)) ->
     rmp_choice = _to_numpy(rmp_choice, "rmp_choice")
     alive = _check_flags(alive, "alive", None)
     if rmp_choice.ndim != 3 or rmp_choice.shape[:2] != alive.shape:
-        raise ValueError(f"rmp_choice: expected shape [T, N, legs] with [T, N] = {list(alive.shape)}, "
-                         f"got {list(rmp_choice.shape)}")
+        raise ValueError(
+            f"rmp_choice: expected shape [T, N, legs] with [T, N] = {list(alive.shape)}, got {list(rmp_choice.shape)}"
+        )
     if not np.issubdtype(rmp_choice.dtype, np.integer):
         raise TypeError(f"rmp_choice: expected integer RMP indices, got dtype {rmp_choice.dtype}")
     counted = rmp_choice[alive]  # [steps, L]
@@ -159,8 +161,9 @@ def leg_contact_fractions(leg_contact, alive) -> np.ndarray:
     leg_contact = _to_numpy(leg_contact, "leg_contact")
     alive = _check_flags(alive, "alive", None)
     if leg_contact.ndim != 3 or leg_contact.shape[:2] != alive.shape:
-        raise ValueError(f"leg_contact: expected shape [T, N, legs] with [T, N] = {list(alive.shape)}, "
-                         f"got {list(leg_contact.shape)}")
+        raise ValueError(
+            f"leg_contact: expected shape [T, N, legs] with [T, N] = {list(alive.shape)}, got {list(leg_contact.shape)}"
+        )
     counted = leg_contact[alive] > 0.5  # [steps, L]
     if counted.shape[0] == 0:
         raise ValueError("alive: no alive step to count leg contacts over")
@@ -199,15 +202,25 @@ class EpisodeSummary:
     penalised_contact_any: float | None = None  # fraction of alive steps with any penalised leg down; None: none
 
 
-def summarize_episodes(com_error, terminated, truncated, rmp_choice=None, *, leg_contact=None,
-                       penalised_legs=(), allow_incomplete: bool = False) -> EpisodeSummary:
+def summarize_episodes(
+    com_error,
+    terminated,
+    truncated,
+    rmp_choice=None,
+    *,
+    leg_contact=None,
+    penalised_legs=(),
+    allow_incomplete: bool = False,
+) -> EpisodeSummary:
     """All Table 1 metrics of one batched evaluation rollout (see the module docstring for conventions)."""
     outcome = first_episode_outcome(terminated, truncated)
     if not allow_incomplete and not outcome.complete.all():
         missing = np.flatnonzero(~outcome.complete)
-        raise ValueError(f"episodes {missing[:8].tolist()} (of {outcome.num_episodes}) did not end within "
-                         f"{int(outcome.length.max())} steps; record max_episode_length steps or pass "
-                         "allow_incomplete=True")
+        raise ValueError(
+            f"episodes {missing[:8].tolist()} (of {outcome.num_episodes}) did not end within "
+            f"{int(outcome.length.max())} steps; record max_episode_length steps or pass "
+            "allow_incomplete=True"
+        )
     horizon = _to_numpy(terminated, "terminated").shape[0]
     alive = alive_mask(outcome.length, horizon)
     per_episode = com_abs_deviation(com_error, alive)  # [N, 3]

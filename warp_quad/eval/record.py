@@ -52,16 +52,42 @@ SCHEMA_PREFIX = "warp_quad.evaluation/"
 READABLE_SCHEMAS = ("warp_quad.evaluation/1", SCHEMA)
 
 _REQUIRED = {
-    "schema": str, "task": str, "method": str, "checkpoint": (str, type(None)), "seed": int, "device": str,
-    "git_revision": str, "randomization": bool, "control_dt": (int, float), "max_episode_length": int,
-    "episodes": int, "com_abs_dev": dict, "success": dict, "falls": int, "episode_length": dict,
-    "rmp_choice": (dict, type(None)), "leg_contact": (dict, type(None)), "created_utc": str, "extra": dict,
+    "schema": str,
+    "task": str,
+    "method": str,
+    "checkpoint": (str, type(None)),
+    "seed": int,
+    "device": str,
+    "git_revision": str,
+    "randomization": bool,
+    "control_dt": (int, float),
+    "max_episode_length": int,
+    "episodes": int,
+    "com_abs_dev": dict,
+    "success": dict,
+    "falls": int,
+    "episode_length": dict,
+    "rmp_choice": (dict, type(None)),
+    "leg_contact": (dict, type(None)),
+    "created_utc": str,
+    "extra": dict,
 }
 
 
-def build_record(summary: EpisodeSummary, *, task: str, method: str, checkpoint: str | None, seed: int,
-                 device: str, randomization: bool, control_dt: float, max_episode_length: int,
-                 revision: str | None = None, extra: dict | None = None) -> dict:
+def build_record(
+    summary: EpisodeSummary,
+    *,
+    task: str,
+    method: str,
+    checkpoint: str | None,
+    seed: int,
+    device: str,
+    randomization: bool,
+    control_dt: float,
+    max_episode_length: int,
+    revision: str | None = None,
+    extra: dict | None = None,
+) -> dict:
     """The evaluation JSON of one rollout summary (validated before it is returned)."""
     rmp_choice = None
     if summary.rmp_choice_per_leg is not None:
@@ -91,12 +117,19 @@ def build_record(summary: EpisodeSummary, *, task: str, method: str, checkpoint:
         "max_episode_length": int(max_episode_length),
         "episodes": summary.episodes,
         "com_abs_dev": {"unit": "m", "mean": list(summary.com_abs_dev_mean), "std": list(summary.com_abs_dev_std)},
-        "success": {"count": summary.successes, "rate": summary.success_rate,
-                    "ci95": list(summary.success_ci95), "interval": "wilson"},
+        "success": {
+            "count": summary.successes,
+            "rate": summary.success_rate,
+            "ci95": list(summary.success_ci95),
+            "interval": "wilson",
+        },
         "falls": summary.falls,
-        "episode_length": {"unit": "steps", "mean": summary.mean_episode_length,
-                           "std": summary.std_episode_length,
-                           "mean_s": summary.mean_episode_length * float(control_dt)},
+        "episode_length": {
+            "unit": "steps",
+            "mean": summary.mean_episode_length,
+            "std": summary.std_episode_length,
+            "mean_s": summary.mean_episode_length * float(control_dt),
+        },
         "rmp_choice": rmp_choice,
         "leg_contact": leg_contact,
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
@@ -107,8 +140,11 @@ def build_record(summary: EpisodeSummary, *, task: str, method: str, checkpoint:
 
 
 def _vector3(value, where: str, field: str) -> list[float]:
-    if not (isinstance(value, list) and len(value) == 3
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)):
+    if not (
+        isinstance(value, list)
+        and len(value) == 3
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+    ):
         raise ValueError(f"{where}: {field} must be a list of 3 finite numbers, got {value!r}")
     if min(value) < 0:
         raise ValueError(f"{where}: {field} must be non-negative, got {value!r}")
@@ -130,8 +166,9 @@ def validate_record(record: dict, where: str) -> dict:
         if isinstance(value, bool) and kind is int:
             raise ValueError(f"{where}: {field} must be an integer, got {value!r}")
         if not isinstance(value, kind):
-            raise ValueError(f"{where}: {field} has type {type(value).__name__}, expected "
-                             f"{getattr(kind, '__name__', kind)}")
+            raise ValueError(
+                f"{where}: {field} has type {type(value).__name__}, expected {getattr(kind, '__name__', kind)}"
+            )
     for field in ("task", "method"):
         if not record[field]:
             raise ValueError(f"{where}: {field} must be a non-empty string")
@@ -148,17 +185,21 @@ def validate_record(record: dict, where: str) -> dict:
         raise ValueError(f"{where}: success.count must be an integer in [0, episodes={episodes}], got {count!r}")
     if not isinstance(rate, (int, float)) or abs(rate - count / episodes) > 1e-9:
         raise ValueError(f"{where}: success.rate must equal count / episodes = {count / episodes}, got {rate!r}")
-    if not (isinstance(ci95, list) and len(ci95) == 2 and 0.0 <= ci95[0] <= rate + 1e-12
-            and rate - 1e-12 <= ci95[1] <= 1.0):
+    if not (
+        isinstance(ci95, list) and len(ci95) == 2 and 0.0 <= ci95[0] <= rate + 1e-12 and rate - 1e-12 <= ci95[1] <= 1.0
+    ):
         raise ValueError(f"{where}: success.ci95 must be [low, high] with 0 <= low <= rate <= high <= 1, got {ci95!r}")
     if not 0 <= record["falls"] <= episodes - count:
-        raise ValueError(f"{where}: falls must lie in [0, episodes - successes = {episodes - count}], "
-                         f"got {record['falls']}")
+        raise ValueError(
+            f"{where}: falls must lie in [0, episodes - successes = {episodes - count}], got {record['falls']}"
+        )
     length = record["episode_length"]
     mean_length = length.get("mean")
     if not isinstance(mean_length, (int, float)) or not 0 < mean_length <= record["max_episode_length"]:
-        raise ValueError(f"{where}: episode_length.mean must lie in (0, max_episode_length="
-                         f"{record['max_episode_length']}], got {mean_length!r}")
+        raise ValueError(
+            f"{where}: episode_length.mean must lie in (0, max_episode_length="
+            f"{record['max_episode_length']}], got {mean_length!r}"
+        )
     choice = record["rmp_choice"]
     if choice is not None:
         names, overall = choice.get("names"), choice.get("overall")
@@ -169,7 +210,9 @@ def validate_record(record: dict, where: str) -> dict:
     contact = record["leg_contact"]
     if contact is not None:
         per_leg, legs, any_down = contact.get("per_leg"), contact.get("penalised_legs"), contact.get("penalised_any")
-        if not (isinstance(per_leg, dict) and all(isinstance(v, (int, float)) and 0.0 <= v <= 1.0 for v in per_leg.values())):
+        if not (
+            isinstance(per_leg, dict) and all(isinstance(v, (int, float)) and 0.0 <= v <= 1.0 for v in per_leg.values())
+        ):
             raise ValueError(f"{where}: leg_contact.per_leg must map legs to fractions in [0, 1], got {per_leg!r}")
         if not (isinstance(legs, list) and all(leg in per_leg for leg in legs)):
             raise ValueError(f"{where}: leg_contact.penalised_legs must list legs of per_leg, got {legs!r}")
@@ -211,10 +254,12 @@ def read_record(path: str | os.PathLike) -> dict | None:
     return validate_record(record, str(path))
 
 
-DETAIL_HEADER = ("| task | method | train seed | eval seed | episodes | COM abs. deviation X/Y/Z [cm] (std) | "
-                 "success [95% CI] | mean length [s] | RMP target/collision | penalised contact (per leg) | rand. | checkpoint | "
-                 "revision |\n"
-                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+DETAIL_HEADER = (
+    "| task | method | train seed | eval seed | episodes | COM abs. deviation X/Y/Z [cm] (std) | "
+    "success [95% CI] | mean length [s] | RMP target/collision | penalised contact (per leg) | rand. | checkpoint | "
+    "revision |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+)
 
 
 def format_percent_ci(count: int, episodes: int, ci95) -> str:
@@ -241,7 +286,9 @@ def detail_row(record: dict) -> str:
     checkpoint = record["checkpoint"] or "—"
     train_seed = record["extra"].get("train_seed")
     train_seed = "—" if train_seed is None else train_seed
-    return (f"| {record['task']} | {record['method']} | {train_seed} | {record['seed']} | {record['episodes']} | {dev} | "
-            f"{format_percent_ci(success['count'], record['episodes'], success['ci95'])} | "
-            f"{record['episode_length']['mean_s']:.2f} | {choice_text} | {penalised_contact_text(record)} | "
-            f"{'on' if record['randomization'] else 'off'} | {checkpoint} | {record['git_revision']} |")
+    return (
+        f"| {record['task']} | {record['method']} | {train_seed} | {record['seed']} | {record['episodes']} | {dev} | "
+        f"{format_percent_ci(success['count'], record['episodes'], success['ci95'])} | "
+        f"{record['episode_length']['mean_s']:.2f} | {choice_text} | {penalised_contact_text(record)} | "
+        f"{'on' if record['randomization'] else 'off'} | {checkpoint} | {record['git_revision']} |"
+    )

@@ -17,13 +17,19 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from warp_quad.eval.learning import learning_figure, read_learning_run
+from warp_quad.eval.metrics import wilson_interval
+from warp_quad.eval.record import (
+    DETAIL_HEADER,
+    PROTOCOL_EPISODES,
+    PROTOCOL_MARKS,
+    detail_row,
+    format_percent_ci,
+    protocol_deviations,
+    read_record,
+)
 from warp_quad.utils.atomic_io import atomic_path
 from warp_quad.utils.file_kinds import PNG_IMAGE
-from warp_quad.eval.record import (
-    DETAIL_HEADER, PROTOCOL_EPISODES, PROTOCOL_MARKS, detail_row, format_percent_ci, protocol_deviations, read_record,
-)
-from warp_quad.eval.metrics import wilson_interval
-from warp_quad.eval.learning import learning_figure, read_learning_run
 
 TASK_ORDER = ("walk4", "walk3", "walk2", "walk1")
 METHOD_ORDER = ("ours", "ppo", "mappo", "mpc")
@@ -34,14 +40,30 @@ MISSING = "—"
 # The paper's Table 1 (Wang et al. 2024): X/Y/Z deviation (unit unstated) and success in percent;
 # None = the paper reports "failed".
 PAPER_TABLE1 = {
-    "walk4": {"ours": ((0.04, 0.04, 0.26), 99.6), "ppo": ((0.04, 0.06, 0.38), 98.2),
-              "mappo": ((0.07, 0.09, 0.33), 99.6), "mpc": ((0.02, 0.03, 0.24), 100.0)},
-    "walk3": {"ours": ((0.05, 0.04, 0.36), 98.6), "ppo": ((0.06, 0.5, 0.58), 94.6),
-              "mappo": ((0.17, 0.14, 0.63), 96.5), "mpc": ((0.04, 0.03, 0.44), 98.3)},
-    "walk2": {"ours": ((1.15, 1.13, 0.62), 98.3), "ppo": ((6.4, 5.7, 3.5), 42.7),
-              "mappo": ((4.8, 4.5, 1.44), 83.5), "mpc": ((1.07, 1.32, 0.82), 98.3)},
-    "walk1": {"ours": ((5.8, 7.2, 1.82), 86.2), "ppo": ((17.4, 14.2, 6.7), None),
-              "mappo": ((10.2, 13.7, 5.8), None), "mpc": ((6.3, 10.3, 4.6), 64.2)},
+    "walk4": {
+        "ours": ((0.04, 0.04, 0.26), 99.6),
+        "ppo": ((0.04, 0.06, 0.38), 98.2),
+        "mappo": ((0.07, 0.09, 0.33), 99.6),
+        "mpc": ((0.02, 0.03, 0.24), 100.0),
+    },
+    "walk3": {
+        "ours": ((0.05, 0.04, 0.36), 98.6),
+        "ppo": ((0.06, 0.5, 0.58), 94.6),
+        "mappo": ((0.17, 0.14, 0.63), 96.5),
+        "mpc": ((0.04, 0.03, 0.44), 98.3),
+    },
+    "walk2": {
+        "ours": ((1.15, 1.13, 0.62), 98.3),
+        "ppo": ((6.4, 5.7, 3.5), 42.7),
+        "mappo": ((4.8, 4.5, 1.44), 83.5),
+        "mpc": ((1.07, 1.32, 0.82), 98.3),
+    },
+    "walk1": {
+        "ours": ((5.8, 7.2, 1.82), 86.2),
+        "ppo": ((17.4, 14.2, 6.7), None),
+        "mappo": ((10.2, 13.7, 5.8), None),
+        "mpc": ((6.3, 10.3, 4.6), 64.2),
+    },
 }
 
 
@@ -51,6 +73,7 @@ def _ordered(names, preferred) -> list[str]:
 
 
 # ----------------------------------------------------------------------------------------------- Table 1
+
 
 def find_evaluations(roots) -> list[tuple[Path, dict]]:
     """(path, record) of every evaluation JSON under ``roots``; other JSON files are skipped."""
@@ -91,8 +114,11 @@ class Cell:
     @property
     def penalised_contact(self) -> float | None:
         """Mean over the pooled runs of the fraction of steps with a penalised leg down (None: not recorded)."""
-        values = [r["leg_contact"]["penalised_any"] for r in self.records
-                  if r.get("leg_contact") and r["leg_contact"]["penalised_legs"]]
+        values = [
+            r["leg_contact"]["penalised_any"]
+            for r in self.records
+            if r.get("leg_contact") and r["leg_contact"]["penalised_legs"]
+        ]
         return float(np.mean(values)) if values else None
 
     def contact_text(self) -> str:
@@ -109,8 +135,9 @@ class Cell:
         ci95 = wilson_interval(self.successes, self.episodes)
         seeds = f", {len(self.records)} runs" if len(self.records) > 1 else ""
         marks = "".join(PROTOCOL_MARKS[key][0] for key in self.deviations())
-        return (f"{dev}, {format_percent_ci(self.successes, self.episodes, ci95)} (n={self.episodes}{seeds})"
-                + (f" {marks}" if marks else ""))
+        return f"{dev}, {format_percent_ci(self.successes, self.episodes, ci95)} (n={self.episodes}{seeds})" + (
+            f" {marks}" if marks else ""
+        )
 
 
 def group_cells(evaluations) -> dict[tuple[str, str, bool], Cell]:
@@ -123,9 +150,11 @@ def group_cells(evaluations) -> dict[tuple[str, str, bool], Cell]:
         train_seed = record["extra"].get("train_seed")
         run_key = key + (train_seed, record["seed"])
         if run_key in owners:
-            raise ValueError(f"two evaluations of task={key[0]} method={key[1]} training seed={train_seed} "
-                             f"evaluation seed={record['seed']} randomization={key[2]}: {owners[run_key]} and "
-                             f"{path}; pass only one of them")
+            raise ValueError(
+                f"two evaluations of task={key[0]} method={key[1]} training seed={train_seed} "
+                f"evaluation seed={record['seed']} randomization={key[2]}: {owners[run_key]} and "
+                f"{path}; pass only one of them"
+            )
         owners[run_key] = path
         cell = cells.setdefault(key, Cell())
         cell.records.append(record)
@@ -146,13 +175,19 @@ def protocol_note(cells: dict[tuple[str, str, bool], Cell]) -> str:
     marked = {key: cell for key, cell in cells.items() if cell.deviations()}
     if not marked:
         return ""
-    lines = [f"\nMarked cells are not comparable with the paper's protocol ({PROTOCOL_EPISODES} or more episodes of "
-             "the task's own length, domain randomisation on): "
-             + "; ".join(f"{mark} {meaning}" for mark, meaning in PROTOCOL_MARKS.values()) + ".\n"]
+    lines = [
+        f"\nMarked cells are not comparable with the paper's protocol ({PROTOCOL_EPISODES} or more episodes of "
+        "the task's own length, domain randomisation on): "
+        + "; ".join(f"{mark} {meaning}" for mark, meaning in PROTOCOL_MARKS.values())
+        + ".\n"
+    ]
     for (task, method, randomization), cell in sorted(marked.items()):
         found = "; ".join(PROTOCOL_MARKS[key][1] for key in cell.deviations())
-        lines.append(f"- {task} / {method} (randomisation {'on' if randomization else 'off'}): {found} ("
-                     + ", ".join(str(path) for path in cell.paths) + ")\n")
+        lines.append(
+            f"- {task} / {method} (randomisation {'on' if randomization else 'off'}): {found} ("
+            + ", ".join(str(path) for path in cell.paths)
+            + ")\n"
+        )
     return "".join(lines)
 
 
@@ -164,11 +199,13 @@ def table1_markdown(evaluations) -> str:
     conditions = sorted({k[2] for k in cells}, reverse=True) or [True]
     out = io.StringIO()
     out.write("# Table 1: centre-of-mass deviation and success rate\n\n")
-    out.write("Our cells: mean absolute COM deviation from its target X/Y/Z in **cm** (mean over episodes), "
-              "success rate with its 95% Wilson interval, number of episodes. Paper cells: the values of "
-              "Wang et al. (2024), Table 1, whose units are not stated. Penalised-contact cells (beyond the paper): "
-              "fraction of the evaluated steps on which at least one of the task's penalised legs touched the "
-              f"ground. {MISSING} = not evaluated (or no penalised leg).\n")
+    out.write(
+        "Our cells: mean absolute COM deviation from its target X/Y/Z in **cm** (mean over episodes), "
+        "success rate with its 95% Wilson interval, number of episodes. Paper cells: the values of "
+        "Wang et al. (2024), Table 1, whose units are not stated. Penalised-contact cells (beyond the paper): "
+        "fraction of the evaluated steps on which at least one of the task's penalised legs touched the "
+        f"ground. {MISSING} = not evaluated (or no penalised leg).\n"
+    )
     for randomization in conditions:
         out.write(f"\n## Domain randomisation {'on' if randomization else 'off'}\n\n")
         header = ["task"]
@@ -179,21 +216,30 @@ def table1_markdown(evaluations) -> str:
             row = [task]
             for method in methods:
                 cell = cells.get((task, method, randomization))
-                row += [MISSING if cell is None else cell.text(), paper_text(task, method),
-                        MISSING if cell is None else cell.contact_text()]
+                row += [
+                    MISSING if cell is None else cell.text(),
+                    paper_text(task, method),
+                    MISSING if cell is None else cell.contact_text(),
+                ]
             out.write("| " + " | ".join(row) + " |\n")
     out.write(protocol_note(cells))
     out.write("\n## Evaluations\n\n")
     if evaluations:
         out.write(DETAIL_HEADER + "\n")
         order = {t: i for i, t in enumerate(tasks)} | {m: i for i, m in enumerate(methods)}
+
         def sort_key(item):
             path, record = item
             train_seed = record["extra"].get("train_seed")
-            return (order[record["task"]], order[record["method"]], -1 if train_seed is None else train_seed,
-                    record["seed"], str(path))
+            return (
+                order[record["task"]],
+                order[record["method"]],
+                -1 if train_seed is None else train_seed,
+                record["seed"],
+                str(path),
+            )
 
-        for path, record in sorted(evaluations, key=sort_key):
+        for _path, record in sorted(evaluations, key=sort_key):
             out.write(detail_row(record) + "\n")
     else:
         out.write("No evaluation JSONs were found.\n")
@@ -201,6 +247,7 @@ def table1_markdown(evaluations) -> str:
 
 
 # ---------------------------------------------------------------------------------------------- Figure 4
+
 
 @dataclass
 class TrainingRun:
@@ -221,7 +268,7 @@ def run_label(directory: Path, task: str) -> str:
     """A run directory's name without the task prefix and the seed suffix: walk2_ours_stdfree_seed0 -> ours_stdfree."""
     name = directory.name
     if name.startswith(f"{task}_"):
-        name = name[len(task) + 1:]
+        name = name[len(task) + 1 :]
     stem, _, seed = name.rpartition("_seed")
     return stem if stem and seed.isdigit() else name
 
@@ -237,8 +284,9 @@ def regroup(evaluations, runs, group_by: str):
         raise ValueError(f"--group-by must be one of {', '.join(GROUPINGS)}, got {group_by!r}")
     if group_by == "method":
         return evaluations, runs
-    evaluations = [(path, dict(record, method=run_label(evaluation_run_dir(path), record["task"])))
-                   for path, record in evaluations]
+    evaluations = [
+        (path, dict(record, method=run_label(evaluation_run_dir(path), record["task"]))) for path, record in evaluations
+    ]
     runs = [dataclasses.replace(run, method=run_label(run.directory, run.task)) for run in runs]
     return evaluations, runs
 
@@ -263,11 +311,15 @@ def _check_row(csv_path: Path, line: int, samples: float, length: float, num_env
     if math.isnan(length):  # no episode finished in that iteration
         return
     if not (math.isfinite(length) and length >= 0):
-        raise ValueError(f"{csv_path}:{line}: mean_episode_length must be a finite length >= 0 (or nan), got {length!r}")
+        raise ValueError(
+            f"{csv_path}:{line}: mean_episode_length must be a finite length >= 0 (or nan), got {length!r}"
+        )
     steps_per_world = samples / num_envs  # no episode can be longer than the steps its world has taken
     if length > steps_per_world + 1e-6:
-        raise ValueError(f"{csv_path}:{line}: mean_episode_length {length!r} exceeds the {steps_per_world:g} control "
-                         f"steps each of the {num_envs} worlds had taken ({samples:g} samples); the file is damaged")
+        raise ValueError(
+            f"{csv_path}:{line}: mean_episode_length {length!r} exceeds the {steps_per_world:g} control "
+            f"steps each of the {num_envs} worlds had taken ({samples:g} samples); the file is damaged"
+        )
 
 
 def read_training_run(directory: str | Path) -> TrainingRun:
@@ -316,8 +368,16 @@ def read_training_run(directory: str | Path) -> TrainingRun:
     wall = np.asarray(walls) if has_wall else None
     if wall is not None and (not np.isfinite(wall).all() or np.any(np.diff(wall) <= 0)):
         wall = None  # a CSV spliced from a resumed run may restart its clock: no wall-time curve then
-    return TrainingRun(directory, str(values["task"]), str(values["method"]), int(values["seed"]), samples, lengths,
-                       wall, np.asarray(successes) if wall is not None else None)
+    return TrainingRun(
+        directory,
+        str(values["task"]),
+        str(values["method"]),
+        int(values["seed"]),
+        samples,
+        lengths,
+        wall,
+        np.asarray(successes) if wall is not None else None,
+    )
 
 
 def find_training_runs(roots, skipped: list[str] | None = None) -> list[TrainingRun]:
@@ -339,8 +399,9 @@ def find_training_runs(roots, skipped: list[str] | None = None) -> list[Training
     return runs
 
 
-def seed_band(runs: list[TrainingRun], points: int = 200, x: str = "samples",
-              y: str = "mean_episode_length") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def seed_band(
+    runs: list[TrainingRun], points: int = 200, x: str = "samples", y: str = "mean_episode_length"
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(x grid, mean of y, std of y, seeds counted) on a common grid; each seed counts only inside its own x range."""
     xs = [getattr(r, x) for r in runs]
     low = min(v[0] for v in xs)
@@ -382,13 +443,21 @@ def figure4(runs: list[TrainingRun], x: str = "samples", y: str = "mean_episode_
             axis.plot(grid / scale, mean, color=colour, label=label, linewidth=1.6)
             if len(group) > 1:
                 several = counted > 1
-                axis.fill_between(grid / scale, np.where(several, np.maximum(mean - std, 0.0), np.nan),
-                                  np.where(several, mean + std, np.nan), color=colour, alpha=0.25, linewidth=0)
+                axis.fill_between(
+                    grid / scale,
+                    np.where(several, np.maximum(mean - std, 0.0), np.nan),
+                    np.where(several, mean + std, np.nan),
+                    color=colour,
+                    alpha=0.25,
+                    linewidth=0,
+                )
         axis.set_title(task)
         axis.set_xlabel(x_label)
         axis.grid(alpha=0.3)
         axis.legend(loc="best", fontsize="small")
-    axes[0].set_ylabel("mean episode length [steps]" if y == "mean_episode_length" else "training-time success fraction")
+    axes[0].set_ylabel(
+        "mean episode length [steps]" if y == "mean_episode_length" else "training-time success fraction"
+    )
     return figure
 
 
@@ -401,8 +470,15 @@ def save_figure(figure, path: Path) -> Path:
 # ------------------------------------------------------------------------------------------------- outputs
 
 # what --out receives, and the kind of each file (file_kinds; None: not told apart)
-REPORT_FILES = {"table1.md": None, "figure4.png": PNG_IMAGE, "figure4.svg": None, "figure4_wall.png": PNG_IMAGE,
-                "figure4_wall.svg": None, "learning.png": PNG_IMAGE, "learning.svg": None}
+REPORT_FILES = {
+    "table1.md": None,
+    "figure4.png": PNG_IMAGE,
+    "figure4.svg": None,
+    "figure4_wall.png": PNG_IMAGE,
+    "figure4_wall.svg": None,
+    "learning.png": PNG_IMAGE,
+    "learning.svg": None,
+}
 
 
 def report_outputs(roots: list[Path], group_by: str = "method") -> dict[str, object]:
@@ -415,8 +491,10 @@ def report_outputs(roots: list[Path], group_by: str = "method") -> dict[str, obj
         print(f"note: skipped training run {note}", file=sys.stderr)
     evaluations, runs = regroup(evaluations, runs, group_by)
     if not evaluations and not runs:
-        raise ValueError(f"no evaluation JSON and no training run with a finished episode (metrics.csv + "
-                         f"config.yaml) under {', '.join(map(str, roots))}")
+        raise ValueError(
+            f"no evaluation JSON and no training run with a finished episode (metrics.csv + "
+            f"config.yaml) under {', '.join(map(str, roots))}"
+        )
     outputs = {"table1.md": table1_markdown(evaluations)}
     if runs:
         outputs["figure4"] = figure4(runs)
@@ -435,7 +513,9 @@ def write_outputs(out_dir: Path, outputs: dict[str, object]) -> list[Path]:
     written = []
     with contextlib.ExitStack() as replace_at_the_end:
         for name, content in outputs.items():
-            for path in [out_dir / name] if isinstance(content, str) else [out_dir / f"{name}.png", out_dir / f"{name}.svg"]:
+            for path in (
+                [out_dir / name] if isinstance(content, str) else [out_dir / f"{name}.png", out_dir / f"{name}.svg"]
+            ):
                 temp = replace_at_the_end.enter_context(atomic_path(path))
                 if isinstance(content, str):
                     temp.write_text(content, encoding="utf-8")

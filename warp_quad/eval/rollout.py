@@ -9,9 +9,9 @@ training config.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import torch
 
@@ -118,8 +118,9 @@ def policy_from_args(checkpoint: str | None, scripted: str | None, task: str | N
     return scripted_policy(scripted, task or "walk4", device, seed=seed)
 
 
-def make_eval_env(policy: Policy, *, num_envs: int, device: str, seed: int, randomize: bool,
-                  episode_seconds: float | None = None):
+def make_eval_env(
+    policy: Policy, *, num_envs: int, device: str, seed: int, randomize: bool, episode_seconds: float | None = None
+):
     """The policy's training environment (its EnvConfig) with evaluation's world count, device, seed and
     randomisation.
 
@@ -128,8 +129,13 @@ def make_eval_env(policy: Policy, *, num_envs: int, device: str, seed: int, rand
     (``task.end_on_penalised_contact``) is switched off: every method is judged by the same falls, and its
     penalised-leg contact is measured rather than ended.
     """
-    changes = {"num_envs": int(num_envs), "device": device, "seed": int(seed),
-               "randomization": {"enabled": bool(randomize)}, "task": {"end_on_penalised_contact": False}}
+    changes = {
+        "num_envs": int(num_envs),
+        "device": device,
+        "seed": int(seed),
+        "randomization": {"enabled": bool(randomize)},
+        "task": {"end_on_penalised_contact": False},
+    }
     if episode_seconds is not None:
         changes["task"]["episode_seconds"] = float(episode_seconds)
     return QuadrupedEnv(apply_overrides(policy.env_config, changes, source="evaluation"))

@@ -24,8 +24,10 @@ def format_of(out: str | Path, requested: str | None) -> str:
         return requested
     suffix = Path(out).suffix.lower()
     if suffix not in SUFFIX_FORMAT:
-        raise ValueError(f"--out {str(out)!r}: cannot tell the format from {suffix or 'no extension'!r}; "
-                         f"pass --format {' or '.join(FORMATS)} or use .onnx / .pt")
+        raise ValueError(
+            f"--out {str(out)!r}: cannot tell the format from {suffix or 'no extension'!r}; "
+            f"pass --format {' or '.join(FORMATS)} or use .onnx / .pt"
+        )
     return SUFFIX_FORMAT[suffix]
 
 

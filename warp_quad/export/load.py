@@ -28,5 +28,7 @@ def load_torchscript_policy(path: str | Path, device: str = "cpu") -> tuple[torc
         module = torch.jit.load(str(path), map_location=device, _extra_files=extra)
     metadata = json.loads(extra[TORCHSCRIPT_EXTRA_FILE])
     if metadata.get("format") != FORMAT:
-        raise ValueError(f"{str(path)!r} is a TorchScript file of format {metadata.get('format')!r}, expected {FORMAT!r}")
+        raise ValueError(
+            f"{str(path)!r} is a TorchScript file of format {metadata.get('format')!r}, expected {FORMAT!r}"
+        )
     return module.eval(), metadata

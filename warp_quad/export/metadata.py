@@ -24,30 +24,46 @@ CHOICE_NAMES = ("target", "collision")
 
 def layout_fields(layout) -> list[dict]:
     """A VectorLayout's fields as [{name, offset, width, meaning}], for the metadata."""
-    return [{"name": name, "offset": layout.offset(name), "width": width, "meaning": meaning}
-            for name, width, meaning in layout.fields]
+    return [
+        {"name": name, "offset": layout.offset(name), "width": width, "meaning": meaning}
+        for name, width, meaning in layout.fields
+    ]
 
 
 def input_spec(view: MethodView) -> dict:
     """Name, shape and feature layout of the one input: per-leg observations (ours / mappo), the critic state (ppo)."""
     if view.state_input:
         return {"name": "state", "shape": ["batch", STATE_DIM], "fields": layout_fields(STATE_LAYOUT)}
-    return {"name": "obs", "shape": ["batch", len(LEGS), OBS_DIM], "fields": layout_fields(OBS_LAYOUT),
-            "legs": "axis 1 holds the legs in the order of 'legs'"}
+    return {
+        "name": "obs",
+        "shape": ["batch", len(LEGS), OBS_DIM],
+        "fields": layout_fields(OBS_LAYOUT),
+        "legs": "axis 1 holds the legs in the order of 'legs'",
+    }
 
 
 def output_specs(view: MethodView) -> list[dict]:
-    offsets = {"name": "joint_offsets", "shape": ["batch", len(LEGS), 3], "dtype": "float32",
-               "meaning": "continuous head's mean: joint-position offsets per leg (HAA, HFE, KFE), before action_scale"}
+    offsets = {
+        "name": "joint_offsets",
+        "shape": ["batch", len(LEGS), 3],
+        "dtype": "float32",
+        "meaning": "continuous head's mean: joint-position offsets per leg (HAA, HFE, KFE), before action_scale",
+    }
     if not view.has_choice:
         return [offsets]
-    choice = {"name": "rmp_choice", "shape": ["batch", len(LEGS)], "dtype": "int64",
-              "meaning": "argmax of the discrete head: the RMP that drives each leg", "values": list(CHOICE_NAMES)}
+    choice = {
+        "name": "rmp_choice",
+        "shape": ["batch", len(LEGS)],
+        "dtype": "int64",
+        "meaning": "argmax of the discrete head: the RMP that drives each leg",
+        "values": list(CHOICE_NAMES),
+    }
     return [choice, offsets]
 
 
-def build_metadata(view: MethodView, env: EnvConfig, stored_config: dict, *, checkpoint: str, samples: int,
-                   revision: str) -> dict:
+def build_metadata(
+    view: MethodView, env: EnvConfig, stored_config: dict, *, checkpoint: str, samples: int, revision: str
+) -> dict:
     """The metadata of an export: `env` is the run's EnvConfig, `stored_config` its stored run config (kept whole,
     so evaluating the export rebuilds the environment)."""
     return {

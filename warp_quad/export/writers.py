@@ -32,15 +32,22 @@ def write_onnx(module: nn.Module, metadata: dict, out: str | Path, example: torc
     try:
         import onnx
     except ImportError:
-        raise MissingExportDependency("ONNX export needs the onnx package: pip install -e \".[export]\"") from None
+        raise MissingExportDependency('ONNX export needs the onnx package: pip install -e ".[export]"') from None
     input_name = metadata["input"]["name"]
     output_names = [o["name"] for o in metadata["outputs"]]
     with atomic_path(out) as temp, warnings.catch_warnings():
         # the TorchScript-based exporter needs no onnxscript and traces this small static graph exactly
         warnings.simplefilter("ignore", DeprecationWarning)
-        torch.onnx.export(module, (example,), str(temp), dynamo=False, input_names=[input_name],
-                          output_names=output_names, opset_version=ONNX_OPSET,
-                          dynamic_axes={name: {0: "batch"} for name in [input_name, *output_names]})
+        torch.onnx.export(
+            module,
+            (example,),
+            str(temp),
+            dynamo=False,
+            input_names=[input_name],
+            output_names=output_names,
+            opset_version=ONNX_OPSET,
+            dynamic_axes={name: {0: "batch"} for name in [input_name, *output_names]},
+        )
         model = onnx.load(str(temp))
         entry = model.metadata_props.add()
         entry.key, entry.value = METADATA_KEY, metadata_json(metadata)

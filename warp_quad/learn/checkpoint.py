@@ -52,13 +52,17 @@ def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device = 
     if not path.is_file():
         raise CheckpointError(f"checkpoint {str(path)!r} is not a file")
     if torch.device(map_location).type == "cuda" and not torch.cuda.is_available():
-        raise ValueError(f"cannot load {str(path)!r} onto {str(map_location)!r}: this machine has no CUDA device torch can use")
+        raise ValueError(
+            f"cannot load {str(path)!r} onto {str(map_location)!r}: this machine has no CUDA device torch can use"
+        )
     kind = file_kind(path)
     if kind is not None and kind not in CHECKPOINT_KINDS:  # an exported policy, an evaluation JSON, a stage, ...
         raise CheckpointError(f"checkpoint {str(path)!r} is {with_article(kind)}, not a training checkpoint")
     if not _looks_like_torch_file(path):
-        raise CheckpointError(f"checkpoint {str(path)!r} is corrupt or not a torch checkpoint (not a zip archive: "
-                              "a text, YAML or truncated file?)")
+        raise CheckpointError(
+            f"checkpoint {str(path)!r} is corrupt or not a torch checkpoint (not a zip archive: "
+            "a text, YAML or truncated file?)"
+        )
     try:
         with warnings.catch_warnings():  # torch warns about odd pickle bytes before failing on them: the error says it
             warnings.simplefilter("ignore")
@@ -66,15 +70,18 @@ def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device = 
     except pickle.UnpicklingError as e:
         # torch's own message suggests weights_only=False, i.e. running whatever the file holds: never pass that on
         if "weights only" in str(e).lower():
-            raise CheckpointError(f"checkpoint {str(path)!r} holds objects other than tensors and plain values; "
-                                  "it was not written by warp_quad and is not loaded") from None
+            raise CheckpointError(
+                f"checkpoint {str(path)!r} holds objects other than tensors and plain values; "
+                "it was not written by warp_quad and is not loaded"
+            ) from None
         raise CheckpointError(f"checkpoint {str(path)!r} is corrupt (UnpicklingError while reading it)") from None
     except Exception as e:  # torch.load raises many types on damaged archives (IndexError, KeyError, RuntimeError...)
         raise CheckpointError(f"checkpoint {str(path)!r} is corrupt ({type(e).__name__} while reading it)") from None
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
         found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
         raise CheckpointError(
-            f"checkpoint {str(path)!r} is not a warp_quad learner checkpoint (format {found!r}, expected {CHECKPOINT_FORMAT!r})"
+            f"checkpoint {str(path)!r} is not a warp_quad learner checkpoint (format {found!r}, expected "
+            f"{CHECKPOINT_FORMAT!r})"
         )
     missing = [key for key in REQUIRED_KEYS if key not in payload]
     if missing:
@@ -90,7 +97,9 @@ def _looks_like_torch_file(path: Path) -> bool:
         return stream.read(1) == b"\x80"
 
 
-def policy_from_checkpoint(path: str | os.PathLike, device: torch.device | str = "cpu") -> tuple[ActorCritic, MethodView, dict]:
+def policy_from_checkpoint(
+    path: str | os.PathLike, device: torch.device | str = "cpu"
+) -> tuple[ActorCritic, MethodView, dict]:
     """Load a trained policy: (policy in eval mode, its MethodView, the checkpoint's config dict).
 
     Deterministic env action: view.env_actions(*policy.act_inference(view.actor_obs(obs, state))).
@@ -172,6 +181,11 @@ def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike) -> Path
     if "policy_spec" not in payload or "method_view" not in payload:
         raise CheckpointError(f"checkpoint {str(checkpoint)!r} has no policy_spec / method_view")
     slim = {key: payload[key] for key in ("config", "iteration", "samples", "policy_spec", "method_view")}
-    slim.update(wall_time=payload.get("wall_time", 0.0), algorithm={"policy": payload["algorithm"]["policy"]},
-                rng={}, runner={}, exported_from=str(checkpoint))
+    slim.update(
+        wall_time=payload.get("wall_time", 0.0),
+        algorithm={"policy": payload["algorithm"]["policy"]},
+        rng={},
+        runner={},
+        exported_from=str(checkpoint),
+    )
     return save_checkpoint(out, slim)

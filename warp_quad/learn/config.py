@@ -18,8 +18,21 @@ import yaml
 
 from warp_quad.env.config import TASKS, EnvConfig
 from warp_quad.utils.config import (
-    ConfigError, apply_overrides, changes_of, check_choice, check_nonnegative, check_positive, check_positive_int, from_dict,
-    is_integer, is_number, merge, nest, parse_override, require, to_dict,
+    ConfigError,
+    apply_overrides,
+    changes_of,
+    check_choice,
+    check_nonnegative,
+    check_positive,
+    check_positive_int,
+    from_dict,
+    is_integer,
+    is_number,
+    merge,
+    nest,
+    parse_override,
+    require,
+    to_dict,
 )
 from warp_quad.utils.devices import canonical_device
 
@@ -125,8 +138,16 @@ class LearnerConfig:
         """Raise ConfigError naming the first bad field (run on construction; again by the runner)."""
         for name in ("num_steps_per_env", "num_learning_epochs", "num_mini_batches", "save_interval"):
             check_positive_int(f"learner.{name}", getattr(self, name))
-        for name in ("learning_rate", "desired_kl", "min_learning_rate", "max_learning_rate", "clip_param",
-                     "max_grad_norm", "init_noise_std", "observation_clip"):
+        for name in (
+            "learning_rate",
+            "desired_kl",
+            "min_learning_rate",
+            "max_learning_rate",
+            "clip_param",
+            "max_grad_norm",
+            "init_noise_std",
+            "observation_clip",
+        ):
             check_positive(f"learner.{name}", getattr(self, name))
         for name in ("value_loss_coef", "entropy_coef_continuous", "entropy_coef_discrete"):
             check_nonnegative(f"learner.{name}", getattr(self, name))
@@ -141,23 +162,42 @@ class LearnerConfig:
         for name in ("min_std", "max_std"):
             check_positive(f"learner.{name}", getattr(self, name))
         start = self.init_noise_std / (self.action_bound if self.distribution == "tanh" else 1.0)
-        require(self.std_mode != "bounded" or self.min_std < start < self.max_std,
-                f"learner.std_mode=bounded needs min_std < initial std < max_std, got {self.min_std} < {start} < "
-                f"{self.max_std} (the initial std is init_noise_std, divided by action_bound for the tanh head)")
+        require(
+            self.std_mode != "bounded" or self.min_std < start < self.max_std,
+            f"learner.std_mode=bounded needs min_std < initial std < max_std, got {self.min_std} < {start} < "
+            f"{self.max_std} (the initial std is init_noise_std, divided by action_bound for the tanh head)",
+        )
         for name in ("gamma", "lam", "value_norm_beta"):
             value = getattr(self, name)
-            require(is_number(value) and 0.0 <= value <= 1.0, f"learner.{name} must be a number in [0, 1], got {value!r}")
-        require(self.min_learning_rate <= self.max_learning_rate,
-                f"learner.min_learning_rate ({self.min_learning_rate}) exceeds max_learning_rate ({self.max_learning_rate})")
-        require(is_integer(self.num_choices) and self.num_choices >= 2,
-                f"learner.num_choices must be an integer >= 2, got {self.num_choices!r}")
+            require(
+                is_number(value) and 0.0 <= value <= 1.0, f"learner.{name} must be a number in [0, 1], got {value!r}"
+            )
+        require(
+            self.min_learning_rate <= self.max_learning_rate,
+            f"learner.min_learning_rate ({self.min_learning_rate}) exceeds max_learning_rate "
+            f"({self.max_learning_rate})",
+        )
+        require(
+            is_integer(self.num_choices) and self.num_choices >= 2,
+            f"learner.num_choices must be an integer >= 2, got {self.num_choices!r}",
+        )
         for name in ("actor_hidden_dims", "critic_hidden_dims"):
             dims = getattr(self, name)
-            require(isinstance(dims, (list, tuple)) and len(dims) > 0 and all(is_integer(d) and d > 0 for d in dims),
-                    f"learner.{name} must be a non-empty list of positive integers, got {dims!r}")
-        for name in ("use_clipped_value_loss", "normalize_advantages", "share_actor_parameters",
-                     "normalize_observations", "normalize_values"):
-            require(isinstance(getattr(self, name), bool), f"learner.{name} must be true or false, got {getattr(self, name)!r}")
+            require(
+                isinstance(dims, (list, tuple)) and len(dims) > 0 and all(is_integer(d) and d > 0 for d in dims),
+                f"learner.{name} must be a non-empty list of positive integers, got {dims!r}",
+            )
+        for name in (
+            "use_clipped_value_loss",
+            "normalize_advantages",
+            "share_actor_parameters",
+            "normalize_observations",
+            "normalize_values",
+        ):
+            require(
+                isinstance(getattr(self, name), bool),
+                f"learner.{name} must be true or false, got {getattr(self, name)!r}",
+            )
 
 
 @dataclass
@@ -183,7 +223,8 @@ class TrainConfig:
     progress: bool = True
     """Show a tqdm progress bar."""
     episode_window: int = 100
-    """Episode statistics (length, return, success) are means over the last this many finished episodes (rsl_rl: 100)."""
+    """Episode statistics (length, return, success) are means over the last this many finished episodes
+    (rsl_rl: 100)."""
     torch_threads: int = 1
     """torch CPU threads on device "cpu" (1 is fastest for these small networks, more so on shared cores;
     0 keeps torch's default)."""
@@ -207,8 +248,10 @@ class TrainConfig:
         check_choice("method", self.method, METHODS)
         for name in ("num_envs", "max_samples", "episode_window"):
             check_positive_int(name, getattr(self, name))
-        require(is_integer(self.torch_threads) and self.torch_threads >= 0,
-                f"torch_threads must be a non-negative integer, got {self.torch_threads!r}")
+        require(
+            is_integer(self.torch_threads) and self.torch_threads >= 0,
+            f"torch_threads must be a non-negative integer, got {self.torch_threads!r}",
+        )
         require(is_integer(self.seed) and self.seed >= 0, f"seed must be a non-negative integer, got {self.seed!r}")
         canonical_device(self.device)  # the name only: a run's config may name a GPU this machine lacks
         require(isinstance(self.run_dir, str), f"run_dir must be a path, got {self.run_dir!r}")
@@ -216,9 +259,11 @@ class TrainConfig:
         self.learner.validate()
         require(isinstance(self.env, dict), f"env must be a mapping of environment settings, got {self.env!r}")
         rollout = self.num_envs * self.learner.num_steps_per_env
-        require(self.learner.num_mini_batches <= rollout,
-                f"learner.num_mini_batches={self.learner.num_mini_batches} exceeds the rollout's num_envs * "
-                f"num_steps_per_env = {self.num_envs} * {self.learner.num_steps_per_env} = {rollout} env-steps")
+        require(
+            self.learner.num_mini_batches <= rollout,
+            f"learner.num_mini_batches={self.learner.num_mini_batches} exceeds the rollout's num_envs * "
+            f"num_steps_per_env = {self.num_envs} * {self.learner.num_steps_per_env} = {rollout} env-steps",
+        )
         require(self.max_samples < 2**63, f"max_samples must be below 2**63, got {self.max_samples}")
         _build_env_config(self, device="cpu")  # the env settings, in full; whether the device exists is the env's check
 
@@ -270,7 +315,13 @@ def _build_env_config(cfg: TrainConfig, device: str) -> EnvConfig:
     action_mode = settings.get("action", {}).get("mode", mode)
     if action_mode != mode:
         raise ConfigError(f"env.action.mode={action_mode!r} contradicts --method {cfg.method} (which needs {mode!r})")
-    fixed = {"num_envs": cfg.num_envs, "device": device, "seed": cfg.seed, "task": {"name": cfg.task}, "action": {"mode": mode}}
+    fixed = {
+        "num_envs": cfg.num_envs,
+        "device": device,
+        "seed": cfg.seed,
+        "task": {"name": cfg.task},
+        "action": {"mode": mode},
+    }
     try:
         return from_dict(EnvConfig, merge(fixed, settings))
     except ConfigError as e:
@@ -328,7 +379,8 @@ def parse_overrides(overrides: list[str]) -> dict[str, Any]:
             parts = ["learner", parts[0]]
         if len(parts) == 1 and (parts[0] in ("learner", "env") or parts[0] not in top_fields):
             raise ConfigError(
-                f"override {item!r}: unknown key {parts[0]!r}; allowed: {', '.join(sorted(top_fields - {'learner', 'env'}))}, "
+                f"override {item!r}: unknown key {parts[0]!r}; allowed: "
+                f"{', '.join(sorted(top_fields - {'learner', 'env'}))}, "
                 f"learner.<field> ({', '.join(sorted(learner_fields))}) or env.<section>.<field>"
             )
         parsed.append((parts, value))

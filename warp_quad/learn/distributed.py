@@ -58,7 +58,9 @@ def rank_seed(seed: int, rank: int) -> int:
     """
     if rank == 0:
         return seed
-    return int(np.random.SeedSequence([seed, rank]).generate_state(1)[0])  # 32 bits: numpy's legacy seeding takes no more
+    return int(
+        np.random.SeedSequence([seed, rank]).generate_state(1)[0]
+    )  # 32 bits: numpy's legacy seeding takes no more
 
 
 @dataclass(frozen=True)
@@ -81,7 +83,9 @@ class RankGroup:
             return None
         missing = [name for name in TORCHRUN_VARIABLES if name not in os.environ]
         if missing:
-            raise ConfigError(f"WORLD_SIZE={os.environ['WORLD_SIZE']} but {', '.join(missing)} unset: launch with torchrun")
+            raise ConfigError(
+                f"WORLD_SIZE={os.environ['WORLD_SIZE']} but {', '.join(missing)} unset: launch with torchrun"
+            )
         rank, local_rank, world_size = (int(os.environ[name]) for name in ("RANK", "LOCAL_RANK", "WORLD_SIZE"))
         own_device = torch.device(rank_device(device, local_rank))
         if own_device.type == "cuda":
@@ -138,7 +142,9 @@ class RankGroup:
         A parameter without a gradient counts as a zero gradient, so every rank packs the same layout.
         """
         parameters = list(parameters)
-        pieces = [p.grad.reshape(-1) if p.grad is not None else torch.zeros(p.numel(), device=p.device) for p in parameters]
+        pieces = [
+            p.grad.reshape(-1) if p.grad is not None else torch.zeros(p.numel(), device=p.device) for p in parameters
+        ]
         pieces += [s.detach().float().reshape(1) for s in scalars]
         flat = self.mean_(torch.cat(pieces))
         offset = 0

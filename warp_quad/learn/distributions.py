@@ -130,7 +130,8 @@ class HybridDistribution:
         The squash is the same bijection for old and new, so the Gaussians' KL is the squashed heads' KL."""
         old_std = old_std.expand_as(old_mean)
         kl = (
-            self.log_std - torch.log(old_std)
+            self.log_std
+            - torch.log(old_std)
             + (old_std.square() + (old_mean - self.mean).square()) / (2.0 * self.std.square())
             - 0.5
         ).sum(dim=-1)

@@ -55,14 +55,16 @@ class EpisodeTracker:
     def summary(self) -> dict[str, float]:
         """Window means (nan before the first finished episode) and this iteration's counts; resets the latter."""
         count = self.total_finished.clamp(max=self.window).double()
-        sums = torch.stack([
-            self.ring_length[: self.window].sum(),
-            self.ring_return[: self.window].sum(),
-            self.ring_success[: self.window].sum(),
-            count,
-            self.iteration_finished,
-            self.iteration_terminated,
-        ])
+        sums = torch.stack(
+            [
+                self.ring_length[: self.window].sum(),
+                self.ring_return[: self.window].sum(),
+                self.ring_success[: self.window].sum(),
+                count,
+                self.iteration_finished,
+                self.iteration_terminated,
+            ]
+        )
         steps = self.iteration_steps
         if self.ranks is not None:
             self.ranks.sum_(sums)
@@ -82,8 +84,18 @@ class EpisodeTracker:
         }
 
     def state_dict(self) -> dict[str, torch.Tensor]:
-        return {name: getattr(self, name).clone() for name in
-                ("length", "team_return", "ring_length", "ring_return", "ring_success", "ring_next", "total_finished")}
+        return {
+            name: getattr(self, name).clone()
+            for name in (
+                "length",
+                "team_return",
+                "ring_length",
+                "ring_return",
+                "ring_success",
+                "ring_next",
+                "total_finished",
+            )
+        }
 
     def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
         for name, value in state.items():

@@ -14,13 +14,23 @@ import torch
 
 from warp_quad.learn.checkpoint import load_checkpoint
 from warp_quad.learn.config import (
-    TrainConfig, complete_stored_config, env_config, for_device, parse_overrides, update_from_dict,
+    TrainConfig,
+    complete_stored_config,
+    env_config,
+    for_device,
+    parse_overrides,
+    update_from_dict,
 )
 from warp_quad.learn.distributed import RankGroup
 from warp_quad.learn.env_factory import make_env
 from warp_quad.learn.presets import config_path
 from warp_quad.learn.run_dir import (
-    RunDirError, check_not_in_use, check_resume_point, check_run_dir, checkpoint_run_dir, hold_run_dir,
+    RunDirError,
+    check_not_in_use,
+    check_resume_point,
+    check_run_dir,
+    checkpoint_run_dir,
+    hold_run_dir,
 )
 from warp_quad.utils.cli_args import default_device
 from warp_quad.utils.config import ConfigError, load_yaml, to_dict
@@ -51,8 +61,15 @@ def resolve_config(args: argparse.Namespace) -> TrainConfig:
 
 
 # flag -> TrainConfig field, for naming a value by how the user gave it
-FLAG_FIELDS = {"--task": "task", "--method": "method", "--device": "device", "--num-envs": "num_envs",
-               "--max-samples": "max_samples", "--seed": "seed", "--run-dir": "run_dir"}
+FLAG_FIELDS = {
+    "--task": "task",
+    "--method": "method",
+    "--device": "device",
+    "--num-envs": "num_envs",
+    "--max-samples": "max_samples",
+    "--seed": "seed",
+    "--run-dir": "run_dir",
+}
 CHANGEABLE_ON_RESUME = ("max_samples", "run_dir", "progress")
 
 
@@ -102,7 +119,9 @@ def resume_config(args: argparse.Namespace) -> tuple[TrainConfig, str, int, int]
     if differences:
         flag_of = {field: flag for flag, field in FLAG_FIELDS.items() if field in flags}
         named = [f"{flag_of[key]} {value}" if key in flag_of else f"{key}={value!r}" for key, value, _ in differences]
-        listed = "; ".join(f"{name} (checkpoint: {saved_value!r})" for name, (_, _, saved_value) in zip(named, differences))
+        listed = "; ".join(
+            f"{name} (checkpoint: {saved_value!r})" for name, (_, _, saved_value) in zip(named, differences)
+        )
         raise ConfigError(
             f"--resume continues the checkpoint's run with its own config, but the command line changes it: {listed}; "
             "drop these (only --max-samples, --run-dir and --no-progress may change) or start a new run"
@@ -132,8 +151,10 @@ def stop_on_signals(runner, prog: str):
     def stop(signum, frame):
         name = signal.Signals(signum).name
         runner.request_stop(name)
-        print(f"\n{prog}: {name}: stopping after this iteration and writing a checkpoint (again to abort)",
-              file=sys.stderr)
+        print(
+            f"\n{prog}: {name}: stopping after this iteration and writing a checkpoint (again to abort)",
+            file=sys.stderr,
+        )
         for sig in STOP_SIGNALS:
             signal.signal(sig, abort)
 
@@ -155,8 +176,9 @@ def ranks_note(ranks: RankGroup | None) -> str:
     return "" if ranks is None else f" over {ranks.world_size} processes"
 
 
-def take_run_dir(stack: contextlib.ExitStack, run_dir: str, checkpoint: str | None, iteration: int | None,
-                 ranks: RankGroup | None) -> None:
+def take_run_dir(
+    stack: contextlib.ExitStack, run_dir: str, checkpoint: str | None, iteration: int | None, ranks: RankGroup | None
+) -> None:
     """Hold the run directory's lock for the rest of ``stack`` (rank 0), and check it again under the lock; every
     rank learns whether rank 0 got it."""
     error = None
@@ -190,8 +212,10 @@ def learn(runner, cfg: TrainConfig, ranks: RankGroup | None, prog: str) -> int:
             last = runner.learn()
         finished = True
     except KeyboardInterrupt:
-        say(f"{prog}: aborted during iteration {runner.iteration + 1}; the last checkpoint is the one written "
-            f"before ({latest}, if any); logs are closed")
+        say(
+            f"{prog}: aborted during iteration {runner.iteration + 1}; the last checkpoint is the one written "
+            f"before ({latest}, if any); logs are closed"
+        )
         return EXIT_STOPPED["SIGINT"]
     except FloatingPointError as e:
         say(f"{prog}: error: {e}; the last good checkpoint is {latest}")
@@ -200,13 +224,16 @@ def learn(runner, cfg: TrainConfig, ranks: RankGroup | None, prog: str) -> int:
         if ranks is not None:
             ranks.close(wait_for_all=finished)  # a rank that failed must not wait for the others
     if runner.stop_reason is not None:
-        say(f"{prog}: stopped by {runner.stop_reason} at iteration {runner.iteration} ({runner.samples} samples); "
-            f"checkpoint {latest}; continue with: {prog} --resume {latest}")
+        say(
+            f"{prog}: stopped by {runner.stop_reason} at iteration {runner.iteration} ({runner.samples} samples); "
+            f"checkpoint {latest}; continue with: {prog} --resume {latest}"
+        )
         return EXIT_STOPPED.get(runner.stop_reason, 1)
     if last and runner.is_writer:
         print(
             f"{cfg.task}/{cfg.method}: {runner.samples} samples{ranks_note(ranks)} in {runner.wall_time:.0f} s "
-            f"({last['samples_per_s']:.0f} samples/s last iteration), mean episode length {last['mean_episode_length']:.1f}; "
+            f"({last['samples_per_s']:.0f} samples/s last iteration), mean episode length "
+            f"{last['mean_episode_length']:.1f}; "
             f"results in {runner.run_dir}"
         )
     return 0
@@ -219,8 +246,11 @@ def run_config(args: argparse.Namespace, prog: str) -> tuple[TrainConfig | None,
         return resolve_config(args), None, None
     cfg, checkpoint, samples_done, iteration = resume_config(args)
     if samples_done >= cfg.max_samples:
-        print(f"{prog}: nothing to do: checkpoint {checkpoint} already has {samples_done} samples and the run "
-              f"stops at {cfg.max_samples}; pass a larger --max-samples to train further", file=sys.stderr)
+        print(
+            f"{prog}: nothing to do: checkpoint {checkpoint} already has {samples_done} samples and the run "
+            f"stops at {cfg.max_samples}; pass a larger --max-samples to train further",
+            file=sys.stderr,
+        )
         return None, checkpoint, iteration
     return cfg, checkpoint, iteration
 
@@ -248,13 +278,17 @@ def train(cfg: TrainConfig, checkpoint: str | None, iteration: int | None, prog:
                 env = make_env(cfg)
             else:  # the config keeps the device as given (so the same command line resumes); the env is on this rank's
                 cfg = dataclasses.replace(cfg, progress=cfg.progress and ranks.is_writer)
-                env = make_env(dataclasses.replace(cfg, device=str(ranks.device)), world_offset=ranks.rank * cfg.num_envs)
+                env = make_env(
+                    dataclasses.replace(cfg, device=str(ranks.device)), world_offset=ranks.rank * cfg.num_envs
+                )
             runner = Runner(env, cfg, ranks=ranks)
             if checkpoint:
                 runner.load(checkpoint)
                 if runner.is_writer:
-                    print(f"resuming {checkpoint} at iteration {runner.iteration}, {runner.samples} samples",
-                          file=sys.stderr)
+                    print(
+                        f"resuming {checkpoint} at iteration {runner.iteration}, {runner.samples} samples",
+                        file=sys.stderr,
+                    )
         except BaseException:
             if ranks is not None:
                 ranks.close(wait_for_all=False)  # the other ranks may not have failed the same way

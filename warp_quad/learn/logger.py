@@ -56,8 +56,16 @@ class TrainingLogger:
     "samples" (the TensorBoard step), "samples_per_s" and "mean_episode_length" (the bar's postfix).
     """
 
-    def __init__(self, run_dir: str | os.PathLike, *, iteration: int, samples: int, max_samples: int,
-                 progress: bool, description: str):
+    def __init__(
+        self,
+        run_dir: str | os.PathLike,
+        *,
+        iteration: int,
+        samples: int,
+        max_samples: int,
+        progress: bool,
+        description: str,
+    ):
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.csv_path = self.run_dir / CSV_NAME
@@ -67,8 +75,15 @@ class TrainingLogger:
 
         self._writer = SummaryWriter(log_dir=str(self.run_dir), purge_step=iteration + 1 if iteration else None)
         self.max_samples = max_samples
-        self._bar = tqdm(total=max_samples, initial=min(samples, max_samples), unit="samples", unit_scale=True,
-                         dynamic_ncols=True, disable=not progress, desc=description)
+        self._bar = tqdm(
+            total=max_samples,
+            initial=min(samples, max_samples),
+            unit="samples",
+            unit_scale=True,
+            dynamic_ncols=True,
+            disable=not progress,
+            desc=description,
+        )
         self._last_episode_length = math.nan  # the bar keeps the last finite one (no episode may end in an iteration)
 
     def log(self, row: dict[str, float]) -> None:
@@ -79,7 +94,9 @@ class TrainingLogger:
         if not math.isnan(row["mean_episode_length"]):
             self._last_episode_length = row["mean_episode_length"]
         self._bar.update(min(row["samples"], self.max_samples) - self._bar.n)
-        self._bar.set_postfix(sps=f"{row['samples_per_s']:.0f}", ep_len=f"{self._last_episode_length:.1f}", refresh=False)
+        self._bar.set_postfix(
+            sps=f"{row['samples_per_s']:.0f}", ep_len=f"{self._last_episode_length:.1f}", refresh=False
+        )
 
     def _append_csv(self, row: dict[str, float]) -> None:
         new_file = self._csv_columns is None

@@ -39,8 +39,9 @@ def adapt_learning_rate(learning_rate: torch.Tensor, kl: torch.Tensor, cfg: Lear
     lower = torch.clamp(learning_rate / 1.5, min=cfg.min_learning_rate)
     higher = torch.clamp(learning_rate * 1.5, max=cfg.max_learning_rate)
     kl = kl.to(learning_rate.dtype)
-    updated = torch.where(kl > cfg.desired_kl * 2.0, lower,
-                          torch.where((kl > 0.0) & (kl < cfg.desired_kl / 2.0), higher, learning_rate))
+    updated = torch.where(
+        kl > cfg.desired_kl * 2.0, lower, torch.where((kl > 0.0) & (kl < cfg.desired_kl / 2.0), higher, learning_rate)
+    )
     learning_rate.copy_(updated)
 
 
@@ -59,8 +60,14 @@ def configure_matmul_precision(device: torch.device, precision: str) -> None:
 
 
 class MAPPO:
-    def __init__(self, policy: ActorCritic, cfg: LearnerConfig, num_envs: int, device: torch.device | str,
-                 ranks: RankGroup | None = None):
+    def __init__(
+        self,
+        policy: ActorCritic,
+        cfg: LearnerConfig,
+        num_envs: int,
+        device: torch.device | str,
+        ranks: RankGroup | None = None,
+    ):
         self.policy = policy
         self.cfg = cfg
         self.device = torch.device(device)
@@ -260,17 +267,28 @@ class MAPPO:
         # the Gaussian's std is not that noise), as means over ranks
         names = list(totals)
         with torch.no_grad():
-            means = torch.cat([torch.stack([totals[name].double() for name in names]) / num_updates,
-                               self.action_noise_square().double().reshape(1)])
+            means = torch.cat(
+                [
+                    torch.stack([totals[name].double() for name in names]) / num_updates,
+                    self.action_noise_square().double().reshape(1),
+                ]
+            )
         if self.ranks is not None:
             self.ranks.mean_(means)
         # one host read: those, the learning rate and the std the next rollout samples with
-        extra = torch.stack([means[-1].sqrt(), self.learning_rate_tensor.double(),
-                             self.policy.actor.log_std().detach().exp().mean().double()])
+        extra = torch.stack(
+            [
+                means[-1].sqrt(),
+                self.learning_rate_tensor.double(),
+                self.policy.actor.log_std().detach().exp().mean().double(),
+            ]
+        )
         values = torch.cat([means[:-1], extra]).tolist()
         metrics = dict(zip([*names, "action_noise", "learning_rate", "action_std"], values))
         if not math.isfinite(metrics["loss"]):
-            raise FloatingPointError(f"PPO update produced a non-finite loss ({metrics}); lower learner.learning_rate or check the rewards")
+            raise FloatingPointError(
+                f"PPO update produced a non-finite loss ({metrics}); lower learner.learning_rate or check the rewards"
+            )
         return metrics
 
     def action_noise_square(self) -> torch.Tensor:

@@ -36,8 +36,9 @@ def method_traits(method: str) -> MethodTraits:
     """The traits of a learning method; any other policy (scripted, the MPC) has neither choice nor state input."""
     if method not in METHODS:
         return MethodTraits(has_choice=False, state_input=False, env_action_mode="offsets")
-    return MethodTraits(has_choice=method == "ours", state_input=method == "ppo",
-                        env_action_mode=ENV_ACTION_MODE[method])
+    return MethodTraits(
+        has_choice=method == "ours", state_input=method == "ppo", env_action_mode=ENV_ACTION_MODE[method]
+    )
 
 
 def records_choice(method: str) -> bool:
@@ -110,7 +111,9 @@ def method_view(method: str, env, reward_mode: str = "team", default_num_choices
         raise ValueError(f"unknown reward_mode {reward_mode!r}; allowed: {', '.join(REWARD_MODES)}")
     for attr in ("num_envs", "num_agents", "obs_dim", "state_dim"):
         if not hasattr(env, attr):
-            raise TypeError(f"environment {type(env).__name__} lacks the protocol attribute {attr!r} (see docs/LEARNER.md)")
+            raise TypeError(
+                f"environment {type(env).__name__} lacks the protocol attribute {attr!r} (see docs/LEARNER.md)"
+            )
     env_agents = int(env.num_agents)
     agent_action_dim = int(getattr(env, "agent_action_dim", 3))
     if method == "ppo":

@@ -69,7 +69,9 @@ def agent_layer(num_agents: int, shared: bool, in_features: int, out_features: i
     return StackedLinear(num_agents, in_features, out_features, gain)
 
 
-def agent_mlp(num_agents: int, shared: bool, in_features: int, hidden_dims: list[int], activation: str) -> nn.Sequential:
+def agent_mlp(
+    num_agents: int, shared: bool, in_features: int, hidden_dims: list[int], activation: str
+) -> nn.Sequential:
     """Hidden layers (each followed by the activation) over [..., A, in] -> [..., A, hidden_dims[-1]]."""
     layers: list[nn.Module] = []
     width = in_features
@@ -116,7 +118,9 @@ class MultiHeadActor(nn.Module):
             raise ValueError(f"unknown std_mode {std_mode!r}; allowed: {', '.join(STD_MODES)}")
         start_std = initial_std(init_noise_std, action_bound)
         if std_mode == "bounded" and not 0.0 < min_std < start_std < max_std:
-            raise ValueError(f"bounded std needs 0 < min_std < initial std < max_std, got {min_std}, {start_std}, {max_std}")
+            raise ValueError(
+                f"bounded std needs 0 < min_std < initial std < max_std, got {min_std}, {start_std}, {max_std}"
+            )
         self.num_agents = num_agents
         self.in_dim = in_dim
         self.num_choices = num_choices

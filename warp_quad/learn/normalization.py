@@ -40,8 +40,10 @@ class RunningMeanStd(nn.Module):
     @torch.no_grad()
     def update(self, x: torch.Tensor) -> None:
         """x: [..., *shape]; every leading index is one sample."""
-        if x.shape[x.dim() - len(self.shape):] != self.shape:
-            raise ValueError(f"RunningMeanStd expects samples of shape {self.shape}, got a batch of shape {tuple(x.shape)}")
+        if x.shape[x.dim() - len(self.shape) :] != self.shape:
+            raise ValueError(
+                f"RunningMeanStd expects samples of shape {self.shape}, got a batch of shape {tuple(x.shape)}"
+            )
         samples = x.reshape(-1, *self.shape)
         if samples.shape[0] == 0:
             return
@@ -53,7 +55,9 @@ class RunningMeanStd(nn.Module):
         else:  # moments of every rank's samples (every rank holds as many), one all-reduce
             batch_count = samples.shape[0] * self.ranks.world_size
             samples = samples.double()
-            batch_mean, batch_square_mean = self.ranks.mean_(torch.stack([samples.mean(dim=0), samples.square().mean(dim=0)]))
+            batch_mean, batch_square_mean = self.ranks.mean_(
+                torch.stack([samples.mean(dim=0), samples.square().mean(dim=0)])
+            )
             batch_var = (batch_square_mean - batch_mean.square()).clamp(min=0.0)
         total = self.count + batch_count
         delta = batch_mean - self.mean
@@ -107,7 +111,9 @@ class ValueNormalizer(nn.Module):
             batch_mean = samples.mean(dim=0)
             batch_sq_mean = samples.square().mean(dim=0)
         else:  # every rank's returns, one all-reduce
-            batch_mean, batch_sq_mean = self.ranks.mean_(torch.stack([samples.mean(dim=0), samples.square().mean(dim=0)]))
+            batch_mean, batch_sq_mean = self.ranks.mean_(
+                torch.stack([samples.mean(dim=0), samples.square().mean(dim=0)])
+            )
         self.running_mean.mul_(self.beta).add_(batch_mean * (1.0 - self.beta))
         self.running_mean_sq.mul_(self.beta).add_(batch_sq_mean * (1.0 - self.beta))
         self.debiasing_term.mul_(self.beta).add_(1.0 - self.beta)

@@ -1,7 +1,7 @@
 """The shipped training presets (configs/<task>_<method>.yaml): where they are and how --config names them.
 
-    python -m warp_quad.train --config configs/walk2_ours.yaml      # a file
-    python -m warp_quad.train --config walk2_ours                   # the shipped preset of that name
+python -m warp_quad.train --config configs/walk2_ours.yaml      # a file
+python -m warp_quad.train --config walk2_ours                   # the shipped preset of that name
 """
 
 from __future__ import annotations
@@ -34,4 +34,6 @@ def config_path(name_or_path: str) -> Path:
     preset = preset_dir() / f"{name_or_path}.yaml"
     if preset.is_file():
         return preset
-    raise ConfigError(f"config file {name_or_path!r} does not exist and is no preset; presets: {', '.join(preset_names())}")
+    raise ConfigError(
+        f"config file {name_or_path!r} does not exist and is no preset; presets: {', '.join(preset_names())}"
+    )

@@ -15,11 +15,11 @@ import os
 import re
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
-from warp_quad.utils.config import ConfigError
 from warp_quad.utils.atomic_io import OutputPathError, check_output_directory
+from warp_quad.utils.config import ConfigError
 
 # what a run writes at the top of its directory (see warp_quad.learn.runner)
 RUN_FILES = ("config.yaml", "run_info.yaml", "metrics.csv")
@@ -150,8 +150,10 @@ def _holder(lock_path: Path) -> str:
 
 
 def _busy(lock_path: Path) -> RunDirBusy:
-    return RunDirBusy(f"run directory {str(lock_path.parent)!r} is in use: {_holder(lock_path)} is training into it; "
-                      "wait until it ends, or train into another --run-dir")
+    return RunDirBusy(
+        f"run directory {str(lock_path.parent)!r} is in use: {_holder(lock_path)} is training into it; "
+        "wait until it ends, or train into another --run-dir"
+    )
 
 
 def _flock(fd: int, operation: int) -> bool:

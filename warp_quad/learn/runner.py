@@ -32,7 +32,13 @@ from typing import Any
 import numpy as np
 import torch
 
-from warp_quad.learn.checkpoint import CheckpointError, capture_rng_state, load_checkpoint, restore_rng_state, save_checkpoint
+from warp_quad.learn.checkpoint import (
+    CheckpointError,
+    capture_rng_state,
+    load_checkpoint,
+    restore_rng_state,
+    save_checkpoint,
+)
 from warp_quad.learn.config import TrainConfig, config_to_yaml
 from warp_quad.learn.distributed import RankGroup, flat_parameters, rank_seed, to_host
 from warp_quad.learn.episodes import EpisodeTracker
@@ -47,11 +53,18 @@ from warp_quad.utils.atomic_io import remove_orphaned_temp_files
 ITERATION_TOTALS = ("diverged_resets", "nonfinite_actions", "invalid_choices", "contact_overflows")
 # env faults (per-world counts in the env's info, docs/ENVIRONMENT.md "Faults"): metric name, info key, warning
 FAULT_COUNTS = {
-    "nonfinite_actions": ("nonfinite_actions", "the policy sent non-finite actions (NaN / inf joint offsets); the env "
-                          "applied them as 0"),
-    "invalid_choices": ("invalid_choices", "the policy sent RMP choice ids outside [0, num_choices); the env clamped them"),
-    "contact_overflows": ("contact_overflow", "the simulator's contact buffers overflowed, so contacts were dropped; "
-                          "raise env.sim.nconmax / env.sim.njmax"),
+    "nonfinite_actions": (
+        "nonfinite_actions",
+        "the policy sent non-finite actions (NaN / inf joint offsets); the env applied them as 0",
+    ),
+    "invalid_choices": (
+        "invalid_choices",
+        "the policy sent RMP choice ids outside [0, num_choices); the env clamped them",
+    ),
+    "contact_overflows": (
+        "contact_overflow",
+        "the simulator's contact buffers overflowed, so contacts were dropped; raise env.sim.nconmax / env.sim.njmax",
+    ),
 }
 
 
@@ -108,9 +121,14 @@ class Runner:
     def _check_env_tensors(self, obs: torch.Tensor, state: torch.Tensor) -> None:
         n, a, d, s = self.num_envs, int(self.env.num_agents), int(self.env.obs_dim), int(self.env.state_dim)
         if tuple(obs.shape) != (n, a, d):
-            raise ValueError(f"env.reset() returned obs of shape {tuple(obs.shape)}, expected [num_envs, num_agents, obs_dim] = {[n, a, d]}")
+            raise ValueError(
+                f"env.reset() returned obs of shape {tuple(obs.shape)}, expected [num_envs, num_agents, "
+                f"obs_dim] = {[n, a, d]}"
+            )
         if tuple(state.shape) != (n, s):
-            raise ValueError(f"env.reset() returned state of shape {tuple(state.shape)}, expected [num_envs, state_dim] = {[n, s]}")
+            raise ValueError(
+                f"env.reset() returned state of shape {tuple(state.shape)}, expected [num_envs, state_dim] = {[n, s]}"
+            )
         if obs.device != self.device or state.device != self.device:
             raise ValueError(f"env tensors are on {obs.device}/{state.device}, env.device is {self.device}")
 
@@ -182,11 +200,15 @@ class Runner:
         start = time.perf_counter()
         reward_sums = self.rollout()
         storage = self.alg.storage
-        reward_sums["nonfinite_inputs"] = (~torch.isfinite(storage.actor_inputs)).sum() + (~torch.isfinite(storage.critic_inputs)).sum()
+        reward_sums["nonfinite_inputs"] = (~torch.isfinite(storage.actor_inputs)).sum() + (
+            ~torch.isfinite(storage.critic_inputs)
+        ).sum()
         reward_sums["nonfinite_rewards"] = (~torch.isfinite(storage.rewards)).sum()
         names = list(reward_sums)
         # sums over every rank (so every rank also stops on the same non-finite value); one host read
-        reward_values = dict(zip(names, self._sum_over_ranks(torch.stack([reward_sums[n].double() for n in names])).tolist()))
+        reward_values = dict(
+            zip(names, self._sum_over_ranks(torch.stack([reward_sums[n].double() for n in names])).tolist())
+        )
         rollout_time = time.perf_counter() - start
         for name in ("nonfinite_inputs", "nonfinite_rewards"):
             if reward_values.pop(name) > 0:
@@ -225,8 +247,11 @@ class Runner:
         for metric, (_key, warning) in FAULT_COUNTS.items():
             if totals.get(metric, 0) > 0 and metric not in self._warned_faults:
                 self._warned_faults.add(metric)
-                warnings.warn(f"iteration {self.iteration + 1}: {warning} ({int(totals[metric])} this iteration; "
-                              f"counted in metrics.csv as {metric}; warned once)", stacklevel=3)
+                warnings.warn(
+                    f"iteration {self.iteration + 1}: {warning} ({int(totals[metric])} this iteration; "
+                    f"counted in metrics.csv as {metric}; warned once)",
+                    stacklevel=3,
+                )
 
     # ------------------------------------------------------------------------------ learn loop
 
@@ -255,8 +280,14 @@ class Runner:
                 for orphan in remove_orphaned_temp_files(directory):
                     warnings.warn(f"removed {orphan}, left behind by a killed training process", stacklevel=2)
             write_run_files(self.run_dir, config_to_yaml(self.cfg), self.run_info())
-            logs = TrainingLogger(self.run_dir, iteration=self.iteration, samples=self.samples, max_samples=max_samples,
-                                  progress=self.cfg.progress, description=f"{self.cfg.task}/{self.cfg.method}")
+            logs = TrainingLogger(
+                self.run_dir,
+                iteration=self.iteration,
+                samples=self.samples,
+                max_samples=max_samples,
+                progress=self.cfg.progress,
+                description=f"{self.cfg.task}/{self.cfg.method}",
+            )
         else:
             logs = contextlib.nullcontext()
         with logs as logger:
@@ -308,7 +339,9 @@ class Runner:
         rank_states = []
         if self.ranks is not None:
             if not self.ranks.all_ranks_equal(flat_parameters(self.policy, self.alg.value_normalizer)):
-                raise RuntimeError(f"iteration {self.iteration}: the ranks' policies differ; data-parallel training lost sync")
+                raise RuntimeError(
+                    f"iteration {self.iteration}: the ranks' policies differ; data-parallel training lost sync"
+                )
             gathered = self.ranks.gather_to_writer(to_host(own_state) if self.ranks.rank else None)
             if not self.is_writer:
                 return None
@@ -349,16 +382,20 @@ class Runner:
         """
         payload = load_checkpoint(path, map_location=self.device)
         if "exported_from" in payload:
-            raise CheckpointError(f"checkpoint {str(path)!r} is an exported policy (no optimiser or run state): evaluate "
-                                  f"it, or resume from the checkpoint it came from, {payload['exported_from']!r}")
+            raise CheckpointError(
+                f"checkpoint {str(path)!r} is an exported policy (no optimiser or run state): evaluate "
+                f"it, or resume from the checkpoint it came from, {payload['exported_from']!r}"
+            )
         if complete_policy_spec(payload.get("policy_spec") or {}) != self.policy_spec:
             raise CheckpointError(
-                f"checkpoint {str(path)!r} holds a different policy ({payload.get('policy_spec')}) than this run builds ({self.policy_spec})"
+                f"checkpoint {str(path)!r} holds a different policy ({payload.get('policy_spec')}) than this "
+                f"run builds ({self.policy_spec})"
             )
         for key in ("method", "task", "num_envs"):
             if payload["config"].get(key) != getattr(self.cfg, key):
                 raise CheckpointError(
-                    f"checkpoint {str(path)!r} was trained with {key}={payload['config'].get(key)!r}, this run has {key}={getattr(self.cfg, key)!r}"
+                    f"checkpoint {str(path)!r} was trained with {key}={payload['config'].get(key)!r}, this "
+                    f"run has {key}={getattr(self.cfg, key)!r}"
                 )
         self.alg.load_state_dict(payload["algorithm"])
         self.iteration = int(payload["iteration"])
@@ -368,10 +405,11 @@ class Runner:
         if saved_world_size != self.world_size:
             if self.is_writer:
                 warnings.warn(
-                    f"checkpoint {str(path)!r} was written by {saved_world_size} process(es), this run has {self.world_size}: "
-                    "the learner continues from it (policy, optimiser, normalisers, learning rate, sample and iteration "
-                    f"counts) with {self.samples_per_iteration} samples per iteration, but every world is reset and the "
-                    "episode statistics restart, so the run does not continue bit-exactly",
+                    f"checkpoint {str(path)!r} was written by {saved_world_size} process(es), this run has "
+                    f"{self.world_size}: the learner continues from it (policy, optimiser, normalisers, learning "
+                    f"rate, sample and iteration counts) with {self.samples_per_iteration} samples per iteration, "
+                    "but every world is reset and the episode statistics restart, so the run does not continue "
+                    "bit-exactly",
                     stacklevel=2,
                 )
             self.obs, self.state = self.env.reset()
@@ -379,14 +417,18 @@ class Runner:
             return
         rank = 0 if self.ranks is None else self.ranks.rank
         if rank > 0 and len(payload.get("rank_states", [])) != self.world_size - 1:
-            raise CheckpointError(f"checkpoint {str(path)!r} says world_size={saved_world_size} but lacks the ranks' own states")
+            raise CheckpointError(
+                f"checkpoint {str(path)!r} says world_size={saved_world_size} but lacks the ranks' own states"
+            )
         own_state = payload if rank == 0 else payload["rank_states"][rank - 1]
         runner_state = own_state["runner"]
         if own_state.get("env_state") is not None and hasattr(self.env, "set_state"):
             try:
                 self.env.set_state(own_state["env_state"])
             except (ValueError, KeyError, TypeError) as e:
-                raise CheckpointError(f"checkpoint {str(path)!r}: the environment cannot restore its saved state: {e}") from None
+                raise CheckpointError(
+                    f"checkpoint {str(path)!r}: the environment cannot restore its saved state: {e}"
+                ) from None
             self.obs = runner_state["obs"].to(self.device)
             self.state = runner_state["state"].to(self.device)
             self.episodes.load_state_dict(runner_state["episodes"])

@@ -12,7 +12,8 @@ import dataclasses
 import os
 from dataclasses import dataclass
 
-from warp_quad.utils.config import ConfigError, apply_overrides as _apply_overrides
+from warp_quad.utils.config import ConfigError
+from warp_quad.utils.config import apply_overrides as _apply_overrides
 
 UPDATES = ("mppi", "best")
 # Host memory one planning world took on the CPU (RSS growth building 1,024 worlds, Newton + MuJoCo Warp + env
@@ -59,10 +60,14 @@ class PlannerConfig:
         for name in ("samples", "horizon", "knots", "iterations", "replan_every", "max_planning_worlds"):
             integer_at_least(name, 1)
         if self.knots > self.horizon:
-            raise ConfigError(f"mpc.knots={self.knots} exceeds mpc.horizon={self.horizon}; use at most one knot per step")
+            raise ConfigError(
+                f"mpc.knots={self.knots} exceeds mpc.horizon={self.horizon}; use at most one knot per step"
+            )
         if self.replan_every > self.horizon:
-            raise ConfigError(f"mpc.replan_every={self.replan_every} exceeds mpc.horizon={self.horizon}: "
-                              "the plan would run out before the next replan")
+            raise ConfigError(
+                f"mpc.replan_every={self.replan_every} exceeds mpc.horizon={self.horizon}: "
+                "the plan would run out before the next replan"
+            )
         for name in ("noise", "temperature", "action_limit"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
@@ -84,8 +89,16 @@ def for_device(device: str) -> PlannerConfig:
     if str(device).startswith("cuda"):
         # DIAL-MPC anneals 2048 samples x 25 steps per robot; 256 x 25 in two rounds every 4 control steps costs
         # 3,200 env-steps per robot and control step, so a batch of tens of robots runs in minutes on one GPU.
-        return PlannerConfig(samples=256, horizon=25, knots=5, noise=0.2, noise_decay=0.5, iterations=2,
-                             replan_every=4, max_planning_worlds=131_072)
+        return PlannerConfig(
+            samples=256,
+            horizon=25,
+            knots=5,
+            noise=0.2,
+            noise_decay=0.5,
+            iterations=2,
+            replan_every=4,
+            max_planning_worlds=131_072,
+        )
     return PlannerConfig()
 
 
@@ -111,13 +124,17 @@ def check_planning_budget(cfg: PlannerConfig, robots: int, device: str, free_byt
     """The number of planning worlds robots x samples, or a ConfigError if it exceeds the budget or the memory."""
     worlds = robots * cfg.samples
     if worlds > cfg.max_planning_worlds:
-        raise ConfigError(f"MPC needs {robots} robots x {cfg.samples} samples = {worlds} planning worlds, more than "
-                          f"mpc.max_planning_worlds={cfg.max_planning_worlds}; lower --batch-size or mpc.samples")
+        raise ConfigError(
+            f"MPC needs {robots} robots x {cfg.samples} samples = {worlds} planning worlds, more than "
+            f"mpc.max_planning_worlds={cfg.max_planning_worlds}; lower --batch-size or mpc.samples"
+        )
     need = worlds * (BYTES_PER_PLANNING_WORLD + cfg.horizon * 12 * 4)
     free = free_memory_bytes(device) if free_bytes is None else free_bytes
     if need > MEMORY_SHARE * free:
-        raise ConfigError(f"MPC needs {worlds} planning worlds (~{need / 2**30:.1f} GiB) but {device} has "
-                          f"{free / 2**30:.1f} GiB free; lower --batch-size or mpc.samples")
+        raise ConfigError(
+            f"MPC needs {worlds} planning worlds (~{need / 2**30:.1f} GiB) but {device} has "
+            f"{free / 2**30:.1f} GiB free; lower --batch-size or mpc.samples"
+        )
     return worlds
 
 

@@ -49,5 +49,9 @@ class MPCController:
         """Planning worlds and planning env-steps per evaluated robot and control step (measured counts)."""
         robots = self.planner.env.num_envs
         per_step = self.planner.env_steps / max(1, self.control_steps * robots)
-        return {"planning_worlds": self.planner.planning_worlds, "planning_worlds_per_robot": self.cfg.samples,
-                "env_steps_per_control_step": per_step, "control_steps": self.control_steps}
+        return {
+            "planning_worlds": self.planner.planning_worlds,
+            "planning_worlds_per_robot": self.cfg.samples,
+            "env_steps_per_control_step": per_step,
+            "control_steps": self.control_steps,
+        }

@@ -76,7 +76,7 @@ class SamplingPlanner:
         # a robot whose episode just (re)started plans from scratch
         self.nominal.mul_((self._episode_step != 0).to(self.nominal.dtype).view(-1, 1, 1))
         for iteration in range(self.cfg.iterations):
-            self.sample_candidates(self.cfg.noise * self.cfg.noise_decay ** iteration)
+            self.sample_candidates(self.cfg.noise * self.cfg.noise_decay**iteration)
             returns = self.rollout_returns(self.candidates)
             weights = candidate_weights(returns, self.cfg.update, self.cfg.temperature)
             self.nominal.copy_(combine_candidates(weights, self.candidates))
@@ -126,8 +126,11 @@ class SamplingPlanner:
             wp.copy(planning.buffers.actuation.actions, self._actions[step])
             for _phase, launch in self._step_phases:  # the env's whole control step, as `step` runs it
                 launch()
-            wp.launch(accumulate_return, dim=self.planning_worlds,
-                      inputs=[planning.buffers.out.reward, planning.buffers.out.done, self._alive, self._returns])
+            wp.launch(
+                accumulate_return,
+                dim=self.planning_worlds,
+                inputs=[planning.buffers.out.reward, planning.buffers.out.done, self._alive, self._returns],
+            )
 
     def _launch_rollout(self) -> None:
         # ordered against torch's stream with events: torch writes the candidates and reads the returns

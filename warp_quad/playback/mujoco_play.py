@@ -15,16 +15,18 @@ from warp_quad.eval.rollout import Policy, make_eval_env
 from warp_quad.playback.trajectory import Trajectory
 from warp_quad.playback.video import render_video
 from warp_quad.render.scene import build_scene
-from warp_quad.sim2sim.initial_states import newton_initial_states
 from warp_quad.sim2sim.evaluation import mujoco_engine, mujoco_record, rollout_mujoco, shared_randomization
-from warp_quad.utils.config import apply_overrides
+from warp_quad.sim2sim.initial_states import newton_initial_states
 from warp_quad.utils.atomic_io import write_json_atomic
+from warp_quad.utils.config import apply_overrides
 
 SCHEMA = "warp_quad.sim2sim/1"
 
 
 def default_output(policy: Policy, seed: int) -> Path:
-    """<run>/eval/<checkpoint>_sim2sim_seed<K>.json next to a run's checkpoints/, else ./sim2sim_<task>_<method>_seed<K>.json."""
+    """<run>/eval/<checkpoint>_sim2sim_seed<K>.json next to a run's checkpoints/.
+
+    Else ./sim2sim_<task>_<method>_seed<K>.json."""
     if policy.checkpoint is not None:
         checkpoint = Path(policy.checkpoint)
         run_dir = checkpoint.parent.parent if checkpoint.parent.name == "checkpoints" else checkpoint.parent
@@ -36,21 +38,29 @@ def with_episode_seconds(policy: Policy, seconds: float | None) -> Policy:
     """The policy with a shorter time limit (smoke tests only: Table 1 uses the task's own)."""
     if seconds is None:
         return policy
-    config = apply_overrides(policy.env_config, {"task": {"episode_seconds": float(seconds)}},
-                             source="--episode-seconds")
+    config = apply_overrides(
+        policy.env_config, {"task": {"episode_seconds": float(seconds)}}, source="--episode-seconds"
+    )
     return dataclasses.replace(policy, env_config=config)
 
 
 def mujoco_trajectory(rollout: dict, engine, worlds: int, steps: int) -> Trajectory:
     """States 0..steps of the first ``worlds`` episodes of a kept MuJoCo rollout (an ended episode stands still)."""
     steps = min(steps, rollout["qpos"].shape[0] - 1)
-    com_target = np.concatenate([rollout["com_target"][:1], rollout["com_target"]])[:steps + 1, :worlds]
-    contact = np.concatenate([np.zeros_like(rollout["foot_contact"][:1]), rollout["foot_contact"]])[:steps + 1, :worlds]
+    com_target = np.concatenate([rollout["com_target"][:1], rollout["com_target"]])[: steps + 1, :worlds]
+    contact = np.concatenate([np.zeros_like(rollout["foot_contact"][:1]), rollout["foot_contact"]])[
+        : steps + 1, :worlds
+    ]
     reset = np.zeros(contact.shape[:2], dtype=bool)
     reset[0] = True
-    return Trajectory(qpos=rollout["qpos"][:steps + 1, :worlds], com_target=com_target,
-                      foot_contact=contact > 0.5, reset=reset, control_dt=engine.control_dt,
-                      penalised_legs=tuple(engine.task.penalised_legs))
+    return Trajectory(
+        qpos=rollout["qpos"][: steps + 1, :worlds],
+        com_target=com_target,
+        foot_contact=contact > 0.5,
+        reset=reset,
+        control_dt=engine.control_dt,
+        penalised_legs=tuple(engine.task.penalised_legs),
+    )
 
 
 def engine_table(records: dict[str, dict]) -> str:
@@ -60,9 +70,23 @@ def engine_table(records: dict[str, dict]) -> str:
     return "\n".join([f"| engine {header}", f"|---{rule}", *rows])
 
 
-def play_mujoco(policy: Policy, *, episodes: int, seed: int, randomize: bool, device: str,
-                out: str | Path, video: str | Path | None, envs: int, seconds: float, fps: float, width: int,
-                height: int, episode_seconds: float | None = None, progress: bool = True) -> dict:
+def play_mujoco(
+    policy: Policy,
+    *,
+    episodes: int,
+    seed: int,
+    randomize: bool,
+    device: str,
+    out: str | Path,
+    video: str | Path | None,
+    envs: int,
+    seconds: float,
+    fps: float,
+    width: int,
+    height: int,
+    episode_seconds: float | None = None,
+    progress: bool = True,
+) -> dict:
     """Run both engines on the same episodes (the Newton side through eval.engine.evaluate); write the JSON of both
     records (and a video of the MuJoCo run)."""
     policy = with_episode_seconds(policy, episode_seconds)
@@ -70,17 +94,23 @@ def play_mujoco(policy: Policy, *, episodes: int, seed: int, randomize: bool, de
     torch.manual_seed(seed)
     newton_policy = dataclasses.replace(policy, env_config=shared_randomization(policy.env_config, randomize))
     # the Newton env's own reset draws start the MuJoCo episodes: same poses, targets, gains and joint errors
-    initial = newton_initial_states(make_eval_env(newton_policy, num_envs=episodes, device=device, seed=seed,
-                                                  randomize=randomize))
+    initial = newton_initial_states(
+        make_eval_env(newton_policy, num_envs=episodes, device=device, seed=seed, randomize=randomize)
+    )
     engine = mujoco_engine(policy, episodes=episodes, seed=seed, randomize=randomize)
-    with StepProgress(engine.max_episode_length + 1, f"mujoco {policy.task}/{policy.method}",
-                      enabled=progress) as bar:
-        rollout = rollout_mujoco(engine, policy.make_act(engine), initial=initial, keep_qpos=video is not None,
-                                 record_choice=policy.records_choice,
-                                 on_step=bar.step)
+    with StepProgress(engine.max_episode_length + 1, f"mujoco {policy.task}/{policy.method}", enabled=progress) as bar:
+        rollout = rollout_mujoco(
+            engine,
+            policy.make_act(engine),
+            initial=initial,
+            keep_qpos=video is not None,
+            record_choice=policy.records_choice,
+            on_step=bar.step,
+        )
     mujoco = mujoco_record(policy, rollout, engine, seed=seed, randomize=randomize)
-    newton = evaluate(newton_policy, episodes=episodes, device=device, seed=seed, randomize=randomize,
-                      progress=progress)
+    newton = evaluate(
+        newton_policy, episodes=episodes, device=device, seed=seed, randomize=randomize, progress=progress
+    )
     newton["extra"]["engine"] = "newton"
     records = {"newton": newton, "mujoco": mujoco}
     write_json_atomic(out, {"schema": SCHEMA, **records})

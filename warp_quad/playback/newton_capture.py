@@ -13,11 +13,11 @@ from warp_quad.render.scene import RenderScene
 def qpos_from_joint_q(joint_q: np.ndarray, env, scene: RenderScene) -> np.ndarray:
     """Newton joint coordinates [K, coords_per_world] -> MuJoCo qpos [K, nq], matched by joint name."""
     layout = env.layout
-    root = joint_q[:, layout.root_coord:layout.root_coord + 7]
+    root = joint_q[:, layout.root_coord : layout.root_coord + 7]
     qpos = np.zeros((joint_q.shape[0], scene.model.nq))
-    qpos[:, scene.root_qpos:scene.root_qpos + 3] = root[:, :3]
+    qpos[:, scene.root_qpos : scene.root_qpos + 3] = root[:, :3]
     qpos[:, scene.root_qpos + 3] = root[:, 6]  # Newton/Warp quaternions are (x, y, z, w); MuJoCo's (w, x, y, z)
-    qpos[:, scene.root_qpos + 4:scene.root_qpos + 7] = root[:, 3:6]
+    qpos[:, scene.root_qpos + 4 : scene.root_qpos + 7] = root[:, 3:6]
     qpos[:, scene.joint_qpos] = joint_q[:, layout.joint_coord.ravel()]  # both in JOINT_NAMES order
     return qpos
 
@@ -49,6 +49,11 @@ def capture_newton(env, act, steps: int, scene: RenderScene, on_step=None) -> Tr
     com_target[0].copy_(com_target[1])  # the target is first reported by a step (steps >= 1)
     joint_q = joint_q.cpu().numpy()
     qpos = np.stack([qpos_from_joint_q(joint_q[t], env, scene) for t in range(steps + 1)])
-    return Trajectory(qpos=qpos, com_target=com_target.cpu().numpy(), foot_contact=contact.cpu().numpy(),
-                      reset=reset.cpu().numpy(), control_dt=float(env.control_dt),
-                      penalised_legs=tuple(env.task.penalised_legs))
+    return Trajectory(
+        qpos=qpos,
+        com_target=com_target.cpu().numpy(),
+        foot_contact=contact.cpu().numpy(),
+        reset=reset.cpu().numpy(),
+        control_dt=float(env.control_dt),
+        penalised_legs=tuple(env.task.penalised_legs),
+    )

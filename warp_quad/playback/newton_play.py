@@ -13,8 +13,20 @@ from warp_quad.playback.video import render_video
 from warp_quad.render.scene import build_scene
 
 
-def play_newton(policy: Policy, video: str | Path, *, device: str, seconds: float, envs: int, seed: int,
-                randomize: bool, fps: float, width: int, height: int, progress: bool) -> dict:
+def play_newton(
+    policy: Policy,
+    video: str | Path,
+    *,
+    device: str,
+    seconds: float,
+    envs: int,
+    seed: int,
+    randomize: bool,
+    fps: float,
+    width: int,
+    height: int,
+    progress: bool,
+) -> dict:
     torch.manual_seed(seed)
     env = make_eval_env(policy, num_envs=envs, device=device, seed=seed, randomize=randomize)
     scene = build_scene(env.cfg.asset, width, height)

@@ -35,21 +35,62 @@ def check_renderer() -> None:
         raise ValueError(reason)
 
 
-def play(policy: Policy, engine: str, video: str | None, out: Path | None, *, device: str, seconds: float,
-         envs: int, episodes: int, seed: int, randomize: bool, fps: float, width: int, height: int,
-         episode_seconds: float | None, progress: bool) -> tuple[str, list[Path]]:
+def play(
+    policy: Policy,
+    engine: str,
+    video: str | None,
+    out: Path | None,
+    *,
+    device: str,
+    seconds: float,
+    envs: int,
+    episodes: int,
+    seed: int,
+    randomize: bool,
+    fps: float,
+    width: int,
+    height: int,
+    episode_seconds: float | None,
+    progress: bool,
+) -> tuple[str, list[Path]]:
     """Run the policy on ``engine``; (what to print, the files written)."""
     if engine == "newton":
         from warp_quad.playback.newton_play import play_newton
 
-        result = play_newton(policy, video, device=device, seconds=seconds, envs=envs, seed=seed,
-                             randomize=randomize, fps=fps, width=width, height=height, progress=progress)
-        return (f"{policy.task}/{policy.method}: {result['steps']} control steps in {envs} "
-                f"world(s), {result['resets']} episode reset(s), {result['frames']} frames at {fps:g} fps",
-                [Path(video)])
+        result = play_newton(
+            policy,
+            video,
+            device=device,
+            seconds=seconds,
+            envs=envs,
+            seed=seed,
+            randomize=randomize,
+            fps=fps,
+            width=width,
+            height=height,
+            progress=progress,
+        )
+        return (
+            f"{policy.task}/{policy.method}: {result['steps']} control steps in {envs} "
+            f"world(s), {result['resets']} episode reset(s), {result['frames']} frames at {fps:g} fps",
+            [Path(video)],
+        )
     from warp_quad.playback.mujoco_play import play_mujoco
 
-    result = play_mujoco(policy, episodes=episodes, seed=seed, randomize=randomize, device=device, out=out,
-                         video=video, envs=envs, seconds=seconds, fps=fps, width=width, height=height,
-                         episode_seconds=episode_seconds, progress=progress)
+    result = play_mujoco(
+        policy,
+        episodes=episodes,
+        seed=seed,
+        randomize=randomize,
+        device=device,
+        out=out,
+        video=video,
+        envs=envs,
+        seconds=seconds,
+        fps=fps,
+        width=width,
+        height=height,
+        episode_seconds=episode_seconds,
+        progress=progress,
+    )
     return result["table"], result["written"]

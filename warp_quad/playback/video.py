@@ -4,15 +4,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from warp_quad.playback.trajectory import Trajectory
 from warp_quad.render.renderer import GaitRenderer, TrackingCamera
 from warp_quad.render.scene import RenderScene
 from warp_quad.render.tiles import tile, tile_size
 from warp_quad.render.video_writer import video_writer
-from warp_quad.playback.trajectory import Trajectory
 
 
-def render_video(trajectory: Trajectory, scene: RenderScene, out: str | Path, *, fps: float, width: int,
-                 height: int, on_frame=None) -> int:
+def render_video(
+    trajectory: Trajectory, scene: RenderScene, out: str | Path, *, fps: float, width: int, height: int, on_frame=None
+) -> int:
     """Write the video; returns the number of frames."""
     view_w, view_h = tile_size(width, height, trajectory.num_worlds)
     renderer = GaitRenderer(scene, view_w, view_h, penalised_legs=trajectory.penalised_legs)
@@ -22,11 +23,17 @@ def render_video(trajectory: Trajectory, scene: RenderScene, out: str | Path, *,
         with video_writer(out, fps) as append:
             previous = -1
             for t in states:
-                jumped = trajectory.reset[previous + 1:t + 1].any(axis=0) if previous >= 0 else trajectory.reset[0]
-                views = [renderer.frame(trajectory.qpos[t, k], cameras[k], com_target=trajectory.com_target[t, k],
-                                        foot_contact=trajectory.foot_contact[t, k],
-                                        jump=bool(jumped[k]))
-                         for k in range(trajectory.num_worlds)]
+                jumped = trajectory.reset[previous + 1 : t + 1].any(axis=0) if previous >= 0 else trajectory.reset[0]
+                views = [
+                    renderer.frame(
+                        trajectory.qpos[t, k],
+                        cameras[k],
+                        com_target=trajectory.com_target[t, k],
+                        foot_contact=trajectory.foot_contact[t, k],
+                        jump=bool(jumped[k]),
+                    )
+                    for k in range(trajectory.num_worlds)
+                ]
                 append(tile(views, width, height))
                 previous = t
                 if on_frame is not None:

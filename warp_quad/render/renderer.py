@@ -24,7 +24,9 @@ COM_TARGET_RADIUS = 0.06
 class TrackingCamera:
     """A free camera looking at the trunk from a fixed bearing; the look-at point follows the trunk smoothly."""
 
-    def __init__(self, distance: float = 2.6, azimuth: float = 135.0, elevation: float = -18.0, smoothing: float = 0.15):
+    def __init__(
+        self, distance: float = 2.6, azimuth: float = 135.0, elevation: float = -18.0, smoothing: float = 0.15
+    ):
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
         self.camera.distance, self.camera.azimuth, self.camera.elevation = distance, azimuth, elevation
@@ -54,8 +56,9 @@ class GaitRenderer:
         self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = True
         self.foot_radius = self.model.geom_size[scene.foot_geoms, 0].copy()
 
-    def frame(self, qpos: np.ndarray, camera: TrackingCamera, com_target=None, foot_contact=None,
-              jump: bool = False) -> np.ndarray:
+    def frame(
+        self, qpos: np.ndarray, camera: TrackingCamera, com_target=None, foot_contact=None, jump: bool = False
+    ) -> np.ndarray:
         """RGB uint8 [height, width, 3] of the robot at ``qpos`` (MuJoCo layout), with its markers."""
         self.data.qpos[:] = qpos
         mujoco.mj_kinematics(self.model, self.data)
@@ -66,15 +69,23 @@ class GaitRenderer:
         if foot_contact is not None:
             for i in range(len(LEGS)):
                 rgba = CONTACT_RGBA if foot_contact[i] else NO_CONTACT_RGBA
-                self._sphere(self.data.geom_xpos[self.scene.foot_geoms[i]], FOOT_MARKER_SCALE * self.foot_radius[i], rgba)
+                self._sphere(
+                    self.data.geom_xpos[self.scene.foot_geoms[i]], FOOT_MARKER_SCALE * self.foot_radius[i], rgba
+                )
         return self.renderer.render()
 
     def _sphere(self, position, radius: float, rgba) -> None:
         scene = self.renderer.scene
         if scene.ngeom >= scene.maxgeom:
             return
-        mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE, np.array([radius, 0.0, 0.0]),
-                            np.asarray(position, dtype=np.float64), np.eye(3).ravel(), np.asarray(rgba, dtype=np.float32))
+        mujoco.mjv_initGeom(
+            scene.geoms[scene.ngeom],
+            mujoco.mjtGeom.mjGEOM_SPHERE,
+            np.array([radius, 0.0, 0.0]),
+            np.asarray(position, dtype=np.float64),
+            np.eye(3).ravel(),
+            np.asarray(rgba, dtype=np.float32),
+        )
         scene.ngeom += 1
 
     def close(self) -> None:

@@ -39,25 +39,48 @@ def build_scene(asset: str | Path, width: int, height: int) -> RenderScene:
     spec.visual.headlight.diffuse = [0.55, 0.55, 0.55]
     spec.visual.quality.shadowsize = 2048
 
-    sky = spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
-                           width=256, height=256)
+    sky = spec.add_texture(
+        name="sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        width=256,
+        height=256,
+    )
     sky.rgb1, sky.rgb2 = SKY_COLORS[0], SKY_COLORS[1]
-    floor_texture = spec.add_texture(name="floor", type=mujoco.mjtTexture.mjTEXTURE_2D,
-                                     builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, width=256, height=256)
+    floor_texture = spec.add_texture(
+        name="floor",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        width=256,
+        height=256,
+    )
     floor_texture.rgb1, floor_texture.rgb2 = FLOOR_COLORS[0], FLOOR_COLORS[1]
     floor_material = spec.add_material(name="floor", reflectance=0.0, texuniform=True)
     floor_material.texrepeat = [1.0 / (2.0 * FLOOR_SQUARE), 1.0 / (2.0 * FLOOR_SQUARE)]
     floor_material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "floor"
-    spec.worldbody.add_geom(name="render_floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 0.05],
-                            material="floor", contype=0, conaffinity=0)
-    spec.worldbody.add_light(name="sun", pos=[0.0, 0.0, 6.0], dir=[0.3, 0.2, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
-                             castshadow=True, diffuse=[0.6, 0.6, 0.6])
+    spec.worldbody.add_geom(
+        name="render_floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0.0, 0.0, 0.05],
+        material="floor",
+        contype=0,
+        conaffinity=0,
+    )
+    spec.worldbody.add_light(
+        name="sun",
+        pos=[0.0, 0.0, 6.0],
+        dir=[0.3, 0.2, -1.0],
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        castshadow=True,
+        diffuse=[0.6, 0.6, 0.6],
+    )
     model = spec.compile()
     return scene_of(model)
 
 
 def scene_of(model: mujoco.MjModel) -> RenderScene:
     """Index maps of a compiled model holding our robot (names as in the asset)."""
+
     def joint(name):
         return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
 
@@ -67,7 +90,9 @@ def scene_of(model: mujoco.MjModel) -> RenderScene:
     joint_qpos = np.array([model.jnt_qposadr[joint(name)] for name in JOINT_NAMES], dtype=np.int64)
     leg_geoms = {}
     for leg in LEGS:
-        bodies = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{leg}_{part}") for part in ("HIP", "THIGH", "SHANK")}
+        bodies = {
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{leg}_{part}") for part in ("HIP", "THIGH", "SHANK")
+        }
         leg_geoms[leg] = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in bodies], dtype=np.int64)
     foot_geoms = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{leg}_FOOT") for leg in LEGS])
     return RenderScene(

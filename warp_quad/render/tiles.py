@@ -26,5 +26,5 @@ def tile(views: list[np.ndarray], width: int, height: int) -> np.ndarray:
     view_h, view_w = views[0].shape[:2]
     for k, view in enumerate(views):
         r, c = divmod(k, columns)
-        frame[r * view_h:(r + 1) * view_h, c * view_w:(c + 1) * view_w] = view
+        frame[r * view_h : (r + 1) * view_h, c * view_w : (c + 1) * view_w] = view
     return frame

@@ -7,8 +7,8 @@ written: an interrupted run leaves no partial video and never touches an existin
 from __future__ import annotations
 
 import contextlib
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 
@@ -25,13 +25,16 @@ def check_video_path(path: str | Path, width: int, height: int) -> None:
     """ValueError naming the problem, before any simulation: extension, and even sizes for H.264."""
     path = Path(path)
     if path.suffix.lower() not in VIDEO_FORMATS:
-        raise ValueError(f"--video {str(path)!r}: unknown video extension {path.suffix!r}; use {' or '.join(VIDEO_FORMATS)}")
+        raise ValueError(
+            f"--video {str(path)!r}: unknown video extension {path.suffix!r}; use {' or '.join(VIDEO_FORMATS)}"
+        )
     if path.is_dir():
         raise ValueError(f"--video {str(path)!r} is a directory, expected a file name")
     if path.suffix.lower() == ".mp4" and (width % 2 or height % 2):
         raise ValueError(f"MP4 (H.264) needs an even width and height, got {width}x{height}")
     try:
         import imageio  # noqa: F401
+
         if path.suffix.lower() == ".mp4":
             import imageio_ffmpeg  # noqa: F401
     except ImportError:
@@ -53,8 +56,17 @@ def video_writer(path: str | Path, fps: float) -> Iterator:
         else:
             import imageio.v2 as imageio
 
-            writer = imageio.get_writer(temp, format="FFMPEG", mode="I", fps=fps, codec="libx264", quality=7,
-                                        macro_block_size=2, pixelformat="yuv420p", ffmpeg_log_level="error")
+            writer = imageio.get_writer(
+                temp,
+                format="FFMPEG",
+                mode="I",
+                fps=fps,
+                codec="libx264",
+                quality=7,
+                macro_block_size=2,
+                pixelformat="yuv420p",
+                ffmpeg_log_level="error",
+            )
             try:
                 yield writer.append_data
             finally:

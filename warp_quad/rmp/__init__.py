@@ -35,8 +35,23 @@ from warp_quad.rmp.params import (
 from warp_quad.rmp.primitives import closest_points, collision_rmp, pullback, resolve, target_rmp
 
 __all__ = [
-    "DAMPING_MODES", "DEFAULT_CURVATURE_FD_STEP", "DEFAULT_RESOLVE_REG", "GEOMETRY_FIELDS", "NUM_LEGS",
-    "CollisionRMPParams", "LegKinematics", "LegRMP", "RMPInputError", "TargetRMPParams", "closest_points",
-    "collision_rmp", "geometry_arrays", "leg_forward_kinematics", "leg_geometry_to_warp", "leg_rmp", "pullback",
-    "resolve", "target_rmp",
+    "DAMPING_MODES",
+    "DEFAULT_CURVATURE_FD_STEP",
+    "DEFAULT_RESOLVE_REG",
+    "GEOMETRY_FIELDS",
+    "NUM_LEGS",
+    "CollisionRMPParams",
+    "LegKinematics",
+    "LegRMP",
+    "RMPInputError",
+    "TargetRMPParams",
+    "closest_points",
+    "collision_rmp",
+    "geometry_arrays",
+    "leg_forward_kinematics",
+    "leg_geometry_to_warp",
+    "leg_rmp",
+    "pullback",
+    "resolve",
+    "target_rmp",
 ]

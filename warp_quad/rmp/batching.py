@@ -56,7 +56,9 @@ class _Batch:
         if self.batch is None:
             self.batch = shape[0]
         elif shape[0] != self.batch:
-            raise RMPInputError(f"{self.func}: {name} has batch size {shape[0]} but earlier arguments have {self.batch}")
+            raise RMPInputError(
+                f"{self.func}: {name} has batch size {shape[0]} but earlier arguments have {self.batch}"
+            )
         t = t.to(torch.int32 if integer else torch.float32).contiguous()
         if check_finite and not integer and t.numel() and not bool(torch.isfinite(t).all()):
             raise RMPInputError(f"{self.func}: {name} contains NaN or inf")

@@ -15,7 +15,6 @@ from warp_quad.kernels.rmp.leg_kinematics import LegGeometry
 from warp_quad.rmp.batching import _Batch, _launch, _wp
 from warp_quad.rmp.params import NUM_LEGS, RMPInputError
 
-
 GEOMETRY_FIELDS = {
     "haa_origin": (NUM_LEGS, 3),
     "hfe_origin": (NUM_LEGS, 3),

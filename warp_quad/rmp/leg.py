@@ -87,8 +87,14 @@ class LegRMP:
 
     def _check(self, name, arr, dtype, shape):
         if not isinstance(arr, wp.array) or arr.dtype != dtype or tuple(arr.shape) != shape:
-            got = f"{type(arr).__name__}" if not isinstance(arr, wp.array) else f"dtype {arr.dtype.__name__}, shape {arr.shape}"
-            raise RMPInputError(f"LegRMP.launch: {name} must be a wp.array of {dtype.__name__} with shape {shape}, got {got}")
+            got = (
+                f"{type(arr).__name__}"
+                if not isinstance(arr, wp.array)
+                else f"dtype {arr.dtype.__name__}, shape {arr.shape}"
+            )
+            raise RMPInputError(
+                f"LegRMP.launch: {name} must be a wp.array of {dtype.__name__} with shape {shape}, got {got}"
+            )
         if arr.device != self.device:
             raise RMPInputError(f"LegRMP.launch: {name} is on {arr.device}, expected {self.device}")
 

@@ -82,7 +82,9 @@ def closest_points(p1, q1, p2, q2):
     numer = _dot(n, torch.linalg.cross(d2, r))  # = b f - c e
     s = torch.where(denom > PARALLEL_SIN_SQ * a * e, torch.clamp(numer / _safe(denom), 0, 1), zero)
     t = (b * s + f) / _safe(e)
-    s = torch.where(t < 0, torch.clamp(-c / _safe(a), 0, 1), torch.where(t > 1, torch.clamp((b - c) / _safe(a), 0, 1), s))
+    s = torch.where(
+        t < 0, torch.clamp(-c / _safe(a), 0, 1), torch.where(t > 1, torch.clamp((b - c) / _safe(a), 0, 1), s)
+    )
     t = torch.clamp(t, 0, 1)
 
     # one or both segments are points
@@ -184,9 +186,10 @@ def resolve_cholesky(f, M, reg):
 
 
 def anymal_c_geometry() -> dict:
-    """ANYmal C leg geometry from the mirror tables of docs/ROBOT.md ("Joints", "Collision shapes"), numpy float32 in the
-    field layout of `warp_quad.env.robot.RobotGeometry`. For tests and benchmarks that need no Newton model; a test
-    checks it against the geometry read from assets/anymal_c.xml."""
+    """ANYmal C leg geometry from the mirror tables of docs/ROBOT.md ("Joints", "Collision shapes").
+
+    numpy float32 in the field layout of `warp_quad.env.robot.RobotGeometry`. For tests and benchmarks that need no
+    Newton model; a test checks it against the geometry read from assets/anymal_c.xml."""
     import numpy as np
 
     sx = np.array([1.0, 1.0, -1.0, -1.0])[:, None]  # LF, RF, LH, RH
@@ -275,7 +278,12 @@ def leg_kinematics(q, qd, geom: dict) -> dict:
     foot, foot_jac, foot_vel = shank_point(geom["foot_center"])
     out["foot"], out["foot_jacobian"], out["foot_velocity"] = foot, foot_jac, foot_vel
     out["foot_bias_acceleration"] = kfe_acc + cross(alpha_shank, foot - kfe) + cross(omega_shank, foot_vel - kfe_vel)
-    for name, point in (("thigh_a", thigh_point), ("thigh_b", thigh_point), ("shank_a", shank_point), ("shank_b", shank_point)):
+    for name, point in (
+        ("thigh_a", thigh_point),
+        ("thigh_b", thigh_point),
+        ("shank_a", shank_point),
+        ("shank_b", shank_point),
+    ):
         p, jac, vel = point(geom[name])
         out[name], out[name + "_jacobian"], out[name + "_velocity"] = p, jac, vel
     return out
@@ -316,7 +324,9 @@ def collision_leaves_pullback(q, qd, geom, params, fd_step):
         q_fa, qd_fa = q[:, fa], qd[:, fa]
         geom_lat = {k: (v[lat] if v.shape[0] == 4 else v) for k, v in geom.items()}
         geom_fa = {k: (v[fa] if v.shape[0] == 4 else v) for k, v in geom.items()}
-        lat_caps = _leg_capsules(leg_kinematics(q_lat + sign * tau[..., None] * qd_lat, qd_lat, geom_lat), geom_lat, False)
+        lat_caps = _leg_capsules(
+            leg_kinematics(q_lat + sign * tau[..., None] * qd_lat, qd_lat, geom_lat), geom_lat, False
+        )
         fa_caps = _leg_capsules(leg_kinematics(q_fa + sign * tau[..., None] * qd_fa, qd_fa, geom_fa), geom_fa, False)
         return mine, lat_caps, fa_caps
 
@@ -324,8 +334,13 @@ def collision_leaves_pullback(q, qd, geom, params, fd_step):
     N = q.shape[0]
     zero3 = torch.zeros_like(q)
     trunk = [
-        {"a": geom["trunk_a"][j].expand_as(q), "b": geom["trunk_b"][j].expand_as(q), "a_vel": zero3, "b_vel": zero3,
-         "radius": geom["trunk_radius"][j]}
+        {
+            "a": geom["trunk_a"][j].expand_as(q),
+            "b": geom["trunk_b"][j].expand_as(q),
+            "a_vel": zero3,
+            "b_vel": zero3,
+            "radius": geom["trunk_radius"][j],
+        }
         for j in range(2)
     ]
     pairs = []  # (mine index, other getter)
@@ -361,8 +376,21 @@ def target_leaf_pullback(q, qd, com, com_target, geom, params):
 
 
 def leg_rmp(
-    q, qd, com_trunk, com_target_trunk, choice, geom, *, dt, target_params, collision_params, reg, curvature_fd_step,
-    blend=False, correction_scale=1.0, correction_clip=0.5,
+    q,
+    qd,
+    com_trunk,
+    com_target_trunk,
+    choice,
+    geom,
+    *,
+    dt,
+    target_params,
+    collision_params,
+    reg,
+    curvature_fd_step,
+    blend=False,
+    correction_scale=1.0,
+    correction_clip=0.5,
 ):
     """Reference of `warp_quad.rmp.leg_rmp`: (dq, qdd), both (N, 4, 3). Evaluates both leaves for every leg and
     masks by choice (the batched-torch way). reg and curvature_fd_step have no defaults here so that callers pass

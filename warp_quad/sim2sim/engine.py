@@ -80,11 +80,13 @@ class MujocoQuadruped:
         """Start every episode; with ``initial`` (the Newton env's draws) the same episodes as Newton's."""
         initial = initial if initial is not None else self._draw_initial_states()
         if initial.root_position.shape[0] != self.num_envs:
-            raise ValueError(f"initial states for {initial.root_position.shape[0]} episodes, the engine runs {self.num_envs}")
+            raise ValueError(
+                f"initial states for {initial.root_position.shape[0]} episodes, the engine runs {self.num_envs}"
+            )
         for w, data in enumerate(self.datas):
             mujoco.mj_resetData(self.model, data)
-            data.qpos[self.index.root_qpos:self.index.root_qpos + 3] = initial.root_position[w]
-            data.qpos[self.index.root_qpos + 3:self.index.root_qpos + 7] = initial.root_quat_wxyz[w]
+            data.qpos[self.index.root_qpos : self.index.root_qpos + 3] = initial.root_position[w]
+            data.qpos[self.index.root_qpos + 3 : self.index.root_qpos + 7] = initial.root_quat_wxyz[w]
             data.qpos[self.index.joint_qpos.ravel()] = self.default_q.ravel()
             mujoco.mj_forward(self.model, data)
         self.kernels.start_episodes(initial)
@@ -108,7 +110,8 @@ class MujocoQuadruped:
             root_quat_wxyz=np.stack([np.cos(yaw / 2), np.zeros(k), np.zeros(k), np.sin(yaw / 2)], axis=-1),
             target_origin=np.stack([com_xy[:, 0], com_xy[:, 1], np.full(k, self.task.target_height)], axis=-1),
             target_heading=rot[:, :, 0],
-            stiffness_scale=gains[0], damping_scale=gains[1],
+            stiffness_scale=gains[0],
+            damping_scale=gains[1],
             joint_static_error=self.rng.uniform(-error, error, size=(k, 4, 3)) if error else np.zeros((k, 4, 3)),
         )
 
@@ -140,9 +143,13 @@ class MujocoQuadruped:
         self.active &= ~(terminated | truncated)
         obs, state = self._observe(measured, loaded=True)
         f32 = lambda array: torch.as_tensor(array.numpy().copy())  # noqa: E731
-        info = {"com_error": f32(out.com_error), "com_target": f32(out.com_target),
-                "foot_contact": f32(out.foot_contact_out), "leg_contact": f32(out.leg_contact_out),
-                "rmp_choice": f32(kernels.buffers.actuation.applied_choice)}
+        info = {
+            "com_error": f32(out.com_error),
+            "com_target": f32(out.com_target),
+            "foot_contact": f32(out.foot_contact_out),
+            "leg_contact": f32(out.leg_contact_out),
+            "rmp_choice": f32(kernels.buffers.actuation.applied_choice),
+        }
         return obs, state, torch.as_tensor(terminated), torch.as_tensor(truncated), info
 
     def _joint_state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -160,9 +167,19 @@ class MujocoQuadruped:
 
     def _measure(self) -> dict:
         k, index = self.num_envs, self.index
-        out = {name: np.zeros(shape) for name, shape in (
-            ("base_pos", (k, 3)), ("quat_wxyz", (k, 4)), ("lin_vel", (k, 3)), ("ang_vel", (k, 3)), ("com", (k, 3)),
-            ("foot_contact", (k, 4)), ("leg_contact", (k, 4)), ("trunk_lowest", (k,)))}
+        out = {
+            name: np.zeros(shape)
+            for name, shape in (
+                ("base_pos", (k, 3)),
+                ("quat_wxyz", (k, 4)),
+                ("lin_vel", (k, 3)),
+                ("ang_vel", (k, 3)),
+                ("com", (k, 3)),
+                ("foot_contact", (k, 4)),
+                ("leg_contact", (k, 4)),
+                ("trunk_lowest", (k,)),
+            )
+        }
         out["quat_wxyz"][:, 0] = 1.0
         out["finite"] = np.ones(k, dtype=bool)
         height = self.task.contact_height

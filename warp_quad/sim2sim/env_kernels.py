@@ -53,8 +53,11 @@ class EnvKernels:
             self.actuation_args = actuation_args(self.cfg)
             self.buffers = EnvBuffers.allocate(num_worlds, len(REWARD_TERM_NAMES))
             self.state_0 = SimpleNamespace(  # what the action layer and the kernels read of the simulator
-                joint_q=wp.zeros(num_worlds * nq, dtype=float), joint_qd=wp.zeros(num_worlds * nv, dtype=float),
-                body_q=wp.zeros(num_worlds, dtype=wp.transform), body_qd=wp.zeros(num_worlds, dtype=wp.spatial_vector))
+                joint_q=wp.zeros(num_worlds * nq, dtype=float),
+                joint_qd=wp.zeros(num_worlds * nv, dtype=float),
+                body_q=wp.zeros(num_worlds, dtype=wp.transform),
+                body_qd=wp.zeros(num_worlds, dtype=wp.spatial_vector),
+            )
             self.joint_f = wp.zeros(num_worlds * nv, dtype=float)
             self.action_layer = make_action_layer(self)
         self._obs_flat, self._state_flat = self.buffers.obs.flatten(), self.buffers.state.flatten()
@@ -103,16 +106,36 @@ class EnvKernels:
         b, n = self.buffers, self.num_envs
         with wp.ScopedDevice(self.wp_device):
             self.action_layer.apply()
-            wp.launch(joint_targets_from_offsets, dim=(n, 4, 3),
-                      inputs=[self.robot_args, self.actuation_args, self.action_layer.joint_correction, b.step_counter,
-                              b.episode, b.actuation, b.nonfinite_actions])
+            wp.launch(
+                joint_targets_from_offsets,
+                dim=(n, 4, 3),
+                inputs=[
+                    self.robot_args,
+                    self.actuation_args,
+                    self.action_layer.joint_correction,
+                    b.step_counter,
+                    b.episode,
+                    b.actuation,
+                    b.nonfinite_actions,
+                ],
+            )
 
     def pd_torques(self) -> np.ndarray:
         """[K, nv] joint torques of the PD law on the loaded joint state (0 outside the leg joints)."""
-        wp.launch(pd_torques, dim=(self.num_envs, 4, 3), device=self.wp_device,
-                  inputs=[self.robot_args, self.actuation_args, self.state_0.joint_q, self.state_0.joint_qd,
-                          self.buffers.episode, self.buffers.actuation],
-                  outputs=[self.joint_f])
+        wp.launch(
+            pd_torques,
+            dim=(self.num_envs, 4, 3),
+            device=self.wp_device,
+            inputs=[
+                self.robot_args,
+                self.actuation_args,
+                self.state_0.joint_q,
+                self.state_0.joint_qd,
+                self.buffers.episode,
+                self.buffers.actuation,
+            ],
+            outputs=[self.joint_f],
+        )
         return self.joint_f.numpy().reshape(self.num_envs, self.nv)
 
     def end_step(self, frozen: np.ndarray) -> None:
@@ -123,16 +146,33 @@ class EnvKernels:
         step[frozen] -= 1  # the kernel advances every world's clock: a finished episode's stays where it ended
         b.episode.episode_step.assign(step)
         b.out.diverged_resets.zero_()
-        wp.launch(rewards_and_terminations, dim=self.num_envs, device=self.wp_device,
-                  inputs=[self.robot_args, self.task_args, self.state_0.body_q, b.measured, b.episode, b.out])
+        wp.launch(
+            rewards_and_terminations,
+            dim=self.num_envs,
+            device=self.wp_device,
+            inputs=[self.robot_args, self.task_args, self.state_0.body_q, b.measured, b.episode, b.out],
+        )
 
     def observe(self) -> tuple[np.ndarray, np.ndarray]:
         """(obs [K, 4, obs_dim], state [K, state_dim]) of the loaded state."""
         b = self.buffers
-        wp.launch(compute_observations, dim=self.num_envs, device=self.wp_device,
-                  inputs=[self.robot_args, self.task_args, self.state_0.joint_q, self.state_0.joint_qd,
-                          self.state_0.body_q, self.state_0.body_qd, b.measured, b.episode, b.actuation,
-                          b.all_worlds, 0],
-                  outputs=[self._obs_flat, self._state_flat])
+        wp.launch(
+            compute_observations,
+            dim=self.num_envs,
+            device=self.wp_device,
+            inputs=[
+                self.robot_args,
+                self.task_args,
+                self.state_0.joint_q,
+                self.state_0.joint_qd,
+                self.state_0.body_q,
+                self.state_0.body_qd,
+                b.measured,
+                b.episode,
+                b.actuation,
+                b.all_worlds,
+                0,
+            ],
+            outputs=[self._obs_flat, self._state_flat],
+        )
         return b.obs.numpy().copy(), b.state.numpy().copy()
-

@@ -24,7 +24,7 @@ def newton_initial_states(env) -> InitialStates:
     env.reset()
     layout = env.layout
     joint_q = env.state_0.joint_q.numpy().reshape(env.num_envs, layout.coords_per_world)
-    root = joint_q[:, layout.root_coord:layout.root_coord + 7].astype(np.float64)
+    root = joint_q[:, layout.root_coord : layout.root_coord + 7].astype(np.float64)
     read = lambda name: getattr(env.views, name).cpu().numpy().astype(np.float64)  # noqa: E731
     return InitialStates(
         root_position=root[:, :3],

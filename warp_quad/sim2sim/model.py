@@ -15,7 +15,6 @@ from warp_quad.env.robot import JOINT_NAMES, TRUNK_CAPSULES, TRUNK_SHAPES, Robot
 from warp_quad.kernels.conventions import LEGS
 
 
-
 @dataclass(frozen=True)
 class RobotIndex:
     """Where the robot's parts are in the MuJoCo model (JOINT_NAMES / LEGS order throughout)."""
@@ -31,8 +30,9 @@ class RobotIndex:
 
 def build_model(asset: str | Path, sim: SimConfig) -> mujoco.MjModel:
     spec = mujoco.MjSpec.from_file(str(asset))
-    spec.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 1.0],
-                            friction=[GROUND_FRICTION, 0.005, 0.0001])
+    spec.worldbody.add_geom(
+        name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 1.0], friction=[GROUND_FRICTION, 0.005, 0.0001]
+    )
     spec.option.timestep = sim.dt
     # Newton's SolverMuJoCo integrates with implicitfast (the MJCF default would be Euler): the same here, so that
     # what differs is the engine (MuJoCo C in float64 vs MuJoCo Warp in float32), not a chosen option
@@ -64,7 +64,9 @@ def robot_index(model: mujoco.MjModel) -> RobotIndex:
         joint_qpos=model.jnt_qposadr[joints].astype(np.int64),
         joint_dof=model.jnt_dofadr[joints].astype(np.int64),
         base_body=ident(mujoco.mjtObj.mjOBJ_BODY, "base"),
-        leg_geoms=np.array([[geom(f"{leg}_{part}") for part in ("THIGH_capsule", "SHANK_capsule", "FOOT")] for leg in LEGS]),
+        leg_geoms=np.array(
+            [[geom(f"{leg}_{part}") for part in ("THIGH_capsule", "SHANK_capsule", "FOOT")] for leg in LEGS]
+        ),
         trunk_geoms=np.array([geom(name) for name in TRUNK_SHAPES]),
     )
 
@@ -91,7 +93,13 @@ def leg_geometry(model: mujoco.MjModel) -> RobotGeometry:
         kfe_origin=f32([model.body_pos[body(f"{leg}_SHANK")] for leg in LEGS]),
         foot_center=f32([model.geom_pos[g] for g in feet]),
         foot_radius=f32([model.geom_size[g, 0] for g in feet]),
-        thigh_a=f32([c[0] for c in thigh]), thigh_b=f32([c[1] for c in thigh]), thigh_radius=f32([c[2] for c in thigh]),
-        shank_a=f32([c[0] for c in shank]), shank_b=f32([c[1] for c in shank]), shank_radius=f32([c[2] for c in shank]),
-        trunk_a=f32([c[0] for c in trunk]), trunk_b=f32([c[1] for c in trunk]), trunk_radius=f32([c[2] for c in trunk]),
+        thigh_a=f32([c[0] for c in thigh]),
+        thigh_b=f32([c[1] for c in thigh]),
+        thigh_radius=f32([c[2] for c in thigh]),
+        shank_a=f32([c[0] for c in shank]),
+        shank_b=f32([c[1] for c in shank]),
+        shank_radius=f32([c[2] for c in shank]),
+        trunk_a=f32([c[0] for c in trunk]),
+        trunk_b=f32([c[1] for c in trunk]),
+        trunk_radius=f32([c[2] for c in trunk]),
     )

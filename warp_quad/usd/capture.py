@@ -47,16 +47,26 @@ def robot_geometry(env) -> tuple[list[str], list, list[FootMarker]]:
             a, b = pos - scale[1] * axis, pos + scale[1] * axis
             shapes.append(CapsuleShape(name, body, tuple(a.tolist()), tuple(b.tolist()), float(scale[0]), color))
         elif kind == int(newton.GeoType.BOX):  # scale = half extents
-            shapes.append(BoxShape(name, body, tuple(pos.tolist()), tuple(quat.tolist()),
-                                   tuple((2.0 * scale).tolist()), color))
+            shapes.append(
+                BoxShape(name, body, tuple(pos.tolist()), tuple(quat.tolist()), tuple((2.0 * scale).tolist()), color)
+            )
         elif kind == int(newton.GeoType.SPHERE):
             shapes.append(SphereShape(name, body, tuple(pos.tolist()), float(scale[0]), color))
         else:
-            raise ValueError(f"shape {name!r} on body {body!r} has Newton type {kind}; the USD capture draws "
-                             "capsules, boxes and spheres only")
+            raise ValueError(
+                f"shape {name!r} on body {body!r} has Newton type {kind}; the USD capture draws "
+                "capsules, boxes and spheres only"
+            )
     geometry = env.geometry
-    markers = [FootMarker(leg, body_names[int(layout.leg_bodies[i, 2])], tuple(geometry.foot_center[i].tolist()),
-                          CONTACT_MARKER_SCALE * float(geometry.foot_radius[i])) for i, leg in enumerate(LEGS)]
+    markers = [
+        FootMarker(
+            leg,
+            body_names[int(layout.leg_bodies[i, 2])],
+            tuple(geometry.foot_center[i].tolist()),
+            CONTACT_MARKER_SCALE * float(geometry.foot_radius[i]),
+        )
+        for i, leg in enumerate(LEGS)
+    ]
     return body_names, shapes, markers
 
 
@@ -78,8 +88,12 @@ def capture(env, act, samples: int) -> dict[str, np.ndarray]:
             com_targets[t].copy_(info["com_target"])
             contact[t].copy_(info["foot_contact"] > 0.5)
             done[t].copy_(terminated | truncated)
-    return {"body_poses": poses.cpu().numpy(), "com_targets": com_targets.cpu().numpy(),
-            "foot_contact": contact.cpu().numpy(), "done": done.cpu().numpy()}
+    return {
+        "body_poses": poses.cpu().numpy(),
+        "com_targets": com_targets.cpu().numpy(),
+        "foot_contact": contact.cpu().numpy(),
+        "done": done.cpu().numpy(),
+    }
 
 
 def check_spacing(spacing: float) -> None:
@@ -87,8 +101,9 @@ def check_spacing(spacing: float) -> None:
         raise ValueError(f"spacing must be a finite distance [m], got {spacing!r}")
 
 
-def capture_stage(policy: Policy, out: Path, *, device: str, seconds: float, envs: int, seed: int,
-                  randomize: bool, spacing: float) -> Path:
+def capture_stage(
+    policy: Policy, out: Path, *, device: str, seconds: float, envs: int, seed: int, randomize: bool, spacing: float
+) -> Path:
     """Roll ``policy`` out for ``seconds`` in ``envs`` worlds and write the stage to ``out`` (checked by the caller)."""
     check_spacing(spacing)
     torch.manual_seed(seed)
@@ -97,11 +112,26 @@ def capture_stage(policy: Policy, out: Path, *, device: str, seconds: float, env
     body_names, shapes, markers = robot_geometry(env)
     captured = capture(env, policy.make_act(env), samples)
     metadata = {
-        "format": STAGE_FORMAT, "task": policy.task, "method": policy.method,
-        "checkpoint": policy.checkpoint or "", "seed": int(seed), "device": device, "git_revision": git_revision(),
-        "control_dt": float(env.control_dt), "randomization": bool(randomize),
+        "format": STAGE_FORMAT,
+        "task": policy.task,
+        "method": policy.method,
+        "checkpoint": policy.checkpoint or "",
+        "seed": int(seed),
+        "device": device,
+        "git_revision": git_revision(),
+        "control_dt": float(env.control_dt),
+        "randomization": bool(randomize),
         "episode_resets": int(captured["done"].sum()),
     }
-    return write_stage(out, body_names=body_names, shapes=shapes, body_poses=captured["body_poses"],
-                       com_targets=captured["com_targets"], foot_contact=captured["foot_contact"],
-                       foot_markers=markers, capture_rate=1.0 / env.control_dt, metadata=metadata, spacing=spacing)
+    return write_stage(
+        out,
+        body_names=body_names,
+        shapes=shapes,
+        body_poses=captured["body_poses"],
+        com_targets=captured["com_targets"],
+        foot_contact=captured["foot_contact"],
+        foot_markers=markers,
+        capture_rate=1.0 / env.control_dt,
+        metadata=metadata,
+        spacing=spacing,
+    )

@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence, Union
 
 import numpy as np
 from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdUtils, Vt
@@ -71,7 +71,7 @@ class SphereShape:
     color: tuple[float, float, float] = DEFAULT_SHAPE_COLOR
 
 
-Shape = Union[CapsuleShape, BoxShape, SphereShape]
+Shape = CapsuleShape | BoxShape | SphereShape
 
 
 @dataclass(frozen=True)
@@ -162,8 +162,12 @@ def _define_shape(stage: Usd.Stage, parent: Sdf.Path, shape: Shape) -> Usd.Prim:
 
 def _define_ground(stage: Usd.Stage, path: Sdf.Path, half_x: float, half_y: float, centre_y: float) -> None:
     mesh = UsdGeom.Mesh.Define(stage, path)
-    corners = [(-half_x, centre_y - half_y), (half_x, centre_y - half_y), (half_x, centre_y + half_y),
-               (-half_x, centre_y + half_y)]
+    corners = [
+        (-half_x, centre_y - half_y),
+        (half_x, centre_y - half_y),
+        (half_x, centre_y + half_y),
+        (-half_x, centre_y + half_y),
+    ]
     mesh.CreatePointsAttr(Vt.Vec3fArray([Gf.Vec3f(x, y, 0.0) for x, y in corners]))
     mesh.CreateFaceVertexCountsAttr(Vt.IntArray([4]))
     mesh.CreateFaceVertexIndicesAttr(Vt.IntArray([0, 1, 2, 3]))
@@ -175,10 +179,20 @@ def _define_ground(stage: Usd.Stage, path: Sdf.Path, half_x: float, half_y: floa
     _set_extent(mesh)
 
 
-def build_stage(*, body_names: Sequence[str], shapes: Sequence[Shape], body_poses, com_targets=None,
-                foot_contact=None, foot_markers: Sequence[FootMarker] = (), capture_rate: float,
-                metadata: dict | None = None, spacing: float = 1.5, ground: bool = True,
-                com_marker_radius: float = 0.03) -> Usd.Stage:
+def build_stage(
+    *,
+    body_names: Sequence[str],
+    shapes: Sequence[Shape],
+    body_poses,
+    com_targets=None,
+    foot_contact=None,
+    foot_markers: Sequence[FootMarker] = (),
+    capture_rate: float,
+    metadata: dict | None = None,
+    spacing: float = 1.5,
+    ground: bool = True,
+    com_marker_radius: float = 0.03,
+) -> Usd.Stage:
     """An in-memory stage of K robots over T samples.
 
     body_poses [T, K, B, 7] world poses (pos, quat xyzw) of the B bodies named by ``body_names``;
@@ -197,8 +211,10 @@ def build_stage(*, body_names: Sequence[str], shapes: Sequence[Shape], body_pose
     norms = np.linalg.norm(poses[..., 3:], axis=-1)
     if np.abs(norms - 1.0).max() > 1e-3:
         t, k, b = np.unravel_index(np.abs(norms - 1.0).argmax(), norms.shape)
-        raise ValueError(f"body_poses: quaternion of body {body_names[b]!r} (sample {t}, robot {k}) has norm "
-                         f"{norms[t, k, b]:.6f}, expected unit quaternions (x, y, z, w)")
+        raise ValueError(
+            f"body_poses: quaternion of body {body_names[b]!r} (sample {t}, robot {k}) has norm "
+            f"{norms[t, k, b]:.6f}, expected unit quaternions (x, y, z, w)"
+        )
     if com_targets is not None:
         com_targets = _array(com_targets, "com_targets", (horizon, robots, 3))
     foot_markers = list(foot_markers)
@@ -207,7 +223,8 @@ def build_stage(*, body_names: Sequence[str], shapes: Sequence[Shape], body_pose
     if not (isinstance(capture_rate, (int, float)) and np.isfinite(capture_rate) and capture_rate > 0):
         raise ValueError(f"capture_rate: must be a positive number of samples per second, got {capture_rate!r}")
     unknown = sorted({s.body for s in shapes} - set(body_names)) + sorted(
-        {m.body for m in foot_markers} - set(body_names))
+        {m.body for m in foot_markers} - set(body_names)
+    )
     if unknown:
         raise ValueError(f"shapes/foot_markers name unknown body(ies) {unknown}; bodies are {body_names}")
 
@@ -220,16 +237,23 @@ def build_stage(*, body_names: Sequence[str], shapes: Sequence[Shape], body_pose
     stage.SetFramesPerSecond(float(capture_rate))
     world = UsdGeom.Xform.Define(stage, "/World")
     stage.SetDefaultPrim(world.GetPrim())
-    layer_data = {"generator": "warp_quad.usd.stage", "capture_rate_hz": float(capture_rate),
-                  "robots": int(robots), "samples": int(horizon)}
+    layer_data = {
+        "generator": "warp_quad.usd.stage",
+        "capture_rate_hz": float(capture_rate),
+        "robots": int(robots),
+        "samples": int(horizon),
+    }
     for key, value in (metadata or {}).items():
-        layer_data[str(key)] = "" if value is None else value if isinstance(value, (bool, int, float, str)) else str(value)
+        layer_data[str(key)] = (
+            "" if value is None else value if isinstance(value, (bool, int, float, str)) else str(value)
+        )
     stage.GetRootLayer().customLayerData = layer_data
 
     if ground:
         extent = float(np.abs(poses[..., :2]).max()) + 2.0
-        _define_ground(stage, Sdf.Path("/World/Ground"), extent, extent + spacing * (robots - 1) / 2,
-                       spacing * (robots - 1) / 2)
+        _define_ground(
+            stage, Sdf.Path("/World/Ground"), extent, extent + spacing * (robots - 1) / 2, spacing * (robots - 1) / 2
+        )
 
     identifiers = [_identifier(n, "body") for n in body_names]
     if len(set(identifiers)) != len(identifiers):
@@ -253,7 +277,8 @@ def build_stage(*, body_names: Sequence[str], shapes: Sequence[Shape], body_pose
             _define_shape(stage, robot_path.AppendChild(identifiers[body_index[shape.body]]), shape)
         for f, marker in enumerate(foot_markers):
             path = robot_path.AppendChild(identifiers[body_index[marker.body]]).AppendChild(
-                _identifier(f"{marker.leg}_contact", "foot marker"))
+                _identifier(f"{marker.leg}_contact", "foot marker")
+            )
             sphere = UsdGeom.Sphere.Define(stage, path)
             sphere.CreateRadiusAttr(float(marker.radius))
             sphere.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*map(float, marker.center)))
@@ -320,8 +345,9 @@ def validation_errors(path: str | os.PathLike) -> list[str]:
         return [f"could not open {path}"]
     validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
     errors = UsdValidation.ValidationContext(validators).Validate(stage)
-    return [f"{e.GetName()}: {e.GetMessage()}" for e in errors
-            if e.GetType() == UsdValidation.ValidationErrorType.Error]
+    return [
+        f"{e.GetName()}: {e.GetMessage()}" for e in errors if e.GetType() == UsdValidation.ValidationErrorType.Error
+    ]
 
 
 def stage_summary(path: str | os.PathLike) -> str:

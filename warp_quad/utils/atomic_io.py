@@ -10,8 +10,8 @@ import json
 import os
 import re
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 
 class OutputPathError(ValueError):
@@ -33,8 +33,9 @@ def _check_writable(target: Path, ancestor: Path, what: str) -> None:
         with tempfile.TemporaryFile(dir=ancestor):
             pass
     except OSError as error:
-        raise OutputPathError(f"{what} {str(target)!r} cannot be created: directory {str(ancestor)!r} is not "
-                              f"writable ({error.strerror})") from None
+        raise OutputPathError(
+            f"{what} {str(target)!r} cannot be created: directory {str(ancestor)!r} is not writable ({error.strerror})"
+        ) from None
 
 
 def check_output_file(path: str | os.PathLike, what: str = "output") -> Path:
@@ -75,8 +76,9 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         # the pid in the name tells remove_orphaned_temp_files whether the writer still runs
-        handle, temp_name = tempfile.mkstemp(prefix=f".{target.stem}.{os.getpid()}.",
-                                             suffix=".tmp" + "".join(target.suffixes[-1:]), dir=target.parent)
+        handle, temp_name = tempfile.mkstemp(
+            prefix=f".{target.stem}.{os.getpid()}.", suffix=".tmp" + "".join(target.suffixes[-1:]), dir=target.parent
+        )
     except OSError as error:  # name the user's path, not the temporary one
         raise OutputPathError(f"cannot write {str(target)!r}: {error.strerror}") from None
     os.close(handle)

@@ -32,7 +32,8 @@ def positive_count(text: str) -> int:
         value = _count(text)
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"must be a positive integer below 2**63 (e.g. 64, 2e6, 1.5M), got {text!r}") from None
+            f"must be a positive integer below 2**63 (e.g. 64, 2e6, 1.5M), got {text!r}"
+        ) from None
     if value <= 0:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
     return value
@@ -64,7 +65,6 @@ def default_device() -> str:
     return "cuda:0" if torch.cuda.is_available() else "cpu"
 
 
-
 DEVICE_HELP = "cpu or cuda:N (default: cuda:0 if available, else cpu)"
 
 
@@ -82,8 +82,9 @@ def add_device_argument(parser: argparse.ArgumentParser, help: str = DEVICE_HELP
     parser.add_argument("--device", help=help, **kwargs)
 
 
-def add_seed_argument(parser: argparse.ArgumentParser, help: str = "seed (default 0)", *, default: int | None = 0,
-                      type=nonnegative_int) -> None:
+def add_seed_argument(
+    parser: argparse.ArgumentParser, help: str = "seed (default 0)", *, default: int | None = 0, type=nonnegative_int
+) -> None:
     """The one --seed flag of the commands and bench subcommands."""
     parser.add_argument("--seed", type=type, default=default, help=help)
 

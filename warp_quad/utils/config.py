@@ -64,14 +64,17 @@ def check_choice(name: str, value, allowed: tuple[str, ...]) -> None:
 
 
 def check_range_pair(name: str, value, lo_bound: float | None = None) -> None:
-    require(isinstance(value, (tuple, list)) and len(value) == 2 and all(is_number(v) for v in value),
-            f"{name} must be a pair [low, high], got {value!r}")
+    require(
+        isinstance(value, (tuple, list)) and len(value) == 2 and all(is_number(v) for v in value),
+        f"{name} must be a pair [low, high], got {value!r}",
+    )
     require(value[0] <= value[1], f"{name} must have low <= high, got {list(value)}")
     if lo_bound is not None:
         require(value[0] >= lo_bound, f"{name} must be >= {lo_bound}, got {list(value)}")
 
 
 # --------------------------------------------------------------------------------------- dicts and types
+
 
 def _plain(value):
     """A config value as YAML holds it: dataclasses as dicts, tuples as lists."""
@@ -126,7 +129,10 @@ def _coerce(value, hint, name: str):
     elif base is int:
         require(is_integer(value), f"{name} must be of type int, got {value!r}")
     elif base is float:
-        require(isinstance(value, (int, float)) and not isinstance(value, bool), f"{name} must be of type float, got {value!r}")
+        require(
+            isinstance(value, (int, float)) and not isinstance(value, bool),
+            f"{name} must be of type float, got {value!r}",
+        )
         return float(value)
     elif base is str:
         require(isinstance(value, str), f"{name} must be of type str, got {value!r}")
@@ -187,7 +193,9 @@ def changes_of(cls, data: dict | None, where: str = "") -> dict:
         if value is None:
             continue
         if dataclasses.is_dataclass(hint):
-            require(isinstance(value, dict), f"{prefix + key} must be a mapping of {hint.__name__} fields, got {value!r}")
+            require(
+                isinstance(value, dict), f"{prefix + key} must be a mapping of {hint.__name__} fields, got {value!r}"
+            )
             value = changes_of(hint, value, where=prefix + key)
             if value:
                 out[key] = value

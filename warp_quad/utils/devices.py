@@ -1,4 +1,6 @@
-"""The one device check: a device name is 'cpu', 'cuda' or 'cuda:N', and a device exists when torch and Warp both see it."""
+"""The one device check: a device name is 'cpu', 'cuda' or 'cuda:N'.
+
+A device exists when torch and Warp both see it."""
 
 from __future__ import annotations
 

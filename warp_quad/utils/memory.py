@@ -47,5 +47,7 @@ def check_fits(what: str, need: dict[str, int], advice: str, available: dict[str
         free = available[device] if available and device in available else available_bytes(device)
         if size > MEMORY_SHARE * free:
             place = "the host" if device == "cpu" else device
-            raise SizeError(f"{what} needs about {human_bytes(size)} of memory on {place} (estimate), but "
-                            f"{human_bytes(free)} is available; {advice}")
+            raise SizeError(
+                f"{what} needs about {human_bytes(size)} of memory on {place} (estimate), but "
+                f"{human_bytes(free)} is available; {advice}"
+            )

@@ -16,8 +16,14 @@ def git_revision(directory: str | os.PathLike | None = None) -> str:
     """`git describe --always --dirty` of the repository holding this package, or "unknown" outside git."""
     directory = Path(directory) if directory is not None else Path(__file__).resolve().parent
     try:
-        result = subprocess.run(["git", "describe", "--always", "--dirty", "--abbrev=12"], cwd=directory,
-                                capture_output=True, text=True, timeout=10, check=True)
+        result = subprocess.run(
+            ["git", "describe", "--always", "--dirty", "--abbrev=12"],
+            cwd=directory,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        )
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return result.stdout.strip() or "unknown"
@@ -27,8 +33,13 @@ def git_commit() -> dict:
     """Full commit hash and whether tracked files under warp_quad/ differ from it (None, None outside git)."""
     try:
         rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=_REPO, capture_output=True, text=True, check=True)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "warp_quad"], cwd=_REPO,
-                               capture_output=True, text=True, check=True)
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", "warp_quad"],
+            cwd=_REPO,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
         return {"revision": rev.stdout.strip(), "dirty": bool(dirty.stdout.strip())}
     except (OSError, subprocess.CalledProcessError):
         return {"revision": None, "dirty": None}

@@ -91,12 +91,22 @@ def gather_leg_rmp_inputs(
     c = n * robot.coords_per_world
     d = n * robot.dofs_per_world
     for leg in range(4):
-        leg_q[n, leg] = wp.vec3(joint_q[c + robot.leg_coord[leg, 0]], joint_q[c + robot.leg_coord[leg, 1]],
-                                joint_q[c + robot.leg_coord[leg, 2]])
-        leg_qd[n, leg] = wp.vec3(joint_qd[d + robot.leg_dof[leg, 0]], joint_qd[d + robot.leg_dof[leg, 1]],
-                                 joint_qd[d + robot.leg_dof[leg, 2]])
+        leg_q[n, leg] = wp.vec3(
+            joint_q[c + robot.leg_coord[leg, 0]],
+            joint_q[c + robot.leg_coord[leg, 1]],
+            joint_q[c + robot.leg_coord[leg, 2]],
+        )
+        leg_qd[n, leg] = wp.vec3(
+            joint_qd[d + robot.leg_dof[leg, 0]],
+            joint_qd[d + robot.leg_dof[leg, 1]],
+            joint_qd[d + robot.leg_dof[leg, 2]],
+        )
     X = body_q[n * robot.bodies_per_world + robot.base_body]
-    target = com_target_at(episode.target_origin[n], episode.target_heading[n], task.target_speed,
-                           float(episode.episode_step[n]) * task.control_dt)
+    target = com_target_at(
+        episode.target_origin[n],
+        episode.target_heading[n],
+        task.target_speed,
+        float(episode.episode_step[n]) * task.control_dt,
+    )
     com_trunk[n] = wp.transform_point(wp.transform_inverse(X), measured.com[n])
     com_target_trunk[n] = wp.transform_point(wp.transform_inverse(X), target)

@@ -12,34 +12,42 @@ from warp_quad.kernels.env.rewards import com_target_at
 from warp_quad.kernels.env.vector_layout import VectorLayout
 from warp_quad.kernels.env.world_state import ActuationState, EpisodeState, Measurements
 
-TRUNK_LAYOUT = VectorLayout((
-    ("projected_gravity", 3, "world -z in the trunk frame"),
-    ("linear_velocity", 3, "trunk linear velocity, trunk frame [m/s]"),
-    ("angular_velocity", 3, "trunk angular velocity, trunk frame [rad/s]"),
-    ("com_to_target", 3, "centre-of-mass target minus centre of mass, trunk frame [m]"),
-    ("target_velocity", 3, "velocity of the centre-of-mass target, trunk frame [m/s]"),
-    ("trunk_height", 1, "height of the trunk origin above the ground [m]"),
-    ("posture_axis", 3, "the task's posture axis (as a world direction) in the trunk frame"),
-))
-OBS_LAYOUT = VectorLayout(TRUNK_LAYOUT.fields + (
-    ("joint_pos", 3, "the leg's joint positions minus the standing pose [rad]"),
-    ("joint_vel", 3, "the leg's joint velocities [rad/s]"),
-    ("last_action", 3, "the leg's last continuous action (clipped)"),
-    ("last_choice", 1, "the leg's last RMP choice (0 target, 1 collision)"),
-    ("foot_contact", 1, "1 if the leg's foot touches the ground"),
-    ("penalised", 1, "1 if the task penalises this leg touching the ground"),
-    ("leg_id", 4, "one-hot leg (LF, RF, LH, RH)"),
-    ("phase", 1, "episode phase t / T"),
-))
-STATE_LAYOUT = VectorLayout(TRUNK_LAYOUT.fields + (
-    ("joint_pos", 12, "joint positions minus the standing pose, leg-major [rad]"),
-    ("joint_vel", 12, "joint velocities, leg-major [rad/s]"),
-    ("last_action", 12, "last continuous actions, leg-major"),
-    ("last_choice", 4, "last RMP choice of each leg"),
-    ("foot_contact", 4, "foot contact of each leg"),
-    ("penalised", 4, "penalised flag of each leg"),
-    ("phase", 1, "episode phase t / T"),
-))
+TRUNK_LAYOUT = VectorLayout(
+    (
+        ("projected_gravity", 3, "world -z in the trunk frame"),
+        ("linear_velocity", 3, "trunk linear velocity, trunk frame [m/s]"),
+        ("angular_velocity", 3, "trunk angular velocity, trunk frame [rad/s]"),
+        ("com_to_target", 3, "centre-of-mass target minus centre of mass, trunk frame [m]"),
+        ("target_velocity", 3, "velocity of the centre-of-mass target, trunk frame [m/s]"),
+        ("trunk_height", 1, "height of the trunk origin above the ground [m]"),
+        ("posture_axis", 3, "the task's posture axis (as a world direction) in the trunk frame"),
+    )
+)
+OBS_LAYOUT = VectorLayout(
+    TRUNK_LAYOUT.fields
+    + (
+        ("joint_pos", 3, "the leg's joint positions minus the standing pose [rad]"),
+        ("joint_vel", 3, "the leg's joint velocities [rad/s]"),
+        ("last_action", 3, "the leg's last continuous action (clipped)"),
+        ("last_choice", 1, "the leg's last RMP choice (0 target, 1 collision)"),
+        ("foot_contact", 1, "1 if the leg's foot touches the ground"),
+        ("penalised", 1, "1 if the task penalises this leg touching the ground"),
+        ("leg_id", 4, "one-hot leg (LF, RF, LH, RH)"),
+        ("phase", 1, "episode phase t / T"),
+    )
+)
+STATE_LAYOUT = VectorLayout(
+    TRUNK_LAYOUT.fields
+    + (
+        ("joint_pos", 12, "joint positions minus the standing pose, leg-major [rad]"),
+        ("joint_vel", 12, "joint velocities, leg-major [rad/s]"),
+        ("last_action", 12, "last continuous actions, leg-major"),
+        ("last_choice", 4, "last RMP choice of each leg"),
+        ("foot_contact", 4, "foot contact of each leg"),
+        ("penalised", 4, "penalised flag of each leg"),
+        ("phase", 1, "episode phase t / T"),
+    )
+)
 OBS_DIM = OBS_LAYOUT.dim
 STATE_DIM = STATE_LAYOUT.dim
 assert OBS_LAYOUT.starts_with(TRUNK_LAYOUT) and STATE_LAYOUT.starts_with(TRUNK_LAYOUT)

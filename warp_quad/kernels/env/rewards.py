@@ -106,8 +106,9 @@ def rewards_and_terminations(
 
     X = body_q[n * robot.bodies_per_world + robot.base_body]
     base_pos = wp.transform_get_translation(X)
-    target = com_target_at(episode.target_origin[n], episode.target_heading[n], task.target_speed,
-                           float(t) * task.control_dt)
+    target = com_target_at(
+        episode.target_origin[n], episode.target_heading[n], task.target_speed, float(t) * task.control_dt
+    )
     err = measured.com[n] - target
     out.com_error[n] = err
     out.com_target[n] = target

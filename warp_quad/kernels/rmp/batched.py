@@ -2,8 +2,8 @@
 
 import warp as wp
 
-from warp_quad.kernels.rmp.leg_kinematics import LegGeometry, foot_kinematics, leg_frames, shank_point, thigh_point
 from warp_quad.kernels.rmp.leaves import CollisionLeafParams, TargetLeafParams, collision_rmp, target_rmp
+from warp_quad.kernels.rmp.leg_kinematics import LegGeometry, foot_kinematics, leg_frames, shank_point, thigh_point
 from warp_quad.kernels.rmp.rmpflow import pullback_vector, resolve_regularised
 from warp_quad.kernels.rmp.segments import closest_points_segment_segment
 

@@ -1,7 +1,7 @@
 """Per-leg forward kinematics in the trunk (base) frame, with Jacobians wrt (HAA, HFE, KFE).
 
-Base-aligned body frames (docs/ROBOT.md, "Frames, legs and signs"): HAA about +x, HFE and KFE about +y, zero joint rpy, so
-R_hip = Rx(q_haa), R_thigh = R_hip Ry(q_hfe), R_shank = R_hip Ry(q_hfe + q_kfe). The geometry (joint origins,
+Base-aligned body frames (docs/ROBOT.md, "Frames, legs and signs"): HAA about +x, HFE and KFE about +y, zero joint
+rpy, so R_hip = Rx(q_haa), R_thigh = R_hip Ry(q_hfe), R_shank = R_hip Ry(q_hfe + q_kfe). The geometry (joint origins,
 capsule end points, foot centre) comes in as `LegGeometry` arrays read from the asset, never as constants here.
 """
 
@@ -158,8 +158,9 @@ def leg_capsules(geom: LegGeometry, leg: int, q: wp.vec3, qd: wp.vec3):
 def trunk_capsule(geom: LegGeometry, index: int):
     """Trunk capsule `index` (fixed in the trunk frame: zero velocity and Jacobian)."""
     zero = wp.vec3(0.0, 0.0, 0.0)
-    return make_capsule(geom.trunk_a[index], geom.trunk_b[index], zero, zero, wp.mat33(0.0), wp.mat33(0.0),
-                        geom.trunk_radius[index])
+    return make_capsule(
+        geom.trunk_a[index], geom.trunk_b[index], zero, zero, wp.mat33(0.0), wp.mat33(0.0), geom.trunk_radius[index]
+    )
 
 
 @wp.func

@@ -16,6 +16,7 @@ Task maps (trunk frame, docs/RMP.md "On a leg"):
 import warp as wp
 
 from warp_quad.kernels.conventions import RMP_CHOICES
+from warp_quad.kernels.rmp.leaves import CollisionLeafParams, TargetLeafParams, collision_rmp, target_rmp
 from warp_quad.kernels.rmp.leg_kinematics import (
     LegGeometry,
     foot_kinematics,
@@ -23,7 +24,6 @@ from warp_quad.kernels.rmp.leg_kinematics import (
     trunk_capsule,
     without_jacobian,
 )
-from warp_quad.kernels.rmp.leaves import CollisionLeafParams, TargetLeafParams, collision_rmp, target_rmp
 from warp_quad.kernels.rmp.rmpflow import pullback_scalar, pullback_vector, resolve_regularised
 from warp_quad.kernels.rmp.segments import Capsule, capsule_clearance
 

@@ -115,7 +115,9 @@ class Capsule:
 
 
 @wp.func
-def make_capsule(a: wp.vec3, b: wp.vec3, a_vel: wp.vec3, b_vel: wp.vec3, a_jac: wp.mat33, b_jac: wp.mat33, radius: float):
+def make_capsule(
+    a: wp.vec3, b: wp.vec3, a_vel: wp.vec3, b_vel: wp.vec3, a_jac: wp.mat33, b_jac: wp.mat33, radius: float
+):
     c = Capsule()
     c.a = a
     c.b = b
