@@ -36,7 +36,7 @@ def test_plan_puts_every_table1_cell_first_then_second_seeds_mpc_and_studies(que
     assert names[16:18] == ["walk4_mpc", "walk2_mpc"] and not entries[16].trains
     studies = {e.name: e.overrides for e in entries[18:]}
     assert studies["walk2_ours_choice-random_seed0"] == ["env.action.choice=random"]
-    assert studies["walk4_ours_stdfree_seed0"] == ["learner.std_mode=free"]
+    assert studies["walk4_ours-gaussian_seed0"] == ["learner.distribution=gaussian", "learner.std_mode=bounded"]
     assert studies["walk1_ours_endcontact_seed0"] == ["env.task.end_on_penalised_contact=true"]
     queue.write_plan()  # a second call keeps the (possibly edited) queue
     assert [e.name for e in queue.read_queue()] == names
@@ -93,3 +93,32 @@ def test_a_run_cut_off_before_its_first_checkpoint_is_kept_aside_and_started_ove
     assert "--resume" not in calls[0] and (entry.run_dir / "trained.ok").exists()
     (aside,) = entry.run_dir.parent.glob(f"{entry.name}.cut*")
     assert (aside / "config.yaml").read_text() == "task: walk4\n"  # the cut-off run's files are kept
+
+
+def test_a_cut_off_run_comes_back_as_a_learner_checkpoint_that_resumes(queue, tmp_path):
+    import subprocess
+
+    import torch
+
+    run = tmp_path / "run"
+    train = [sys.executable, "-m", "warp_quad.train", "--device", "cpu", "--num-envs", "2", "--no-progress"]
+    small = ["learner.num_steps_per_env=8", "learner.actor_hidden_dims=[16]", "learner.critic_hidden_dims=[16]"]
+    subprocess.run([*train, "--max-samples", "16", "--run-dir", str(run), *small], check=True, capture_output=True)
+    latest = run / "checkpoints" / "latest.pt"
+    queue.learner_checkpoint(latest, tmp_path / "learner.pt")
+    stripped = torch.load(tmp_path / "learner.pt", weights_only=False)
+    assert stripped["env_state"] is None and set(stripped["runner"]) == {"episodes"}
+    assert (tmp_path / "learner.pt").stat().st_size < latest.stat().st_size
+    # the next lease puts it into a run directory and resumes: fresh worlds, the learner and counters go on
+    moved = tmp_path / "next" / "checkpoints"
+    moved.mkdir(parents=True)
+    (tmp_path / "learner.pt").rename(moved / "latest.pt")
+    done = subprocess.run(
+        [*train[:3], "--resume", str(moved / "latest.pt"), "--max-samples", "32", "--no-progress"],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "resuming" in done.stderr and "at iteration 1, 16 samples" in done.stderr
+    resumed = torch.load(moved / "latest.pt", weights_only=False)
+    assert resumed["samples"] == 32 and resumed["iteration"] == 2

@@ -90,6 +90,9 @@ class Entry:
         return "pending"
 
 
+PREVIOUS_LEARNER = ["learner.distribution=gaussian", "learner.std_mode=bounded"]  # the default before 327f240
+
+
 def default_plan() -> list[Entry]:
     """Table 1 first (seed 0 of every cell task by task, then ours' second seed), then the studies of issue 11."""
     entries = []
@@ -106,7 +109,8 @@ def default_plan() -> list[Entry]:
             Entry(
                 "walk1_ours_endcontact_seed0", "walk1", "walk1", "ours", 0, ["env.task.end_on_penalised_contact=true"]
             ),
-            Entry("walk4_ours_stdfree_seed0", "std", "walk4", "ours", 0, ["learner.std_mode=free"]),
+            # the previous learner (bounded Gaussian) beside the default tanh head
+            Entry("walk4_ours-gaussian_seed0", "std", "walk4", "ours", 0, PREVIOUS_LEARNER),
             Entry("walk2_ours_choice-random_seed0", "choice", "walk2", "ours", 0, ["env.action.choice=random"]),
             Entry("walk2_ours_choice-target_seed0", "choice", "walk2", "ours", 0, ["env.action.choice=target"]),
             Entry("walk2_ours_choice-collision_seed0", "choice", "walk2", "ours", 0, ["env.action.choice=collision"]),
@@ -118,7 +122,7 @@ def default_plan() -> list[Entry]:
                 0,
                 ["env.task.reward_weights.contact_penalty=-5.0"],
             ),
-            Entry("walk2_ours_stdfree_seed0", "std", "walk2", "ours", 0, ["learner.std_mode=free"]),
+            Entry("walk2_ours-gaussian_seed0", "std", "walk2", "ours", 0, PREVIOUS_LEARNER),
         ]
     only = setting("PLAN_FILTER", "").split()  # e.g. "walk4_ours_seed0 walk2_": keep entries whose name holds one
     return [e for e in entries if not only or any(part in e.name for part in only)]
