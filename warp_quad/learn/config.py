@@ -340,8 +340,8 @@ def for_device(device: str) -> TrainConfig:
             learner=LearnerConfig(),
         )
     # CPU: 128 worlds (env throughput on 2 cores grows up to ~128-256 worlds) and legged_gym's flat-terrain
-    # network sizes; 75 iterations (230k samples) took 6.5 minutes on 2 cores (10 when shared with other jobs),
-    # in which walk4's failure rate fell from 1.0 % to 0.16 % of steps and the episode length rose 18 -> 500.
+    # network sizes; 75 iterations (230k samples) took 466 s of training on 2 partly shared cores, in which walk4's
+    # failure rate fell from 0.8 % to 0 % of steps and the episode length rose 20 -> 774 (docs/LEARNER.md).
     return TrainConfig(
         device=device,
         num_envs=128,
