@@ -91,15 +91,16 @@ def test_table1_pools_seeds_marks_missing_cells_and_shows_paper_numbers(tmp_path
     text = table1_markdown(evaluations)
     walk2 = next(line for line in text.splitlines() if line.startswith("| walk2 |"))
     cells = [c.strip() for c in walk2.strip("|").split("|")]
-    # task, then per method (ours, ppo, mappo, mpc): ours, paper, penalised contact
+    # task, then per method (ours, ppo, mappo, mpc): ours, paper, tracking success, penalised contact
     assert cells[1].startswith("2.00/3.00/4.00, 95.0% [") and "n=20, 2 runs" in cells[1]
     assert cells[2] == "1.15/1.13/0.62, 98.3%"
-    assert cells[3] == "—"  # these records hold no contact fractions (as schema /1 records)
-    assert cells[4].startswith("10.00/10.00/10.00, 0.0% [0.0, ")
-    assert cells[7] == "—" and cells[10] == "—"
+    assert cells[3].startswith("95.0% [")  # planar deviations of 2.2 and 5 cm: every success also tracks
+    assert cells[4] == "—"  # these records hold no contact fractions (as schema /1 records)
+    assert cells[5].startswith("10.00/10.00/10.00, 0.0% [0.0, ")
+    assert cells[9] == "—" and cells[13] == "—"
     walk1 = next(line for line in text.splitlines() if line.startswith("| walk1 |"))
     walk1_cells = [c.strip() for c in walk1.strip("|").split("|")]
-    assert walk1_cells[5] == "17.4/14.2/6.7, failed" and walk1_cells[1::3] == ["—"] * 4
+    assert walk1_cells[6] == "17.4/14.2/6.7, failed" and walk1_cells[1::4] == ["—"] * 4
     assert text.count("| walk2 | ours |") == 2  # detail rows, one per evaluation
     for table in text.split("\n\n"):  # every row of every markdown table has the header's column count
         rows = [line for line in table.splitlines() if line.startswith("|")]
@@ -120,7 +121,7 @@ def test_penalised_contact_fraction_reaches_the_record_table_and_detail_row(tmp_
     _write(tmp_path / "walk1.json", one_leg)
     text = table1_markdown(find_evaluations([tmp_path]))
     walk2 = [c.strip() for c in next(l for l in text.splitlines() if l.startswith("| walk2 |")).strip("|").split("|")]
-    assert walk2[3] == "100.0%"
+    assert walk2[4] == "100.0%"
     assert "| 100.0% (LF 52.6%, RF 100.0%) |" in text  # detail row of the walk2 evaluation
     # a schema /1 record (no contact field) still reads, with no contact fractions
     old = {k: v for k, v in record.items() if k != "leg_contact"} | {"schema": "warp_quad.evaluation/1"}
@@ -254,3 +255,17 @@ def test_run_label_strips_task_and_seed():
     assert run_label(Path("walk2_ours_choice-random_seed0"), "walk2") == "ours_choice-random"
     assert run_label(Path("walk4_ppo_seed12"), "walk4") == "ppo"
     assert run_label(Path("my_run"), "walk4") == "my_run"
+
+
+def test_tracking_success_needs_the_com_near_its_target_not_only_no_fall(tmp_path):
+    near = _record(offset=(0.03, 0.04, 0.0), falls=0)  # planar deviation 5 cm: tracks
+    far = _record(offset=(0.3, 0.4, 0.0), falls=0)  # 50 cm: survives without walking after the target
+    assert near["tracking_success"]["count"] == near["success"]["count"] > 0
+    assert far["success"]["count"] == near["success"]["count"] and far["tracking_success"]["count"] == 0
+    assert far["tracking_success"]["planar_com_dev_mean_m"] == pytest.approx(0.5)
+    assert far["tracking_success"]["tolerance_m"] == 0.10
+    older = {k: v for k, v in far.items() if k != "tracking_success"}  # records written before the field
+    _write(tmp_path / "old.json", older)
+    text = table1_markdown(find_evaluations([tmp_path]))
+    walk2 = next(line for line in text.splitlines() if line.startswith("| walk2 |"))
+    assert [c.strip() for c in walk2.strip("|").split("|")][3] == "—"

@@ -24,11 +24,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from warp_quad.eval.engine import rollout_first_episodes  # noqa: E402
-from warp_quad.eval.metrics import first_episode_outcome, wilson_interval  # noqa: E402
+from warp_quad.eval.metrics import TRACKING_TOLERANCE_M, summarize_episodes  # noqa: E402
 from warp_quad.eval.rollout import load_policy, make_eval_env  # noqa: E402
 from warp_quad.utils.atomic_io import write_json_atomic  # noqa: E402
-
-TRACKING_TOLERANCE_M = 0.10
 
 
 def checkpoints(run_dir: Path, every: int) -> list[Path]:
@@ -37,25 +35,18 @@ def checkpoints(run_dir: Path, every: int) -> list[Path]:
 
 
 def score(batch: dict[str, np.ndarray]) -> dict:
-    outcome = first_episode_outcome(batch["terminated"], batch["truncated"])
-    horizon = batch["terminated"].shape[0]
-    alive = np.arange(horizon)[:, None] < outcome.length[None, :]  # [T, N]
-    steps = np.maximum(alive.sum(axis=0), 1)
-    planar = np.linalg.norm(batch["com_error"][..., :2], axis=-1)  # [T, N]
-    planar_mean = (planar * alive).sum(axis=0) / steps
-    abs_dev = (np.abs(batch["com_error"]) * alive[..., None]).sum(axis=0) / steps[:, None]
-    success = outcome.timed_out
-    tracking = success & (planar_mean < TRACKING_TOLERANCE_M)
-    n = int(success.size)
+    """The evaluation record's numbers (warp_quad.eval.metrics.summarize_episodes) of one checkpoint's rollout."""
+    summary = summarize_episodes(batch["com_error"], batch["terminated"], batch["truncated"])
+    n = summary.episodes
     return {
         "episodes": n,
-        "success": float(success.mean()),
-        "success_ci95": list(wilson_interval(int(success.sum()), n)),
-        "tracking_success": float(tracking.mean()),
-        "tracking_success_ci95": list(wilson_interval(int(tracking.sum()), n)),
-        "planar_com_dev_m": float(planar_mean.mean()),
-        "com_abs_dev_m": abs_dev.mean(axis=0).tolist(),
-        "mean_episode_length": float(outcome.length.mean()),
+        "success": summary.success_rate,
+        "success_ci95": list(summary.success_ci95),
+        "tracking_success": summary.tracking_successes / n,
+        "tracking_success_ci95": list(summary.tracking_ci95),
+        "planar_com_dev_m": summary.planar_com_dev_mean,
+        "com_abs_dev_m": list(summary.com_abs_dev_mean),
+        "mean_episode_length": summary.mean_episode_length,
     }
 
 

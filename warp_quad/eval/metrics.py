@@ -200,6 +200,21 @@ class EpisodeSummary:
     leg_contact_per_leg: np.ndarray | None = None  # [4] fraction of alive steps each leg touched the ground
     penalised_legs: tuple[str, ...] = ()  # the task's penalised legs (names in LEGS)
     penalised_contact_any: float | None = None  # fraction of alive steps with any penalised leg down; None: none
+    tracking_successes: int | None = None  # successes whose mean planar COM deviation is under TRACKING_TOLERANCE_M
+    tracking_ci95: tuple[float, float] | None = None
+    planar_com_dev_mean: float | None = None  # mean over episodes of the per-episode mean planar deviation [m]
+
+
+# a success that also tracks its target: a robot that stands still while the target moves away does not count
+TRACKING_TOLERANCE_M = 0.10
+
+
+def planar_com_deviation(com_error, alive) -> np.ndarray:
+    """Per-episode mean planar COM deviation |(x, y)| [N] (metres), over the steps where ``alive`` [T, N]."""
+    com_error = _to_numpy(com_error, "com_error").astype(np.float64)
+    alive = _check_flags(alive, "alive", None)
+    planar = np.linalg.norm(com_error[..., :2], axis=-1)  # [T, N]
+    return (planar * alive).sum(axis=0) / np.maximum(alive.sum(axis=0), 1)
 
 
 def summarize_episodes(
@@ -224,6 +239,8 @@ def summarize_episodes(
     horizon = _to_numpy(terminated, "terminated").shape[0]
     alive = alive_mask(outcome.length, horizon)
     per_episode = com_abs_deviation(com_error, alive)  # [N, 3]
+    planar = planar_com_deviation(com_error, alive)  # [N]
+    tracking = int((outcome.timed_out & (planar < TRACKING_TOLERANCE_M)).sum())
     ddof = 1 if outcome.num_episodes > 1 else 0
     successes = int(outcome.timed_out.sum())
     lengths = outcome.length.astype(np.float64)
@@ -248,4 +265,7 @@ def summarize_episodes(
         leg_contact_per_leg=contact_per_leg,
         penalised_legs=tuple(penalised_legs),
         penalised_contact_any=penalised_any,
+        tracking_successes=tracking,
+        tracking_ci95=wilson_interval(tracking, outcome.num_episodes),
+        planar_com_dev_mean=float(planar.mean()),
     )

@@ -24,6 +24,10 @@ Fields (all distances in metres, lengths in control steps unless a field says ot
     leg_contact         null (not recorded), or {"per_leg": {"LF": f, ...}: fraction of alive steps each leg touched
                         the ground, "penalised_legs": [...] (the task's), "penalised_any": fraction of alive steps
                         with at least one penalised leg down, null when the task penalises none}   (new in /2)
+    tracking_success    optional (absent in older records): {"count": k, "rate", "ci95", "interval": "wilson",
+                        "tolerance_m": 0.10, "planar_com_dev_mean_m"}: successes whose mean planar COM deviation
+                        |(x, y)| over the episode stays under tolerance_m, so a robot that survives standing still
+                        while its target walks away does not count
     created_utc         ISO 8601 time the record was written
     extra               free-form dict; evaluate writes train_seed (the report tells trained runs apart by it),
                         train_samples, batch_size, episode_seconds, episode_seconds_override, rollout_seconds,
@@ -42,7 +46,7 @@ import math
 import os
 from pathlib import Path
 
-from warp_quad.eval.metrics import EpisodeSummary
+from warp_quad.eval.metrics import TRACKING_TOLERANCE_M, EpisodeSummary
 from warp_quad.kernels.conventions import LEGS, RMP_CHOICES
 from warp_quad.utils.provenance import git_revision
 
@@ -132,6 +136,16 @@ def build_record(
         },
         "rmp_choice": rmp_choice,
         "leg_contact": leg_contact,
+        "tracking_success": None
+        if summary.tracking_successes is None
+        else {
+            "count": summary.tracking_successes,
+            "rate": summary.tracking_successes / summary.episodes,
+            "ci95": list(summary.tracking_ci95),
+            "interval": "wilson",
+            "tolerance_m": TRACKING_TOLERANCE_M,
+            "planar_com_dev_mean_m": summary.planar_com_dev_mean,
+        },
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "extra": dict(extra or {}),
     }

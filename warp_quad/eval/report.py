@@ -121,6 +121,15 @@ class Cell:
         ]
         return float(np.mean(values)) if values else None
 
+    def tracking_text(self) -> str:
+        """Pooled tracking success (success within TRACKING_TOLERANCE_M planar COM deviation) with its interval."""
+        tracked = [r for r in self.records if r.get("tracking_success")]
+        if not tracked:
+            return MISSING
+        count = sum(r["tracking_success"]["count"] for r in tracked)
+        episodes = sum(r["episodes"] for r in tracked)
+        return format_percent_ci(count, episodes, wilson_interval(count, episodes))
+
     def contact_text(self) -> str:
         value = self.penalised_contact
         return MISSING if value is None else f"{100 * value:.1f}%"
@@ -202,7 +211,9 @@ def table1_markdown(evaluations) -> str:
     out.write(
         "Our cells: mean absolute COM deviation from its target X/Y/Z in **cm** (mean over episodes), "
         "success rate with its 95% Wilson interval, number of episodes. Paper cells: the values of "
-        "Wang et al. (2024), Table 1, whose units are not stated. Penalised-contact cells (beyond the paper): "
+        "Wang et al. (2024), Table 1, whose units are not stated. Tracking cells (beyond the paper): episodes "
+        "that succeed with a mean planar COM deviation under 10 cm, so that standing still while the target "
+        "moves away is not counted as walking. Penalised-contact cells (beyond the paper): "
         "fraction of the evaluated steps on which at least one of the task's penalised legs touched the "
         f"ground. {MISSING} = not evaluated (or no penalised leg).\n"
     )
@@ -210,7 +221,7 @@ def table1_markdown(evaluations) -> str:
         out.write(f"\n## Domain randomisation {'on' if randomization else 'off'}\n\n")
         header = ["task"]
         for method in methods:
-            header += [method, f"{method} (paper)", f"{method} penalised contact"]
+            header += [method, f"{method} (paper)", f"{method} tracking", f"{method} penalised contact"]
         out.write("| " + " | ".join(header) + " |\n|" + "---|" * len(header) + "\n")
         for task in tasks:
             row = [task]
@@ -219,6 +230,7 @@ def table1_markdown(evaluations) -> str:
                 row += [
                     MISSING if cell is None else cell.text(),
                     paper_text(task, method),
+                    MISSING if cell is None else cell.tracking_text(),
                     MISSING if cell is None else cell.contact_text(),
                 ]
             out.write("| " + " | ".join(row) + " |\n")
