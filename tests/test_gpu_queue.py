@@ -120,5 +120,13 @@ def test_a_cut_off_run_comes_back_as_a_learner_checkpoint_that_resumes(queue, tm
     )
     assert done.returncode == 0, done.stderr
     assert "resuming" in done.stderr and "at iteration 1, 16 samples" in done.stderr
+    assert "no environment state" in done.stderr
     resumed = torch.load(moved / "latest.pt", weights_only=False)
     assert resumed["samples"] == 32 and resumed["iteration"] == 2
+    # the run says it was resumed, and how: in its checkpoints and in run_info.yaml
+    import yaml
+
+    (resume,) = resumed["resume_history"]
+    assert resume["iteration"] == 1 and resume["samples"] == 16 and resume["worlds"].startswith("reset")
+    info = yaml.safe_load((moved.parent / "run_info.yaml").read_text())
+    assert info["resumes"] == resumed["resume_history"]

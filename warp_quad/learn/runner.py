@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import datetime
 import os
 import platform
 import random
@@ -113,6 +114,7 @@ class Runner:
         self.choice_names = list(getattr(env, "choice_names", [f"choice{k}" for k in range(self.view.num_choices)]))
         self.agent_names = list(getattr(env, "agent_names", [f"agent{a}" for a in range(int(env.num_agents))]))
         self.resumed_from: Path | None = None  # the checkpoint `load` continued from
+        self.resume_history: list[dict] = []  # every resume of this run: iteration, samples, checkpoint, worlds
         self.stop_reason: str | None = None  # set by request_stop: learn() ends after the current iteration
         self._warned_faults: set[str] = set()  # env fault kinds already warned about (once per run)
 
@@ -317,6 +319,7 @@ class Runner:
             "appended_agent_id": self.append_agent_id,
             "team_reward": self.view.team_reward,
             "samples_per_iteration": self.samples_per_iteration,
+            "resumes": self.resume_history,
             "world_size": self.world_size,
             "device": str(self.device),
             "torch": str(torch.__version__),
@@ -357,6 +360,7 @@ class Runner:
             "algorithm": self.alg.state_dict(),
             **own_state,
             "rank_states": rank_states,
+            "resume_history": self.resume_history,
         }
 
     def save(self, path: str | os.PathLike | None = None) -> Path | None:
@@ -414,6 +418,7 @@ class Runner:
                 )
             self.obs, self.state = self.env.reset()
             self.episodes = EpisodeTracker(self.num_envs, self.cfg.episode_window, self.device, ranks=self.ranks)
+            self._record_resume(path, payload, worlds="reset: another number of processes")
             return
         rank = 0 if self.ranks is None else self.ranks.rank
         if rank > 0 and len(payload.get("rank_states", [])) != self.world_size - 1:
@@ -432,14 +437,35 @@ class Runner:
             self.obs = runner_state["obs"].to(self.device)
             self.state = runner_state["state"].to(self.device)
             self.episodes.load_state_dict(runner_state["episodes"])
+            worlds = "restored"
         else:
+            why = (
+                "the checkpoint holds no environment state (a learner checkpoint)"
+                if own_state.get("env_state") is None
+                else "the environment cannot restore its state (no get_state/set_state)"
+            )
             warnings.warn(
-                "the environment cannot restore its state (no get_state/set_state): resuming with freshly reset "
-                "worlds, so the run continues from the checkpoint's learner but not bit-exactly",
+                f"{why}: resuming with freshly reset worlds, so the run continues from the checkpoint's learner but "
+                "not bit-exactly",
                 stacklevel=2,
             )
             self.obs, self.state = self.env.reset()
             self.episodes.load_state_dict(runner_state["episodes"])
             self.episodes.restart_episodes()
+            worlds = "reset: no environment state"
         restore_rng_state(own_state["rng"])
         self.resumed_from = Path(path)
+        self._record_resume(path, payload, worlds)
+
+    def _record_resume(self, path, payload: dict, worlds: str) -> None:
+        """Append this resume to the run's history (kept in its checkpoints and written to run_info.yaml)."""
+        self.resume_history = [
+            *payload.get("resume_history", []),
+            {
+                "iteration": self.iteration,
+                "samples": self.samples,
+                "checkpoint": str(path),
+                "worlds": worlds,
+                "utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            },
+        ]
