@@ -78,7 +78,6 @@ class MAPPO:
         fused = {"fused": True} if self.device.type == "cuda" else {}
         self.optimizer = torch.optim.Adam(policy.parameters(), lr=self.learning_rate_tensor, **fused)
         configure_matmul_precision(self.device, cfg.precision)
-        self.autocast = lambda: autocast_context(self.device, cfg.precision)
         self.value_normalizer = ValueNormalizer((), beta=cfg.value_norm_beta).to(self.device)
         # data-parallel (learn/distributed.py): same start, then gradients, KL and statistics averaged over ranks
         self.ranks = ranks
@@ -98,6 +97,10 @@ class MAPPO:
         )
 
     # ---------------------------------------------------------------------------- rollout
+
+    def autocast(self):
+        """The networks' precision context (bf16 autocast on CUDA for precision "bf16", else a no-op)."""
+        return autocast_context(self.device, self.cfg.precision)
 
     @property
     def learning_rate(self) -> float:
