@@ -46,6 +46,12 @@ DISTRIBUTIONS = ("tanh", "gaussian")
 PRECISIONS = ("tf32", "bf16", "fp32")
 
 
+def initial_std(init_noise_std: float, action_bound: float | None) -> float:
+    """The Gaussian's initial std: init_noise_std is the initial noise of the env's action, and near u = 0 the tanh
+    head's action b * tanh(u) moves b times as far as u, so its u starts at init_noise_std / b."""
+    return init_noise_std if action_bound is None else init_noise_std / action_bound
+
+
 @dataclass
 class LearnerConfig:
     """PPO / MAPPO hyper-parameters (rsl_rl names where rsl_rl has the same knob)."""
@@ -161,7 +167,7 @@ class LearnerConfig:
         check_positive("learner.action_bound", self.action_bound)
         for name in ("min_std", "max_std"):
             check_positive(f"learner.{name}", getattr(self, name))
-        start = self.init_noise_std / (self.action_bound if self.distribution == "tanh" else 1.0)
+        start = initial_std(self.init_noise_std, self.action_bound if self.distribution == "tanh" else None)
         require(
             self.std_mode != "bounded" or self.min_std < start < self.max_std,
             f"learner.std_mode=bounded needs min_std < initial std < max_std, got {self.min_std} < {start} < "

@@ -25,7 +25,7 @@ import math
 import torch
 from torch import nn
 
-from warp_quad.learn.config import STD_MODES, LearnerConfig
+from warp_quad.learn.config import STD_MODES, LearnerConfig, initial_std
 from warp_quad.learn.distributions import HybridDistribution
 from warp_quad.learn.normalization import RunningMeanStd
 
@@ -79,12 +79,6 @@ def agent_mlp(
         layers += [agent_layer(num_agents, shared, width, hidden, math.sqrt(2.0)), activation_module(activation)]
         width = hidden
     return nn.Sequential(*layers)
-
-
-def initial_std(init_noise_std: float, action_bound: float | None) -> float:
-    """The Gaussian's initial std: init_noise_std is the initial noise of the env's action, and near u = 0 the tanh
-    head's action b * tanh(u) moves b times as far as u, so its u starts at init_noise_std / b."""
-    return init_noise_std if action_bound is None else init_noise_std / action_bound
 
 
 class MultiHeadActor(nn.Module):
