@@ -91,6 +91,26 @@ class RobotGeometry:
     trunk_b: np.ndarray
     trunk_radius: np.ndarray
 
+    @classmethod
+    def from_parts(cls, haa, hfe, kfe, foot_center, foot_radius, thigh, shank, trunk) -> RobotGeometry:
+        """From per-leg rows (joint origins, foot centres and radii) and capsules as (a, b, radius) rows."""
+        f32 = lambda rows: np.asarray(rows, dtype=np.float32)  # noqa: E731
+        capsules = {}
+        for name, rows in (("thigh", thigh), ("shank", shank), ("trunk", trunk)):
+            capsules |= {
+                f"{name}_a": f32([c[0] for c in rows]),
+                f"{name}_b": f32([c[1] for c in rows]),
+                f"{name}_radius": f32([c[2] for c in rows]),
+            }
+        return cls(
+            haa_origin=f32(haa),
+            hfe_origin=f32(hfe),
+            kfe_origin=f32(kfe),
+            foot_center=f32(foot_center),
+            foot_radius=f32(foot_radius),
+            **capsules,
+        )
+
 
 class RobotLayout:
     """Per-world index maps of a finalised multi-world model holding one robot per world."""
@@ -187,22 +207,15 @@ class RobotLayout:
         shank = [capsule(f"{l}_SHANK_capsule") for l in LEGS]
         trunk = [capsule(n) for n in TRUNK_CAPSULES]
         feet = [self.shape_index[f"{l}_FOOT"] for l in LEGS]
-        f32 = lambda rows: np.asarray(rows, dtype=np.float32)  # noqa: E731
-        return RobotGeometry(
-            haa_origin=f32([origin(l, "HAA") for l in LEGS]),
-            hfe_origin=f32([origin(l, "HFE") for l in LEGS]),
-            kfe_origin=f32([origin(l, "KFE") for l in LEGS]),
-            foot_center=f32([shape_tf[i][:3] for i in feet]),
-            foot_radius=f32([shape_scale[i][0] for i in feet]),
-            thigh_a=f32([c[0] for c in thigh]),
-            thigh_b=f32([c[1] for c in thigh]),
-            thigh_radius=f32([c[2] for c in thigh]),
-            shank_a=f32([c[0] for c in shank]),
-            shank_b=f32([c[1] for c in shank]),
-            shank_radius=f32([c[2] for c in shank]),
-            trunk_a=f32([c[0] for c in trunk]),
-            trunk_b=f32([c[1] for c in trunk]),
-            trunk_radius=f32([c[2] for c in trunk]),
+        return RobotGeometry.from_parts(
+            haa=[origin(l, "HAA") for l in LEGS],
+            hfe=[origin(l, "HFE") for l in LEGS],
+            kfe=[origin(l, "KFE") for l in LEGS],
+            foot_center=[shape_tf[i][:3] for i in feet],
+            foot_radius=[shape_scale[i][0] for i in feet],
+            thigh=thigh,
+            shank=shank,
+            trunk=trunk,
         )
 
 

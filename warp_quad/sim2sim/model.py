@@ -82,24 +82,17 @@ def leg_geometry(model: mujoco.MjModel) -> RobotGeometry:
     """Leg kinematics and capsules from the MuJoCo model, in the frames RobotGeometry documents."""
     body = lambda name: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)  # noqa: E731
     geom = lambda name: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)  # noqa: E731
-    f32 = lambda rows: np.asarray(rows, dtype=np.float32)  # noqa: E731
     thigh = [_capsule_ends(model, geom(f"{leg}_THIGH_capsule")) for leg in LEGS]
     shank = [_capsule_ends(model, geom(f"{leg}_SHANK_capsule")) for leg in LEGS]
     trunk = [_capsule_ends(model, geom(name)) for name in TRUNK_CAPSULES]
     feet = [geom(f"{leg}_FOOT") for leg in LEGS]
-    return RobotGeometry(
-        haa_origin=f32([model.body_pos[body(f"{leg}_HIP")] for leg in LEGS]),
-        hfe_origin=f32([model.body_pos[body(f"{leg}_THIGH")] for leg in LEGS]),
-        kfe_origin=f32([model.body_pos[body(f"{leg}_SHANK")] for leg in LEGS]),
-        foot_center=f32([model.geom_pos[g] for g in feet]),
-        foot_radius=f32([model.geom_size[g, 0] for g in feet]),
-        thigh_a=f32([c[0] for c in thigh]),
-        thigh_b=f32([c[1] for c in thigh]),
-        thigh_radius=f32([c[2] for c in thigh]),
-        shank_a=f32([c[0] for c in shank]),
-        shank_b=f32([c[1] for c in shank]),
-        shank_radius=f32([c[2] for c in shank]),
-        trunk_a=f32([c[0] for c in trunk]),
-        trunk_b=f32([c[1] for c in trunk]),
-        trunk_radius=f32([c[2] for c in trunk]),
+    return RobotGeometry.from_parts(
+        haa=[model.body_pos[body(f"{leg}_HIP")] for leg in LEGS],
+        hfe=[model.body_pos[body(f"{leg}_THIGH")] for leg in LEGS],
+        kfe=[model.body_pos[body(f"{leg}_SHANK")] for leg in LEGS],
+        foot_center=[model.geom_pos[g] for g in feet],
+        foot_radius=[model.geom_size[g, 0] for g in feet],
+        thigh=thigh,
+        shank=shank,
+        trunk=trunk,
     )
