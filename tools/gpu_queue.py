@@ -487,14 +487,13 @@ def collect(out: Path) -> int:
 def learner_checkpoint(latest: Path, out: Path) -> None:
     """`latest` without the env snapshot and the last observations (a few MB instead of tens): resuming it
     continues the learner (policy, optimiser, normalisers, counters) in freshly reset worlds."""
-    import torch
+    from warp_quad.learn.checkpoint import load_checkpoint, save_checkpoint
 
-    payload = torch.load(latest, map_location="cpu", weights_only=False)
+    payload = load_checkpoint(latest, map_location="cpu")
     payload["env_state"] = None
     payload["rank_states"] = []
     payload["runner"] = {"episodes": payload["runner"]["episodes"]}
-    payload["resumable_without_env"] = True
-    torch.save(payload, out)
+    save_checkpoint(out, payload)
 
 
 STUDIES = {  # results/<study>/ runs, beside the Table 1 runs they are compared with
