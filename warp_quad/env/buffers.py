@@ -13,7 +13,6 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from warp_quad.kernels.env.observations import OBS_DIM, STATE_DIM
 from warp_quad.kernels.env.world_state import (
     STARTS_AT_ONE,
     WORLD_STATE,
@@ -48,10 +47,10 @@ class EnvBuffers:
     step_counter: wp.array  # [1] int, control steps taken (seeds the dynamic joint error)
     # outputs of a step
     out: StepOutputs
-    obs: wp.array  # [N, 4, OBS_DIM] float
-    state: wp.array  # [N, STATE_DIM] float
-    terminal_obs: wp.array  # [N, 4, OBS_DIM] float, before the auto-reset
-    terminal_state: wp.array  # [N, STATE_DIM] float
+    obs: wp.array  # [N, 4, obs_dim] float
+    state: wp.array  # [N, state_dim] float
+    terminal_obs: wp.array  # [N, 4, obs_dim] float, before the auto-reset
+    terminal_state: wp.array  # [N, state_dim] float
     # faults of a step, per world (docs/ENVIRONMENT.md, "Faults")
     nonfinite_actions: wp.array  # [N] int, NaN / inf action components this step (applied as 0)
     invalid_choices: wp.array  # [N] int, RMP choice ids outside [0, K) this step (CUDA: clamped; the CPU refuses them)
@@ -63,7 +62,7 @@ class EnvBuffers:
     all_worlds: wp.array  # [N] bool, all True
 
     @classmethod
-    def allocate(cls, num_envs: int, num_reward_terms: int) -> EnvBuffers:
+    def allocate(cls, num_envs: int, num_reward_terms: int, obs_dim: int, state_dim: int) -> EnvBuffers:
         n = num_envs
         f32 = lambda *shape: wp.zeros(shape, dtype=float)  # noqa: E731
         done_mask = wp.zeros(n + 1, dtype=bool)
@@ -73,7 +72,7 @@ class EnvBuffers:
         out = StepOutputs()
         out.reward, out.reward_terms = f32(n, 4), f32(n, num_reward_terms)
         out.com_error, out.com_target = wp.zeros(n, dtype=wp.vec3), wp.zeros(n, dtype=wp.vec3)
-        out.foot_contact_out, out.leg_contact_out = f32(n, 4), f32(n, 4)
+        out.foot_contact_out, out.leg_contact_out, out.failed_legs_out = f32(n, 4), f32(n, 4), f32(n, 4)
         out.terminated, out.truncated = wp.zeros(n, dtype=bool), wp.zeros(n, dtype=bool)
         out.done = done_mask[:n]
         out.episode_length, out.diverged_resets = wp.zeros(n, dtype=int), wp.zeros(1, dtype=int)
@@ -84,10 +83,10 @@ class EnvBuffers:
             measured=measured,
             step_counter=wp.zeros(1, dtype=int),
             out=out,
-            obs=f32(n, 4, OBS_DIM),
-            state=f32(n, STATE_DIM),
-            terminal_obs=f32(n, 4, OBS_DIM),
-            terminal_state=f32(n, STATE_DIM),
+            obs=f32(n, 4, obs_dim),
+            state=f32(n, state_dim),
+            terminal_obs=f32(n, 4, obs_dim),
+            terminal_state=f32(n, state_dim),
             nonfinite_actions=wp.zeros(n, dtype=int),
             invalid_choices=wp.zeros(n, dtype=int),
             contact_overflow=wp.zeros(n, dtype=int),

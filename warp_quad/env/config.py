@@ -25,12 +25,14 @@ from warp_quad.utils.config import (
     check_range_pair,
     from_dict,
     is_integer,
+    is_number,
     require,
     to_dict,
 )
 from warp_quad.utils.devices import check_device
 
-TASKS = ("walk4", "walk3", "walk2", "walk1")
+TASKS = ("walk4", "walk3", "walk2", "walk1", "fail1-lift", "fail1-limp")
+FAILURE_MODES = ("none", "lift", "limp")
 ACTION_MODES = ("ours", "offsets")
 RMP_COMPOSITIONS = ("select", "blend")
 POSTURE_AXES = ("z", "x")
@@ -104,7 +106,13 @@ TASK_DEFAULTS: dict[str, dict[str, Any]] = {
     "walk1": dict(
         penalised_legs=("LF", "RF", "RH"), target_height=0.70, target_speed=0.05, posture_axis="x", max_tilt=0.0
     ),
+    # a leg fails mid-episode (docs/FAILURES.md): walk4 until then, walk3's targets throughout
+    "fail1-lift": dict(penalised_legs=(), target_height=0.45, target_speed=0.2, posture_axis="z", max_tilt=1.0),
+    "fail1-limp": dict(penalised_legs=(), target_height=0.45, target_speed=0.2, posture_axis="z", max_tilt=1.0),
 }
+for _name, _defaults in TASK_DEFAULTS.items():
+    _failure = _name.split("-")[1] if _name.startswith("fail") else "none"
+    _defaults.update(failure_mode=_failure, failure_observed=_failure != "none")
 
 
 @dataclass
@@ -113,7 +121,7 @@ class TaskConfig:
     it is (`env.task`), and `env.kernel_args.task_args` fills the kernels' TaskParams from it."""
 
     name: str = "walk4"
-    """One of walk4, walk3, walk2, walk1."""
+    """One of walk4, walk3, walk2, walk1, fail1-lift, fail1-limp."""
     penalised_legs: tuple | None = None
     """Legs penalised for touching the ground (LF, RF, LH, RH)."""
     target_height: float | None = None
@@ -138,6 +146,21 @@ class TaskConfig:
     end_on_penalised_contact: bool = False
     """End the episode as a fall when a penalised leg touches the ground (not in the paper, whose reward only
     penalises it: off by default)."""
+    failure_mode: str | None = None
+    """A leg failure mid-episode: 'none'; 'lift' (from the failure on, the failed legs are penalised as walk3's LF
+    is); 'limp' (their actuators give no torque: passive joints with `limp_damping` only)."""
+    failure_window: tuple = (3.0, 15.0)
+    """The failure time is drawn uniformly in this window [s into the episode], per world and episode."""
+    failure_legs: tuple | None = None
+    """Legs that may fail; None: every leg the task does not penalise. `failure_count` of them, drawn uniformly."""
+    failure_count: int = 1
+    """How many legs fail (at the same step): 1, or 2 for a walk4 -> walk2 failure."""
+    failure_observed: bool | None = None
+    """The policies see which legs have failed (a `failed_legs` field at the end of the observation and the critic
+    state). Default: on for the failure tasks; off otherwise, so that a policy trained without it can be evaluated
+    under failures with the observation it knows."""
+    limp_damping: float = 1.0
+    """Passive joint damping of a limp leg [Nm s/rad] (the asset's joints have none)."""
 
     def __post_init__(self):
         require(self.name in TASKS, f"unknown task {self.name!r}; allowed: {', '.join(TASKS)}")
@@ -162,6 +185,63 @@ class TaskConfig:
             isinstance(self.end_on_penalised_contact, bool),
             f"task.end_on_penalised_contact must be true or false, got {self.end_on_penalised_contact!r}",
         )
+        self._check_failure()
+
+    def _check_failure(self) -> None:
+        require(
+            self.failure_mode in FAILURE_MODES,
+            f"unknown task.failure_mode {self.failure_mode!r}; allowed: {', '.join(FAILURE_MODES)}",
+        )
+        require(
+            isinstance(self.failure_observed, bool),
+            f"task.failure_observed must be true or false, got {self.failure_observed!r}",
+        )
+        check_range_pair("task.failure_window", self.failure_window, lo_bound=0.0)
+        self.failure_window = tuple(float(t) for t in self.failure_window)
+        if self.failure_legs is not None:
+            self.failure_legs = tuple(self.failure_legs)
+        if self.failure_mode == "none":  # the rest only matters when a leg fails
+            return
+        require(
+            self.failure_window[1] < self.episode_seconds,
+            f"task.failure_window {list(self.failure_window)} must end before the episode does "
+            f"(task.episode_seconds={self.episode_seconds})",
+        )
+        if self.failure_legs is not None:
+            bad = [leg for leg in self.failure_legs if leg not in LEGS]
+            require(not bad, f"unknown leg(s) {bad} in task.failure_legs; allowed: {', '.join(LEGS)}")
+            require(
+                len(set(self.failure_legs)) == len(self.failure_legs) and self.failure_legs,
+                f"task.failure_legs must name distinct legs, got {list(self.failure_legs)}",
+            )
+            taken = [leg for leg in self.failure_legs if leg in self.penalised_legs]
+            require(not taken, f"task.failure_legs {taken} are penalised by the task from the start")
+        candidates = self.failure_candidates
+        require(
+            is_integer(self.failure_count) and 1 <= self.failure_count <= len(candidates),
+            f"task.failure_count must be an integer in [1, {len(candidates)}] (the legs that may fail: "
+            f"{', '.join(candidates)}), got {self.failure_count!r}",
+        )
+        require(
+            len(self.penalised_legs) + self.failure_count < len(LEGS),
+            f"task.failure_count={self.failure_count} with {len(self.penalised_legs)} penalised leg(s) leaves the "
+            "robot no leg to stand on",
+        )
+        require(
+            is_number(self.limp_damping) and self.limp_damping >= 0,
+            f"task.limp_damping must be >= 0, got {self.limp_damping!r}",
+        )
+
+    @property
+    def failure_candidates(self) -> tuple:
+        """The legs that may fail, LEGS order."""
+        given = self.failure_legs if self.failure_legs is not None else LEGS
+        return tuple(leg for leg in LEGS if leg in given and leg not in self.penalised_legs)
+
+    @property
+    def failure_candidate_mask(self) -> np.ndarray:
+        """[4] float32, 1 for the legs that may fail, LEGS order."""
+        return np.array([1.0 if leg in self.failure_candidates else 0.0 for leg in LEGS], dtype=np.float32)
 
     @property
     def penalised_mask(self) -> np.ndarray:

@@ -9,6 +9,7 @@ import warp as wp
 
 from warp_quad.env.config import EnvConfig, TaskConfig
 from warp_quad.env.robot import RobotLayout
+from warp_quad.kernels.env.observations import observation_layouts
 from warp_quad.kernels.env.params import ActuationParams, Robot, TaskParams
 from warp_quad.kernels.env.resets import ResetParams
 
@@ -52,6 +53,10 @@ def task_args(task: TaskConfig, cfg: EnvConfig, control_dt: float, max_episode_s
     t.max_episode_steps = max_episode_steps
     t.max_body_speed = cfg.sim.max_joint_velocity
     t.reward_weights = wp.array(list(task.reward_weights.values()), dtype=float)
+    t.failure_lift = int(task.failure_mode == "lift")
+    t.observe_failure = int(task.failure_observed)
+    obs_layout, state_layout = observation_layouts(task.failure_observed)
+    t.obs_dim, t.state_dim = obs_layout.dim, state_layout.dim
     return t
 
 
@@ -66,6 +71,8 @@ def actuation_args(cfg: EnvConfig) -> ActuationParams:
     a.joint_dynamic_error = r.joint_dynamic_error if r.enabled and r.joint_bias else 0.0
     a.seed = cfg.seed
     a.world_offset = cfg.world_offset
+    a.limp = int(cfg.task.failure_mode == "limp")
+    a.limp_damping = cfg.task.limp_damping
     return a
 
 
@@ -84,4 +91,8 @@ def reset_args(cfg: EnvConfig, task: TaskConfig, standing_height: float, com_off
     p.joint_static_error = r.joint_static_error if on and r.joint_bias else 0.0
     p.target_height = task.target_height
     p.com_offset = wp.vec3(*com_offset.tolist())
+    p.failure_count = task.failure_count if task.failure_mode != "none" else 0
+    p.failure_candidates = wp.vec4(*task.failure_candidate_mask.tolist())
+    p.failure_start, p.failure_end = task.failure_window
+    p.control_dt = cfg.sim.dt * cfg.sim.decimation
     return p

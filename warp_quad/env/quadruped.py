@@ -37,9 +37,10 @@ from warp_quad.kernels.env.actuation import (
     pd_torques,
 )
 from warp_quad.kernels.env.measurements import measure_worlds
-from warp_quad.kernels.env.observations import OBS_DIM, STATE_DIM, compute_observations
+from warp_quad.kernels.env.observations import compute_observations, observation_layouts
 from warp_quad.kernels.env.resets import reset_worlds
 from warp_quad.kernels.env.rewards import REWARD_TERM_NAMES, rewards_and_terminations
+from warp_quad.kernels.env.world_state import ADDED_SINCE_SNAPSHOTS
 from warp_quad.utils.warp_log import quiet_warp_module_log
 
 
@@ -67,8 +68,9 @@ class QuadrupedEnv:
         self.num_envs = cfg.num_envs
         self.device = torch.device(cfg.device)
         self.wp_device = wp.get_device(cfg.device)
-        self.obs_dim = OBS_DIM
-        self.state_dim = STATE_DIM
+        self.obs_layout, self.state_layout = observation_layouts(cfg.task.failure_observed)
+        self.obs_dim = self.obs_layout.dim
+        self.state_dim = self.state_layout.dim
         self.control_dt = cfg.sim.dt * cfg.sim.decimation
         self.max_episode_length = max(1, int(round(self.task.episode_seconds / self.control_dt)))
 
@@ -93,7 +95,7 @@ class QuadrupedEnv:
             self.task_args = task_args(self.task, cfg, self.control_dt, self.max_episode_length)
             self.actuation_args = actuation_args(cfg)
             self.reset_args = reset_args(cfg, self.task, self.standing_height, self.com_offset)
-            self.buffers = EnvBuffers.allocate(self.num_envs, len(REWARD_TERM_NAMES))
+            self.buffers = EnvBuffers.allocate(self.num_envs, len(REWARD_TERM_NAMES), self.obs_dim, self.state_dim)
             self._obs_flat = self.buffers.obs.flatten()  # the observation kernel writes through flat views
             self._state_flat = self.buffers.state.flatten()
             self.action_layer: ActionLayer = make_action_layer(self)
@@ -110,6 +112,7 @@ class QuadrupedEnv:
             "com_target": v.com_target,
             "foot_contact": v.foot_contact_out,
             "leg_contact": v.leg_contact_out,
+            "failed_legs": v.failed_legs_out,
             "rmp_choice": v.applied_choice,
             "episode_length": v.episode_length,
             "terminal_obs": v.terminal_obs,
@@ -385,9 +388,12 @@ class QuadrupedEnv:
     def set_state(self, snapshot: dict) -> None:
         """Restore a `get_state` snapshot taken from an environment with the same config."""
         targets = self._snapshot_targets()
-        missing = sorted(set(targets) - set(snapshot))
+        older = {f"buffer/{name}" for name in ADDED_SINCE_SNAPSHOTS} - set(snapshot)  # a checkpoint from before them
+        missing = sorted(set(targets) - set(snapshot) - older)
         if missing:
             raise ValueError(f"environment snapshot lacks {missing}")
+        for key in older:
+            targets.pop(key).zero_()
         for key, array in targets.items():
             value = np.asarray(snapshot[key])
             shape = array.numpy().shape  # vector dtypes add their length
@@ -463,6 +469,20 @@ class QuadrupedEnv:
         snapshot = self.get_state()  # host copies, once per capture
         self._control_step()
         self.set_state(snapshot)
+
+    # the simulator's current state as torch views (no copy), for playback, USD export and the soak benchmark
+
+    def simulator_state(self) -> dict[str, torch.Tensor]:
+        """Flat views of the current joint_q, joint_qd, body_q and body_qd (all worlds, Newton's layout)."""
+        return {name: wp.to_torch(getattr(self.state_0, name)) for name in ("joint_q", "joint_qd", "body_q", "body_qd")}
+
+    def body_poses(self) -> torch.Tensor:
+        """[num_envs, bodies, 7] current body poses in the world frame (position, quaternion xyzw)."""
+        return wp.to_torch(self.state_0.body_q).view(self.num_envs, self.layout.bodies_per_world, 7)
+
+    def joint_positions(self) -> torch.Tensor:
+        """[num_envs, coords] current generalised coordinates (floating base, then the joints)."""
+        return wp.to_torch(self.state_0.joint_q).view(self.num_envs, self.layout.coords_per_world)
 
 
 def _resolve_config(config, task, num_envs, device, seed, randomize, config_fields) -> EnvConfig:

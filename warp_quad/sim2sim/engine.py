@@ -23,7 +23,7 @@ import torch
 
 from warp_quad.env.config import EnvConfig
 from warp_quad.env.robot import default_joint_q, standing_base_height
-from warp_quad.kernels.env.observations import OBS_DIM, STATE_DIM
+from warp_quad.kernels.env.observations import observation_layouts
 from warp_quad.sim2sim.env_kernels import EnvKernels
 from warp_quad.sim2sim.initial_states import InitialStates
 from warp_quad.sim2sim.measure import com_velocity_world, lowest_z, robot_com
@@ -46,7 +46,8 @@ class MujocoQuadruped:
         self.cfg, self.task = cfg, cfg.task
         self.num_envs = int(episodes)
         self.device = torch.device("cpu")
-        self.obs_dim, self.state_dim = OBS_DIM, STATE_DIM
+        obs_layout, state_layout = observation_layouts(self.task.failure_observed)
+        self.obs_dim, self.state_dim = obs_layout.dim, state_layout.dim
         self.model = build_model(cfg.asset, cfg.sim)
         self.index = robot_index(self.model)
         self.geometry = leg_geometry(self.model)
@@ -113,7 +114,20 @@ class MujocoQuadruped:
             stiffness_scale=gains[0],
             damping_scale=gains[1],
             joint_static_error=self.rng.uniform(-error, error, size=(k, 4, 3)) if error else np.zeros((k, 4, 3)),
+            **self._draw_failures(),
         )
+
+    def _draw_failures(self) -> dict[str, np.ndarray]:
+        """The reset kernel's failure distribution: a step uniform in the window, failure_count candidate legs."""
+        task, k = self.task, self.num_envs
+        legs = np.zeros((k, 4))
+        if task.failure_mode == "none":
+            return {"failure_step": np.zeros(k, dtype=np.int64), "failure_legs": legs}
+        seconds = self.rng.uniform(*task.failure_window, size=k)
+        candidates = np.flatnonzero(task.failure_candidate_mask)
+        drawn = np.argsort(self.rng.uniform(size=(k, candidates.size)), axis=1)[:, : task.failure_count]
+        legs[np.arange(k)[:, None], candidates[drawn]] = 1.0  # failure_count distinct candidates per world
+        return {"failure_step": np.round(seconds / self.control_dt).astype(np.int64), "failure_legs": legs}
 
     # ------------------------------------------------------------------------------------------------ step
 

@@ -51,7 +51,9 @@ class EnvKernels:
             self.robot_args = mirror_robot(engine.index, nq, nv, engine.default_q)
             self.task_args = task_args(engine.task, self.cfg, self.control_dt, engine.max_episode_length)
             self.actuation_args = actuation_args(self.cfg)
-            self.buffers = EnvBuffers.allocate(num_worlds, len(REWARD_TERM_NAMES))
+            self.buffers = EnvBuffers.allocate(
+                num_worlds, len(REWARD_TERM_NAMES), self.task_args.obs_dim, self.task_args.state_dim
+            )
             self.state_0 = SimpleNamespace(  # what the action layer and the kernels read of the simulator
                 joint_q=wp.zeros(num_worlds * nq, dtype=float),
                 joint_qd=wp.zeros(num_worlds * nv, dtype=float),
@@ -67,8 +69,16 @@ class EnvKernels:
     def start_episodes(self, initial) -> None:
         """Every world at the start of an episode with the draws of `initial` (sim2sim.initial_states)."""
         e, a = self.buffers.episode, self.buffers.actuation
-        for name in ("target_origin", "target_heading", "stiffness_scale", "damping_scale", "joint_static_error"):
+        for name in (
+            "target_origin",
+            "target_heading",
+            "stiffness_scale",
+            "damping_scale",
+            "joint_static_error",
+            "failure_legs",
+        ):
             getattr(e, name).assign(getattr(initial, name).astype(np.float32))
+        e.failure_step.assign(initial.failure_step.astype(np.int32))
         e.episode_step.zero_()
         e.episode_count.fill_(1)
         a.last_action.zero_()

@@ -1,4 +1,5 @@
-"""The Newton env's per-episode draws (start pose, centre-of-mass target, PD gain scales, static joint errors),
+"""The Newton env's per-episode draws (start pose, centre-of-mass target, PD gain scales, static joint errors, the
+leg failure),
 read after its reset, so that the MuJoCo engine starts the very same episodes."""
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ class InitialStates:
     stiffness_scale: np.ndarray  # [K]
     damping_scale: np.ndarray  # [K]
     joint_static_error: np.ndarray  # [K, 4, 3]
+    failure_step: np.ndarray  # [K] int (failure tasks; no failure where failure_legs is all 0)
+    failure_legs: np.ndarray  # [K, 4]
 
 
 def newton_initial_states(env) -> InitialStates:
@@ -34,4 +37,6 @@ def newton_initial_states(env) -> InitialStates:
         stiffness_scale=read("stiffness_scale"),
         damping_scale=read("damping_scale"),
         joint_static_error=read("joint_static_error"),
+        failure_step=env.views.failure_step.cpu().numpy().copy(),
+        failure_legs=read("failure_legs"),
     )

@@ -5,7 +5,7 @@ import warp as wp
 
 from warp_quad.kernels.env.params import ActuationParams, Robot, TaskParams
 from warp_quad.kernels.env.rewards import com_target_at
-from warp_quad.kernels.env.world_state import ActuationState, EpisodeState, Measurements
+from warp_quad.kernels.env.world_state import ActuationState, EpisodeState, Measurements, leg_failed
 
 
 @wp.kernel
@@ -42,15 +42,18 @@ def pd_torques(
     act: ActuationParams,
     joint_q: wp.array(dtype=float),
     joint_qd: wp.array(dtype=float),
-    episode: EpisodeState,  # stiffness_scale, damping_scale
+    episode: EpisodeState,  # stiffness_scale, damping_scale, the failure
     actuation: ActuationState,  # joint_target, joint_error_scale
     # output
     joint_f: wp.array(dtype=float),
 ):
     n, leg, j = wp.tid()
-    q = joint_q[n * robot.coords_per_world + robot.leg_coord[leg, j]] * actuation.joint_error_scale[n, leg, j]
     dof = n * robot.dofs_per_world + robot.leg_dof[leg, j]
     qd = joint_qd[dof]
+    if act.limp != 0 and leg_failed(episode, n, leg, episode.episode_step[n]) > 0.0:
+        joint_f[dof] = -act.limp_damping * qd  # a dead motor: the joint is passive
+        return
+    q = joint_q[n * robot.coords_per_world + robot.leg_coord[leg, j]] * actuation.joint_error_scale[n, leg, j]
     kp = act.stiffness * episode.stiffness_scale[n]
     kd = act.damping * episode.damping_scale[n]
     tau = kp * (actuation.joint_target[n, leg, j] - q) - kd * qd

@@ -10,7 +10,7 @@ import warp as wp
 from warp_quad.kernels.env.params import Robot, TaskParams
 from warp_quad.kernels.env.rewards import com_target_at
 from warp_quad.kernels.env.vector_layout import VectorLayout
-from warp_quad.kernels.env.world_state import ActuationState, EpisodeState, Measurements
+from warp_quad.kernels.env.world_state import ActuationState, EpisodeState, Measurements, leg_failed
 
 TRUNK_LAYOUT = VectorLayout(
     (
@@ -48,12 +48,20 @@ STATE_LAYOUT = VectorLayout(
         ("phase", 1, "episode phase t / T"),
     )
 )
+FAILED_LEGS_FIELD = ("failed_legs", 4, "1 for each leg (LF, RF, LH, RH) that has failed (task.failure_observed only)")
+FAILURE_OBS_LAYOUT = VectorLayout(OBS_LAYOUT.fields + (FAILED_LEGS_FIELD,))
+FAILURE_STATE_LAYOUT = VectorLayout(STATE_LAYOUT.fields + (FAILED_LEGS_FIELD,))
 OBS_DIM = OBS_LAYOUT.dim
 STATE_DIM = STATE_LAYOUT.dim
 assert OBS_LAYOUT.starts_with(TRUNK_LAYOUT) and STATE_LAYOUT.starts_with(TRUNK_LAYOUT)
 
-_obs_dim = wp.constant(OBS_DIM)
-_state_dim = wp.constant(STATE_DIM)
+
+def observation_layouts(failure_observed: bool) -> tuple[VectorLayout, VectorLayout]:
+    """(per-agent observation, critic state) layouts of a task: the failed-leg flags come last, so the other
+    fields keep their offsets and a policy trained without them still reads its observation."""
+    return (FAILURE_OBS_LAYOUT, FAILURE_STATE_LAYOUT) if failure_observed else (OBS_LAYOUT, STATE_LAYOUT)
+
+
 T_GRAVITY = wp.constant(TRUNK_LAYOUT.offset("projected_gravity"))
 T_LIN_VEL = wp.constant(TRUNK_LAYOUT.offset("linear_velocity"))
 T_ANG_VEL = wp.constant(TRUNK_LAYOUT.offset("angular_velocity"))
@@ -69,6 +77,7 @@ O_FOOT_CONTACT = wp.constant(OBS_LAYOUT.offset("foot_contact"))
 O_PENALISED = wp.constant(OBS_LAYOUT.offset("penalised"))
 O_LEG_ID = wp.constant(OBS_LAYOUT.offset("leg_id"))
 O_PHASE = wp.constant(OBS_LAYOUT.offset("phase"))
+O_FAILED = wp.constant(FAILURE_OBS_LAYOUT.offset("failed_legs"))
 S_JOINT_POS = wp.constant(STATE_LAYOUT.offset("joint_pos"))
 S_JOINT_VEL = wp.constant(STATE_LAYOUT.offset("joint_vel"))
 S_LAST_ACTION = wp.constant(STATE_LAYOUT.offset("last_action"))
@@ -76,6 +85,7 @@ S_LAST_CHOICE = wp.constant(STATE_LAYOUT.offset("last_choice"))
 S_FOOT_CONTACT = wp.constant(STATE_LAYOUT.offset("foot_contact"))
 S_PENALISED = wp.constant(STATE_LAYOUT.offset("penalised"))
 S_PHASE = wp.constant(STATE_LAYOUT.offset("phase"))
+S_FAILED = wp.constant(FAILURE_STATE_LAYOUT.offset("failed_legs"))
 
 
 @wp.func
@@ -119,20 +129,21 @@ def compute_observations(
     actuation: ActuationState,  # last_action, choice
     mask: wp.array(dtype=bool),
     only_masked: int,
-    # outputs (flat views of [N, 4, OBS_DIM] and [N, STATE_DIM])
+    # outputs (flat views of [N, 4, task.obs_dim] and [N, task.state_dim])
     obs: wp.array(dtype=float),
     state: wp.array(dtype=float),
 ):
     n = wp.tid()
     if only_masked != 0 and not mask[n]:
         return
-    s0 = n * _state_dim
+    obs_dim, state_dim = task.obs_dim, task.state_dim
+    s0 = n * state_dim
     if measured.diverged[n]:
         # never hand non-finite numbers to the learner; the world is being reset
-        for k in range(_state_dim):
+        for k in range(state_dim):
             state[s0 + k] = 0.0
-        for k in range(4 * _obs_dim):
-            obs[n * 4 * _obs_dim + k] = 0.0
+        for k in range(4 * obs_dim):
+            obs[n * 4 * obs_dim + k] = 0.0
         return
 
     base = n * robot.bodies_per_world + robot.base_body
@@ -144,9 +155,17 @@ def compute_observations(
     phase = float(episode.episode_step[n]) / float(task.max_episode_steps)
     com = measured.com[n]
 
+    step = episode.episode_step[n]  # the failure as the next step's physics will have it
+    failed = wp.vec4(0.0)
+    for leg in range(4):
+        failed[leg] = leg_failed(episode, n, leg, step)
+    penalised = task.penalised
+    if task.failure_lift != 0:
+        penalised = wp.max(task.penalised, failed)
+
     write_trunk_features(state, s0, X, twist, com, target, target_velocity, task.posture_axis)
     for leg in range(4):
-        o0 = (n * 4 + leg) * _obs_dim
+        o0 = (n * 4 + leg) * obs_dim
         write_trunk_features(obs, o0, X, twist, com, target, target_velocity, task.posture_axis)
         for j in range(3):
             q = joint_q[n * robot.coords_per_world + robot.leg_coord[leg, j]] - robot.default_q[leg, j]
@@ -161,11 +180,15 @@ def compute_observations(
         choice = float(actuation.choice[n, leg])
         obs[o0 + O_LAST_CHOICE] = choice
         obs[o0 + O_FOOT_CONTACT] = measured.foot_contact[n, leg]
-        obs[o0 + O_PENALISED] = task.penalised[leg]
+        obs[o0 + O_PENALISED] = penalised[leg]
         for k in range(4):
             obs[o0 + O_LEG_ID + k] = wp.where(k == leg, 1.0, 0.0)
         obs[o0 + O_PHASE] = phase
+        if task.observe_failure != 0:
+            for k in range(4):
+                obs[o0 + O_FAILED + k] = failed[k]
+            state[s0 + S_FAILED + leg] = failed[leg]
         state[s0 + S_LAST_CHOICE + leg] = choice
         state[s0 + S_FOOT_CONTACT + leg] = measured.foot_contact[n, leg]
-        state[s0 + S_PENALISED + leg] = task.penalised[leg]
+        state[s0 + S_PENALISED + leg] = penalised[leg]
     state[s0 + S_PHASE] = phase

@@ -49,6 +49,10 @@ class TaskParams:
     max_episode_steps: int
     max_body_speed: float  # [m/s or rad/s] faster bodies count as diverged
     reward_weights: wp.array(dtype=float)  # [K]
+    failure_lift: int  # 1: a failed leg is penalised from its failure on (task.failure_mode "lift")
+    observe_failure: int  # 1: the observation and the critic state end with the failed-leg flags
+    obs_dim: int  # per-agent observation width (with or without the failed-leg flags)
+    state_dim: int  # critic state width
 
 
 @wp.struct
@@ -61,5 +65,7 @@ class ActuationParams:
     damping: float  # [Nm s/rad]
     effort_limit: float  # [Nm]
     joint_dynamic_error: float  # relative, redrawn every control step; 0 disables
+    limp: int  # 1: a failed leg gets no actuator torque, only passive damping (task.failure_mode "limp")
+    limp_damping: float  # [Nm s/rad]
     seed: int
     world_offset: int  # global index of world 0 (batched evaluation)

@@ -21,6 +21,11 @@ class ResetParams:
     joint_static_error: float
     target_height: float
     com_offset: wp.vec3  # robot centre of mass in the trunk frame, standing pose
+    failure_count: int  # legs that fail per episode; 0: no failure
+    failure_candidates: wp.vec4  # 1 for the legs that may fail
+    failure_start: float  # [s] window of the failure time
+    failure_end: float
+    control_dt: float  # [s]
 
 
 @wp.kernel
@@ -85,3 +90,25 @@ def reset_worlds(
         kd = wp.randf(rng, params.gain_low, params.gain_high)
     episode.stiffness_scale[n] = kp
     episode.damping_scale[n] = kd
+    if params.failure_count > 0:  # drawn last: the other draws stay those of a task without failures
+        draw_failure(params, rng, n, episode)
+
+
+@wp.func
+def draw_failure(params: ResetParams, rng: wp.uint32, n: int, episode: EpisodeState):
+    """The episode's failure: a step uniform in the window and failure_count legs drawn without replacement."""
+    seconds = wp.randf(rng, params.failure_start, params.failure_end)
+    episode.failure_step[n] = int(wp.round(seconds / params.control_dt))
+    left = int(0)
+    for leg in range(4):
+        episode.failure_legs[n, leg] = 0.0
+        if params.failure_candidates[leg] > 0.0:
+            left += 1
+    for _k in range(params.failure_count):
+        pick = int(wp.randi(rng, 0, left))  # the pick-th leg still available
+        for leg in range(4):
+            if params.failure_candidates[leg] > 0.0 and episode.failure_legs[n, leg] == 0.0:
+                if pick == 0:
+                    episode.failure_legs[n, leg] = 1.0
+                pick -= 1
+        left -= 1

@@ -15,7 +15,7 @@ from typing import NamedTuple
 import warp as wp
 
 from warp_quad.kernels.env.params import Robot, TaskParams
-from warp_quad.kernels.env.world_state import EpisodeState, Measurements, StepOutputs
+from warp_quad.kernels.env.world_state import EpisodeState, Measurements, StepOutputs, leg_failed
 
 
 @wp.func
@@ -85,9 +85,12 @@ def rewards_and_terminations(
     n = wp.tid()
     t = episode.episode_step[n] + 1
     episode.episode_step[n] = t
+    failed = wp.vec4(0.0)
     for leg in range(4):
         out.foot_contact_out[n, leg] = measured.foot_contact[n, leg]
         out.leg_contact_out[n, leg] = measured.leg_contact[n, leg]
+        failed[leg] = leg_failed(episode, n, leg, t - 1)  # the failure as the step's physics had it
+        out.failed_legs_out[n, leg] = failed[leg]
 
     if measured.diverged[n]:
         # A diverging world ends here with no reward; nothing of it reaches the learner.
@@ -121,6 +124,8 @@ def rewards_and_terminations(
     contact = measured.leg_contact
     inputs.leg_contact = wp.vec4(contact[n, 0], contact[n, 1], contact[n, 2], contact[n, 3])
     inputs.penalised = task.penalised
+    if task.failure_lift != 0:
+        inputs.penalised = wp.max(task.penalised, failed)  # a lifted failed leg is penalised like walk3's LF
     agent_reward = wp.vec4(0.0)
     for k in range(wp.static(len(REWARD_TERMS))):
         weighted = task.reward_weights[k] * wp.static(_TERM_FUNCS[k])(inputs)

@@ -21,6 +21,8 @@ class EpisodeState:
     stiffness_scale: wp.array(dtype=float)  # per-episode PD gain scales
     damping_scale: wp.array(dtype=float)
     joint_static_error: wp.array3d(dtype=float)  # per-episode joint-angle ratio error
+    failure_step: wp.array(dtype=int)  # the episode's failure starts at this control step (failure tasks)
+    failure_legs: wp.array2d(dtype=float)  # 1 for the legs that fail at failure_step; all 0: no failure
 
 
 @wp.struct
@@ -57,6 +59,7 @@ class StepOutputs:
     com_target: wp.array(dtype=wp.vec3)
     foot_contact_out: wp.array2d(dtype=float)  # [N, 4] foot contact at the end of the step (before resets)
     leg_contact_out: wp.array2d(dtype=float)
+    failed_legs_out: wp.array2d(dtype=float)  # [N, 4] 1 for the legs that had failed during the step
     terminated: wp.array(dtype=bool)
     truncated: wp.array(dtype=bool)
     done: wp.array(dtype=bool)  # a view of the solver's reset mask
@@ -67,6 +70,16 @@ class StepOutputs:
 # the per-world state: what decides a world's next steps (cloned by the MPC, snapshot by get_state)
 WORLD_STATE = (EpisodeState, ActuationState, Measurements)
 STARTS_AT_ONE = frozenset({"stiffness_scale", "damping_scale", "joint_error_scale"})  # scales; every other field 0
+# fields newer than some stored env snapshots (checkpoints): absent, they start at 0 (no failure)
+ADDED_SINCE_SNAPSHOTS = frozenset({"failure_step", "failure_legs", "failed_legs_out"})
+
+
+@wp.func
+def leg_failed(episode: EpisodeState, n: int, leg: int, step: int) -> float:
+    """1.0 if world n's leg has failed by control step `step` of the episode (0-based), else 0.0."""
+    if step >= episode.failure_step[n]:
+        return episode.failure_legs[n, leg]
+    return 0.0
 
 
 def per_world_shape(field_type, num_worlds: int) -> tuple:

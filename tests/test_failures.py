@@ -1,0 +1,190 @@
+"""Failure tasks (a leg fails mid-episode): the schedule, the observation, lift, limp, resets, snapshots, bad input."""
+
+import numpy as np
+import pytest
+import torch
+
+from warp_quad.env.config import EnvConfig, TaskConfig
+from warp_quad.env.quadruped import QuadrupedEnv
+from warp_quad.kernels.conventions import LEGS
+from warp_quad.kernels.env.observations import (
+    FAILURE_OBS_LAYOUT,
+    FAILURE_STATE_LAYOUT,
+    OBS_DIM,
+    OBS_LAYOUT,
+    STATE_DIM,
+)
+from warp_quad.utils.config import ConfigError
+
+N = 6
+FAILURE_STEP = 5  # a window of [0.1, 0.1] s at the 50 Hz control step
+FAILED = FAILURE_OBS_LAYOUT.slice("failed_legs")
+PENALISED = OBS_LAYOUT.offset("penalised")
+
+
+def failure_env(mode="limp", seed=0, num_envs=N, **task):
+    task = {"name": f"fail1-{mode}", "failure_window": (0.1, 0.1), **task}
+    return QuadrupedEnv(task=task, num_envs=num_envs, device="cpu", seed=seed, randomize=False)
+
+
+def schedule(env):
+    return env.views.failure_step.numpy().copy(), env.views.failure_legs.numpy().copy()
+
+
+@pytest.fixture(scope="module")
+def limp_env():
+    return failure_env("limp")
+
+
+def test_the_schedule_is_reproducible_per_seed_and_differs_between_worlds():
+    cfg = EnvConfig(task="fail1-lift", num_envs=64, seed=7)
+    first, second, other = QuadrupedEnv(cfg), QuadrupedEnv(cfg), QuadrupedEnv(cfg, seed=8)
+    for env in (first, second, other):
+        env.reset()
+    steps, legs = schedule(first)
+    np.testing.assert_array_equal(steps, schedule(second)[0])
+    np.testing.assert_array_equal(legs, schedule(second)[1])
+    assert not np.array_equal(steps, schedule(other)[0])
+    window = np.array(first.task.failure_window) / first.control_dt
+    assert window[0] <= steps.min() and steps.max() <= window[1]
+    assert len(np.unique(steps)) > 20  # uniform in 3-15 s: 64 worlds rarely share a step
+    np.testing.assert_array_equal(legs.sum(axis=1), 1.0)  # one leg each, every leg drawn
+    assert set(np.flatnonzero(legs.sum(axis=0))) == {0, 1, 2, 3}
+
+
+def test_a_fixed_leg_two_legs_and_a_base_task_with_penalised_legs():
+    env = failure_env("lift", failure_legs=["RH"])
+    env.reset()
+    np.testing.assert_array_equal(schedule(env)[1], np.tile([0.0, 0.0, 0.0, 1.0], (N, 1)))
+    env = failure_env("lift", failure_count=2, num_envs=32)
+    env.reset()
+    legs = schedule(env)[1]
+    np.testing.assert_array_equal(legs.sum(axis=1), 2.0)
+    env = QuadrupedEnv(task={"name": "walk3", "failure_mode": "limp"}, num_envs=32, device="cpu", seed=1)
+    env.reset()
+    legs = schedule(env)[1]
+    assert legs[:, 0].sum() == 0 and np.all(legs.sum(axis=1) == 1)  # walk3's LF is already penalised
+    assert env.obs_dim == OBS_DIM  # failure_observed stays off: a walk3 policy reads its own observation
+
+
+def test_the_failed_legs_reach_observation_state_and_info_on_the_right_step(limp_env):
+    env = limp_env
+    obs, state = env.reset()
+    assert env.obs_dim == FAILURE_OBS_LAYOUT.dim and env.state_dim == FAILURE_STATE_LAYOUT.dim
+    assert obs.shape == (N, 4, OBS_DIM + 4) and state.shape == (N, STATE_DIM + 4)
+    legs = torch.from_numpy(schedule(env)[1])
+    zero = torch.zeros(N, 4, 3)
+    for step in range(1, FAILURE_STEP + 3):
+        seen = obs.clone()  # what the policy acts on in this step
+        obs, state, _reward, _term, _trunc, info = env.step(zero)
+        failed_in_step = float(step - 1 >= FAILURE_STEP)  # the physics of this step had the leg failed
+        np.testing.assert_array_equal(info["failed_legs"], legs * failed_in_step, err_msg=f"step {step}")
+        observed = float(step >= FAILURE_STEP)  # the next step's physics will have it
+        for leg in range(4):
+            np.testing.assert_array_equal(obs[:, leg, FAILED], legs * observed, err_msg=f"step {step}")
+        np.testing.assert_array_equal(state[:, FAILURE_STATE_LAYOUT.slice("failed_legs")], legs * observed)
+        np.testing.assert_array_equal(obs[..., PENALISED], 0.0)  # limp: not penalised
+        if failed_in_step:
+            assert torch.equal(seen[:, 0, FAILED], legs)  # the step the leg first fails, the policy knew
+
+
+def test_limp_gives_no_actuator_torque_only_passive_damping():
+    env = failure_env("limp", limp_damping=0.0, failure_legs=["LF"])
+    env.reset()
+    push = torch.full((N, 4, 3), 0.8)  # every actuator driven hard
+    dofs = env.layout.joint_dof  # [4, 3] per world
+    per_world = env.layout.dofs_per_world
+    for step in range(FAILURE_STEP + 2):
+        env.step(push)
+        joint_f = env.control.joint_f.numpy().reshape(N, per_world)
+        lf, others = joint_f[:, dofs[0]], joint_f[:, dofs[1:].ravel()]
+        assert np.abs(others).max() > 1.0
+        if step >= FAILURE_STEP:
+            np.testing.assert_array_equal(lf, 0.0)
+        else:
+            assert np.abs(lf).max() > 1.0
+    damped = failure_env("limp", limp_damping=2.5, failure_legs=["LF"])
+    damped.reset()
+    for _ in range(FAILURE_STEP + 2):
+        damped.step(push)
+    qd = damped.state_0.joint_qd.numpy().reshape(N, per_world)[:, dofs[0]]
+    joint_f = damped.control.joint_f.numpy().reshape(N, per_world)[:, dofs[0]]
+    # the torque of the last substep, from the velocity it started with (state_0 moved on since): the same sign
+    assert np.all(np.sign(joint_f) == -np.sign(qd)) or np.allclose(qd, 0.0, atol=1e-3)
+    assert np.abs(joint_f).max() < 2.5 * np.abs(qd).max() + 1.0
+
+
+def test_lift_penalises_the_failed_leg_from_the_failure_on():
+    env = failure_env("lift", failure_legs=["LH"])
+    obs, _state = env.reset()
+    penalised_contacts = 0.0
+    for step in range(1, 4 * FAILURE_STEP):
+        obs, _state, _reward, _term, _trunc, info = env.step(torch.zeros(N, 4, 3))
+        contact = info["leg_contact"][:, LEGS.index("LH")]  # the robot settles onto its feet
+        penalty = info["reward_terms"]["contact_penalty"]
+        failed = step - 1 >= FAILURE_STEP
+        np.testing.assert_allclose(penalty, -contact if failed else 0.0, err_msg=f"step {step}")
+        penalised_contacts += float(contact.sum()) if failed else 0.0
+        np.testing.assert_array_equal(obs[:, LEGS.index("LH"), PENALISED], float(step >= FAILURE_STEP))
+        np.testing.assert_array_equal(obs[:, LEGS.index("RH"), PENALISED], 0.0)
+    assert penalised_contacts > 0  # the standing robot's LH foot was down after the failure
+
+
+def test_an_ended_episode_draws_a_new_failure_and_snapshots_carry_it():
+    env = QuadrupedEnv(task="fail1-lift", num_envs=N, device="cpu", seed=2, randomize=False)
+    env.reset()
+    before = schedule(env)
+    snapshot = env.get_state()
+    env.buffers.episode.episode_step.fill_(env.max_episode_length - 1)  # every world times out on the next step
+    env.step(torch.zeros(N, 4, 3))
+    after = schedule(env)
+    assert not np.array_equal(before[0], after[0])  # the next episode's draw
+    restored = QuadrupedEnv(task="fail1-lift", num_envs=N, device="cpu", seed=2, randomize=False)
+    restored.reset()
+    restored.set_state(snapshot)
+    np.testing.assert_array_equal(schedule(restored)[0], before[0])
+    np.testing.assert_array_equal(schedule(restored)[1], before[1])
+    older = {k: v for k, v in snapshot.items() if "failure" not in k and "failed" not in k}
+    restored.set_state(older)  # a checkpoint from before failures: no failure in its worlds
+    assert not schedule(restored)[1].any()
+
+
+def test_tasks_without_failures_keep_their_observation_and_draws():
+    plain = QuadrupedEnv(task="walk4", num_envs=N, device="cpu", seed=0)
+    plain.reset()
+    assert plain.obs_dim == OBS_DIM and plain.state_dim == STATE_DIM
+    assert not schedule(plain)[1].any()
+    assert TaskConfig(name="walk4").failure_mode == "none"
+    assert TaskConfig(name="fail1-limp").failure_observed is True
+
+
+@pytest.mark.parametrize(
+    "override, expected",
+    [
+        ("env.task.failure_window=[3.0,25.0]", ["task.failure_window", "episode"]),
+        ("env.task.failure_window=[8.0,4.0]", ["task.failure_window", "low <= high"]),
+        ("env.task.failure_legs=[LF,XX]", ["XX", "task.failure_legs"]),
+        ("env.task.failure_count=5", ["task.failure_count", "[1, 4]"]),
+        ("env.task.failure_count=4", ["task.failure_count=4", "no leg to stand on"]),
+        ("env.task.failure_mode=explode", ["explode", "lift", "limp"]),
+        ("env.task.limp_damping=-1", ["limp_damping"]),
+    ],
+)
+def test_bad_failure_settings_exit_2_with_one_line(capsys, tmp_path, override, expected):
+    from warp_quad.train import main
+
+    try:
+        code = main(["--task", "fail1-limp", "--device", "cpu", "--run-dir", str(tmp_path / "run"), override])
+    except SystemExit as exit_info:
+        code = exit_info.code
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1, err
+    for text in expected:
+        assert text in err
+    assert not (tmp_path / "run").exists()
+
+
+def test_two_legs_failing_on_walk2_leave_no_leg_to_stand_on():
+    with pytest.raises(ConfigError, match="no leg to stand on"):
+        TaskConfig(name="walk2", failure_mode="lift", failure_count=2)
