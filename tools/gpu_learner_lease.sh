@@ -27,13 +27,15 @@ if [ ! -f "$RUNS/queue.tsv" ]; then
   {
     printf '# name\tgroup\ttask\tmethod\tseed\toverrides\n'
     printf 'walk4_ours_seed0\ttable1\twalk4\tours\t0\t%s\n' "$save"
-    printf 'walk4_ours-gaussian_seed0\tstd\twalk4\tours\t0\t%s %s\n' "$save" "$gauss"
-    printf 'walk4_ours-gaussfree0_seed0\tstd\twalk4\tours\t0\t%s %s\n' "$save" "learner.distribution=gaussian learner.std_mode=free learner.entropy_coef_continuous=0"
     printf 'walk3_ours_seed0\ttable1\twalk3\tours\t0\t%s\n' "$save"
+    printf 'walk4_ours-gaussian_seed0\tstd\twalk4\tours\t0\t%s %s\n' "$save" "$gauss"
+    for t in fail1-lift fail1-limp; do printf '%s_ours_seed0\tfailure\t%s\tours\t0\t%s\n' $t $t "$save"; done
     for t in walk4 walk3; do for m in mappo ppo; do printf '%s_%s_seed0\ttable1\t%s\t%s\t0\t%s\n' $t $m $t $m "$save"; done; done
-    printf 'walk3_ours-gaussian_seed0\tstd\twalk3\tours\t0\t%s %s\n' "$save" "$gauss"
+    printf 'walk4_ours-gaussfree0_seed0\tstd\twalk4\tours\t0\t%s %s\n' "$save" "learner.distribution=gaussian learner.std_mode=free learner.entropy_coef_continuous=0"
     printf 'walk2_ours_seed0\ttable1\twalk2\tours\t0\t%s\n' "$save"
     printf 'walk1_ours_seed0\ttable1\twalk1\tours\t0\t%s\n' "$save"
+    for t in fail1-lift fail1-limp; do for m in mappo ppo; do printf '%s_%s_seed0\tfailure\t%s\t%s\t0\t%s\n' $t $m $t $m "$save"; done; done
+    printf 'walk3_ours-gaussian_seed0\tstd\twalk3\tours\t0\t%s %s\n' "$save" "$gauss"
   } > "$RUNS/queue.tsv"
 fi
 stamp "queue: $(grep -vc '^#' "$RUNS/queue.tsv") runs at $NUM_ENVS worlds, $SAMPLES samples each"
