@@ -27,15 +27,8 @@ TIMING = ("wall_time", "samples_per_s", "rollout_time", "update_time")
 
 def toy_config(run_dir: Path, num_envs: int = NUM_ENVS) -> TrainConfig:
     return TrainConfig(
-        task="walk4",
-        method="ours",
-        device="cpu",
-        num_envs=num_envs,
-        max_samples=10**6,
-        seed=3,
-        run_dir=str(run_dir),
-        progress=False,
-        episode_window=16,
+        env={"task": {"name": "walk4"}, "device": "cpu", "num_envs": num_envs, "seed": 3},
+        run={"method": "ours", "max_samples": 10**6, "run_dir": str(run_dir), "progress": False, "episode_window": 16},
         learner=LearnerConfig(
             num_steps_per_env=STEPS,
             num_learning_epochs=2,

@@ -68,9 +68,9 @@ COMMAND_TOKEN = re.compile(r"(?<![\w-])([A-Za-z_][\w.]*=[^\s`'\",)]+)")
 def config_key_names() -> set[str]:
     import dataclasses
 
-    from warp_quad.learn.config import LearnerConfig, TrainConfig
+    from warp_quad.learn.config import LearnerConfig, RunConfig, TrainConfig
 
-    return {f.name for cls in (TrainConfig, LearnerConfig, EnvConfig) for f in dataclasses.fields(cls)}
+    return {f.name for cls in (TrainConfig, RunConfig, LearnerConfig, EnvConfig) for f in dataclasses.fields(cls)}
 
 
 def override_examples() -> list[tuple[str, str]]:

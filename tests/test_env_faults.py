@@ -84,10 +84,8 @@ def test_contact_overflow_is_detected_on_the_device_reported_and_warned_once(mon
     assert all(bits != 0 for bits in env.info["contact_overflow"].tolist())
 
     cfg = TrainConfig(
-        method="mappo",
-        num_envs=N,
-        max_samples=2 * N * 2,
-        progress=False,
+        env={"num_envs": N},
+        run={"method": "mappo", "max_samples": 2 * N * 2, "progress": False},
         learner=LearnerConfig(
             num_steps_per_env=2,
             num_mini_batches=1,
@@ -117,10 +115,8 @@ def test_training_metrics_count_nonfinite_actions_and_warn_once(monkeypatch):
 
     env = QuadrupedEnv(num_envs=N, device="cpu", seed=0, randomize=False)
     cfg = TrainConfig(
-        method="mappo",
-        num_envs=N,
-        max_samples=2 * N * 2,
-        progress=False,
+        env={"num_envs": N},
+        run={"method": "mappo", "max_samples": 2 * N * 2, "progress": False},
         learner=LearnerConfig(
             num_steps_per_env=2,
             num_mini_batches=1,

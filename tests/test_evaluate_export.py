@@ -1,6 +1,5 @@
 """evaluate and export_usd on the real environment, tiny CPU settings (2 worlds, well under a second of sim)."""
 
-import dataclasses
 import json
 
 import numpy as np
@@ -12,7 +11,7 @@ from warp_quad import evaluate as evaluate_cli
 from warp_quad import export_usd
 from warp_quad.eval.record import validate_record
 from warp_quad.eval.rollout import load_policy, make_eval_env, scripted_policy
-from warp_quad.learn.config import for_device
+from warp_quad.learn.config import for_device, update_from_dict
 from warp_quad.usd import capture as usd_capture
 from warp_quad.usd.stage import CONTACT_COLOR, NO_CONTACT_COLOR, validation_errors, write_stage
 
@@ -26,8 +25,12 @@ def checkpoint(tmp_path_factory):
     from warp_quad.learn.runner import Runner
 
     run_dir = tmp_path_factory.mktemp("run")
-    cfg = dataclasses.replace(
-        for_device("cpu"), task="walk4", method="mappo", num_envs=2, seed=3, run_dir=str(run_dir), progress=False
+    cfg = update_from_dict(
+        for_device("cpu"),
+        {
+            "env": {"task": {"name": "walk4"}, "num_envs": 2, "seed": 3},
+            "run": {"method": "mappo", "run_dir": str(run_dir), "progress": False},
+        },
     )
     runner = Runner(make_env(cfg), cfg, run_dir=run_dir)
     return runner.save(run_dir / "checkpoints" / "iter_000000.pt")
@@ -191,8 +194,12 @@ def test_ours_records_rmp_choices_and_repeats_exactly_with_the_same_seed(tmp_pat
     from warp_quad.learn.env_factory import make_env
     from warp_quad.learn.runner import Runner
 
-    cfg = dataclasses.replace(
-        for_device("cpu"), task="walk3", method="ours", num_envs=2, seed=0, run_dir=str(tmp_path), progress=False
+    cfg = update_from_dict(
+        for_device("cpu"),
+        {
+            "env": {"task": {"name": "walk3"}, "num_envs": 2, "seed": 0},
+            "run": {"method": "ours", "run_dir": str(tmp_path), "progress": False},
+        },
     )
     path = Runner(make_env(cfg), cfg, run_dir=tmp_path).save(tmp_path / "ours.pt")
     policy = load_policy(path, "cpu")
@@ -214,15 +221,12 @@ def test_evaluation_ends_episodes_by_falls_only_even_for_a_policy_trained_with_c
     from warp_quad.learn.env_factory import make_env
     from warp_quad.learn.runner import Runner
 
-    cfg = dataclasses.replace(
+    cfg = update_from_dict(
         for_device("cpu"),
-        task="walk1",
-        method="ours",
-        num_envs=2,
-        seed=0,
-        run_dir=str(tmp_path),
-        progress=False,
-        env={"task": {"end_on_penalised_contact": True}},
+        {
+            "env": {"task": {"name": "walk1", "end_on_penalised_contact": True}, "num_envs": 2, "seed": 0},
+            "run": {"method": "ours", "run_dir": str(tmp_path), "progress": False},
+        },
     )
     train_env = make_env(cfg)
     assert train_env.task.end_on_penalised_contact
@@ -236,15 +240,12 @@ def test_evaluation_records_the_rmp_the_env_applied_under_a_choice_override(tmp_
     from warp_quad.learn.env_factory import make_env
     from warp_quad.learn.runner import Runner
 
-    cfg = dataclasses.replace(
+    cfg = update_from_dict(
         for_device("cpu"),
-        task="walk4",
-        method="ours",
-        num_envs=2,
-        seed=0,
-        run_dir=str(tmp_path),
-        progress=False,
-        env={"action": {"choice": "collision"}},
+        {
+            "env": {"task": {"name": "walk4"}, "num_envs": 2, "seed": 0, "action": {"choice": "collision"}},
+            "run": {"method": "ours", "run_dir": str(tmp_path), "progress": False},
+        },
     )
     path = Runner(make_env(cfg), cfg, run_dir=tmp_path).save(tmp_path / "ours_collision.pt")
     record = evaluate_cli.evaluate(

@@ -1,6 +1,5 @@
 """export_policy: the exported actor equals act_inference, carries its metadata, and evaluates like its checkpoint."""
 
-import dataclasses
 import json
 
 import numpy as np
@@ -13,7 +12,7 @@ from warp_quad.env.config import LEGS
 from warp_quad.export.load import is_torchscript_policy, load_torchscript_policy
 from warp_quad.kernels.env.observations import OBS_DIM, STATE_DIM
 from warp_quad.learn.checkpoint import policy_from_checkpoint
-from warp_quad.learn.config import for_device
+from warp_quad.learn.config import for_device, update_from_dict
 
 METHODS = ("ours", "mappo", "ppo")
 
@@ -24,8 +23,12 @@ def _untrained_but_nontrivial_checkpoint(run_dir, method):
     from warp_quad.learn.env_factory import make_env
     from warp_quad.learn.runner import Runner
 
-    cfg = dataclasses.replace(
-        for_device("cpu"), task="walk4", method=method, num_envs=2, seed=1, run_dir=str(run_dir), progress=False
+    cfg = update_from_dict(
+        for_device("cpu"),
+        {
+            "env": {"task": {"name": "walk4"}, "num_envs": 2, "seed": 1},
+            "run": {"method": method, "run_dir": str(run_dir), "progress": False},
+        },
     )
     runner = Runner(make_env(cfg), cfg, run_dir=run_dir)
     policy = runner.policy
@@ -97,7 +100,7 @@ def test_metadata_states_layout_action_scale_and_run(checkpoints, tmp_path):
     )
     assert metadata["legs"] == list(LEGS) and len(metadata["joints"]) == 12
     assert np.asarray(metadata["default_joint_q"]).shape == (4, 3)
-    assert (metadata["task"], metadata["method"], metadata["train_config"]["seed"]) == ("walk4", "ours", 1)
+    assert (metadata["task"], metadata["method"], metadata["train_config"]["env"]["seed"]) == ("walk4", "ours", 1)
 
 
 @pytest.mark.parametrize("method", ["ours", "ppo"])

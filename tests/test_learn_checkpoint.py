@@ -29,12 +29,8 @@ TIMING_COLUMNS = {"wall_time", "samples_per_s", "rollout_time", "update_time"}
 
 def _config(run_dir, iterations, method="ours"):
     return TrainConfig(
-        method=method,
-        num_envs=N,
-        max_samples=N * T * iterations,
-        seed=3,
-        run_dir=str(run_dir),
-        progress=False,
+        env={"num_envs": N, "seed": 3},
+        run={"method": method, "max_samples": N * T * iterations, "run_dir": str(run_dir), "progress": False},
         learner=LearnerConfig(
             num_steps_per_env=T,
             num_mini_batches=2,
@@ -90,7 +86,7 @@ def test_policy_from_checkpoint_reproduces_the_trained_policy(tmp_path):
     runner = Runner(ToyTeamEnv(num_envs=N), _config(tmp_path / "run", 2))
     runner.learn()
     policy, view, config = policy_from_checkpoint(tmp_path / "run" / "checkpoints" / "latest.pt")
-    assert config["method"] == "ours" and view.num_choices == 2
+    assert config["run"]["method"] == "ours" and view.num_choices == 2
     obs, state = ToyTeamEnv(num_envs=N, seed=5).reset()
     choice, move = policy.act_inference(view.actor_obs(obs, state))
     expected_choice, expected_move = runner.policy.act_inference(view.actor_obs(obs, state))
@@ -108,7 +104,7 @@ def test_exported_policy_is_small_acts_like_the_checkpoint_and_cannot_be_resumed
     choice_a, action_a = policy_a.act_inference(obs)
     choice_b, action_b = policy_b.act_inference(obs)
     assert torch.equal(choice_a, choice_b) and torch.equal(action_a, action_b) and vars(view_a) == vars(view_b)
-    assert config["seed"] == 3 and load_checkpoint(exported)["samples"] == runner.samples
+    assert config["env"]["seed"] == 3 and load_checkpoint(exported)["samples"] == runner.samples
     with pytest.raises(CheckpointError, match="exported policy"):
         Runner(ToyTeamEnv(num_envs=N, seed=1), _config(tmp_path / "again", 4)).load(exported)
 

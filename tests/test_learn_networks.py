@@ -3,6 +3,7 @@
 import pytest
 import torch
 
+from warp_quad.learn.config import ConfigError, LearnerConfig
 from warp_quad.learn.networks import ActorCritic, MultiHeadActor, StackedLinear, agent_id_column
 
 
@@ -142,6 +143,12 @@ def test_legacy_log_std_parameter_loads_into_a_free_actor():
     torch.testing.assert_close(new.log_std(), torch.full((1, 3), 0.3))
 
 
-def test_bounded_std_rejects_an_initial_std_outside_its_bounds():
-    with pytest.raises(ValueError, match="min_std < initial std < max_std"):
-        MultiHeadActor(4, in_dim=6, num_choices=2, action_dim=3, hidden_dims=[16], init_noise_std=2.0, max_std=1.2)
+def test_the_actor_takes_the_learners_std_default_and_its_check():
+    assert (
+        MultiHeadActor(4, in_dim=6, num_choices=2, action_dim=3, hidden_dims=[16]).std_mode == LearnerConfig().std_mode
+    )
+    assert ActorCritic(4, 6, 7, 2, 3, 1, [8], [8]).actor.std_mode == "free"
+    with pytest.raises(ConfigError, match="min_std < initial std < max_std"):
+        LearnerConfig(std_mode="bounded", distribution="gaussian", init_noise_std=2.0, max_std=1.2)
+    with pytest.raises(ConfigError, match="learner.std_mode must be one of bounded, free"):
+        LearnerConfig(std_mode="clamped")

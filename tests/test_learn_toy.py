@@ -18,15 +18,14 @@ MAX_ITERATIONS = 80  # the runs below solve it in ~15-40 iterations (0.1-0.3 s e
 
 def toy_config(method: str, tmp_path, **learner) -> TrainConfig:
     return TrainConfig(
-        task="walk4",
-        method=method,
-        device="cpu",
-        num_envs=NUM_ENVS,
-        max_samples=NUM_ENVS * STEPS * MAX_ITERATIONS,
-        seed=0,
-        run_dir=str(tmp_path / method),
-        progress=False,
-        episode_window=32,
+        env={"task": {"name": "walk4"}, "device": "cpu", "num_envs": NUM_ENVS, "seed": 0},
+        run={
+            "method": method,
+            "max_samples": NUM_ENVS * STEPS * MAX_ITERATIONS,
+            "run_dir": str(tmp_path / method),
+            "progress": False,
+            "episode_window": 32,
+        },
         learner=LearnerConfig(
             num_steps_per_env=STEPS, actor_hidden_dims=[64, 64], critic_hidden_dims=[64, 64], **learner
         ),

@@ -284,8 +284,8 @@ def test_numbers_as_people_write_them_are_floats(tmp_path):
         ]
     )
     cfg = train.resolve_config(args)
-    assert cfg.learner.learning_rate == 3e-4 and cfg.learner.max_grad_norm == 2.0 and cfg.max_samples == 2000
-    assert cfg.learner.entropy_coef_discrete == 1e-3 and cfg.env["randomization"]["gain_scale_range"] == [0.5, 1.5]
+    assert cfg.learner.learning_rate == 3e-4 and cfg.learner.max_grad_norm == 2.0 and cfg.run.max_samples == 2000
+    assert cfg.learner.entropy_coef_discrete == 1e-3 and cfg.env.randomization.gain_scale_range == (0.5, 1.5)
     args = train.build_parser().parse_intermixed_args(["learner.learning_rate=1e-4", "--device", "cpu"])
     assert train.resolve_config(args).learner.learning_rate == 1e-4
     assert apply_overrides(for_device("cpu"), ["noise=1e-1", "samples=1e1"]).noise == 0.1

@@ -23,8 +23,8 @@ def test_every_preset_resolves_to_its_run_with_the_paper_settings(name):
     cfg = train.resolve_config(
         train.build_parser().parse_args(["--config", str(preset_dir() / f"{name}.yaml"), "--device", "cpu"])
     )
-    assert (cfg.task, cfg.method, cfg.device) == (task, method, "cpu")
-    assert cfg.num_envs == 4096 and cfg.learner.actor_hidden_dims == [512, 256, 128]  # the file, not CPU defaults
+    assert (cfg.env.task.name, cfg.run.method, cfg.env.device) == (task, method, "cpu")
+    assert cfg.env.num_envs == 4096 and cfg.learner.actor_hidden_dims == [512, 256, 128]  # the file, not CPU defaults
     env = env_config(cfg)  # the environment settings are valid too
     assert (env.sim.stiffness, env.sim.damping, env.sim.action_scale) == (85.0, 2.0, 0.5)
     assert env.task.name == task and env.action.mode == ("ours" if method == "ours" else "offsets")
@@ -36,7 +36,7 @@ def test_a_preset_is_found_by_name_and_command_line_flags_win_over_it():
         ["--config", "walk2_ppo", "--device", "cpu", "--num-envs", "8", "learner.gamma=0.9"]
     )
     cfg = train.resolve_config(args)
-    assert (cfg.task, cfg.method, cfg.num_envs, cfg.learner.gamma) == ("walk2", "ppo", 8, 0.9)
+    assert (cfg.env.task.name, cfg.run.method, cfg.env.num_envs, cfg.learner.gamma) == ("walk2", "ppo", 8, 0.9)
     assert config_path("walk2_ppo") == preset_dir() / "walk2_ppo.yaml"
 
 

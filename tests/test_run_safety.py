@@ -60,10 +60,8 @@ def test_the_default_command_twice_keeps_the_first_run(capsys, monkeypatch, tmp_
 
 def test_runner_itself_refuses_to_start_over_a_run(tmp_path):
     cfg = TrainConfig(
-        num_envs=4,
-        max_samples=16,
-        run_dir=str(tmp_path / "run"),
-        progress=False,
+        env={"num_envs": 4},
+        run={"max_samples": 16, "run_dir": str(tmp_path / "run"), "progress": False},
         learner=LearnerConfig(
             num_steps_per_env=4,
             num_mini_batches=2,
@@ -138,6 +136,61 @@ def test_resume_refuses_each_changed_value_naming_the_checkpoints(capsys, run_co
     for same in ("--num-envs", "num_steps_per_env", "decimation", "max_samples"):  # equal values are not named
         assert same not in listed
     assert _snapshot(run_copy) == before
+
+
+def _flat_layout(config: dict) -> dict:
+    """A sectioned config as the code before the env / learner / run sections stored it: the run's fields at the
+    top, env holding only the changes to EnvConfig's defaults (here: randomisation off)."""
+    env, run = config["env"], config["run"]
+    return {
+        "task": env["task"]["name"],
+        "method": run["method"],
+        "device": env["device"],
+        "num_envs": env["num_envs"],
+        "max_samples": run["max_samples"],
+        "seed": env["seed"],
+        "run_dir": run["run_dir"],
+        "progress": run["progress"],
+        "episode_window": run["episode_window"],
+        "torch_threads": run["torch_threads"],
+        "env": {"randomization": {"enabled": env["randomization"]["enabled"]}},
+        "learner": config["learner"],
+    }
+
+
+def test_a_checkpoint_of_the_flat_layout_resumes_bit_exactly(capsys, run_copy, tmp_path):
+    from warp_quad.learn.checkpoint import save_checkpoint
+
+    latest = run_copy / "checkpoints" / "latest.pt"
+    straight = tmp_path / "straight"
+    shutil.copytree(run_copy, straight)
+    payload = load_checkpoint(latest)
+    payload["config"] = _flat_layout(payload["config"])
+    save_checkpoint(latest, {key: value for key, value in payload.items() if key != "format"})
+    for run_dir in (run_copy, straight):
+        argv = ["--resume", str(run_dir / "checkpoints" / "latest.pt"), "--max-samples", "24", "--no-progress"]
+        assert train.main([*argv, "--num-envs", "2"]) == 0  # the flags of the original command line still agree
+    timing = {"wall_time", "samples_per_s", "rollout_time", "update_time"}
+
+    def rows(run_dir):
+        with open(run_dir / "metrics.csv", newline="") as f:
+            return [{k: v for k, v in r.items() if k not in timing} for r in csv.DictReader(f)]
+
+    assert len(rows(run_copy)) == 3 and rows(run_copy) == rows(straight)
+    assert load_checkpoint(latest)["config"]["run"]["method"] == "ours"  # it goes on in the sectioned layout
+
+
+def test_a_committed_config_yaml_of_the_flat_layout_repeats_its_run_with_config():
+    from warp_quad.learn.launch import resolve_config
+    from warp_quad.utils.config import load_yaml
+
+    committed = Path(__file__).resolve().parents[1] / "results/cpu_learner_2026-12-17/walk4_ours_seed0/config.yaml"
+    flat = load_yaml(committed)
+    assert "num_envs" in flat and "run" not in flat  # written before the sections (docs/RESULTS.md: --config it)
+    cfg = resolve_config(train.build_parser().parse_intermixed_args(["--config", str(committed), "--run-dir", "x"]))
+    assert (cfg.env.task.name, cfg.run.method, cfg.env.device, cfg.env.num_envs) == ("walk4", "ours", "cpu", 128)
+    assert (cfg.env.seed, cfg.run.max_samples, cfg.run.run_dir) == (flat["seed"], flat["max_samples"], "x")
+    assert {key: getattr(cfg.learner, key) for key in flat["learner"]} == flat["learner"]
 
 
 def test_resume_refuses_a_changed_environment_setting(capsys, run_copy):

@@ -7,7 +7,7 @@ import sys
 import pytest
 import yaml
 
-from warp_quad.train import main
+from warp_quad.train import build_parser, main
 
 
 def _error(capsys, argv):
@@ -52,7 +52,7 @@ def test_bad_flags_name_the_value_and_the_allowed_ones(capsys, argv, expected):
         ("learner.actor_hidden_dims=[0]", ["actor_hidden_dims", "positive integers"]),
         ("no_equals_sign", ["key=value"]),
         ("colour=red", ["colour", "learner.<field>"]),
-        ("env.num_envs=3", ["env.num_envs", "--num-envs"]),
+        ("run.method=ppo", ["--method ours", "run.method='ppo'", "disagree"]),
         ("env.action.mode=offsets", ["env.action.mode", "ours"]),
     ],
 )
@@ -60,6 +60,19 @@ def test_bad_overrides_give_clear_errors(capsys, override, expected):
     err = _returned_error(capsys, ["--device", "cpu", "--method", "ours", override])
     for text in expected:
         assert text in err
+
+
+def test_a_setting_goes_by_its_flag_its_section_key_or_its_flat_spelling_and_they_must_agree(capsys):
+    from warp_quad.learn.launch import resolve_config
+
+    parser = build_parser()
+    for argv in (["--num-envs", "3"], ["env.num_envs=3"], ["num_envs=3"], ["--num-envs", "3", "env.num_envs=3"]):
+        cfg = resolve_config(parser.parse_intermixed_args(["--device", "cpu", *argv]))
+        assert cfg.env.num_envs == 3
+    cfg = resolve_config(parser.parse_intermixed_args(["--device", "cpu", "run.max_samples=2e3", "task=walk3"]))
+    assert (cfg.run.max_samples, cfg.env.task.name, cfg.env.task.penalised_legs) == (2000, "walk3", ("LF",))
+    err = _returned_error(capsys, ["--device", "cpu", "--num-envs", "2", "env.num_envs=3"])
+    assert "--num-envs 2 and the override env.num_envs=3 disagree" in err and len(err.strip().splitlines()) == 1
 
 
 def test_missing_checkpoint_and_config_files(capsys, tmp_path):
@@ -117,7 +130,10 @@ def test_cli_runs_each_method_and_writes_its_run_dir(method, tmp_path, capsys):
     run_dir = tmp_path / method
     assert main(["--task", "walk4", "--method", method, "--run-dir", str(run_dir), *_TINY]) == 0
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
-    assert config["method"] == method and config["num_envs"] == 2 and config["env"]["randomization"]["enabled"] is False
+    assert config["run"]["method"] == method and config["env"]["num_envs"] == 2
+    assert config["env"]["randomization"]["enabled"] is False and config["env"]["action"]["mode"] == (
+        "ours" if method == "ours" else "offsets"
+    )
     with open(run_dir / "metrics.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert [int(r["iteration"]) for r in rows] == [1, 2] and [int(r["samples"]) for r in rows] == [8, 16]

@@ -36,14 +36,15 @@ def control_steps(env: EnvConfig, seconds: float | None = None) -> tuple[float, 
 
 def train_bytes(cfg) -> dict[str, int]:
     """A training run's memory; `cfg` is the train command's run config (its device, worlds and rollout length)."""
-    device = rank_device(cfg.device, int(os.environ.get("LOCAL_RANK", 0))) if launched_by_torchrun() else cfg.device
-    worlds = cfg.num_envs
+    device = cfg.env.device
+    device = rank_device(device, int(os.environ.get("LOCAL_RANK", 0))) if launched_by_torchrun() else device
+    worlds = cfg.env.num_envs
     per_world = BYTES_PER_WORLD + cfg.learner.num_steps_per_env * BYTES_PER_ENV_STEP
     return _both(device, worlds * per_world, worlds * BYTES_PER_WORLD if device.startswith("cuda") else 0)
 
 
 def check_train_size(cfg) -> None:
-    check_fits(f"--num-envs {cfg.num_envs}", train_bytes(cfg), "lower --num-envs (or learner.num_steps_per_env)")
+    check_fits(f"--num-envs {cfg.env.num_envs}", train_bytes(cfg), "lower --num-envs (or learner.num_steps_per_env)")
 
 
 def evaluate_bytes(

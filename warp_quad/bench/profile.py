@@ -59,12 +59,13 @@ def profile_control_step(method: str, device: str, num_envs: int, steps: int, ta
         cfg = update_from_dict(
             cfg,
             {
-                "task": task,
-                "method": method,
-                "num_envs": num_envs,
-                "run_dir": run_dir,
-                "max_samples": 3 * cfg.learner.num_steps_per_env * num_envs,
-                "progress": False,
+                "env": {"task": {"name": task}, "num_envs": num_envs},
+                "run": {
+                    "method": method,
+                    "run_dir": run_dir,
+                    "max_samples": 3 * cfg.learner.num_steps_per_env * num_envs,
+                    "progress": False,
+                },
             },
         )
         cfg.learner.save_interval = 10**9

@@ -65,15 +65,14 @@ def make_phase_env(num_envs: int, device: str, seed: int, gains: tuple[float, fl
 def nonfinite_buffers(env) -> list[str]:
     """Names of the env's float buffers and simulator arrays that hold a NaN or an infinity (the `actions` buffer is
     left out: it holds what was sent, NaN bursts included)."""
-    import warp as wp
 
     bad = [
         name
         for name, tensor in vars(env.views).items()
         if name != "actions" and tensor.dtype.is_floating_point and not bool(tensor.isfinite().all())
     ]
-    for name in ("joint_q", "joint_qd", "body_q", "body_qd"):
-        if not bool(wp.to_torch(getattr(env.state_0, name)).isfinite().all()):
+    for name, tensor in env.simulator_state().items():
+        if not bool(tensor.isfinite().all()):
             bad.append(f"state.{name}")
     return bad
 

@@ -31,12 +31,13 @@ def time_training(method: str, device: str, num_envs: int, iterations: int, task
         cfg = update_from_dict(
             cfg,
             {
-                "task": task,
-                "method": method,
-                "num_envs": num_envs,
-                "run_dir": run_dir,
-                "max_samples": (iterations + 1) * steps * num_envs,
-                "progress": False,
+                "env": {"task": {"name": task}, "num_envs": num_envs},
+                "run": {
+                    "method": method,
+                    "run_dir": run_dir,
+                    "max_samples": (iterations + 1) * steps * num_envs,
+                    "progress": False,
+                },
             },
         )
         cfg.learner.save_interval = 10**9

@@ -304,15 +304,14 @@ def regroup(evaluations, runs, group_by: str):
 
 
 def _config_value(config: dict, key: str):
-    """``key`` at the top of config.yaml, or one level down (``task: {name: walk2}``, ``train: {seed: 1}``)."""
-    value = config.get(key)
-    if isinstance(value, dict):
-        value = value.get("name")
-    if value is not None:
-        return value
-    for section in config.values():
-        if isinstance(section, dict) and key in section and not isinstance(section[key], dict):
-            return section[key]
+    """``key`` at the top of config.yaml, or one level down (``task: {name: walk2}``, ``train: {seed: 1}``, and
+    warp_quad's sections: ``env: {task: {name: walk2}, seed: 1}``, ``run: {method: ours}``)."""
+    for values in (config, *(section for section in config.values() if isinstance(section, dict))):
+        value = values.get(key)
+        if isinstance(value, dict):
+            value = value.get("name")
+        if value is not None:
+            return value
     return None
 
 

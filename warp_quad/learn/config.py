@@ -1,11 +1,13 @@
 """Learner and training-run configuration: dataclasses with defaults, validated on construction.
 
-Defaults follow rsl_rl / legged_gym's ANYmal C PPO settings for 4096 worlds on a GPU
-(`for_device("cuda:0")`) and a scaled-down variant for the 2-core CPU (`for_device("cpu")`).
-A run's resolved config is written to `<run_dir>/config.yaml` and can be passed back with
-`--config` to repeat the run. Dicts, YAML and `key=value` overrides go through the one config mechanism
-(`warp_quad.utils.config`) that the env's configs use too; `TrainConfig.env` holds the changes a run makes to
-the env's `EnvConfig`, and `env_config(cfg)` the EnvConfig a run builds its env from.
+A run's config has three sections, each setting in one of them: `env` (the environment's EnvConfig: task, world
+count, device, seed, physics, randomisation), `learner` (LearnerConfig: PPO / MAPPO hyper-parameters) and `run`
+(RunConfig: method, samples, run directory, logging). Defaults follow rsl_rl / legged_gym's ANYmal C PPO settings
+for 4096 worlds on a GPU and a scaled-down variant for the 2-core CPU, both applied by `for_device`. A run's
+resolved config is written to `<run_dir>/config.yaml` and can be passed back with `--config` to repeat the run.
+Dicts, YAML and `key=value` overrides go through the one config mechanism (`warp_quad.utils.config`) that the env's
+configs use too; config.yaml files and checkpoints of the flat layout that came before the sections load through
+`complete_stored_config`, and its key spellings (num_envs=8, max_samples=2e6) still work as overrides.
 """
 
 from __future__ import annotations
@@ -16,10 +18,9 @@ from typing import Any
 
 import yaml
 
-from warp_quad.env.config import TASKS, EnvConfig
+from warp_quad.env.config import EnvConfig, default_asset_path
 from warp_quad.utils.config import (
     ConfigError,
-    apply_overrides,
     changes_of,
     check_choice,
     check_nonnegative,
@@ -207,22 +208,16 @@ class LearnerConfig:
 
 
 @dataclass
-class TrainConfig:
-    """One training run: task, method, scale, seed and where results go."""
+class RunConfig:
+    """What a training run learns with, how long, and where its results go (the env and learner have their own
+    sections: the task, world count, device and seed are `env` settings)."""
 
-    task: str = "walk4"
-    """Task name: walk4 | walk3 | walk2 | walk1."""
     method: str = "ours"
     """"ours" (4 agents, RMP choice + joint offsets), "mappo" (4 agents, joint offsets only),
-    "ppo" (1 agent on the global state, 12 joint offsets, team reward)."""
-    device: str = "cpu"
-    """Torch/Warp device of environment and learner: "cpu" or "cuda:N"."""
-    num_envs: int = 128
-    """Number of simulated worlds."""
+    "ppo" (1 agent on the global state, 12 joint offsets, team reward). It fixes env.action.mode
+    (ENV_ACTION_MODE)."""
     max_samples: int = 230_400
     """Environment samples (world control steps, summed over worlds) to train for."""
-    seed: int = 0
-    """Seed of torch, numpy, python's random and the environment."""
     run_dir: str = ""
     """Directory for config.yaml, metrics.csv, TensorBoard events and checkpoints/;
     empty: runs/<task>_<method>_seed<seed>."""
@@ -234,50 +229,169 @@ class TrainConfig:
     torch_threads: int = 1
     """torch CPU threads on device "cpu" (1 is fastest for these small networks, more so on shared cores;
     0 keeps torch's default)."""
-    env: dict = field(default_factory=dict)
-    """Changes to the environment's EnvConfig (e.g. env.sim.decimation=11, env.randomization.enabled=false), a
-    nested mapping checked against EnvConfig's fields (`utils.config.changes_of`); task name, num_envs, device,
-    seed and the action mode come from this config (see `env_config`)."""
-    learner: LearnerConfig = field(default_factory=LearnerConfig)
-    """PPO / MAPPO hyper-parameters."""
 
     def __post_init__(self):
+        check_choice("run.method", self.method, METHODS)
+        for name in ("max_samples", "episode_window"):
+            check_positive_int(f"run.{name}", getattr(self, name))
+        require(self.max_samples < 2**63, f"run.max_samples must be below 2**63, got {self.max_samples}")
+        require(
+            is_integer(self.torch_threads) and self.torch_threads >= 0,
+            f"run.torch_threads must be a non-negative integer, got {self.torch_threads!r}",
+        )
+        require(isinstance(self.run_dir, str), f"run.run_dir must be a path, got {self.run_dir!r}")
+        require(isinstance(self.progress, bool), f"run.progress must be true or false, got {self.progress!r}")
+
+
+# the env's action mode for each learning method
+ENV_ACTION_MODE = {"ours": "ours", "mappo": "offsets", "ppo": "offsets"}
+SECTIONS = ("env", "learner", "run")
+
+
+@dataclass
+class TrainConfig:
+    """One training run: the environment (EnvConfig: task, world count, device, seed, physics, ...), the learner's
+    hyper-parameters and the run (method, length, output). Each section may be given as its dataclass or as a
+    mapping of its fields; an env mapping changes EnvConfig's defaults, and its action mode follows run.method."""
+
+    env: EnvConfig = field(default_factory=dict)
+    """The environment's settings (`env_section`; `env_config(cfg)` is the EnvConfig checked on this machine)."""
+    learner: LearnerConfig = field(default_factory=LearnerConfig)
+    """PPO / MAPPO hyper-parameters."""
+    run: RunConfig = field(default_factory=RunConfig)
+    """Method, samples to train for, run directory, logging."""
+
+    def __post_init__(self):
+        if isinstance(self.run, dict):
+            self.run = from_dict(RunConfig, self.run, where="run")
         if isinstance(self.learner, dict):
             self.learner = from_dict(LearnerConfig, self.learner, where="learner")
         if isinstance(self.env, dict):
-            self.env = changes_of(EnvConfig, self.env, where="env")
+            require(isinstance(self.run, RunConfig), f"run must be a RunConfig, got {self.run!r}")
+            self.env = env_section(self.env, self.run.method)
         self.validate()
 
     def validate(self) -> None:
         """Raise ConfigError naming the first bad field (run on construction; again by the runner)."""
-        check_choice("task", self.task, TASKS)
-        check_choice("method", self.method, METHODS)
-        for name in ("num_envs", "max_samples", "episode_window"):
-            check_positive_int(name, getattr(self, name))
-        require(
-            is_integer(self.torch_threads) and self.torch_threads >= 0,
-            f"torch_threads must be a non-negative integer, got {self.torch_threads!r}",
-        )
-        require(is_integer(self.seed) and self.seed >= 0, f"seed must be a non-negative integer, got {self.seed!r}")
-        canonical_device(self.device)  # the name only: a run's config may name a GPU this machine lacks
-        require(isinstance(self.run_dir, str), f"run_dir must be a path, got {self.run_dir!r}")
+        require(isinstance(self.run, RunConfig), f"run must be a RunConfig, got {self.run!r}")
         require(isinstance(self.learner, LearnerConfig), f"learner must be a LearnerConfig, got {self.learner!r}")
+        require(isinstance(self.env, EnvConfig), f"env must be an EnvConfig, got {self.env!r}")
         self.learner.validate()
-        require(isinstance(self.env, dict), f"env must be a mapping of environment settings, got {self.env!r}")
-        rollout = self.num_envs * self.learner.num_steps_per_env
+        mode = ENV_ACTION_MODE[self.run.method]
+        require(
+            self.env.action.mode == mode,
+            f"env.action.mode={self.env.action.mode!r} contradicts --method {self.run.method} (which needs {mode!r})",
+        )
+        rollout = self.env.num_envs * self.learner.num_steps_per_env
         require(
             self.learner.num_mini_batches <= rollout,
-            f"learner.num_mini_batches={self.learner.num_mini_batches} exceeds the rollout's num_envs * "
-            f"num_steps_per_env = {self.num_envs} * {self.learner.num_steps_per_env} = {rollout} env-steps",
+            f"learner.num_mini_batches={self.learner.num_mini_batches} exceeds the rollout's env.num_envs * "
+            f"num_steps_per_env = {self.env.num_envs} * {self.learner.num_steps_per_env} = {rollout} env-steps",
         )
-        require(self.max_samples < 2**63, f"max_samples must be below 2**63, got {self.max_samples}")
-        _build_env_config(self, device="cpu")  # the env settings, in full; whether the device exists is the env's check
 
     def resolved_run_dir(self) -> str:
-        return self.run_dir or f"runs/{self.task}_{self.method}_seed{self.seed}"
+        return self.run.run_dir or f"runs/{self.env.task.name}_{self.run.method}_seed{self.env.seed}"
 
     def to_dict(self) -> dict[str, Any]:
-        return to_dict(self)
+        """The sectioned mapping config.yaml and checkpoints store; the packaged asset is stored as "" (EnvConfig's
+        default), so the file names no path of the machine that wrote it."""
+        values = to_dict(self)
+        if values["env"]["asset"] == str(default_asset_path()):
+            values["env"]["asset"] = ""
+        return values
+
+    def override_base(self, update: dict) -> dict:
+        """The mapping `update_from_dict` merges `update` onto: a new task name drops the old task's defaults
+        (TaskConfig.override_base), and a method given without an action mode takes its own."""
+        base = self.to_dict()
+        env_update = update.get("env") if isinstance(update.get("env"), dict) else {}
+        task_update = env_update.get("task")
+        if isinstance(task_update, dict):
+            base["env"]["task"] = self.env.task.override_base(task_update)
+        method_given = isinstance(update.get("run"), dict) and "method" in update["run"]
+        action_update = env_update.get("action") if isinstance(env_update.get("action"), dict) else {}
+        if method_given and "mode" not in action_update:
+            del base["env"]["action"]["mode"]
+        return base
+
+
+def env_section(values: dict | None, method: str) -> EnvConfig:
+    """The EnvConfig of a run's env settings (a mapping of EnvConfig fields over its defaults), with the action
+    mode of `method`; a contradicting env.action.mode is an error.
+
+    EnvConfig checks that its device exists, but a run's config may name a GPU this machine lacks (a stored run, a
+    preset for another machine): the section is built on the CPU and keeps the device's name, checked for its
+    format here and on the machine by `env_config`."""
+    settings = changes_of(EnvConfig, values, where="env")
+    mode = ENV_ACTION_MODE[method]
+    action_mode = settings.get("action", {}).get("mode", mode)
+    if action_mode != mode:
+        raise ConfigError(f"env.action.mode={action_mode!r} contradicts --method {method} (which needs {mode!r})")
+    device = settings.get("device", "cpu")
+    canonical_device(device)
+    try:
+        env = from_dict(EnvConfig, merge(settings, {"device": "cpu", "action": {"mode": mode}}))
+    except ConfigError as e:
+        raise ConfigError(f"bad environment settings: {e}") from None
+    env.device = device
+    return env
+
+
+def env_config(cfg: TrainConfig, device: str | None = None, world_offset: int | None = None) -> EnvConfig:
+    """The run's EnvConfig, checked on this machine (its device exists), as a new object; `device` and
+    `world_offset` replace the run's (a rank's own GPU and worlds under torchrun)."""
+    values = to_dict(cfg.env)
+    values["device"] = cfg.env.device if device is None else device
+    if world_offset is not None:
+        values["world_offset"] = world_offset
+    return from_dict(EnvConfig, values)
+
+
+# where each key of the flat layout (a run config before the env / learner / run sections: config.yaml files and
+# checkpoints written until 2026-12-17, and `num_envs=8`-style overrides) lives now
+FLAT_LAYOUT_KEYS = {
+    "task": ("env", "task", "name"),
+    "num_envs": ("env", "num_envs"),
+    "device": ("env", "device"),
+    "seed": ("env", "seed"),
+    "method": ("run", "method"),
+    "max_samples": ("run", "max_samples"),
+    "run_dir": ("run", "run_dir"),
+    "progress": ("run", "progress"),
+    "episode_window": ("run", "episode_window"),
+    "torch_threads": ("run", "torch_threads"),
+}
+
+
+def sectioned(values: dict[str, Any]) -> dict[str, Any]:
+    """A run config mapping in the sectioned layout: each key of the flat layout moved to its section (the flat
+    layout's `env` mapping held changes to EnvConfig, as the env section does, and its `learner` is the learner
+    section). A value given both ways must agree."""
+    require(isinstance(values, dict), f"expected a mapping of config keys, got {values!r}")
+    out = {key: value for key, value in values.items() if key not in FLAT_LAYOUT_KEYS}
+    for key, path in FLAT_LAYOUT_KEYS.items():
+        if key not in values:
+            continue
+        given = lookup(out, path)
+        require(
+            given is MISSING or given == values[key],
+            f"{key}={values[key]!r} and {'.'.join(path)}={given!r} disagree (the flat layout's {key} is "
+            f"{'.'.join(path)})",
+        )
+        out = merge(out, nest([(list(path), values[key])]))
+    return out
+
+
+MISSING = object()
+
+
+def lookup(values: dict, path: tuple[str, ...]):
+    """The value at `path` in a nested mapping, or MISSING."""
+    for part in path:
+        if not isinstance(values, dict) or part not in values:
+            return MISSING
+        values = values[part]
+    return values
 
 
 # keys a stored config (a checkpoint's, a run's config.yaml) lacks because it predates them, with the value
@@ -286,13 +400,9 @@ STORED_CONFIG_DEFAULTS = {"learner": {"distribution": "gaussian"}}
 
 
 def complete_stored_config(values: dict[str, Any]) -> dict[str, Any]:
-    """A checkpoint's stored config with the keys it predates filled in as that run was trained."""
-    return merge(STORED_CONFIG_DEFAULTS, values)
-
-
-# the env's action mode for each learning method
-ENV_ACTION_MODE = {"ours": "ours", "mappo": "offsets", "ppo": "offsets"}
-RUN_FIXED_ENV_FIELDS = ("num_envs", "device", "seed")
+    """A stored run config (a checkpoint's, an exported policy's, a config.yaml) in the sectioned layout, with the
+    keys it predates filled in as that run was trained: the one converter every reader of a stored config uses."""
+    return merge(STORED_CONFIG_DEFAULTS, sectioned(values))
 
 
 def stored_env_config(values: dict[str, Any], source: str) -> tuple[EnvConfig, dict[str, Any]]:
@@ -301,57 +411,25 @@ def stored_env_config(values: dict[str, Any], source: str) -> tuple[EnvConfig, d
     the run's settings on the CPU (a stored run may name a GPU this machine lacks): whoever builds the env sets
     the device. A ConfigError names `source` and the key."""
     cfg = update_from_dict(TrainConfig(), complete_stored_config(values), source=source)
-    return _build_env_config(cfg, device="cpu"), cfg.to_dict()
-
-
-def env_config(cfg: TrainConfig) -> EnvConfig:
-    """The environment's EnvConfig: cfg.env over what the run fixes (task, num_envs, device, seed, action mode)."""
-    return _build_env_config(cfg, cfg.device)
-
-
-def _build_env_config(cfg: TrainConfig, device: str) -> EnvConfig:
-    settings = to_dict(cfg.env)
-    for key in RUN_FIXED_ENV_FIELDS:
-        if key in settings:
-            raise ConfigError(f"env.{key} is set by the run; use --{key.replace('_', '-')} instead")
-    task_name = settings.get("task", {}).get("name", cfg.task)
-    if task_name != cfg.task:
-        raise ConfigError(f"env.task.name={task_name!r} contradicts --task {cfg.task}")
-    mode = ENV_ACTION_MODE[cfg.method]
-    action_mode = settings.get("action", {}).get("mode", mode)
-    if action_mode != mode:
-        raise ConfigError(f"env.action.mode={action_mode!r} contradicts --method {cfg.method} (which needs {mode!r})")
-    fixed = {
-        "num_envs": cfg.num_envs,
-        "device": device,
-        "seed": cfg.seed,
-        "task": {"name": cfg.task},
-        "action": {"mode": mode},
-    }
-    try:
-        return from_dict(EnvConfig, merge(fixed, settings))
-    except ConfigError as e:
-        raise ConfigError(f"bad environment settings: {e}") from None
+    return env_config(cfg, device="cpu"), cfg.to_dict()
 
 
 def for_device(device: str) -> TrainConfig:
-    """Defaults for a device: rsl_rl's 4096-world settings on CUDA, a small CPU-sized run otherwise."""
+    """The one place of the per-device defaults: rsl_rl's 4096-world settings on CUDA, a small CPU-sized run
+    otherwise (the world count, samples and network sizes; everything else is the sections' defaults)."""
     canonical_device(device)
     if device.startswith("cuda"):
         # legged_gym anymal_c: 4096 worlds, 24 steps, 5 epochs x 4 mini-batches, [512, 256, 128] elu.
         return TrainConfig(
-            device=device,
-            num_envs=4096,
-            max_samples=24 * 4096 * 1500,
+            env={"device": device, "num_envs": 4096},
             learner=LearnerConfig(),
+            run=RunConfig(max_samples=24 * 4096 * 1500),
         )
     # CPU: 128 worlds (env throughput on 2 cores grows up to ~128-256 worlds) and legged_gym's flat-terrain
     # network sizes; 75 iterations (230k samples) took 466 s of training on 2 partly shared cores, in which walk4's
     # failure rate fell from 0.8 % to 0 % of steps and the episode length rose 20 -> 774 (docs/LEARNER.md).
     return TrainConfig(
-        device=device,
-        num_envs=128,
-        max_samples=24 * 128 * 75,
+        env={"device": device, "num_envs": 128},
         learner=LearnerConfig(
             num_steps_per_env=24,
             num_mini_batches=4,
@@ -359,6 +437,7 @@ def for_device(device: str) -> TrainConfig:
             critic_hidden_dims=[128, 64, 32],
             save_interval=25,
         ),
+        run=RunConfig(max_samples=24 * 128 * 75),
     )
 
 
@@ -367,30 +446,50 @@ def for_device(device: str) -> TrainConfig:
 
 
 def update_from_dict(cfg: TrainConfig, values: dict[str, Any], source: str = "config") -> TrainConfig:
-    """A validated copy of `cfg` with the nested mapping `values` merged in; errors name `source` and the key."""
-    return apply_overrides(cfg, values, source=source)
+    """A validated copy of `cfg` with the nested mapping `values` (sectioned or flat layout) merged in; errors name
+    `source` and the key."""
+    try:
+        update = {key: value for key, value in sectioned(values).items() if value is not None}
+        unknown = [key for key in update if key not in SECTIONS]
+        if unknown:
+            raise ConfigError(
+                f"unknown key {unknown[0]!r} for TrainConfig; allowed: {', '.join(SECTIONS)} (or a key of the flat "
+                f"layout: {', '.join(FLAT_LAYOUT_KEYS)})"
+            )
+        for key, value in update.items():
+            require(isinstance(value, dict), f"{key} must be a mapping of its section's fields, got {value!r}")
+        return TrainConfig(**merge(cfg.override_base(update), update))
+    except ConfigError as err:
+        if source:
+            raise ConfigError(f"{source}: {err}") from None
+        raise
 
 
 def parse_overrides(overrides: list[str]) -> dict[str, Any]:
-    """Turn ["learner.gamma=0.98", "num_envs=8", "env.randomization.enabled=false"] into a nested mapping.
+    """Turn ["learner.gamma=0.98", "env.num_envs=8", "run.max_samples=2e6", "env.randomization.enabled=false"] into
+    a nested mapping in the sectioned layout.
 
-    Values are parsed as YAML scalars/lists. A bare learner field name (gamma=0.98) is accepted too.
+    Values are parsed as YAML scalars/lists. A bare learner field name (gamma=0.98) and a key of the flat layout
+    (num_envs=8, task=walk3, max_samples=2e6) are accepted too, and go to their section.
     """
     learner_fields = {f.name for f in dataclasses.fields(LearnerConfig)}
-    top_fields = {f.name for f in dataclasses.fields(TrainConfig)}
     parsed = []
     for item in overrides:
         parts, value = parse_override(item)
-        if len(parts) == 1 and parts[0] not in top_fields and parts[0] in learner_fields:
+        if len(parts) == 1 and parts[0] in learner_fields:
             parts = ["learner", parts[0]]
-        if len(parts) == 1 and (parts[0] in ("learner", "env") or parts[0] not in top_fields):
+        elif len(parts) == 1 and parts[0] in FLAT_LAYOUT_KEYS:
+            parts = list(FLAT_LAYOUT_KEYS[parts[0]])
+        if len(parts) == 1 or parts[0] not in SECTIONS:
             raise ConfigError(
-                f"override {item!r}: unknown key {parts[0]!r}; allowed: "
-                f"{', '.join(sorted(top_fields - {'learner', 'env'}))}, "
-                f"learner.<field> ({', '.join(sorted(learner_fields))}) or env.<section>.<field>"
+                f"override {item!r}: unknown key {'.'.join(parts)!r}; allowed: env.<field> (env.num_envs, "
+                f"env.seed, env.task.name, env.sim.dt, ...), run.<field> "
+                f"({', '.join(f.name for f in dataclasses.fields(RunConfig))}), learner.<field> "
+                f"({', '.join(sorted(learner_fields))}), a bare learner field, or a key of the flat layout "
+                f"({', '.join(FLAT_LAYOUT_KEYS)})"
             )
         parsed.append((parts, value))
-    return nest(parsed)
+    return sectioned(nest(parsed))
 
 
 def config_to_yaml(cfg: TrainConfig) -> str:

@@ -14,11 +14,13 @@ import torch
 
 from warp_quad.learn.checkpoint import load_checkpoint
 from warp_quad.learn.config import (
+    MISSING,
     TrainConfig,
     complete_stored_config,
-    env_config,
     for_device,
+    lookup,
     parse_overrides,
+    sectioned,
     update_from_dict,
 )
 from warp_quad.learn.distributed import RankGroup
@@ -33,44 +35,52 @@ from warp_quad.learn.run_dir import (
     hold_run_dir,
 )
 from warp_quad.utils.cli_args import default_device
-from warp_quad.utils.config import ConfigError, load_yaml, to_dict
+from warp_quad.utils.config import ConfigError, load_yaml, nest
 from warp_quad.utils.devices import check_device
+
+# flag -> (argparse attribute, where the setting lives in the config)
+FLAGS = {
+    "--task": ("task", ("env", "task", "name")),
+    "--method": ("method", ("run", "method")),
+    "--device": ("device", ("env", "device")),
+    "--num-envs": ("num_envs", ("env", "num_envs")),
+    "--max-samples": ("max_samples", ("run", "max_samples")),
+    "--seed": ("seed", ("env", "seed")),
+    "--run-dir": ("run_dir", ("run", "run_dir")),
+}
+CHANGEABLE_ON_RESUME = ("run.max_samples", "run.run_dir", "run.progress")
+
+
+def flag_values(args: argparse.Namespace, overrides: dict) -> dict:
+    """The flags given, as a config mapping; a flag and a key=value override of the same setting must agree."""
+    given = []
+    for flag, (attribute, keys) in FLAGS.items():
+        value = getattr(args, attribute)
+        if value is None:
+            continue
+        override = lookup(overrides, keys)
+        if override is not MISSING and override != value:
+            raise ConfigError(
+                f"{flag} {value} and the override {'.'.join(keys)}={override!r} disagree; give the setting once"
+            )
+        given.append((list(keys), value))
+    return nest(given)
 
 
 def resolve_config(args: argparse.Namespace) -> TrainConfig:
-    """Defaults for the device < --config file < flags < key=value overrides; validated."""
-    file_values = load_yaml(config_path(args.config)) if args.config else {}
+    """Defaults for the device < --config file < flags < key=value overrides (a flag and an override of the same
+    setting must agree); validated."""
+    file_values = sectioned(load_yaml(config_path(args.config))) if args.config else {}
     override_values = parse_overrides(args.overrides)
-    device = args.device or override_values.get("device") or file_values.get("device") or default_device()
-    cfg = for_device(device)
+    flags = flag_values(args, override_values)
+    named = [lookup(values, ("env", "device")) for values in (flags, override_values, file_values)]
+    cfg = for_device(next((device for device in named if device not in (MISSING, None)), default_device()))
     cfg = update_from_dict(cfg, file_values, source=f"config file {args.config!r}")
-    flags = {
-        "task": args.task,
-        "method": args.method,
-        "device": args.device,
-        "num_envs": args.num_envs,
-        "max_samples": args.max_samples,
-        "seed": args.seed,
-        "run_dir": args.run_dir,
-    }
-    cfg = update_from_dict(cfg, {k: v for k, v in flags.items() if v is not None}, source="command line")
+    cfg = update_from_dict(cfg, flags, source="command line")
     cfg = update_from_dict(cfg, override_values, source="overrides")
     if args.no_progress:
-        cfg = dataclasses.replace(cfg, progress=False)
+        cfg = dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, progress=False))
     return cfg
-
-
-# flag -> TrainConfig field, for naming a value by how the user gave it
-FLAG_FIELDS = {
-    "--task": "task",
-    "--method": "method",
-    "--device": "device",
-    "--num-envs": "num_envs",
-    "--max-samples": "max_samples",
-    "--seed": "seed",
-    "--run-dir": "run_dir",
-}
-CHANGEABLE_ON_RESUME = ("max_samples", "run_dir", "progress")
 
 
 def _flat(values: dict, prefix: str = "") -> dict[str, object]:
@@ -83,24 +93,16 @@ def _flat(values: dict, prefix: str = "") -> dict[str, object]:
     return out
 
 
-def _resolved_env_settings(cfg: TrainConfig) -> dict[str, object]:
-    return _flat(to_dict(env_config(dataclasses.replace(cfg, device="cpu"))), "env.")  # settings, not the machine
-
-
 def resume_differences(saved: TrainConfig, requested: TrainConfig) -> list[tuple[str, object, object]]:
     """(key, requested value, checkpoint value) of every setting that would change the checkpoint's run."""
-    skip = set(CHANGEABLE_ON_RESUME) | {"env"}
-    ours = {k: v for k, v in _flat(requested.to_dict()).items() if k.split(".")[0] not in skip}
-    theirs = {k: v for k, v in _flat(saved.to_dict()).items() if k.split(".")[0] not in skip}
-    differences = [(key, ours[key], theirs[key]) for key in ours if ours[key] != theirs[key]]
-    if requested.env != saved.env:  # the same env unless the resolved settings differ
-        ours, theirs = _resolved_env_settings(requested), _resolved_env_settings(saved)
-        differences += [(key, ours[key], theirs[key]) for key in ours if ours[key] != theirs[key]]
-    return differences
+    ours, theirs = _flat(requested.to_dict()), _flat(saved.to_dict())
+    return [
+        (key, ours[key], theirs[key]) for key in ours if key not in CHANGEABLE_ON_RESUME and ours[key] != theirs[key]
+    ]
 
 
 def resume_config(args: argparse.Namespace) -> tuple[TrainConfig, str, int, int]:
-    """The checkpoint's config, with max_samples / run_dir / progress changeable; (config, checkpoint, samples,
+    """The checkpoint's config, with run.max_samples / run_dir / progress changeable; (config, checkpoint, samples,
     iteration).
 
     Flags, a --config file and key=value overrides are accepted when they repeat the checkpoint's values (the
@@ -109,15 +111,15 @@ def resume_config(args: argparse.Namespace) -> tuple[TrainConfig, str, int, int]
     payload = load_checkpoint(args.resume)
     source = f"checkpoint {args.resume!r}"
     saved = update_from_dict(TrainConfig(), complete_stored_config(payload["config"]), source=source)
-    file_values = load_yaml(args.config) if args.config else {}
+    file_values = sectioned(load_yaml(args.config)) if args.config else {}
     override_values = parse_overrides(args.overrides)
-    flags = {field: getattr(args, field) for field in FLAG_FIELDS.values() if getattr(args, field) is not None}
+    flags = flag_values(args, override_values)
     requested = update_from_dict(saved, file_values, source=f"config file {args.config!r}")
     requested = update_from_dict(requested, flags, source="command line")
     requested = update_from_dict(requested, override_values, source="overrides")
     differences = resume_differences(saved, requested)
     if differences:
-        flag_of = {field: flag for flag, field in FLAG_FIELDS.items() if field in flags}
+        flag_of = {".".join(keys): flag for flag, (_, keys) in FLAGS.items() if lookup(flags, keys) is not MISSING}
         named = [f"{flag_of[key]} {value}" if key in flag_of else f"{key}={value!r}" for key, value, _ in differences]
         listed = "; ".join(
             f"{name} (checkpoint: {saved_value!r})" for name, (_, _, saved_value) in zip(named, differences)
@@ -126,10 +128,11 @@ def resume_config(args: argparse.Namespace) -> tuple[TrainConfig, str, int, int]
             f"--resume continues the checkpoint's run with its own config, but the command line changes it: {listed}; "
             "drop these (only --max-samples, --run-dir and --no-progress may change) or start a new run"
         )
-    run_dir_given = "run_dir" in flags or "run_dir" in override_values or bool(file_values.get("run_dir"))
+    run_dir_given = any(lookup(values, ("run", "run_dir")) not in (MISSING, "") for values in (flags, override_values))
+    run_dir_given = run_dir_given or bool(lookup(file_values, ("run", "run_dir")) not in (MISSING, "", None))
     own_run = checkpoint_run_dir(args.resume)
-    if run_dir_given and requested.run_dir:
-        run_dir = requested.run_dir
+    if run_dir_given and requested.run.run_dir:
+        run_dir = requested.run.run_dir
     elif own_run is not None:
         run_dir = str(own_run)
     else:
@@ -137,8 +140,8 @@ def resume_config(args: argparse.Namespace) -> tuple[TrainConfig, str, int, int]
             f"checkpoint {args.resume!r} is not inside a run's checkpoints/ directory, so the continued run has no "
             "directory of its own; pass --run-dir NEW_DIR"
         )
-    cfg = dataclasses.replace(requested, run_dir=run_dir, progress=requested.progress and not args.no_progress)
-    return cfg, args.resume, int(payload["samples"]), int(payload["iteration"])
+    run = dataclasses.replace(requested.run, run_dir=run_dir, progress=requested.run.progress and not args.no_progress)
+    return dataclasses.replace(requested, run=run), args.resume, int(payload["samples"]), int(payload["iteration"])
 
 
 @contextlib.contextmanager
@@ -231,7 +234,8 @@ def learn(runner, cfg: TrainConfig, ranks: RankGroup | None, prog: str) -> int:
         return EXIT_STOPPED.get(runner.stop_reason, 1)
     if last and runner.is_writer:
         print(
-            f"{cfg.task}/{cfg.method}: {runner.samples} samples{ranks_note(ranks)} in {runner.wall_time:.0f} s "
+            f"{cfg.env.task.name}/{cfg.run.method}: {runner.samples} samples{ranks_note(ranks)} in "
+            f"{runner.wall_time:.0f} s "
             f"({last['samples_per_s']:.0f} samples/s last iteration), mean episode length "
             f"{last['mean_episode_length']:.1f}; "
             f"results in {runner.run_dir}"
@@ -245,10 +249,10 @@ def run_config(args: argparse.Namespace, prog: str) -> tuple[TrainConfig | None,
     if not args.resume:
         return resolve_config(args), None, None
     cfg, checkpoint, samples_done, iteration = resume_config(args)
-    if samples_done >= cfg.max_samples:
+    if samples_done >= cfg.run.max_samples:
         print(
             f"{prog}: nothing to do: checkpoint {checkpoint} already has {samples_done} samples and the run "
-            f"stops at {cfg.max_samples}; pass a larger --max-samples to train further",
+            f"stops at {cfg.run.max_samples}; pass a larger --max-samples to train further",
             file=sys.stderr,
         )
         return None, checkpoint, iteration
@@ -257,7 +261,7 @@ def run_config(args: argparse.Namespace, prog: str) -> tuple[TrainConfig | None,
 
 def check_start(cfg: TrainConfig, checkpoint: str | None, iteration: int | None) -> None:
     """The device, and the run directory (on every rank, before any of them writes)."""
-    check_device(cfg.device)
+    check_device(cfg.env.device)
     run_dir = cfg.resolved_run_dir()
     check_not_in_use(run_dir)  # a run in progress is named as such, not as a finished one
     check_run_dir(run_dir, checkpoint)
@@ -270,17 +274,17 @@ def train(cfg: TrainConfig, checkpoint: str | None, iteration: int | None, prog:
     from warp_quad.learn.runner import Runner
 
     run_dir = cfg.resolved_run_dir()
-    ranks = RankGroup.from_environment(cfg.device)  # None unless torchrun started several processes
+    ranks = RankGroup.from_environment(cfg.env.device)  # None unless torchrun started several processes
     with contextlib.ExitStack() as held:
         try:
             take_run_dir(held, run_dir, checkpoint, iteration, ranks)
             if ranks is None:
                 env = make_env(cfg)
             else:  # the config keeps the device as given (so the same command line resumes); the env is on this rank's
-                cfg = dataclasses.replace(cfg, progress=cfg.progress and ranks.is_writer)
-                env = make_env(
-                    dataclasses.replace(cfg, device=str(ranks.device)), world_offset=ranks.rank * cfg.num_envs
+                cfg = dataclasses.replace(
+                    cfg, run=dataclasses.replace(cfg.run, progress=cfg.run.progress and ranks.is_writer)
                 )
+                env = make_env(cfg, world_offset=ranks.rank * cfg.env.num_envs, device=str(ranks.device))
             runner = Runner(env, cfg, ranks=ranks)
             if checkpoint:
                 runner.load(checkpoint)

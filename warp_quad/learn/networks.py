@@ -25,10 +25,11 @@ import math
 import torch
 from torch import nn
 
-from warp_quad.learn.config import STD_MODES, LearnerConfig, initial_std
+from warp_quad.learn.config import LearnerConfig, initial_std
 from warp_quad.learn.distributions import HybridDistribution
 from warp_quad.learn.normalization import RunningMeanStd
 
+LEARNER_DEFAULTS = LearnerConfig()  # the std settings' defaults are the learner's (one default)
 _ACTIVATIONS = {"elu": nn.ELU, "relu": nn.ReLU, "tanh": nn.Tanh, "selu": nn.SELU, "lrelu": nn.LeakyReLU}
 
 
@@ -86,7 +87,9 @@ class MultiHeadActor(nn.Module):
 
     std_mode "bounded": log std = log min_std + (log max_std - log min_std) * sigmoid(std_param), so no
     gradient (an entropy bonus over actions the env clips included) can move the std out of [min_std, max_std];
-    "free": std_param is the log std itself (rsl_rl), unbounded.
+    "free": std_param is the log std itself (rsl_rl), unbounded. The std settings and their default are
+    LearnerConfig's, checked there (`LearnerConfig.validate`): the actor is built from a validated config's
+    `policy_spec` or from a checkpoint's.
     """
 
     def __init__(
@@ -98,23 +101,17 @@ class MultiHeadActor(nn.Module):
         hidden_dims: list[int],
         activation: str = "elu",
         shared: bool = True,
-        init_noise_std: float = 1.0,
-        std_mode: str = "bounded",
-        min_std: float = 0.05,
-        max_std: float = 1.2,
+        init_noise_std: float = LEARNER_DEFAULTS.init_noise_std,
+        std_mode: str = LEARNER_DEFAULTS.std_mode,
+        min_std: float = LEARNER_DEFAULTS.min_std,
+        max_std: float = LEARNER_DEFAULTS.max_std,
         action_bound: float | None = None,
     ):
         super().__init__()
         if action_bound is not None and not action_bound > 0:
             raise ValueError(f"action_bound must be positive or None, got {action_bound!r}")
         self.action_bound = None if action_bound is None else float(action_bound)
-        if std_mode not in STD_MODES:
-            raise ValueError(f"unknown std_mode {std_mode!r}; allowed: {', '.join(STD_MODES)}")
         start_std = initial_std(init_noise_std, action_bound)
-        if std_mode == "bounded" and not 0.0 < min_std < start_std < max_std:
-            raise ValueError(
-                f"bounded std needs 0 < min_std < initial std < max_std, got {min_std}, {start_std}, {max_std}"
-            )
         self.num_agents = num_agents
         self.in_dim = in_dim
         self.num_choices = num_choices
@@ -194,10 +191,10 @@ class ActorCritic(nn.Module):
         activation: str = "elu",
         share_actor_parameters: bool = True,
         append_agent_id: bool = False,
-        init_noise_std: float = 1.0,
-        std_mode: str = "bounded",
-        min_std: float = 0.05,
-        max_std: float = 1.2,
+        init_noise_std: float = LEARNER_DEFAULTS.init_noise_std,
+        std_mode: str = LEARNER_DEFAULTS.std_mode,
+        min_std: float = LEARNER_DEFAULTS.min_std,
+        max_std: float = LEARNER_DEFAULTS.max_std,
         action_bound: float | None = None,
         normalize_observations: bool = True,
         observation_clip: float = 10.0,
@@ -221,13 +218,13 @@ class ActorCritic(nn.Module):
             num_choices,
             action_dim,
             actor_hidden_dims,
-            activation,
-            share_actor_parameters,
-            init_noise_std,
-            std_mode,
-            min_std,
-            max_std,
-            action_bound,
+            activation=activation,
+            shared=share_actor_parameters,
+            init_noise_std=init_noise_std,
+            std_mode=std_mode,
+            min_std=min_std,
+            max_std=max_std,
+            action_bound=action_bound,
         )
         self.critic = CentralisedCritic(state_dim, num_values, critic_hidden_dims, activation)
 

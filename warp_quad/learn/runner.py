@@ -40,7 +40,7 @@ from warp_quad.learn.checkpoint import (
     restore_rng_state,
     save_checkpoint,
 )
-from warp_quad.learn.config import TrainConfig, config_to_yaml
+from warp_quad.learn.config import TrainConfig, complete_stored_config, config_to_yaml, lookup
 from warp_quad.learn.distributed import RankGroup, flat_parameters, rank_seed, to_host
 from warp_quad.learn.episodes import EpisodeTracker
 from warp_quad.learn.logger import TrainingLogger, write_run_files
@@ -85,17 +85,19 @@ class Runner:
         self.world_size = 1 if ranks is None else ranks.world_size
         self.is_writer = ranks is None or ranks.is_writer
         self.run_dir = Path(run_dir if run_dir is not None else cfg.resolved_run_dir())
-        cfg = dataclasses.replace(cfg, run_dir=str(self.run_dir))
+        cfg = dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, run_dir=str(self.run_dir)))
         self.env = env
         self.cfg = cfg
-        self.device = torch.device(getattr(env, "device", cfg.device))
-        if int(env.num_envs) != cfg.num_envs:
-            raise ValueError(f"environment has {env.num_envs} worlds but the config says num_envs={cfg.num_envs}")
-        self.num_envs = cfg.num_envs
-        self.view = method_view(cfg.method, env, cfg.learner.reward_mode, cfg.learner.num_choices)
-        if self.device.type == "cpu" and cfg.torch_threads > 0:
-            torch.set_num_threads(cfg.torch_threads)
-        seed_everything(cfg.seed if ranks is None else rank_seed(cfg.seed, ranks.rank))
+        self.device = torch.device(getattr(env, "device", cfg.env.device))
+        if int(env.num_envs) != cfg.env.num_envs:
+            raise ValueError(
+                f"environment has {env.num_envs} worlds but the config says env.num_envs={cfg.env.num_envs}"
+            )
+        self.num_envs = cfg.env.num_envs
+        self.view = method_view(cfg.run.method, env, cfg.learner.reward_mode, cfg.learner.num_choices)
+        if self.device.type == "cpu" and cfg.run.torch_threads > 0:
+            torch.set_num_threads(cfg.run.torch_threads)
+        seed_everything(cfg.env.seed if ranks is None else rank_seed(cfg.env.seed, ranks.rank))
 
         obs, state = env.reset()
         self._check_env_tensors(obs, state)
@@ -106,7 +108,7 @@ class Runner:
         self.alg = MAPPO(self.policy, cfg.learner, self.num_envs, self.device, ranks=ranks)
 
         self.obs, self.state = obs, state  # env views; replaced every step
-        self.episodes = EpisodeTracker(self.num_envs, cfg.episode_window, self.device, ranks=ranks)
+        self.episodes = EpisodeTracker(self.num_envs, cfg.run.episode_window, self.device, ranks=ranks)
         self.iteration = 0
         self.samples = 0
         self.wall_time = 0.0
@@ -272,9 +274,9 @@ class Runner:
         return True
 
     def learn(self, max_samples: int | None = None) -> dict[str, float]:
-        """Train until `max_samples` environment samples (default cfg.max_samples) or a request_stop; returns the
+        """Train until `max_samples` environment samples (default cfg.run.max_samples) or a request_stop; returns the
         last row. A checkpoint is always written at the end."""
-        max_samples = self.cfg.max_samples if max_samples is None else max_samples
+        max_samples = self.cfg.run.max_samples if max_samples is None else max_samples
         saved_at = -1
         if self.is_writer:
             check_run_dir(self.run_dir, self.resumed_from)
@@ -287,8 +289,8 @@ class Runner:
                 iteration=self.iteration,
                 samples=self.samples,
                 max_samples=max_samples,
-                progress=self.cfg.progress,
-                description=f"{self.cfg.task}/{self.cfg.method}",
+                progress=self.cfg.run.progress,
+                description=f"{self.cfg.env.task.name}/{self.cfg.run.method}",
             )
         else:
             logs = contextlib.nullcontext()
@@ -395,11 +397,13 @@ class Runner:
                 f"checkpoint {str(path)!r} holds a different policy ({payload.get('policy_spec')}) than this "
                 f"run builds ({self.policy_spec})"
             )
-        for key in ("method", "task", "num_envs"):
-            if payload["config"].get(key) != getattr(self.cfg, key):
+        stored, ours = complete_stored_config(payload["config"]), self.cfg.to_dict()
+        for keys in (("run", "method"), ("env", "task", "name"), ("env", "num_envs")):
+            saved_value, own_value = lookup(stored, keys), lookup(ours, keys)
+            if saved_value != own_value:
                 raise CheckpointError(
-                    f"checkpoint {str(path)!r} was trained with {key}={payload['config'].get(key)!r}, this "
-                    f"run has {key}={getattr(self.cfg, key)!r}"
+                    f"checkpoint {str(path)!r} was trained with {'.'.join(keys)}={saved_value!r}, this "
+                    f"run has {'.'.join(keys)}={own_value!r}"
                 )
         self.alg.load_state_dict(payload["algorithm"])
         self.iteration = int(payload["iteration"])
@@ -417,7 +421,7 @@ class Runner:
                     stacklevel=2,
                 )
             self.obs, self.state = self.env.reset()
-            self.episodes = EpisodeTracker(self.num_envs, self.cfg.episode_window, self.device, ranks=self.ranks)
+            self.episodes = EpisodeTracker(self.num_envs, self.cfg.run.episode_window, self.device, ranks=self.ranks)
             self._record_resume(path, payload, worlds="reset: another number of processes")
             return
         rank = 0 if self.ranks is None else self.ranks.rank

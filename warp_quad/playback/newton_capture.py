@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-import warp as wp
 
 from warp_quad.playback.trajectory import Trajectory
 from warp_quad.render.scene import RenderScene
@@ -31,16 +30,13 @@ def capture_newton(env, act, steps: int, scene: RenderScene, on_step=None) -> Tr
     reset = torch.zeros(steps + 1, n, dtype=torch.bool, device=device)
     reset[0] = True
 
-    def sim_joint_q():
-        return wp.to_torch(env.state_0.joint_q).view(n, coords)
-
     obs, state = env.reset()
-    joint_q[0].copy_(sim_joint_q())
+    joint_q[0].copy_(env.joint_positions())
     with torch.inference_mode():
         for t in range(1, steps + 1):
             action, _choice = act(obs, state)
             obs, state, _reward, terminated, truncated, info = env.step(action)
-            joint_q[t].copy_(sim_joint_q())
+            joint_q[t].copy_(env.joint_positions())
             com_target[t].copy_(info["com_target"])
             contact[t].copy_(info["foot_contact"] > 0.5)
             reset[t].copy_(terminated | truncated)

@@ -84,7 +84,7 @@ def capture(env, act, samples: int) -> dict[str, np.ndarray]:
         for t in range(samples):
             action, _choice = act(obs, state)
             obs, state, _reward, terminated, truncated, info = env.step(action)
-            poses[t].copy_(wp.to_torch(env.state_0.body_q).view(n, bodies, 7))
+            poses[t].copy_(env.body_poses())
             com_targets[t].copy_(info["com_target"])
             contact[t].copy_(info["foot_contact"] > 0.5)
             done[t].copy_(terminated | truncated)
