@@ -188,3 +188,81 @@ def test_bad_failure_settings_exit_2_with_one_line(capsys, tmp_path, override, e
 def test_two_legs_failing_on_walk2_leave_no_leg_to_stand_on():
     with pytest.raises(ConfigError, match="no leg to stand on"):
         TaskConfig(name="walk2", failure_mode="lift", failure_count=2)
+
+
+def test_failure_metrics_on_hand_made_episodes():
+    from warp_quad.eval.failures import failure_metrics
+
+    horizon, dt = 10, 0.5  # a 2 s window is 4 steps, a 1 s hold 2 steps
+    distance = np.full((horizon, 3), 0.2)
+    distance[:3, 0], distance[5:, 0] = 0.01, 0.01  # world 0: knocked off at its failure (step 3), back at step 5
+    com_error = np.zeros((horizon, 3, 3))
+    com_error[..., 0] = distance
+    terminated = np.zeros((horizon, 3), dtype=bool)
+    truncated = np.zeros((horizon, 3), dtype=bool)
+    truncated[9, [0, 2]] = True  # worlds 0 and 2 reach the time limit
+    terminated[2, 1] = True  # world 1 falls before its failure
+    contact = np.zeros((horizon, 3, 4), dtype=bool)
+    contact[6, 0, 0] = True  # world 0's failed leg touches once after its failure
+    contact[1, 0, 0] = True  # ... and once before (not counted)
+    metrics = failure_metrics(
+        com_error=com_error,
+        terminated=terminated,
+        truncated=truncated,
+        leg_contact=contact,
+        failure_step=np.array([3, 5, 4]),
+        failure_legs=np.array([[1, 0, 0, 0], [0, 1, 0, 0], [1, 0, 0, 0]]),
+        control_dt=dt,
+        mode="lift",
+        window=(1.0, 2.5),
+    )
+    everything, lf, rf = metrics["all"], metrics["per_leg"]["LF"], metrics["per_leg"]["RF"]
+    assert everything["episodes"] == 3 and everything["reached_failure"] == 2
+    assert everything["success_rate"] == pytest.approx(2 / 3) and everything["success_after_failure"] == 1.0
+    assert everything["recovered_rate"] == 0.5 and everything["recovery_s_median"] is None  # [1.0 s, never]
+    assert lf["com_dev_before_m"] == pytest.approx((0.01 + 0.2) / 2)  # world 0: 0.01 over steps 0-2; world 2: 0.2
+    assert lf["failed_leg_contact_after"] == pytest.approx(1 / (7 + 6))  # alive steps after: 3-9 and 4-9
+    assert rf["episodes"] == 1 and rf["reached_failure"] == 0 and rf["success_after_failure"] is None
+    only_world_0 = failure_metrics(
+        com_error=com_error[:, :1],
+        terminated=terminated[:, :1],
+        truncated=truncated[:, :1],
+        leg_contact=contact[:, :1],
+        failure_step=np.array([3]),
+        failure_legs=np.array([[1, 0, 0, 0]]),
+        control_dt=dt,
+        mode="lift",
+        window=(1.0, 2.5),
+    )
+    assert only_world_0["all"]["recovery_s_median"] == pytest.approx(1.0)  # back within 5 cm 2 steps after
+
+
+def test_an_evaluation_under_failures_reports_them_in_its_record(tmp_path):
+    import dataclasses
+    import json
+
+    from warp_quad.eval.engine import evaluate
+    from warp_quad.eval.record import read_record
+    from warp_quad.eval.rollout import scripted_policy
+    from warp_quad.utils.config import apply_overrides
+
+    policy = scripted_policy("zero", "fail1-lift", "cpu", seed=0)
+    short = {"task": {"episode_seconds": 0.6, "failure_window": [0.2, 0.3]}}
+    policy = dataclasses.replace(policy, env_config=apply_overrides(policy.env_config, short))
+    record = evaluate(policy, episodes=4, device="cpu", seed=0, randomize=False)
+    failure = record["failure"]
+    assert failure["mode"] == "lift" and failure["all"]["episodes"] == 4
+    assert sum(group["episodes"] for group in failure["per_leg"].values()) == 4
+    assert failure["all"]["failed_leg_contact_after"] > 0.5  # the zero policy keeps the failed leg down
+    path = tmp_path / "eval.json"
+    path.write_text(json.dumps(record))
+    assert read_record(path)["failure"] == failure
+    plain = evaluate(
+        scripted_policy("zero", "walk4", "cpu", seed=0),
+        episodes=2,
+        device="cpu",
+        seed=0,
+        randomize=False,
+        episode_seconds=0.2,
+    )
+    assert "failure" not in plain

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from warp_quad.eval.failures import failure_metrics
 from warp_quad.eval.metrics import summarize_episodes
 from warp_quad.eval.progress import StepProgress
 from warp_quad.eval.record import build_record
@@ -26,6 +27,7 @@ from warp_quad.mpc.controller import MPCController, mpc_env_config
 EXTRA_STEPS = 4  # steps past the time limit allowed for the env to report its time-outs
 CHECK_EVERY = 50  # steps between host-side checks whether every world's first episode has ended
 CPU_BATCH = 32
+FAILURE_SCHEDULE = ("failure_step", "failure_legs")  # what a reset drew for the failure tasks, read once per batch
 
 
 def rollout_first_episodes(
@@ -37,6 +39,7 @@ def rollout_first_episodes(
     initial=None,
     keep: tuple[str, ...] = (),
     snapshots: dict[str, Callable[[], np.ndarray]] | None = None,
+    at_reset: dict[str, Callable[[], np.ndarray]] | None = None,
     extra_steps: int = EXTRA_STEPS,
     check_every: int = CHECK_EVERY,
 ) -> dict[str, np.ndarray]:
@@ -47,7 +50,8 @@ def rollout_first_episodes(
     The RMP choice recorded is the one the env applied (`info["rmp_choice"]`, which differs from the policy's
     under an `action.choice` override) when the env reports it; leg contacts are recorded when it reports them,
     and the info entries named in ``keep`` as they are. ``snapshots`` (name -> function) are host arrays taken
-    after the reset and after every step ([T + 1, ...]).
+    after the reset and after every step ([T + 1, ...]); ``at_reset`` (name -> function) host arrays taken once,
+    after the reset (what the reset drew, such as a failure schedule).
 
     Records stay on the env's device during the rollout (preallocated, one device copy per step); the host syncs
     only every ``check_every`` steps and from the time limit on, to see whether every world's first episode has
@@ -67,6 +71,7 @@ def rollout_first_episodes(
     obs, state = env.reset() if initial is None else env.reset(initial)
     for name, take in (snapshots or {}).items():
         taken[name].append(take())
+    drawn = {name: take() for name, take in (at_reset or {}).items()}
     steps = 0
     with torch.inference_mode():
         while steps < horizon:
@@ -105,6 +110,7 @@ def rollout_first_episodes(
     out.update({name: values[:steps] for name, values in kept.items()})
     records = {k: v.cpu().numpy() for k, v in out.items()}
     records.update({name: np.stack(values) for name, values in taken.items()})
+    records.update(drawn)
     return records
 
 
@@ -136,6 +142,8 @@ def evaluate(
     )
     act = policy.make_act(env)
     record_choice = policy.records_choice
+    failing = env.task.failure_mode != "none"
+    schedule = {name: (lambda name=name: getattr(env.views, name).cpu().numpy().copy()) for name in FAILURE_SCHEDULE}
     batches = []
     rollout_seconds, control_steps = 0.0, 0
     batch_starts = range(0, episodes, batch_size)
@@ -145,10 +153,12 @@ def evaluate(
             count = min(batch_size, episodes - start)
             env.set_world_offset(start)  # world k of the evaluation gets the same randomisation in any batch size
             started = time.perf_counter()
-            batch = rollout_first_episodes(env, act, record_choice, on_step=bar.step)  # ends with a copy to the host
+            batch = rollout_first_episodes(  # ends with a copy to the host
+                env, act, record_choice, on_step=bar.step, at_reset=schedule if failing else None
+            )
             rollout_seconds += time.perf_counter() - started
             control_steps += batch["terminated"].shape[0]
-            batches.append({k: v[:, :count] for k, v in batch.items()})
+            batches.append({k: v[:count] if k in FAILURE_SCHEDULE else v[:, :count] for k, v in batch.items()})
             bar.skip_to((index + 1) * horizon)  # a batch whose episodes all ended early
             bar.note(episodes=f"{start + count}/{episodes}")
     horizon = max(b["terminated"].shape[0] for b in batches)
@@ -169,8 +179,22 @@ def evaluate(
         leg_contact=stacked("leg_contact") if has_contact else None,
         penalised_legs=tuple(getattr(getattr(env, "task", None), "penalised_legs", ())),
     )
+    failure = None
+    if failing:
+        failure = failure_metrics(
+            com_error=stacked("com_error"),
+            terminated=stacked("terminated"),
+            truncated=stacked("truncated"),
+            leg_contact=stacked("leg_contact"),
+            failure_step=np.concatenate([b["failure_step"] for b in batches]),
+            failure_legs=np.concatenate([b["failure_legs"] for b in batches]),
+            control_dt=env.control_dt,
+            mode=env.task.failure_mode,
+            window=env.task.failure_window,
+        )
     return build_record(
         summary,
+        failure=failure,
         task=policy.task,
         method=policy.method,
         checkpoint=policy.checkpoint,

@@ -28,6 +28,10 @@ Fields (all distances in metres, lengths in control steps unless a field says ot
                         "tolerance_m": 0.10, "planar_com_dev_mean_m"}: successes whose mean planar COM deviation
                         |(x, y)| over the episode stays under tolerance_m, so a robot that survives standing still
                         while its target walks away does not count
+    failure             optional, only under leg failures (warp_quad.eval.failures): {"mode", "window_s", "radius_m",
+                        "hold_s", "all": group, "per_leg": {"LF": group, ...}}, each group with episodes,
+                        success_rate, reached_failure, success_after_failure, com_dev_before_m / com_dev_after_m,
+                        recovery_s_median, recovered_rate, failed_leg_contact_after
     created_utc         ISO 8601 time the record was written
     extra               free-form dict; evaluate writes train_seed (the report tells trained runs apart by it),
                         train_samples, batch_size, episode_seconds, episode_seconds_override, rollout_seconds,
@@ -46,6 +50,7 @@ import math
 import os
 from pathlib import Path
 
+from warp_quad.eval.failures import validate_failure
 from warp_quad.eval.metrics import TRACKING_TOLERANCE_M, EpisodeSummary
 from warp_quad.kernels.conventions import LEGS, RMP_CHOICES
 from warp_quad.utils.provenance import git_revision
@@ -91,6 +96,7 @@ def build_record(
     max_episode_length: int,
     revision: str | None = None,
     extra: dict | None = None,
+    failure: dict | None = None,
 ) -> dict:
     """The evaluation JSON of one rollout summary (validated before it is returned)."""
     rmp_choice = None
@@ -149,6 +155,8 @@ def build_record(
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "extra": dict(extra or {}),
     }
+    if failure is not None:
+        record["failure"] = failure
     validate_record(record, "build_record")
     return record
 
@@ -232,6 +240,8 @@ def validate_record(record: dict, where: str) -> dict:
             raise ValueError(f"{where}: leg_contact.penalised_legs must list legs of per_leg, got {legs!r}")
         if legs and not (isinstance(any_down, (int, float)) and 0.0 <= any_down <= 1.0):
             raise ValueError(f"{where}: leg_contact.penalised_any must be a fraction in [0, 1], got {any_down!r}")
+    if "failure" in record:
+        validate_failure(record["failure"], where)
     return record
 
 
