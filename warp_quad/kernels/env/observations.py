@@ -31,7 +31,7 @@ OBS_LAYOUT = VectorLayout(
         ("last_action", 3, "the leg's last continuous action (clipped)"),
         ("last_choice", 1, "the leg's last RMP choice (0 target, 1 collision)"),
         ("foot_contact", 1, "1 if the leg's foot touches the ground"),
-        ("penalised", 1, "1 if the task penalises this leg touching the ground"),
+        ("penalised", 1, "1 if the task penalises this leg touching the ground (from a `lift` failure on too)"),
         ("leg_id", 4, "one-hot leg (LF, RF, LH, RH)"),
         ("phase", 1, "episode phase t / T"),
     )
