@@ -3,12 +3,25 @@
 #   python -m warp_quad.train --config configs/walk4_ppo.yaml --device cpu --num-envs 128 --max-samples 2e5
 # Task: all four legs; centre-of-mass target 0.45 m, 0.30 m/s (metric values of our asset; the paper's heights have no unit).
 # Method: one agent on the 68-dim global state, 12 joint offsets (the paper's PPO baseline).
-# Keys are TrainConfig fields (docs/LEARNER.md); flags and key=value overrides on the command line win over them.
-task: walk4
-method: ppo
-num_envs: 4096          # worlds; the paper does not state its count, 4096 is legged_gym's ANYmal C setting
-max_samples: 147456000  # environment samples (Figure 4's x-axis): 1500 iterations of 24 steps x 4096 worlds
-seed: 0
+# Sections env / learner / run as in a run's config.yaml (docs/ARCHITECTURE.md, "Configs"); flags and key=value overrides
+# on the command line win over them.
+env:
+  task:
+    name: walk4
+  num_envs: 4096        # worlds; the paper does not state its count, 4096 is legged_gym's ANYmal C setting
+  seed: 0
+  sim:
+    stiffness: 85.0               # paper: PD stiffness 85 Nm/rad
+    damping: 2.0                  # paper: damping 2 Nm s/rad
+    action_scale: 0.5             # paper: action scale 0.5
+    dt: 0.005
+    decimation: 4                 # ours: 50 Hz control (legged_gym); the paper's 18 Hz is decimation 11
+  randomization:
+    enabled: true                 # the paper's ranges (docs/ENVIRONMENT.md): pose, yaw, gains, joint errors,
+                                  # friction, trunk mass and centre-of-mass height
+run:
+  method: ppo
+  max_samples: 147456000  # environment samples (Figure 4's x-axis): 1500 iterations of 24 steps x 4096 worlds
 learner:
   # rsl_rl / legged_gym ANYmal C PPO settings; the paper names MAPPO / PPO but not their hyper-parameters
   num_steps_per_env: 24
@@ -26,13 +39,3 @@ learner:
   critic_hidden_dims: [512, 256, 128]
   activation: elu
   reward_mode: team               # every agent learns from the paper's team reward R
-env:
-  sim:
-    stiffness: 85.0               # paper: PD stiffness 85 Nm/rad
-    damping: 2.0                  # paper: damping 2 Nm s/rad
-    action_scale: 0.5             # paper: action scale 0.5
-    dt: 0.005
-    decimation: 4                 # ours: 50 Hz control (legged_gym); the paper's 18 Hz is decimation 11
-  randomization:
-    enabled: true                 # the paper's ranges (docs/ENVIRONMENT.md): pose, yaw, gains, joint errors,
-                                  # friction, trunk mass and centre-of-mass height

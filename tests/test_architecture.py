@@ -1,7 +1,8 @@
 """The package's layers: no module imports a layer above its own, and the module import graph has no cycles.
 
-Layers, low to high (docs/ARCHITECTURE.md): utils < kernels < rmp < env < learn < export / mpc / render / bench < eval <
-sim2sim / usd < playback < the command modules (warp_quad/<name>.py). Every import counts, those inside functions too.
+Layers, low to high (docs/ARCHITECTURE.md): utils < kernels < rmp < env < learn < export / mpc / render / bench /
+sizes < eval < sim2sim / usd < playback < the command modules (warp_quad/<name>.py). Every import counts, those
+inside functions too.
 """
 
 import ast
@@ -20,6 +21,7 @@ LAYERS = {
     "mpc": 5,
     "render": 5,
     "bench": 5,
+    "sizes": 5,  # warp_quad/sizes.py, a module: the memory estimates the commands and the layers above check
     "eval": 6,
     "sim2sim": 7,
     "usd": 7,

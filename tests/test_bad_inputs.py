@@ -11,6 +11,7 @@ import torch
 from warp_quad import evaluate as evaluate_cli
 from warp_quad import export_usd, report, train
 from warp_quad.env.config import ActionConfig, ConfigError, EnvConfig, SimConfig
+from warp_quad.eval import session as evaluate_session
 from warp_quad.usd import capture as usd_capture
 
 TINY = [
@@ -150,7 +151,7 @@ def _no_rollout(monkeypatch):
     def fail(*args, **kwargs):
         raise AssertionError("the rollout ran before the output path was checked")
 
-    monkeypatch.setattr(evaluate_cli, "evaluate", fail)
+    monkeypatch.setattr(evaluate_session, "evaluate", fail)
     monkeypatch.setattr(usd_capture, "make_eval_env", fail)
 
 

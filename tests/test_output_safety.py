@@ -19,8 +19,10 @@ import pytest
 from warp_quad import evaluate as evaluate_cli
 from warp_quad import export_policy, export_usd, play, report, train
 from warp_quad.eval import report as report_tables
+from warp_quad.eval import session as evaluate_session
 from warp_quad.learn import launch
 from warp_quad.usd import capture as usd_capture
+from warp_quad.usd import session as usd_session
 from warp_quad.utils import file_kinds
 from warp_quad.utils.file_kinds import file_kind
 
@@ -55,8 +57,8 @@ def no_work(monkeypatch):
         raise AssertionError("work started before the arguments were checked")
 
     for module, name in [
-        (evaluate_cli, "evaluate"),
-        (export_usd, "capture_stage"),
+        (evaluate_session, "evaluate"),
+        (usd_session, "capture_stage"),
         (export_policy, "export_checkpoint"),
         (launch, "make_env"),
     ]:
@@ -338,7 +340,7 @@ def test_ctrl_c_or_sigterm_ends_with_one_line_and_no_partial_output(capsys, monk
             temp.write_text('{"schema": ')
             os.kill(os.getpid(), sig)
 
-    monkeypatch.setattr(evaluate_cli, "write_json_atomic", interrupted_write)
+    monkeypatch.setattr(evaluate_session, "write_json_atomic", interrupted_write)
     handler = signal.getsignal(signal.SIGTERM)
     err = _one_line(
         capsys,

@@ -19,25 +19,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from warp_quad.cli import (
-    add_device_argument,
-    add_output_argument,
-    add_overwrite_flag,
-    add_seed_argument,
-    check_input,
-    check_output,
-    command,
-)
-from warp_quad.env.config import TASKS
-from warp_quad.eval.engine import CPU_BATCH, command_policy, default_batch_size, default_output, evaluate
+from warp_quad.cli import command
+from warp_quad.eval.engine import evaluate  # noqa: F401  (the library function, for callers of this module)
 from warp_quad.eval.record import DETAIL_HEADER, detail_row
-from warp_quad.eval.rollout import SCRIPTED_POLICIES
+from warp_quad.eval.session import add_evaluate_arguments, evaluate_command
 from warp_quad.learn.checkpoint import CheckpointError
-from warp_quad.sizes import check_evaluate_size
-from warp_quad.utils.atomic_io import write_json_atomic
-from warp_quad.utils.cli_args import default_device, positive_float, positive_int
-from warp_quad.utils.devices import check_device
-from warp_quad.utils.file_kinds import EVALUATION_JSON, POLICY_INPUTS
 
 PROG = "python -m warp_quad.evaluate"
 
@@ -46,80 +32,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=PROG, description=__doc__.split("\n\n")[2], formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    source = parser.add_mutually_exclusive_group(required=True)
-    source.add_argument(
-        "--checkpoint",
-        metavar="CKPT",
-        help="learner checkpoint (.pt), or a TorchScript policy from export_policy, to evaluate",
-    )
-    source.add_argument(
-        "--policy",
-        choices=(*SCRIPTED_POLICIES, "mpc"),
-        help="scripted policy, or the sampling MPC baseline, instead of a checkpoint",
-    )
-    parser.add_argument("--task", choices=TASKS, help="task of a scripted --policy (a checkpoint brings its own)")
-    parser.add_argument("--episodes", type=positive_int, default=300, help="episodes, one per world (default 300)")
-    add_device_argument(parser)
-    add_seed_argument(parser, "evaluation seed (default 0)")
-    parser.add_argument("--no-randomization", action="store_true", help="switch domain randomisation off")
-    parser.add_argument(
-        "--batch-size",
-        type=positive_int,
-        help=f"worlds per batch (default: all episodes on CUDA, {CPU_BATCH} on the CPU)",
-    )
-    parser.add_argument(
-        "--episode-seconds",
-        type=positive_float,
-        help="override the task's time limit (smoke tests only; Table 1 uses the task's)",
-    )
-    parser.add_argument(
-        "--mpc",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="planner setting of --policy mpc, repeatable (samples, horizon, knots, noise, "
-        "replan_every, ...; docs/MPC.md)",
-    )
-    add_output_argument(parser, "evaluation JSON (default <run>/eval/<ckpt>_seed<K>.json)", metavar="FILE")
-    add_overwrite_flag(parser)
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_evaluate_arguments(parser)
     return parser
 
 
 @command(PROG, CheckpointError)
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
-    check_input(
-        args.checkpoint, "--checkpoint", POLICY_INPUTS, "a training checkpoint or an exported TorchScript policy"
-    )
-    device = check_device(args.device or default_device())
-    policy = command_policy(args.checkpoint, args.policy, args.task, device, args.seed, args.mpc)
-    out = check_output(
-        args.out or default_output(policy, args.seed),
-        "--out",
-        writes=EVALUATION_JSON,
-        suffixes=(".json",),
-        overwrite=args.overwrite,
-        inputs=[args.checkpoint],
-    )
-    check_evaluate_size(
-        policy.env_config,
-        episodes=args.episodes,
-        device=device,
-        batch_size=args.batch_size or default_batch_size(policy, args.episodes, device),
-        episode_seconds=args.episode_seconds,
-    )
-    record = evaluate(
-        policy,
-        episodes=args.episodes,
-        device=device,
-        seed=args.seed,
-        randomize=not args.no_randomization,
-        batch_size=args.batch_size,
-        episode_seconds=args.episode_seconds,
-        progress=not args.no_progress,
-    )
-    write_json_atomic(out, record)
+    record, out = evaluate_command(build_parser().parse_args(argv))
     print(DETAIL_HEADER)
     print(detail_row(record))
     print(f"\nwritten {out}")

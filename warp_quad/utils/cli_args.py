@@ -92,3 +92,12 @@ def add_seed_argument(
 def add_output_argument(parser: argparse.ArgumentParser, help: str, *, flag: str = "--out", **kwargs) -> None:
     """An output flag (--out FILE, --video FILE, --out DIR); ``kwargs``: metavar, default, required."""
     parser.add_argument(flag, help=help, **kwargs)
+
+
+def add_overwrite_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an existing output file (never a checkpoint, the input, a file of another "
+        "kind, or a run directory's own files)",
+    )
