@@ -9,11 +9,10 @@
     torchrun --standalone --nproc_per_node=4 -m warp_quad.train --device cuda     # 4 GPUs, 4096 worlds each
 
 Config precedence: device defaults (warp_quad.learn.config.for_device) < --config FILE < flags <
-key=value overrides. A config has three sections: env.<field> (the environment's EnvConfig: env.num_envs,
-env.seed, env.task.name, env.sim.dt, ...), learner.<field> and run.<field> (method, max_samples, run_dir, ...);
-a bare learner field name (gamma=0.98) and the flat spellings of before the sections (num_envs=8, task=walk3,
-max_samples=2e6) go to their section. A flag and an override of the same setting (--num-envs 8 env.num_envs=4)
-must agree. --resume takes the whole config from the
+key=value overrides, by section: env.<field> (the EnvConfig: env.num_envs, env.seed, env.task.name, env.sim.dt),
+learner.<field>, run.<field> (method, max_samples, run_dir, ...); a bare learner field (gamma=0.98) and the flat
+spellings of before the sections (num_envs=8, task=walk3) go to their section; a flag and an override of the same
+setting must agree. --resume takes the whole config from the
 checkpoint: the original command line plus --resume is accepted, values that differ from the checkpoint's are
 refused; only --max-samples, --run-dir and --no-progress may change. A new run never goes into a directory that
 holds a run, an older checkpoint of a run that went on continues only into a new --run-dir, and while a process

@@ -10,7 +10,8 @@ config that exists is valid, and errors name the field (`sim.dt must be > 0, got
 - `parse_overrides(["sim.dt=0.004"])` turns command-line items into a nested mapping (values parsed as YAML);
   `apply_overrides(cfg, items_or_mapping)` returns a new, validated config with them merged in.
 - `changes_of(cls, data)` checks a nested mapping of changes to a `cls` (keys known, values of the field types) and
-  returns it as a plain dict, without building a `cls`: TrainConfig.env, the env settings a run changes, is one.
+  returns it as a plain dict, without building a `cls` (a run config's env section is checked so before its EnvConfig
+  is built).
 """
 
 from __future__ import annotations
