@@ -266,3 +266,16 @@ def test_an_evaluation_under_failures_reports_them_in_its_record(tmp_path):
         episode_seconds=0.2,
     )
     assert "failure" not in plain
+
+
+def test_a_walk3_policy_meets_the_failure_of_the_leg_it_was_trained_to_lift():
+    from warp_quad.eval.failures import failure_changes
+    from warp_quad.utils.config import apply_overrides
+
+    walk3 = EnvConfig(task="walk3")
+    changed = apply_overrides(walk3, {"task": failure_changes(walk3.task, "lift", ("LF",))}, source="test")
+    assert changed.task.penalised_legs == () and changed.task.failure_legs == ("LF",)
+    assert changed.task.failure_mode == "lift" and changed.task.failure_observed is False
+    walk4 = EnvConfig(task="walk4")
+    anyleg = apply_overrides(walk4, {"task": failure_changes(walk4.task, "limp")}, source="test")
+    assert anyleg.task.failure_candidates == LEGS and anyleg.task.penalised_legs == ()

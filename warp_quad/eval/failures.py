@@ -41,6 +41,18 @@ GROUP_FIELDS = (
 )
 
 
+def failure_changes(task, mode: str, legs: tuple[str, ...] | None = None) -> dict:
+    """The task changes that evaluate a policy of `task` (its TaskConfig) under a `mode` failure of `legs` (None: any
+    leg the task does not penalise). A named leg the task penalises is no longer penalised from the start: it
+    fails, so a walk3 policy meets the failure of the leg it was trained to lift. The observation stays the one the
+    policy was trained with (failure_observed is not changed)."""
+    changes: dict = {"failure_mode": mode}
+    if legs is not None:
+        changes["failure_legs"] = list(legs)
+        changes["penalised_legs"] = [leg for leg in task.penalised_legs if leg not in legs]
+    return changes
+
+
 def leg_set_name(legs_row: np.ndarray) -> str:
     """'LF', or 'LF+RH' for two failed legs."""
     return "+".join(leg for leg, flag in zip(LEGS, legs_row) if flag > 0.5)
