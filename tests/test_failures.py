@@ -279,3 +279,26 @@ def test_a_walk3_policy_meets_the_failure_of_the_leg_it_was_trained_to_lift():
     walk4 = EnvConfig(task="walk4")
     anyleg = apply_overrides(walk4, {"task": failure_changes(walk4.task, "limp")}, source="test")
     assert anyleg.task.failure_candidates == LEGS and anyleg.task.penalised_legs == ()
+
+
+def test_a_failure_task_policy_exports_its_wider_observation(tmp_path):
+    from warp_quad import export_policy
+    from warp_quad.export.load import load_torchscript_policy
+    from warp_quad.learn.config import for_device, update_from_dict
+    from warp_quad.learn.env_factory import make_env
+    from warp_quad.learn.runner import Runner
+
+    cfg = update_from_dict(
+        for_device("cpu"),
+        {"env": {"task": {"name": "fail1-limp"}, "num_envs": 2}, "run": {"run_dir": str(tmp_path), "progress": False}},
+    )
+    runner = Runner(make_env(cfg), cfg, run_dir=tmp_path)
+    assert runner.view.obs_dim == FAILURE_OBS_LAYOUT.dim
+    checkpoint = runner.save(tmp_path / "checkpoints" / "ours.pt")
+    out = tmp_path / "fail1-limp.pt"
+    assert export_policy.main(["--checkpoint", str(checkpoint), "--out", str(out)]) == 0
+    module, metadata = load_torchscript_policy(out)
+    assert metadata["input"]["shape"] == ["batch", 4, FAILURE_OBS_LAYOUT.dim]
+    assert metadata["input"]["fields"][-1]["name"] == "failed_legs"
+    choice, offsets = module(torch.zeros(3, 4, FAILURE_OBS_LAYOUT.dim))
+    assert choice.shape == (3, 4) and offsets.shape == (3, 4, 3)

@@ -13,7 +13,7 @@ import json
 
 from warp_quad.env.config import LEGS, EnvConfig
 from warp_quad.env.robot import JOINT_NAMES, default_joint_q
-from warp_quad.kernels.env.observations import OBS_DIM, OBS_LAYOUT, STATE_DIM, STATE_LAYOUT
+from warp_quad.kernels.env.observations import observation_layouts
 from warp_quad.learn.methods import MethodView
 
 FORMAT = "warp_quad.policy/1"
@@ -30,14 +30,16 @@ def layout_fields(layout) -> list[dict]:
     ]
 
 
-def input_spec(view: MethodView) -> dict:
-    """Name, shape and feature layout of the one input: per-leg observations (ours / mappo), the critic state (ppo)."""
+def input_spec(view: MethodView, env: EnvConfig) -> dict:
+    """Name, shape and feature layout of the one input: per-leg observations (ours / mappo), the critic state (ppo),
+    in the layout of the run's task (the failure tasks' end with the failed-leg flags)."""
+    obs_layout, state_layout = observation_layouts(env.task.failure_observed)
     if view.state_input:
-        return {"name": "state", "shape": ["batch", STATE_DIM], "fields": layout_fields(STATE_LAYOUT)}
+        return {"name": "state", "shape": ["batch", state_layout.dim], "fields": layout_fields(state_layout)}
     return {
         "name": "obs",
-        "shape": ["batch", len(LEGS), OBS_DIM],
-        "fields": layout_fields(OBS_LAYOUT),
+        "shape": ["batch", len(LEGS), obs_layout.dim],
+        "fields": layout_fields(obs_layout),
         "legs": "axis 1 holds the legs in the order of 'legs'",
     }
 
@@ -73,7 +75,7 @@ def build_metadata(
         "checkpoint": checkpoint,
         "train_samples": int(samples),
         "git_revision": revision,
-        "input": input_spec(view),
+        "input": input_spec(view, env),
         "outputs": output_specs(view),
         "legs": list(LEGS),
         "joints": list(JOINT_NAMES),
