@@ -8,7 +8,7 @@ import torch
 from warp_quad.learn.config import LearnerConfig
 from warp_quad.learn.mappo import MAPPO
 from warp_quad.learn.methods import method_view
-from warp_quad.learn.networks import ActorCritic
+from warp_quad.learn.networks import ActorCritic, PolicySpec
 
 sys.path.insert(0, str(Path(__file__).parent))
 from toy_env import ToyTeamEnv  # noqa: E402
@@ -26,7 +26,7 @@ def _algorithm(num_choices=2, N=16, T=8, A=4, **overrides):
     )
     cfg = LearnerConfig(**{**settings, **overrides})
     policy = ActorCritic(
-        A, 5, 6, num_choices, 3, 1, cfg.actor_hidden_dims, cfg.critic_hidden_dims, append_agent_id=True
+        PolicySpec(A, 5, 6, num_choices, 3, 1, cfg.actor_hidden_dims, cfg.critic_hidden_dims, append_agent_id=True)
     )
     return MAPPO(policy, cfg, N, "cpu")
 

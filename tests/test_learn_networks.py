@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from warp_quad.learn.config import ConfigError, LearnerConfig
-from warp_quad.learn.networks import ActorCritic, MultiHeadActor, StackedLinear, agent_id_column
+from warp_quad.learn.networks import ActorCritic, MultiHeadActor, PolicySpec, StackedLinear, agent_id_column
 
 
 def test_stacked_linear_equals_one_linear_layer_per_agent():
@@ -66,15 +66,17 @@ def test_agent_id_detection_and_appending():
     assert agent_id_column(wrong) is None
 
     policy = ActorCritic(
-        4,
-        5,
-        7,
-        num_choices=2,
-        action_dim=3,
-        num_values=1,
-        actor_hidden_dims=[8],
-        critic_hidden_dims=[8],
-        append_agent_id=True,
+        PolicySpec(
+            4,
+            5,
+            7,
+            num_choices=2,
+            action_dim=3,
+            num_values=1,
+            actor_hidden_dims=[8],
+            critic_hidden_dims=[8],
+            append_agent_id=True,
+        )
     )
     actor_input = policy.actor_input(obs)
     assert actor_input.shape == (6, 4, 9) and agent_id_column(actor_input) == 5
@@ -83,7 +85,7 @@ def test_agent_id_detection_and_appending():
 
 def test_actor_input_normalises_with_running_statistics():
     policy = ActorCritic(
-        2, 3, 4, num_choices=0, action_dim=3, num_values=2, actor_hidden_dims=[8], critic_hidden_dims=[8]
+        PolicySpec(2, 3, 4, num_choices=0, action_dim=3, num_values=2, actor_hidden_dims=[8], critic_hidden_dims=[8])
     )
     obs = torch.randn(100, 2, 3) * 5 + 2
     normalized = policy.actor_input(obs, update_stats=True)
@@ -147,8 +149,25 @@ def test_the_actor_takes_the_learners_std_default_and_its_check():
     assert (
         MultiHeadActor(4, in_dim=6, num_choices=2, action_dim=3, hidden_dims=[16]).std_mode == LearnerConfig().std_mode
     )
-    assert ActorCritic(4, 6, 7, 2, 3, 1, [8], [8]).actor.std_mode == "free"
+    assert ActorCritic(PolicySpec(4, 6, 7, 2, 3, 1, [8], [8])).actor.std_mode == "free"
     with pytest.raises(ConfigError, match="min_std < initial std < max_std"):
         LearnerConfig(std_mode="bounded", distribution="gaussian", init_noise_std=2.0, max_std=1.2)
     with pytest.raises(ConfigError, match="learner.std_mode must be one of bounded, free"):
         LearnerConfig(std_mode="clamped")
+
+
+def test_stored_policy_specs_build_the_std_they_were_trained_with():
+    from pathlib import Path
+
+    from warp_quad.learn.checkpoint import load_checkpoint, policy_from_checkpoint
+    from warp_quad.learn.networks import build_policy
+
+    spec = PolicySpec(4, 6, 7, 2, 3, 1, [8], [8]).to_dict()
+    del spec["std_mode"], spec["action_bound"]  # a checkpoint from before the std modes and the tanh head
+    legacy = build_policy(spec, "cpu").actor
+    assert (legacy.std_mode, legacy.action_bound) == ("free", None)
+    committed = Path(__file__).resolve().parents[1] / "results/gpu_h200_2026-12-15/table1/walk2_ours_seed0/policy.pt"
+    stored = load_checkpoint(committed)["policy_spec"]
+    policy, _, _ = policy_from_checkpoint(committed)
+    assert policy.actor.std_mode == stored["std_mode"] == "bounded" and policy.actor.action_bound is None
+    assert policy.spec.to_dict() == {**stored, "action_bound": None}

@@ -20,7 +20,9 @@ Critic: MLP(global state) -> one value per value head (1 for a team reward, A fo
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from dataclasses import dataclass
 
 import torch
 from torch import nn
@@ -170,6 +172,35 @@ class CentralisedCritic(nn.Module):
         return self.net(state)
 
 
+@dataclass
+class PolicySpec:
+    """The ActorCritic's settings, the one object the network settings reach it as; a checkpoint stores it as the
+    mapping `policy_spec` (`to_dict`). The std settings' defaults are the learner's, and LearnerConfig checks them."""
+
+    num_agents: int
+    obs_dim: int
+    state_dim: int
+    num_choices: int
+    action_dim: int
+    num_values: int
+    actor_hidden_dims: list[int]
+    critic_hidden_dims: list[int]
+    activation: str = "elu"
+    share_actor_parameters: bool = True
+    append_agent_id: bool = False
+    init_noise_std: float = LEARNER_DEFAULTS.init_noise_std
+    std_mode: str = LEARNER_DEFAULTS.std_mode
+    min_std: float = LEARNER_DEFAULTS.min_std
+    max_std: float = LEARNER_DEFAULTS.max_std
+    action_bound: float | None = None
+    """Bound b of the tanh head (the env receives b * tanh(u)); None: the plain Gaussian head."""
+    normalize_observations: bool = True
+    observation_clip: float = 10.0
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
 class ActorCritic(nn.Module):
     """Everything a policy needs at run time: input normalisers, agent-id input, actor and critic.
 
@@ -178,55 +209,36 @@ class ActorCritic(nn.Module):
     agent id after normalisation when `append_agent_id`.
     """
 
-    def __init__(
-        self,
-        num_agents: int,
-        obs_dim: int,
-        state_dim: int,
-        num_choices: int,
-        action_dim: int,
-        num_values: int,
-        actor_hidden_dims: list[int],
-        critic_hidden_dims: list[int],
-        activation: str = "elu",
-        share_actor_parameters: bool = True,
-        append_agent_id: bool = False,
-        init_noise_std: float = LEARNER_DEFAULTS.init_noise_std,
-        std_mode: str = LEARNER_DEFAULTS.std_mode,
-        min_std: float = LEARNER_DEFAULTS.min_std,
-        max_std: float = LEARNER_DEFAULTS.max_std,
-        action_bound: float | None = None,
-        normalize_observations: bool = True,
-        observation_clip: float = 10.0,
-    ):
+    def __init__(self, spec: PolicySpec):
         super().__init__()
-        self.num_agents = num_agents
-        self.obs_dim = obs_dim
-        self.state_dim = state_dim
-        self.num_choices = num_choices
-        self.action_dim = action_dim
-        self.num_values = num_values
-        self.append_agent_id = append_agent_id
-        self.normalize_observations = normalize_observations
+        self.spec = spec
+        self.num_agents = spec.num_agents
+        self.obs_dim = spec.obs_dim
+        self.state_dim = spec.state_dim
+        self.num_choices = spec.num_choices
+        self.action_dim = spec.action_dim
+        self.num_values = spec.num_values
+        self.append_agent_id = spec.append_agent_id
+        self.normalize_observations = spec.normalize_observations
         # statistics are shared across agents (one feature layout for all legs)
-        self.obs_normalizer = RunningMeanStd(obs_dim, clip=observation_clip)
-        self.state_normalizer = RunningMeanStd(state_dim, clip=observation_clip)
-        self.register_buffer("agent_id", torch.eye(num_agents))
+        self.obs_normalizer = RunningMeanStd(spec.obs_dim, clip=spec.observation_clip)
+        self.state_normalizer = RunningMeanStd(spec.state_dim, clip=spec.observation_clip)
+        self.register_buffer("agent_id", torch.eye(spec.num_agents))
         self.actor = MultiHeadActor(
-            num_agents,
-            obs_dim + (num_agents if append_agent_id else 0),
-            num_choices,
-            action_dim,
-            actor_hidden_dims,
-            activation=activation,
-            shared=share_actor_parameters,
-            init_noise_std=init_noise_std,
-            std_mode=std_mode,
-            min_std=min_std,
-            max_std=max_std,
-            action_bound=action_bound,
+            spec.num_agents,
+            spec.obs_dim + (spec.num_agents if spec.append_agent_id else 0),
+            spec.num_choices,
+            spec.action_dim,
+            spec.actor_hidden_dims,
+            activation=spec.activation,
+            shared=spec.share_actor_parameters,
+            init_noise_std=spec.init_noise_std,
+            std_mode=spec.std_mode,
+            min_std=spec.min_std,
+            max_std=spec.max_std,
+            action_bound=spec.action_bound,
         )
-        self.critic = CentralisedCritic(state_dim, num_values, critic_hidden_dims, activation)
+        self.critic = CentralisedCritic(spec.state_dim, spec.num_values, spec.critic_hidden_dims, spec.activation)
 
     def actor_input(self, actor_obs: torch.Tensor, update_stats: bool = False) -> torch.Tensor:
         if self.normalize_observations:
@@ -265,10 +277,9 @@ def complete_policy_spec(spec: dict) -> dict:
     return {**LEGACY_SPEC_DEFAULTS, **spec}
 
 
-def policy_spec(learner: LearnerConfig, view, append_agent_id: bool) -> dict:
-    """The ActorCritic's constructor arguments, the one object the network settings reach it as (and the
-    `policy_spec` a checkpoint stores): the sizes from the method's view of the env, the rest from `learner`."""
-    return dict(
+def policy_spec(learner: LearnerConfig, view, append_agent_id: bool) -> PolicySpec:
+    """The network settings of a run: the sizes from the method's view of the env, the rest from `learner`."""
+    return PolicySpec(
         num_agents=view.num_agents,
         obs_dim=view.obs_dim,
         state_dim=view.state_dim,
@@ -290,9 +301,14 @@ def policy_spec(learner: LearnerConfig, view, append_agent_id: bool) -> dict:
     )
 
 
-def build_policy(spec: dict, device: torch.device | str) -> ActorCritic:
-    """An ActorCritic from its constructor arguments (the `policy_spec` the runner stores in checkpoints)."""
-    return ActorCritic(**complete_policy_spec(spec)).to(device)
+def stored_policy_spec(spec: dict) -> PolicySpec:
+    """The PolicySpec of a checkpoint's `policy_spec` mapping (older ones completed as they were trained)."""
+    return PolicySpec(**complete_policy_spec(spec))
+
+
+def build_policy(spec: PolicySpec | dict, device: torch.device | str) -> ActorCritic:
+    """An ActorCritic of its settings, or of a checkpoint's stored `policy_spec` mapping."""
+    return ActorCritic(spec if isinstance(spec, PolicySpec) else stored_policy_spec(spec)).to(device)
 
 
 def agent_id_column(actor_obs: torch.Tensor) -> int | None:

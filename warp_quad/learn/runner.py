@@ -357,7 +357,7 @@ class Runner:
             "samples": self.samples,
             "wall_time": self.wall_time,
             "world_size": self.world_size,
-            "policy_spec": self.policy_spec,
+            "policy_spec": self.policy_spec.to_dict(),
             "method_view": dict(vars(self.view)),
             "algorithm": self.alg.state_dict(),
             **own_state,
@@ -392,10 +392,10 @@ class Runner:
                 f"checkpoint {str(path)!r} is an exported policy (no optimiser or run state): evaluate "
                 f"it, or resume from the checkpoint it came from, {payload['exported_from']!r}"
             )
-        if complete_policy_spec(payload.get("policy_spec") or {}) != self.policy_spec:
+        if complete_policy_spec(payload.get("policy_spec") or {}) != self.policy_spec.to_dict():
             raise CheckpointError(
                 f"checkpoint {str(path)!r} holds a different policy ({payload.get('policy_spec')}) than this "
-                f"run builds ({self.policy_spec})"
+                f"run builds ({self.policy_spec.to_dict()})"
             )
         stored, ours = complete_stored_config(payload["config"]), self.cfg.to_dict()
         for keys in (("run", "method"), ("env", "task", "name"), ("env", "num_envs")):
