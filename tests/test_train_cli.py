@@ -66,7 +66,7 @@ def test_a_setting_goes_by_its_flag_its_section_key_or_its_flat_spelling_and_the
     from warp_quad.learn.launch import resolve_config
 
     parser = build_parser()
-    for argv in (["--num-envs", "3"], ["env.num_envs=3"], ["num_envs=3"], ["--num-envs", "3", "env.num_envs=3"]):
+    for argv in (["--num-envs", "3"], ["env.num_envs=3"], ["num_envs=3"], ["--num-envs", "3", "env.num_envs=3e0"]):
         cfg = resolve_config(parser.parse_intermixed_args(["--device", "cpu", *argv]))
         assert cfg.env.num_envs == 3
     cfg = resolve_config(parser.parse_intermixed_args(["--device", "cpu", "run.max_samples=2e3", "task=walk3"]))

@@ -35,7 +35,7 @@ from warp_quad.learn.run_dir import (
     hold_run_dir,
 )
 from warp_quad.utils.cli_args import default_device
-from warp_quad.utils.config import ConfigError, load_yaml, nest
+from warp_quad.utils.config import ConfigError, load_yaml, nest, number_from_text
 from warp_quad.utils.devices import check_device
 
 # flag -> (argparse attribute, where the setting lives in the config)
@@ -58,7 +58,7 @@ def flag_values(args: argparse.Namespace, overrides: dict) -> dict:
         value = getattr(args, attribute)
         if value is None:
             continue
-        override = lookup(overrides, keys)
+        override = number_from_text(lookup(overrides, keys), type(value))  # run.max_samples=2e6 is a number
         if override is not MISSING and override != value:
             raise ConfigError(
                 f"{flag} {value} and the override {'.'.join(keys)}={override!r} disagree; give the setting once"
