@@ -1,5 +1,7 @@
 """Failure tasks (a leg fails mid-episode): the schedule, the observation, lift, limp, resets, snapshots, bad input."""
 
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -302,3 +304,36 @@ def test_a_failure_task_policy_exports_its_wider_observation(tmp_path):
     assert metadata["input"]["fields"][-1]["name"] == "failed_legs"
     choice, offsets = module(torch.zeros(3, 4, FAILURE_OBS_LAYOUT.dim))
     assert choice.shape == (3, 4) and offsets.shape == (3, 4, 3)
+
+
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["--failure-legs", "LF"], "--failure-legs needs --failure"),
+        (["--failure", "lift", "--failure-legs", "XX"], "expected legs out of LF, RF, LH, RH"),
+        (["--failure", "explode"], "invalid choice: 'explode'"),
+        (["--task", "walk1", "--failure", "lift", "--failure-legs", "LH"], "no leg to stand on"),
+        (["--failure", "limp", "--episode-seconds", "2"], "task.failure_window [3.0, 15.0] must end before"),
+    ],
+)
+def test_bad_failure_flags_of_evaluate_exit_2_and_write_nothing(capsys, tmp_path, argv, expected):
+    from warp_quad import evaluate as evaluate_cli
+
+    out = tmp_path / "eval.json"
+    try:
+        code = evaluate_cli.main(["--policy", "zero", "--task", "walk4", "--episodes", "2", "--out", str(out), *argv])
+    except SystemExit as exit_info:
+        code = exit_info.code
+    assert code == 2 and expected in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_evaluate_runs_a_walk4_policy_under_a_limp_failure(capsys, tmp_path, monkeypatch):
+    from warp_quad import evaluate as evaluate_cli
+
+    monkeypatch.chdir(tmp_path)
+    argv = ["--policy", "zero", "--task", "walk4", "--episodes", "2", "--failure", "limp", "--failure-legs", "RH"]
+    assert evaluate_cli.main([*argv, "--no-progress"]) == 0
+    record = json.loads((tmp_path / "eval_walk4_zero_seed0_limp-RH.json").read_text())
+    assert record["task"] == "walk4" and record["failure"]["mode"] == "limp"
+    assert list(record["failure"]["per_leg"]) == ["RH"] and record["failure"]["all"]["episodes"] == 2

@@ -4,11 +4,14 @@ the input, the output and the sizes before any work, the evaluation and its JSON
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
-from warp_quad.env.config import TASKS
+from warp_quad.env.config import FAILURE_MODES, TASKS
 from warp_quad.eval.engine import CPU_BATCH, command_policy, default_batch_size, default_output, evaluate
-from warp_quad.eval.rollout import SCRIPTED_POLICIES
+from warp_quad.eval.failures import failure_changes
+from warp_quad.eval.rollout import SCRIPTED_POLICIES, Policy
+from warp_quad.kernels.conventions import LEGS
 from warp_quad.learn.output_paths import check_input, check_output
 from warp_quad.sizes import check_evaluate_size
 from warp_quad.utils.atomic_io import write_json_atomic
@@ -21,6 +24,7 @@ from warp_quad.utils.cli_args import (
     positive_float,
     positive_int,
 )
+from warp_quad.utils.config import apply_overrides
 from warp_quad.utils.devices import check_device
 from warp_quad.utils.file_kinds import EVALUATION_JSON, POLICY_INPUTS
 
@@ -61,9 +65,37 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
         help="planner setting of --policy mpc, repeatable (samples, horizon, knots, noise, "
         "replan_every, ...; docs/MPC.md)",
     )
-    add_output_argument(parser, "evaluation JSON (default <run>/eval/<ckpt>_seed<K>.json)", metavar="FILE")
+    parser.add_argument(
+        "--failure",
+        choices=FAILURE_MODES[1:],
+        help="evaluate under a leg failure mid-episode at the task's failure window (docs/FAILURES.md): the failed "
+        "leg is penalised from then on (lift) or unpowered (limp)",
+    )
+    parser.add_argument(
+        "--failure-legs",
+        type=leg_list,
+        metavar="LEGS",
+        help="with --failure: the legs that may fail, comma-separated (default: any leg the task does not "
+        "penalise); a leg the policy's task penalises is the one that fails instead",
+    )
+    add_output_argument(parser, "evaluation JSON (default <run>/eval/<ckpt>_seed<K>[_<failure>].json)", metavar="FILE")
     add_overwrite_flag(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def leg_list(text: str) -> tuple[str, ...]:
+    """'LF,RH' -> ('LF', 'RH'), for --failure-legs."""
+    legs = tuple(part.strip().upper() for part in text.split(",") if part.strip())
+    bad = [leg for leg in legs if leg not in LEGS]
+    if not legs or bad:
+        raise argparse.ArgumentTypeError(f"expected legs out of {', '.join(LEGS)}, comma-separated, got {text!r}")
+    return legs
+
+
+def under_failure(policy: Policy, mode: str, legs: tuple[str, ...] | None) -> Policy:
+    """`policy` with its environment failing a leg mid-episode (`eval.failures.failure_changes`)."""
+    changes = {"task": failure_changes(policy.env_config.task, mode, legs)}
+    return dataclasses.replace(policy, env_config=apply_overrides(policy.env_config, changes, source="--failure"))
 
 
 def evaluate_command(args: argparse.Namespace) -> tuple[dict, Path]:
@@ -74,8 +106,15 @@ def evaluate_command(args: argparse.Namespace) -> tuple[dict, Path]:
     )
     device = check_device(args.device or default_device())
     policy = command_policy(args.checkpoint, args.policy, args.task, device, args.seed, args.mpc)
+    if args.failure_legs is not None and args.failure is None:
+        raise ValueError("--failure-legs needs --failure lift or --failure limp")
+    default = default_output(policy, args.seed)
+    if args.failure is not None:
+        policy = under_failure(policy, args.failure, args.failure_legs)
+        legs = "" if args.failure_legs is None else "-" + "".join(args.failure_legs)
+        default = default.with_name(f"{default.stem}_{args.failure}{legs}{default.suffix}")
     out = check_output(
-        args.out or default_output(policy, args.seed),
+        args.out or default,
         "--out",
         writes=EVALUATION_JSON,
         suffixes=(".json",),
