@@ -256,7 +256,8 @@ def test_an_evaluation_under_failures_reports_them_in_its_record(tmp_path):
     assert failure["mode"] == "lift" and failure["all"]["episodes"] == 4
     assert sum(group["episodes"] for group in failure["per_leg"].values()) == 4
     assert failure["all"]["failed_leg_contact_after"] > 0.5  # the zero policy keeps the failed leg down
-    path = tmp_path / "eval.json"
+    path = tmp_path / "runs" / "eval.json"
+    path.parent.mkdir()
     path.write_text(json.dumps(record))
     assert read_record(path)["failure"] == failure
     plain = evaluate(
@@ -268,6 +269,14 @@ def test_an_evaluation_under_failures_reports_them_in_its_record(tmp_path):
         episode_seconds=0.2,
     )
     assert "failure" not in plain
+    (tmp_path / "runs" / "plain.json").write_text(json.dumps(plain))
+    from warp_quad import report
+
+    report.main(["--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "report")])
+    failures = (tmp_path / "report" / "failures.md").read_text()
+    assert "| fail1-lift | zero | lift | all | 4 |" in failures
+    table1 = (tmp_path / "report" / "table1.md").read_text()
+    assert "fail1-lift" not in table1 and "| walk4 |" in table1  # Table 1 keeps the paper's protocol
 
 
 def test_a_walk3_policy_meets_the_failure_of_the_leg_it_was_trained_to_lift():

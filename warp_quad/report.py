@@ -4,7 +4,8 @@
 
 Searches every --runs directory recursively for
 
-- evaluation JSONs (schema ``warp_quad.evaluation/1`` or ``/2``, see warp_quad.eval.record), -> OUT/table1.md
+- evaluation JSONs (schema ``warp_quad.evaluation/1`` or ``/2``, see warp_quad.eval.record), -> OUT/table1.md, and
+  those made under a leg failure (``evaluate --failure``, the failure tasks) -> OUT/failures.md instead
 - training runs: a directory with ``metrics.csv`` (columns ``samples`` and ``mean_episode_length``)
   and ``config.yaml`` (``task``, ``method``, ``seed``), -> OUT/figure4.png and OUT/figure4.svg (episode length vs
   samples) and, when the CSVs have ``wall_time`` and ``success_fraction``, OUT/figure4_wall.png / .svg (training-time

@@ -200,6 +200,24 @@ def failure_rows(record: dict) -> list[str]:
     return rows
 
 
+def failures_markdown(records: list[dict]) -> str:
+    """The report's failures.md: every evaluation under a failure, by task, method and mode (docs/FAILURES.md)."""
+    order = sorted(records, key=lambda r: (r["task"], r["method"], r["failure"]["mode"], r["extra"].get("train_seed")))
+    lines = [
+        "# Walking on after a leg fails",
+        "",
+        f"Deterministic policies under a leg failure mid-episode. Success after failure: among the worlds still up "
+        f"when it came. COM deviation: mean 3-D distance from the target in the {WINDOW_S:g} s before / after. "
+        f"Recovery: until the COM stays within {100 * RECOVERY_RADIUS_M:g} cm of its target for {RECOVERY_HOLD_S:g} s "
+        "(median over the worlds that reached the failure; never: fewer than half did).",
+        "",
+        FAILURE_HEADER,
+    ]
+    for record in order:
+        lines += failure_rows(record)
+    return "\n".join(lines) + "\n"
+
+
 def _percent(value) -> str:
     return "—" if value is None else f"{100 * value:.1f}%"
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from warp_quad.eval.failures import failures_markdown
 from warp_quad.eval.learning import learning_figure, read_learning_run
 from warp_quad.eval.metrics import wilson_interval
 from warp_quad.eval.record import (
@@ -483,6 +484,7 @@ def save_figure(figure, path: Path) -> Path:
 # what --out receives, and the kind of each file (file_kinds; None: not told apart)
 REPORT_FILES = {
     "table1.md": None,
+    "failures.md": None,
     "figure4.png": PNG_IMAGE,
     "figure4.svg": None,
     "figure4_wall.png": PNG_IMAGE,
@@ -506,7 +508,10 @@ def report_outputs(roots: list[Path], group_by: str = "method") -> dict[str, obj
             f"no evaluation JSON and no training run with a finished episode (metrics.csv + "
             f"config.yaml) under {', '.join(map(str, roots))}"
         )
-    outputs = {"table1.md": table1_markdown(evaluations)}
+    under_failure = [(path, record) for path, record in evaluations if "failure" in record]
+    outputs = {"table1.md": table1_markdown([e for e in evaluations if "failure" not in e[1]])}  # the paper's protocol
+    if under_failure:
+        outputs["failures.md"] = failures_markdown([record for _path, record in under_failure])
     if runs:
         outputs["figure4"] = figure4(runs)
         timed = [r for r in runs if r.wall_time is not None and r.wall_time.size]
