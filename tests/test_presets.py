@@ -11,10 +11,12 @@ from warp_quad.learn.presets import config_path, preset_dir, preset_names
 from warp_quad.utils.config import ConfigError
 
 PRESETS = preset_names()
+PAPER_TASKS = ("walk4", "walk3", "walk2", "walk1")  # Table 1's; the failure tasks (docs/FAILURES.md) have no preset
 
 
-def test_there_is_one_preset_per_task_and_method():
-    assert PRESETS == sorted(f"{task}_{method}" for task, method in itertools.product(TASKS, METHODS))
+def test_there_is_one_preset_per_paper_task_and_method():
+    assert set(PAPER_TASKS) <= set(TASKS)
+    assert PRESETS == sorted(f"{task}_{method}" for task, method in itertools.product(PAPER_TASKS, METHODS))
 
 
 @pytest.mark.parametrize("name", PRESETS)
