@@ -346,3 +346,30 @@ def test_evaluate_runs_a_walk4_policy_under_a_limp_failure(capsys, tmp_path, mon
     record = json.loads((tmp_path / "eval_walk4_zero_seed0_limp-RH.json").read_text())
     assert record["task"] == "walk4" and record["failure"]["mode"] == "limp"
     assert list(record["failure"]["per_leg"]) == ["RH"] and record["failure"]["all"]["episodes"] == 2
+
+
+def test_play_tints_a_failed_leg_from_the_frame_it_fails_in():
+    from warp_quad.render.gl_backend import renderer_unavailable_reason
+
+    if renderer_unavailable_reason() is not None:
+        pytest.skip(f"no offscreen OpenGL: {renderer_unavailable_reason()}")
+    from warp_quad.playback.newton_capture import capture_newton
+    from warp_quad.render.renderer import GaitRenderer, TrackingCamera
+    from warp_quad.render.scene import build_scene
+
+    env = failure_env("limp", num_envs=1, failure_legs=["LF"])
+    scene = build_scene(env.cfg.asset, 240, 180)
+    steps = FAILURE_STEP + 3
+    trajectory = capture_newton(env, lambda obs, state: (torch.zeros(1, 4, 3), None), steps, scene)
+    np.testing.assert_array_equal(trajectory.failed_legs[:, 0, 0], np.arange(steps + 1) > FAILURE_STEP)
+    assert not trajectory.failed_legs[:, 0, 1:].any()
+    renderer = GaitRenderer(scene, 240, 180)
+    try:
+        images = [
+            renderer.frame(trajectory.qpos[t, 0], TrackingCamera(), failed_legs=trajectory.failed_legs[t, 0], jump=True)
+            for t in (FAILURE_STEP, steps, FAILURE_STEP)  # before, after, and before again (the tint is undone)
+        ]
+    finally:
+        renderer.close()
+    cyan = [int(((im[..., 2] > 170) & (im[..., 1] > 100) & (im[..., 0] < 90)).sum()) for im in images]
+    assert cyan[1] > 40 and cyan[0] == cyan[2] == 0  # the failed leg, cyan only once it has failed

@@ -29,6 +29,7 @@ def capture_newton(env, act, steps: int, scene: RenderScene, on_step=None) -> Tr
     contact = torch.zeros(steps + 1, n, 4, dtype=torch.bool, device=device)
     reset = torch.zeros(steps + 1, n, dtype=torch.bool, device=device)
     reset[0] = True
+    failed = torch.zeros(steps + 1, n, 4, dtype=torch.bool, device=device)
 
     obs, state = env.reset()
     joint_q[0].copy_(env.joint_positions())
@@ -40,6 +41,7 @@ def capture_newton(env, act, steps: int, scene: RenderScene, on_step=None) -> Tr
             com_target[t].copy_(info["com_target"])
             contact[t].copy_(info["foot_contact"] > 0.5)
             reset[t].copy_(terminated | truncated)
+            failed[t].copy_(info["failed_legs"] > 0.5)
             if on_step is not None:
                 on_step()
     com_target[0].copy_(com_target[1])  # the target is first reported by a step (steps >= 1)
@@ -52,4 +54,5 @@ def capture_newton(env, act, steps: int, scene: RenderScene, on_step=None) -> Tr
         reset=reset.cpu().numpy(),
         control_dt=float(env.control_dt),
         penalised_legs=tuple(env.task.penalised_legs),
+        failed_legs=failed.cpu().numpy() if env.task.failure_mode != "none" else None,
     )

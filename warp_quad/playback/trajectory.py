@@ -17,6 +17,7 @@ class Trajectory:
     reset: np.ndarray  # [T+1, K] bool: the world was reset into this state (the camera jumps)
     control_dt: float
     penalised_legs: tuple
+    failed_legs: np.ndarray | None = None  # [T+1, K, 4] bool: the leg had failed by this state (failure tasks)
 
     @property
     def num_worlds(self) -> int:

@@ -30,6 +30,7 @@ def render_video(
                         cameras[k],
                         com_target=trajectory.com_target[t, k],
                         foot_contact=trajectory.foot_contact[t, k],
+                        failed_legs=None if trajectory.failed_legs is None else trajectory.failed_legs[t, k],
                         jump=bool(jumped[k]),
                     )
                     for k in range(trajectory.num_worlds)

@@ -2,7 +2,8 @@
 
 Markers (drawn into the scene, not part of the model): the centre-of-mass target as a yellow sphere and a sphere
 around each foot, red while it touches the ground and green
-while it does not (the colours of the USD capture). Legs the task penalises for touching the ground are tinted.
+while it does not (the colours of the USD capture). Legs the task penalises for touching the ground are tinted, and
+a leg that has failed (the failure tasks) is tinted from the frame it fails in.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ CONTACT_RGBA = (0.95, 0.1, 0.1, 0.75)
 NO_CONTACT_RGBA = (0.1, 0.85, 0.2, 0.75)
 COM_TARGET_RGBA = (1.0, 0.85, 0.0, 0.9)
 PENALISED_LEG_RGBA = (0.55, 0.25, 0.85, 1.0)  # purple: not a contact colour
+FAILED_LEG_RGBA = (0.1, 0.75, 1.0, 1.0)  # cyan: not a contact, penalised or trunk colour
 FOOT_MARKER_SCALE = 1.4  # marker radius relative to the foot sphere, so it shows around the foot
 COM_TARGET_RADIUS = 0.06
 
@@ -51,15 +53,28 @@ class GaitRenderer:
         self.model = scene.model
         for leg in penalised_legs:
             self.model.geom_rgba[scene.leg_geoms[leg]] = PENALISED_LEG_RGBA
+        self.leg_rgba = {leg: self.model.geom_rgba[scene.leg_geoms[leg]].copy() for leg in LEGS}
+        self.leg_material = {leg: self.model.geom_matid[scene.leg_geoms[leg]].copy() for leg in LEGS}
         self.data = mujoco.MjData(self.model)
         self.renderer = mujoco.Renderer(self.model, height=int(height), width=int(width))
         self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = True
         self.foot_radius = self.model.geom_size[scene.foot_geoms, 0].copy()
 
     def frame(
-        self, qpos: np.ndarray, camera: TrackingCamera, com_target=None, foot_contact=None, jump: bool = False
+        self,
+        qpos: np.ndarray,
+        camera: TrackingCamera,
+        com_target=None,
+        foot_contact=None,
+        failed_legs=None,
+        jump: bool = False,
     ) -> np.ndarray:
-        """RGB uint8 [height, width, 3] of the robot at ``qpos`` (MuJoCo layout), with its markers."""
+        """RGB uint8 [height, width, 3] of the robot at ``qpos`` (MuJoCo layout), with its markers; ``failed_legs``
+        [4] tints the legs that have failed."""
+        for i, leg in enumerate(LEGS):
+            geoms, failed = self.scene.leg_geoms[leg], failed_legs is not None and bool(failed_legs[i])
+            self.model.geom_rgba[geoms] = FAILED_LEG_RGBA if failed else self.leg_rgba[leg]
+            self.model.geom_matid[geoms] = -1 if failed else self.leg_material[leg]  # a material would hide the rgba
         self.data.qpos[:] = qpos
         mujoco.mj_kinematics(self.model, self.data)
         cam = camera.follow(self.data.xpos[self.scene.base_body], jump=jump)
