@@ -26,7 +26,7 @@ def newton_initial_states(env) -> InitialStates:
     """Reset ``env`` (a QuadrupedEnv) and read what its reset kernel drew for every world."""
     env.reset()
     layout = env.layout
-    joint_q = env.state_0.joint_q.numpy().reshape(env.num_envs, layout.coords_per_world)
+    joint_q = env.joint_positions().cpu().numpy()
     root = joint_q[:, layout.root_coord : layout.root_coord + 7].astype(np.float64)
     read = lambda name: getattr(env.views, name).cpu().numpy().astype(np.float64)  # noqa: E731
     return InitialStates(
