@@ -130,3 +130,16 @@ def test_a_cut_off_run_comes_back_as_a_learner_checkpoint_that_resumes(queue, tm
     assert resume["iteration"] == 1 and resume["samples"] == 16 and resume["worlds"].startswith("reset")
     info = yaml.safe_load((moved.parent / "run_info.yaml").read_text())
     assert info["resumes"] == resumed["resume_history"]
+
+
+def test_a_run_of_its_own_budget_trains_and_resumes_to_it(queue):
+    entry = queue.Entry("walk2_ours_seed0", "table1", "walk2", "ours", 0, ["run.max_samples=1e8", "learner.gamma=0.98"])
+    command = queue.train_command(entry)
+    assert command[command.index("--max-samples") + 1] == "100000000"
+    assert command[-1] == "learner.gamma=0.98" and not any("max_samples" in part for part in command)
+    (entry.run_dir / "checkpoints").mkdir(parents=True)
+    (entry.run_dir / "checkpoints" / "latest.pt").write_bytes(b"")
+    resumed = queue.train_command(entry)
+    assert resumed[resumed.index("--max-samples") + 1] == "100000000"
+    plain = queue.Entry("walk4_ours_seed0", "table1", "walk4", "ours", 0, [])
+    assert queue.train_command(plain)[queue.train_command(plain).index("--max-samples") + 1] == "5000000"

@@ -24,20 +24,24 @@ fi
 if [ ! -f "$RUNS/queue.tsv" ]; then
   save="learner.save_interval=${SAVE_INTERVAL:-15}"
   gauss="learner.distribution=gaussian learner.std_mode=bounded"
+  b50="run.max_samples=${BUDGET_WALK43:-50e6}" b100="run.max_samples=${BUDGET_WALK21:-100e6}"
+  row() { printf '%s\t%s\t%s\t%s\t0\t%s\n' "$1" "$2" "$3" "$4" "$5"; }  # name group task method overrides
   {
     printf '# name\tgroup\ttask\tmethod\tseed\toverrides\n'
-    printf 'walk4_ours_seed0\ttable1\twalk4\tours\t0\t%s\n' "$save"
-    printf 'walk3_ours_seed0\ttable1\twalk3\tours\t0\t%s\n' "$save"
-    printf 'walk4_ours-gaussian_seed0\tstd\twalk4\tours\t0\t%s %s\n' "$save" "$gauss"
-    for t in fail1-lift fail1-limp; do printf '%s_ours_seed0\tfailure\t%s\tours\t0\t%s\n' $t $t "$save"; done
-    for t in walk4 walk3; do for m in mappo ppo; do printf '%s_%s_seed0\ttable1\t%s\t%s\t0\t%s\n' $t $m $t $m "$save"; done; done
-    printf 'walk4_ours-gaussfree0_seed0\tstd\twalk4\tours\t0\t%s %s\n' "$save" "learner.distribution=gaussian learner.std_mode=free learner.entropy_coef_continuous=0"
-    printf 'walk2_ours_seed0\ttable1\twalk2\tours\t0\t%s\n' "$save"
-    printf 'walk1_ours_seed0\ttable1\twalk1\tours\t0\t%s\n' "$save"
-    for t in fail1-lift fail1-limp; do for m in mappo ppo; do printf '%s_%s_seed0\tfailure\t%s\t%s\t0\t%s\n' $t $m $t $m "$save"; done; done
-    printf 'walk3_ours-gaussian_seed0\tstd\twalk3\tours\t0\t%s %s\n' "$save" "$gauss"
+    # Table 1's budgets (issue order: ours, then the baselines, then the failure tasks, then the studies)
+    row walk4_ours_seed0 table1 walk4 ours "$save $b50"
+    row walk4_ours-gaussian_seed0 std walk4 ours "$save $b50 $gauss"  # the previous learner beside it
+    row walk3_ours_seed0 table1 walk3 ours "$save $b50"
+    for t in walk4 walk3; do for m in mappo ppo; do row ${t}_${m}_seed0 table1 $t $m "$save $b50"; done; done
+    row walk2_ours_seed0 table1 walk2 ours "$save $b100"
+    row walk1_ours_seed0 table1 walk1 ours "$save $b100"
+    for t in fail1-lift fail1-limp; do row ${t}_ours_seed0 failure $t ours "$save $b50"; done
+    row walk4_ours-gaussfree0_seed0 std walk4 ours "$save $b50 learner.distribution=gaussian learner.std_mode=free learner.entropy_coef_continuous=0"
+    for t in fail1-lift fail1-limp; do for m in mappo ppo; do row ${t}_${m}_seed0 failure $t $m "$save $b50"; done; done
+    row walk3_ours-gaussian_seed0 std walk3 ours "$save $b50 $gauss"
   } > "$RUNS/queue.tsv"
 fi
-stamp "queue: $(grep -vc '^#' "$RUNS/queue.tsv") runs at $NUM_ENVS worlds, $SAMPLES samples each"
+stamp "warp kernel cache after the benchmarks: $(du -sh ~/.cache/warp 2>/dev/null | cut -f1)"
+stamp "queue: $(grep -vc '^#' "$RUNS/queue.tsv") runs at $NUM_ENVS worlds (budgets in queue.tsv)"
 python3 tools/gpu_queue.py worker
 stamp "queue done"

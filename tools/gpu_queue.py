@@ -68,6 +68,20 @@ class Entry:
         return RUNS / self.group / self.name
 
     @property
+    def samples(self) -> int:
+        """The run's budget: its own `run.max_samples=N` override, else SAMPLES."""
+        for item in self.overrides:
+            key, _, value = item.partition("=")
+            if key in ("run.max_samples", "max_samples"):
+                return int(float(value))
+        return SAMPLES
+
+    @property
+    def train_overrides(self) -> list[str]:
+        """The overrides but the budget (which goes to --max-samples)."""
+        return [item for item in self.overrides if item.partition("=")[0] not in ("run.max_samples", "max_samples")]
+
+    @property
     def trains(self) -> bool:
         return self.method != "mpc"
 
@@ -173,7 +187,7 @@ def train_command(entry: Entry) -> list[str]:
             "--resume",
             str(latest),
             "--max-samples",
-            str(SAMPLES),
+            str(entry.samples),
             "--no-progress",
         ]
     return [
@@ -191,11 +205,11 @@ def train_command(entry: Entry) -> list[str]:
         "--num-envs",
         str(NUM_ENVS),
         "--max-samples",
-        str(SAMPLES),
+        str(entry.samples),
         "--run-dir",
         str(entry.run_dir),
         "--no-progress",
-        *entry.overrides,
+        *entry.train_overrides,
     ]
 
 
