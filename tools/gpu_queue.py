@@ -69,7 +69,7 @@ class Entry:
 
     @property
     def samples(self) -> int:
-        """The run's budget: its own `run.max_samples=N` override, else SAMPLES."""
+        """The run's budget: its own override of run.max_samples (for example 1e8), else SAMPLES."""
         for item in self.overrides:
             key, _, value = item.partition("=")
             if key in ("run.max_samples", "max_samples"):
