@@ -109,6 +109,25 @@ def test_exported_policy_is_small_acts_like_the_checkpoint_and_cannot_be_resumed
         Runner(ToyTeamEnv(num_envs=N, seed=1), _config(tmp_path / "again", 4)).load(exported)
 
 
+def test_an_actor_only_policy_is_half_the_size_and_acts_the_same(tmp_path):
+    runner = Runner(ToyTeamEnv(num_envs=N, seed=1), _config(tmp_path / "run", 2))
+    runner.learn()
+    full = runner.save(tmp_path / "full.pt")
+    policy_file = export_policy(full, tmp_path / "policy.pt")
+    actor_file = export_policy(policy_file, tmp_path / "actor.pt", actor_only=True)  # from a policy file too
+    payload = load_checkpoint(actor_file)
+    assert payload["actor_only"] and payload["exported_from"] == str(full)
+    assert not any(key.startswith(("critic.", "state_normalizer.")) for key in payload["algorithm"]["policy"])
+    assert actor_file.stat().st_size < 0.75 * policy_file.stat().st_size
+    (policy_a, _, _), (policy_b, _, _) = policy_from_checkpoint(full), policy_from_checkpoint(actor_file)
+    obs = torch.randn(5, 4, policy_a.obs_dim)
+    assert all(torch.equal(a, b) for a, b in zip(policy_a.act_inference(obs), policy_b.act_inference(obs)))
+    del payload["algorithm"]["policy"]["actor.mean_head.weight"]
+    broken = save_checkpoint(tmp_path / "broken.pt", payload)
+    with pytest.raises(CheckpointError, match="actor.mean_head.weight"):
+        policy_from_checkpoint(broken)
+
+
 def test_missing_checkpoint_names_the_path(tmp_path):
     runner = Runner(ToyTeamEnv(num_envs=N), _config(tmp_path / "run", 2))
     with pytest.raises(FileNotFoundError, match="nope.pt"):

@@ -459,7 +459,7 @@ def collect(out: Path) -> int:
         latest = entry.run_dir / "checkpoints" / "latest.pt"
         if latest.exists():
             (policies / entry.group / entry.name).mkdir(parents=True, exist_ok=True)
-            export_policy(latest, policies / entry.group / entry.name / "policy.pt")
+            export_policy(latest, policies / entry.group / entry.name / "policy.pt", actor_only=True)
             if not (entry.run_dir / "trained.ok").exists():  # cut off: the next lease resumes the learner
                 learner_checkpoint(latest, policies / entry.group / entry.name / "learner.pt")
     for evaluation in (RUNS / "mpc").glob("*/eval/*.json"):  # the mpc stage's, queued or not

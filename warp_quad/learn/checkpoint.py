@@ -108,7 +108,13 @@ def policy_from_checkpoint(
     if "policy_spec" not in payload or "method_view" not in payload:
         raise CheckpointError(f"checkpoint {str(path)!r} has no policy_spec / method_view")
     policy = build_policy(payload["policy_spec"], device)
-    policy.load_state_dict(payload["algorithm"]["policy"])
+    if payload.get("actor_only"):  # the critic stays as built: acting never reads it
+        missing, unexpected = policy.load_state_dict(payload["algorithm"]["policy"], strict=False)
+        absent = [key for key in missing if not key.startswith(CRITIC_KEYS)]
+        if absent or unexpected:
+            raise CheckpointError(f"actor-only policy {str(path)!r} lacks {absent} / has unknown {unexpected}")
+    else:
+        policy.load_state_dict(payload["algorithm"]["policy"])
     policy.eval()
     return policy, MethodView(**payload["method_view"]), complete_stored_config(payload["config"])
 
@@ -170,22 +176,31 @@ def from_saveable(obj: Any) -> Any:
     return obj
 
 
-def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike) -> Path:
+# what only the learner needs of a policy: the critic and its state normaliser (the actors act without them)
+CRITIC_KEYS = ("critic.", "state_normalizer.")
+
+
+def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike, *, actor_only: bool = False) -> Path:
     """Write the trained policy of `checkpoint` alone (networks + normalisers, config, counters) to `out`.
 
     The result is a checkpoint without optimiser, RNG, runner or environment state (1.5-1.6 MB at the GPU
     network sizes instead of 21 MB at 4096 worlds): `policy_from_checkpoint` and `evaluate --checkpoint` read it,
-    `--resume` cannot continue from it.
+    `--resume` cannot continue from it. `actor_only` also leaves out the critic (CRITIC_KEYS: 0.74-0.81 MB remain):
+    what evaluating, playing and exporting the policy need, marked `actor_only` so no one reads its values.
     """
     payload = load_checkpoint(checkpoint, map_location="cpu")
     if "policy_spec" not in payload or "method_view" not in payload:
         raise CheckpointError(f"checkpoint {str(checkpoint)!r} has no policy_spec / method_view")
     slim = {key: payload[key] for key in ("config", "iteration", "samples", "policy_spec", "method_view")}
+    weights = payload["algorithm"]["policy"]
+    if actor_only:
+        weights = {key: value for key, value in weights.items() if not key.startswith(CRITIC_KEYS)}
     slim.update(
         wall_time=payload.get("wall_time", 0.0),
-        algorithm={"policy": payload["algorithm"]["policy"]},
+        algorithm={"policy": weights},
         rng={},
         runner={},
-        exported_from=str(checkpoint),
+        exported_from=payload.get("exported_from", str(checkpoint)),
+        actor_only=bool(actor_only or payload.get("actor_only", False)),
     )
     return save_checkpoint(out, slim)
