@@ -143,3 +143,28 @@ def test_a_run_of_its_own_budget_trains_and_resumes_to_it(queue):
     assert resumed[resumed.index("--max-samples") + 1] == "100000000"
     plain = queue.Entry("walk4_ours_seed0", "table1", "walk4", "ours", 0, [])
     assert queue.train_command(plain)[queue.train_command(plain).index("--max-samples") + 1] == "5000000"
+
+
+def test_restore_goes_on_from_an_earlier_lease(queue, tmp_path):
+    import json
+
+    queue.write_plan()
+    entries = {e.name: e for e in queue.read_queue()}
+    earlier = tmp_path / "results" / "gpu_h100_2026-12-18"
+    finished = earlier / "table1" / "walk4_ours_seed0"
+    (finished / "eval").mkdir(parents=True)
+    (finished / "eval" / "final_seed0.json").write_text(json.dumps({"extra": {"train_samples": 5_000_000}}))
+    short = earlier / "table1" / "walk4_mappo_seed0"  # evaluated, but below the budget, and no learner to resume
+    (short / "eval").mkdir(parents=True)
+    (short / "eval" / "final_seed0.json").write_text(json.dumps({"extra": {"train_samples": 1_000_000}}))
+    cut = earlier / "table1" / "walk3_ours_seed0"
+    cut.mkdir(parents=True)
+    (cut / "learner.pt").write_bytes(b"learner")
+    (cut / "metrics.csv").write_text("iteration,samples\n1,100\n")
+    assert queue.main(["restore", str(earlier)]) == 0
+    assert entries["walk4_ours_seed0"].state() == "done"
+    assert (entries["walk4_ours_seed0"].run_dir / queue.RESTORED_DONE).exists()
+    assert entries["walk4_mappo_seed0"].state() == "pending" and not entries["walk4_mappo_seed0"].run_dir.exists()
+    resumed = entries["walk3_ours_seed0"]
+    assert (resumed.run_dir / "checkpoints" / "latest.pt").read_bytes() == b"learner"
+    assert "--resume" in queue.train_command(resumed) and (resumed.run_dir / "metrics.csv").exists()

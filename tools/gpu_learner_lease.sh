@@ -2,7 +2,8 @@
 # One prepared GPU lease for the learner issue: benchmarks (the previous learner as baseline, then this one),
 # then the training queue (RUNS/queue.tsv), each finished run evaluated (300 episodes) with its learning curve.
 # Run from the code root on the GPU machine with PYTHONPATH=~/wq-site:$PWD; BASE (optional) is the root of
-# the baseline code. Everything lands under RUNS; `python3 tools/gpu_queue.py collect OUT` packs it.
+# the baseline code; RESTORE_FROM (optional) names earlier leases' results trees to go on from (gpu_queue.py
+# restore). Everything lands under RUNS; `python3 tools/gpu_queue.py collect OUT` packs it.
 set -u
 export RUNS=${RUNS:-runs/gpu_session} DEVICE=${DEVICE:-cuda:0} NUM_ENVS=${NUM_ENVS:-8192} SAMPLES=${SAMPLES:-30e6}
 export EVAL_EPISODES=${EVAL_EPISODES:-300} EVAL_PARALLEL=${EVAL_PARALLEL:-2} CURVE_EVERY=${CURVE_EVERY:-2} PYTHONUNBUFFERED=1
@@ -40,6 +41,9 @@ if [ ! -f "$RUNS/queue.tsv" ]; then
     for t in fail1-lift fail1-limp; do for m in mappo ppo; do row ${t}_${m}_seed0 failure $t $m "$save $b50"; done; done
     row walk3_ours-gaussian_seed0 std walk3 ours "$save $b50 $gauss"
   } > "$RUNS/queue.tsv"
+fi
+if [ -n "${RESTORE_FROM:-}" ]; then  # earlier leases' committed results trees, oldest first: done runs stay done
+  stamp "restore from $RESTORE_FROM"; python3 tools/gpu_queue.py restore $RESTORE_FROM
 fi
 stamp "warp kernel cache after the benchmarks: $(du -sh ~/.cache/warp 2>/dev/null | cut -f1)"
 stamp "queue: $(grep -vc '^#' "$RUNS/queue.tsv") runs at $NUM_ENVS worlds (budgets in queue.tsv)"

@@ -6,6 +6,7 @@
                                           RUNS/progress.md holds its status table, rewritten every 10 s
     python tools/gpu_queue.py progress [--seconds S]   what is done / running, samples/s; returns after S seconds
     python tools/gpu_queue.py collect OUT  report, exported policies, CSVs, JSONs, logs -> a few tarballs in OUT
+    python tools/gpu_queue.py restore DIR [DIR ...]   go on from earlier leases' committed results (after plan)
 
 Everything the stages know is in files under RUNS (default runs/gpu_session): queue.tsv, each run's directory
 (config.yaml, metrics.csv, checkpoints/, train.log, trained.ok, the evaluation JSON in eval/, eval.log), so every
@@ -444,7 +445,7 @@ def collect(out: Path) -> int:
     results = stage / "results_tree" / "results" / "gpu"
     policies = stage / "policies_tree" / "results" / "gpu"
     for entry in read_queue():
-        if not entry.run_dir.exists():
+        if not entry.run_dir.exists() or (entry.run_dir / RESTORED_DONE).exists():
             continue
         target = results / entry.group / entry.name
         target.mkdir(parents=True, exist_ok=True)
@@ -496,6 +497,40 @@ def collect(out: Path) -> int:
     if table.exists():
         print(table.read_text())
     return 0
+
+
+def restore(sources: list[Path]) -> int:
+    """Go on from earlier leases: for each queue entry, the last of `sources` (results trees as collect packs and
+    the repository keeps them, results/gpu_<card>_<date>/) that holds its run decides. A run evaluated at the entry's
+    budget or more is done (its evaluation is copied, and collect leaves it out: it is committed already); a run cut
+    off (its learner.pt) resumes from that learner checkpoint in fresh worlds, with its metrics.csv continued;
+    anything else starts over."""
+    for entry in read_queue():
+        found = [
+            source / entry.group / entry.name for source in sources if (source / entry.group / entry.name).is_dir()
+        ]
+        if not found or entry.state() != "pending":
+            continue
+        earlier = found[-1]
+        final = earlier / "eval" / "final_seed0.json"
+        samples = json.loads(final.read_text()).get("extra", {}).get("train_samples", 0) if final.exists() else 0
+        if entry.trains and samples >= entry.samples:
+            entry.eval_json.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(final, entry.eval_json)
+            (entry.run_dir / "trained.ok").write_text(f"{earlier}\n")
+            (entry.run_dir / RESTORED_DONE).write_text(f"{earlier}\n")
+            print(f"{entry.name}: done in {earlier} ({samples:,} samples)")
+        elif entry.trains and (earlier / "learner.pt").exists():
+            (entry.run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
+            shutil.copy2(earlier / "learner.pt", entry.run_dir / "checkpoints" / "latest.pt")
+            for name in ("metrics.csv", "run_info.yaml"):
+                if (earlier / name).exists():
+                    shutil.copy2(earlier / name, entry.run_dir / name)
+            print(f"{entry.name}: resumes from {earlier / 'learner.pt'}")
+    return 0
+
+
+RESTORED_DONE = "restored.ok"  # a run an earlier lease finished: its results are committed, collect skips it
 
 
 def learner_checkpoint(latest: Path, out: Path) -> None:
@@ -580,6 +615,8 @@ def main(argv=None) -> int:
     status.add_argument("--seconds", type=float, default=0.0)
     gather = sub.add_parser("collect")
     gather.add_argument("out")
+    again = sub.add_parser("restore")
+    again.add_argument("sources", nargs="+", type=Path, help="results trees of earlier leases, oldest first")
     args = parser.parse_args(argv)
     if args.stage == "plan":
         write_plan()
@@ -591,6 +628,8 @@ def main(argv=None) -> int:
         return worker()
     if args.stage == "progress":
         return progress(args.seconds)
+    if args.stage == "restore":
+        return restore(args.sources)
     return collect(Path(args.out))
 
 
