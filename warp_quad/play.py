@@ -6,7 +6,8 @@
 
 Renders the robot from assets/anymal_c.xml with a camera that follows the trunk: the centre-of-mass
 target is a yellow sphere, each foot has a red (on the ground) or green (in the air) marker, and legs the
-task penalises for touching the ground are purple; several worlds (--envs) are tiled into a grid.
+task penalises for touching the ground are purple, a leg that has failed (the failure tasks) cyan from the moment
+it fails; several worlds (--envs) are tiled into a grid.
 --engine mujoco runs the policy in plain MuJoCo (C, CPU) on the same MJCF with our PD law and action layer
 on the host, and prints the Table 1 metrics of the same --episodes episodes in both engines (docs/PLAY.md).
 An existing --video or --out is replaced only with --overwrite.
