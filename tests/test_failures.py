@@ -373,3 +373,21 @@ def test_play_tints_a_failed_leg_from_the_frame_it_fails_in():
         renderer.close()
     cyan = [int(((im[..., 2] > 170) & (im[..., 1] > 100) & (im[..., 0] < 90)).sum()) for im in images]
     assert cyan[1] > 40 and cyan[0] == cyan[2] == 0  # the failed leg, cyan only once it has failed
+
+
+def test_the_mujoco_engine_fails_the_same_legs_at_the_same_step_as_newton():
+    from warp_quad.sim2sim.engine import MujocoQuadruped
+    from warp_quad.sim2sim.initial_states import newton_initial_states
+
+    newton = failure_env("limp", num_envs=3)
+    initial = newton_initial_states(newton)  # the Newton env's draws, failure included
+    engine = MujocoQuadruped(newton.cfg, episodes=3)
+    obs, _state = engine.reset(initial)
+    assert obs.shape == (3, 4, FAILURE_OBS_LAYOUT.dim)
+    legs = torch.as_tensor(initial.failure_legs, dtype=torch.float32)
+    for step in range(1, FAILURE_STEP + 3):
+        obs, _state, _term, _trunc, info = engine.step(torch.zeros(3, 4, 3))
+        np.testing.assert_array_equal(info["failed_legs"], legs * float(step - 1 >= FAILURE_STEP))
+        np.testing.assert_array_equal(obs[:, 0, FAILED], legs * float(step >= FAILURE_STEP))
+    own = MujocoQuadruped(newton.cfg, episodes=16)._draw_initial_states()  # its own draw: the same distribution
+    assert np.all(own.failure_step == FAILURE_STEP) and np.all(own.failure_legs.sum(axis=1) == 1)

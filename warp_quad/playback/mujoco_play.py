@@ -53,6 +53,7 @@ def mujoco_trajectory(rollout: dict, engine, worlds: int, steps: int) -> Traject
     ]
     reset = np.zeros(contact.shape[:2], dtype=bool)
     reset[0] = True
+    failed = np.concatenate([np.zeros_like(rollout["failed_legs"][:1]), rollout["failed_legs"]])[: steps + 1, :worlds]
     return Trajectory(
         qpos=rollout["qpos"][: steps + 1, :worlds],
         com_target=com_target,
@@ -60,6 +61,7 @@ def mujoco_trajectory(rollout: dict, engine, worlds: int, steps: int) -> Traject
         reset=reset,
         control_dt=engine.control_dt,
         penalised_legs=tuple(engine.task.penalised_legs),
+        failed_legs=failed > 0.5 if engine.task.failure_mode != "none" else None,
     )
 
 

@@ -1,7 +1,8 @@
 """MujocoQuadruped: K episodes of the task in plain MuJoCo, stepped in lockstep, with the env's interface.
 
 reset() -> (obs [K, 4, obs_dim], state [K, state_dim]); step(action) -> (obs, state, terminated, truncated, info)
-with info["com_error"], ["com_target"], ["foot_contact"], ["leg_contact"], ["rmp_choice"], like QuadrupedEnv.
+with info["com_error"], ["com_target"], ["foot_contact"], ["leg_contact"], ["failed_legs"], ["rmp_choice"], like
+QuadrupedEnv.
 Each world runs one episode and then stands still (first-episode evaluation needs no resets). reset() takes the
 Newton env's own draws (sim2sim.initial_states), so both engines start the same episodes.
 
@@ -162,6 +163,7 @@ class MujocoQuadruped:
             "com_target": f32(out.com_target),
             "foot_contact": f32(out.foot_contact_out),
             "leg_contact": f32(out.leg_contact_out),
+            "failed_legs": f32(out.failed_legs_out),
             "rmp_choice": f32(kernels.buffers.actuation.applied_choice),
         }
         return obs, state, torch.as_tensor(terminated), torch.as_tensor(truncated), info

@@ -35,8 +35,8 @@ def rollout_mujoco(
     engine: MujocoQuadruped, act, *, initial=None, keep_qpos: bool = False, record_choice: bool = False, on_step=None
 ) -> dict[str, np.ndarray]:
     """Step until every world's first episode ended (eval.engine's rollout loop, checking every step: an ended
-    MuJoCo world stands still); per-step records [T, K, ...], with the COM targets and foot contacts, and the qpos
-    [T + 1, K, nq] when kept."""
+    MuJoCo world stands still); per-step records [T, K, ...], with the COM targets, foot contacts and failed legs,
+    and the qpos [T + 1, K, nq] when kept."""
     snapshots = {"qpos": lambda: np.stack([d.qpos.copy() for d in engine.datas])} if keep_qpos else None
     return rollout_first_episodes(
         engine,
@@ -44,7 +44,7 @@ def rollout_mujoco(
         record_choice,
         on_step,
         initial=initial,
-        keep=("com_target", "foot_contact"),
+        keep=("com_target", "foot_contact", "failed_legs"),
         snapshots=snapshots,
         extra_steps=1,
         check_every=1,
