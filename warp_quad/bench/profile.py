@@ -49,29 +49,12 @@ def _synchronizer(device: str):
 
 
 def profile_control_step(method: str, device: str, num_envs: int, steps: int, task: str = "walk4") -> dict:
-    from warp_quad.learn.config import for_device, update_from_dict
-    from warp_quad.learn.env_factory import make_env
-    from warp_quad.learn.runner import Runner
+    from warp_quad.bench.train import bench_runner
 
     sync = _synchronizer(device)
-    cfg = for_device(device)
     with tempfile.TemporaryDirectory(prefix="wq_bench_profile_") as run_dir:
-        cfg = update_from_dict(
-            cfg,
-            {
-                "env": {"task": {"name": task}, "num_envs": num_envs},
-                "run": {
-                    "method": method,
-                    "run_dir": run_dir,
-                    "max_samples": 3 * cfg.learner.num_steps_per_env * num_envs,
-                    "progress": False,
-                },
-            },
-        )
-        cfg.learner.save_interval = 10**9
-        cfg.validate()
-        env = make_env(cfg)
-        runner = Runner(env, cfg)
+        runner = bench_runner(method, device, num_envs, 3, task, run_dir)
+        cfg, env = runner.cfg, runner.env
         rows = [runner.iterate() for _ in range(2)]  # compile, capture, warm the allocator
         update_per_step = rows[-1]["update_time"] / cfg.learner.num_steps_per_env
 

@@ -20,30 +20,35 @@ from warp_quad.utils.cli_args import add_device_argument, add_output_argument
 METHODS = ("ours", "mappo", "ppo")
 
 
-def time_training(method: str, device: str, num_envs: int, iterations: int, task: str = "walk4") -> dict:
+def bench_runner(method: str, device: str, num_envs: int, iterations: int, task: str, run_dir: str):
+    """A Runner with the device's training defaults for `iterations` iterations, writing no checkpoints (the
+    training benchmark's and the profile's)."""
     from warp_quad.learn.config import for_device, update_from_dict
     from warp_quad.learn.env_factory import make_env
     from warp_quad.learn.runner import Runner
 
     cfg = for_device(device)
-    steps = cfg.learner.num_steps_per_env
-    with tempfile.TemporaryDirectory(prefix="wq_bench_train_") as run_dir:
-        cfg = update_from_dict(
-            cfg,
-            {
-                "env": {"task": {"name": task}, "num_envs": num_envs},
-                "run": {
-                    "method": method,
-                    "run_dir": run_dir,
-                    "max_samples": (iterations + 1) * steps * num_envs,
-                    "progress": False,
-                },
+    cfg = update_from_dict(
+        cfg,
+        {
+            "env": {"task": {"name": task}, "num_envs": num_envs},
+            "run": {
+                "method": method,
+                "run_dir": run_dir,
+                "max_samples": iterations * cfg.learner.num_steps_per_env * num_envs,
+                "progress": False,
             },
-        )
-        cfg.learner.save_interval = 10**9
-        cfg.validate()
-        env = make_env(cfg)
-        runner = Runner(env, cfg)
+        },
+    )
+    cfg.learner.save_interval = 10**9
+    cfg.validate()
+    return Runner(make_env(cfg), cfg)
+
+
+def time_training(method: str, device: str, num_envs: int, iterations: int, task: str = "walk4") -> dict:
+    with tempfile.TemporaryDirectory(prefix="wq_bench_train_") as run_dir:
+        runner = bench_runner(method, device, num_envs, iterations + 1, task, run_dir)
+        steps = runner.cfg.learner.num_steps_per_env
         rows = [runner.iterate() for _ in range(iterations + 1)]
     timed = rows[1:]
     rollout = sum(r["rollout_time"] for r in timed)
