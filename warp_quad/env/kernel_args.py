@@ -54,7 +54,6 @@ def task_args(task: TaskConfig, cfg: EnvConfig, control_dt: float, max_episode_s
     t.max_body_speed = cfg.sim.max_joint_velocity
     t.reward_weights = wp.array(list(task.reward_weights.values()), dtype=float)
     t.failure_lift = int(task.failure_mode == "lift")
-    t.observe_failure = int(task.failure_observed)
     obs_layout, state_layout = observation_layouts(task.failure_observed)
     t.obs_dim, t.state_dim = obs_layout.dim, state_layout.dim
     return t

@@ -184,7 +184,7 @@ def compute_observations(
         for k in range(4):
             obs[o0 + O_LEG_ID + k] = wp.where(k == leg, 1.0, 0.0)
         obs[o0 + O_PHASE] = phase
-        if task.observe_failure != 0:
+        if obs_dim > O_FAILED:  # the layout ends with the failed-leg flags (observation_layouts)
             for k in range(4):
                 obs[o0 + O_FAILED + k] = failed[k]
             state[s0 + S_FAILED + leg] = failed[leg]

@@ -50,8 +50,7 @@ class TaskParams:
     max_body_speed: float  # [m/s or rad/s] faster bodies count as diverged
     reward_weights: wp.array(dtype=float)  # [K]
     failure_lift: int  # 1: a failed leg is penalised from its failure on (task.failure_mode "lift")
-    observe_failure: int  # 1: the observation and the critic state end with the failed-leg flags
-    obs_dim: int  # per-agent observation width (with or without the failed-leg flags)
+    obs_dim: int  # per-agent observation width: wider than OBS_DIM when it ends with the failed-leg flags
     state_dim: int  # critic state width
 
 
