@@ -10,7 +10,7 @@ from warp_quad.render import gl_backend
 
 @pytest.fixture
 def broken_pyopengl(tmp_path, monkeypatch):
-    """A PyOpenGL whose import raises, as on a GPU machine whose EGL cannot start (no ImportError: MuJoCo lets it out)."""
+    """A PyOpenGL whose import raises, as on a GPU machine whose EGL cannot start (not an ImportError)."""
     package = tmp_path / "OpenGL"
     package.mkdir()
     (package / "__init__.py").write_text("raise RuntimeError('EGL cannot start')\n")

@@ -43,7 +43,7 @@ def renderer_unavailable_reason() -> str | None:
     """Why mujoco.Renderer cannot work here (one line naming the fix), or None."""
     backend = os.environ.get("MUJOCO_GL", "glfw").lower()
     if backend in DISABLED:
-        return "no OpenGL backend starts here (tried EGL, OSMesa): install libosmesa6 (CPU) or libegl1 (GPU), or set MUJOCO_GL"
+        return "no OpenGL backend starts here (tried EGL, OSMesa): install libosmesa6 or libegl1, or set MUJOCO_GL"
     if backend == "osmesa" and ctypes.util.find_library("OSMesa") is None:
         return "MUJOCO_GL=osmesa but libOSMesa is not installed (Debian/Ubuntu: apt-get install libosmesa6)"
     if backend == "egl" and ctypes.util.find_library("EGL") is None:
