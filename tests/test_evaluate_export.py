@@ -269,3 +269,73 @@ def test_batched_evaluation_equals_one_batch_with_randomization():
     assert batched["com_abs_dev"]["std"][0] > 1e-4  # the worlds do differ
     assert batched["com_abs_dev"]["mean"] == pytest.approx(single["com_abs_dev"]["mean"], abs=1e-5)
     assert batched["com_abs_dev"]["std"] == pytest.approx(single["com_abs_dev"]["std"], abs=1e-5)
+
+
+def _leg_shapes(stage, k, leg):
+    """robot k's shapes on the leg's hip, thigh and shank (the contact marker is no shape)."""
+    prims = [stage.GetPrimAtPath(f"/World/robot_{k}/{leg}_{part}") for part in ("HIP", "THIGH", "SHANK")]
+    return [c for body in prims for c in body.GetChildren() if c.IsA(UsdGeom.Gprim) and c.GetName() != f"{leg}_contact"]
+
+
+def test_a_fail1_lift_export_tints_the_failed_leg_cyan_from_its_failure_on(tmp_path, monkeypatch):
+    import dataclasses
+
+    from warp_quad.render.renderer import FAILED_LEG_RGBA
+    from warp_quad.utils.config import apply_overrides
+
+    envs = []
+
+    def keep_env(*args, **kwargs):
+        envs.append(make_eval_env(*args, **kwargs))
+        return envs[-1]
+
+    monkeypatch.setattr(usd_capture, "make_eval_env", keep_env)
+    policy = scripted_policy("zero", "fail1-lift", "cpu", seed=0)
+    early = {"task": {"failure_window": [0.1, 0.1]}}  # control step 5 of each world's first episode
+    policy = dataclasses.replace(policy, env_config=apply_overrides(policy.env_config, early))
+    path = usd_capture.capture_stage(
+        policy, tmp_path / "fail.usda", device="cpu", seconds=0.2, envs=3, seed=0, randomize=False, spacing=2.0
+    )
+    stage = Usd.Stage.Open(str(path))
+    assert stage.GetRootLayer().customLayerData["episode_resets"] == 0 and stage.GetEndTimeCode() == 9
+    steps, legs = envs[0].views.failure_step.numpy(), envs[0].views.failure_legs.numpy() > 0.5  # the schedule
+    assert steps.tolist() == [5, 5, 5] and legs.sum(axis=1).tolist() == [1, 1, 1]
+    assert len({int(np.argmax(row)) for row in legs}) > 1  # the robots lose different legs: no mixing them up
+    cyan = pytest.approx(FAILED_LEG_RGBA[:3])
+    for k in range(3):
+        robot = stage.GetPrimAtPath(f"/World/robot_{k}")
+        for j, leg in enumerate(("LF", "RF", "LH", "RH")):
+            flag = robot.GetAttribute(f"warp_quad:failed:{leg}")
+            assert [flag.Get(Usd.TimeCode(t)) for t in range(10)] == [bool(legs[k, j]) and t >= 5 for t in range(10)]
+            shapes = _leg_shapes(stage, k, leg)
+            assert len(shapes) >= 3, (k, leg)  # thigh and shank capsules, foot sphere
+            for prim in shapes:
+                attr = UsdGeom.Gprim(prim).GetDisplayColorAttr()
+                normal = tuple(attr.Get(Usd.TimeCode.Default())[0])
+                assert normal != cyan
+                for t in range(10):  # normal before the failure's step, cyan from it on (play's frames)
+                    expected = cyan if legs[k, j] and t >= 5 else pytest.approx(normal)
+                    assert tuple(attr.Get(Usd.TimeCode(t))[0]) == expected, (k, leg, prim.GetName(), t)
+                assert attr.GetNumTimeSamples() == (10 if legs[k, j] else 0)
+            marker = UsdGeom.Gprim(stage.GetPrimAtPath(f"/World/robot_{k}/{leg}_SHANK/{leg}_contact"))
+            assert tuple(marker.GetDisplayColorAttr().Get(Usd.TimeCode(7))[0]) in (CONTACT_COLOR, NO_CONTACT_COLOR)
+        for prim in stage.GetPrimAtPath(f"/World/robot_{k}/base").GetChildren():
+            assert UsdGeom.Gprim(prim).GetDisplayColorAttr().GetNumTimeSamples() == 0  # the trunk keeps its colour
+    assert validation_errors(path) == []
+
+
+def test_a_walk4_export_writes_no_failure_samples(tmp_path, capsys):
+    out = tmp_path / "walk4.usda"
+    argv = ["--policy", "zero", "--task", "walk4", "--envs", "2", "--seconds", "0.1", "--device", "cpu"]
+    assert export_usd.main([*argv, "--out", str(out)]) == 0
+    assert "failed legs" not in capsys.readouterr().out
+    stage = Usd.Stage.Open(str(out))
+    prims = list(stage.Traverse())
+    assert not [a.GetPath() for p in prims for a in p.GetAttributes() if a.GetName().startswith("warp_quad:")]
+    sampled = [
+        p.GetPath()
+        for p in prims
+        if p.IsA(UsdGeom.Gprim) and not p.GetName().endswith("_contact") and p.GetName() != "com_target"
+        if UsdGeom.Gprim(p).GetDisplayColorAttr().GetNumTimeSamples()
+    ]
+    assert sampled == [] and len(prims) > 50

@@ -152,3 +152,73 @@ def test_summary_names_robots_bodies_and_metadata(tmp_path):
     assert "upAxis Z, metersPerUnit 1.0, time codes 0..11 at 25/s (0.48 s)" in summary
     assert "robots: 2; bodies per robot: 3 (base, LF_SHANK, RF_SHANK)" in summary
     assert "task='walk2'" in summary
+
+
+CYAN = (0.1, 0.75, 1.0)
+
+
+def _shape_prims(stage, k):
+    return {
+        p.GetName(): p
+        for p in Usd.PrimRange(stage.GetPrimAtPath(f"/World/robot_{k}"))
+        if p.IsA(UsdGeom.Gprim) and not p.GetName().endswith("_contact")
+    }
+
+
+def test_a_failed_leg_is_tinted_and_flagged_from_its_failure_on(tmp_path):
+    kwargs = _capture(horizon=8, robots=2)
+    failed = np.zeros((8, 2, 2), bool)
+    failed[3:, 0, 0] = True  # robot 0's LF fails at sample 3; its RF and robot 1's legs never
+    stage = build_stage(
+        **kwargs, failed_legs=failed, leg_bodies={"LF": ["LF_SHANK"], "RF": ["RF_SHANK"]}, failed_color=CYAN
+    )
+    shapes = _shape_prims(stage, 0)
+    for name in ("LF_SHANK_capsule", "LF_FOOT"):
+        attr = UsdGeom.Gprim(shapes[name]).GetDisplayColorAttr()
+        normal = tuple(attr.Get(Usd.TimeCode.Default())[0])
+        assert attr.GetNumTimeSamples() == 8 and normal != pytest.approx(CYAN)
+        for t in range(8):
+            assert tuple(attr.Get(Usd.TimeCode(t))[0]) == pytest.approx(CYAN if t >= 3 else normal), (name, t)
+    for k in (0, 1):
+        for name, prim in _shape_prims(stage, k).items():
+            if k == 1 or not name.startswith("LF_"):
+                assert UsdGeom.Gprim(prim).GetDisplayColorAttr().GetNumTimeSamples() == 0, (k, name)
+    lf = stage.GetPrimAtPath("/World/robot_0").GetAttribute("warp_quad:failed:LF")
+    assert [lf.Get(Usd.TimeCode(t)) for t in range(8)] == [t >= 3 for t in range(8)]
+    for k, leg in ((0, "RF"), (1, "LF"), (1, "RF")):
+        attr = stage.GetPrimAtPath(f"/World/robot_{k}").GetAttribute(f"warp_quad:failed:{leg}")
+        assert attr.IsValid() and attr.Get() is False and attr.GetNumTimeSamples() == 0, (k, leg)
+    path = save_stage(stage, tmp_path / "failed.usda")
+    assert "failed legs: robot_0 LF from time 3" in stage_summary(path) and validation_errors(path) == []
+    # no leg ever failing: the flags exist, unsampled, and no shape colour is sampled
+    quiet = build_stage(
+        **kwargs,
+        failed_legs=np.zeros_like(failed),
+        leg_bodies={"LF": ["LF_SHANK"], "RF": ["RF_SHANK"]},
+        failed_color=CYAN,
+    )
+    assert all(
+        a.GetNumTimeSamples() == 0
+        for p in quiet.Traverse()
+        for a in p.GetAttributes()
+        if a.GetName().startswith("warp_quad:")
+        or (a.GetName() == "primvars:displayColor" and "_contact" not in p.GetName())
+    )
+    assert quiet.GetPrimAtPath("/World/robot_1").GetAttribute("warp_quad:failed:RF").Get() is False
+    assert "failed legs" not in stage_summary(save_stage(quiet, tmp_path / "quiet.usda"))
+
+
+def test_failed_legs_input_is_checked():
+    kwargs = _capture(horizon=4, robots=2)
+    failed = np.zeros((4, 2, 2), bool)
+    legs = {"LF": ["LF_SHANK"], "RF": ["RF_SHANK"]}
+    with pytest.raises(ValueError, match="failed_legs: needs leg_bodies"):
+        build_stage(**kwargs, failed_legs=failed, failed_color=CYAN)
+    with pytest.raises(ValueError, match=r"failed_legs: expected shape \[4, 2, 2\]"):
+        build_stage(**kwargs, failed_legs=failed[:, :, :1], leg_bodies=legs, failed_color=CYAN)
+    with pytest.raises(ValueError, match="failed_color: expected an RGB triple"):
+        build_stage(**kwargs, failed_legs=failed, leg_bodies=legs)
+    with pytest.raises(ValueError, match=r"unknown body\(ies\) \['LH_SHANK'\]"):
+        build_stage(
+            **kwargs, failed_legs=failed, leg_bodies={"LF": ["LF_SHANK"], "LH": ["LH_SHANK"]}, failed_color=CYAN
+        )

@@ -1,5 +1,6 @@
 """A policy's gait captured from its evaluation env as an OpenUSD stage (what `python -m warp_quad.export_usd` writes):
-world 0's collision shapes and foot markers, and per control step the body poses, COM targets and foot contacts."""
+world 0's collision shapes and foot markers, and per control step the body poses, COM targets and foot contacts (and,
+for the failure tasks, which legs have failed)."""
 
 from __future__ import annotations
 
@@ -70,15 +71,23 @@ def robot_geometry(env) -> tuple[list[str], list, list[FootMarker]]:
     return body_names, shapes, markers
 
 
-def capture(env, act, samples: int) -> dict[str, np.ndarray]:
+def leg_bodies(env) -> dict[str, list[str]]:
+    """Each leg's bodies (hip, thigh, shank) by name, in LEGS order: the shapes the stage tints once the leg fails."""
+    model, layout = env.model, env.layout
+    return {leg: [_short(model.body_label[int(b)]) for b in layout.leg_bodies[i]] for i, leg in enumerate(LEGS)}
+
+
+def capture(env, act, samples: int) -> dict[str, np.ndarray | None]:
     """Step ``samples`` control steps; per step the body poses [T, K, B, 7], COM targets [T, K, 3],
-    foot contacts [T, K, 4] and done flags [T, K], kept on the device until the end."""
+    foot contacts [T, K, 4], done flags [T, K] and, for a task with failures, the failed legs [T, K, 4] (else
+    None), kept on the device until the end."""
     n, bodies = env.num_envs, env.layout.bodies_per_world
     device = env.device
     poses = torch.zeros(samples, n, bodies, 7, device=device)
     com_targets = torch.zeros(samples, n, 3, device=device)
     contact = torch.zeros(samples, n, 4, dtype=torch.bool, device=device)
     done = torch.zeros(samples, n, dtype=torch.bool, device=device)
+    failed = torch.zeros(samples, n, 4, dtype=torch.bool, device=device) if env.task.failure_mode != "none" else None
     obs, state = env.reset()
     with torch.inference_mode():
         for t in range(samples):
@@ -88,11 +97,14 @@ def capture(env, act, samples: int) -> dict[str, np.ndarray]:
             com_targets[t].copy_(info["com_target"])
             contact[t].copy_(info["foot_contact"] > 0.5)
             done[t].copy_(terminated | truncated)
+            if failed is not None:
+                failed[t].copy_(info["failed_legs"] > 0.5)  # the leg had failed in the step just taken
     return {
         "body_poses": poses.cpu().numpy(),
         "com_targets": com_targets.cpu().numpy(),
         "foot_contact": contact.cpu().numpy(),
         "done": done.cpu().numpy(),
+        "failed_legs": failed.cpu().numpy() if failed is not None else None,
     }
 
 
@@ -111,6 +123,17 @@ def capture_stage(
     samples = max(1, int(round(seconds / env.control_dt)))
     body_names, shapes, markers = robot_geometry(env)
     captured = capture(env, policy.make_act(env), samples)
+    failure = {}
+    if captured["failed_legs"] is not None:
+        # play's cyan; imported here, after the env's MuJoCo solver has imported mujoco (importing the renderer
+        # earlier would load mujoco before play can choose its OpenGL backend, warp_quad.render.gl_backend)
+        from warp_quad.render.renderer import FAILED_LEG_RGBA
+
+        failure = {
+            "failed_legs": captured["failed_legs"],
+            "leg_bodies": leg_bodies(env),
+            "failed_color": tuple(FAILED_LEG_RGBA[:3]),
+        }
     metadata = {
         "format": STAGE_FORMAT,
         "task": policy.task,
@@ -134,4 +157,5 @@ def capture_stage(
         capture_rate=1.0 / env.control_dt,
         metadata=metadata,
         spacing=spacing,
+        **failure,
     )

@@ -8,9 +8,12 @@ Stage layout (time code i = capture sample i; timeCodesPerSecond = framesPerSeco
 
     /World                                 default prim, Z up, metersPerUnit 1
       Ground                               Mesh quad at z = 0
-      robot_<k>                            Xform, static translate = side-by-side offset of robot k
+      robot_<k>                            Xform, static translate = side-by-side offset of robot k;
+                                           with failed_legs a custom bool warp_quad:failed:<leg> per leg,
+                                           time-sampled where the leg fails (else False, unsampled)
         <body>                             Xform per body, time-sampled translate + orient (the input poses)
-          <shape>                          Capsule (axis Z) / Cube (scaled) / Sphere with displayColor
+          <shape>                          Capsule (axis Z) / Cube (scaled) / Sphere with displayColor,
+                                           time-sampled failed_color from the frame its leg has failed
           <leg>_contact                    foot contact marker (Sphere), displayColor red = touching, green = not
         com_target                         Sphere, time-sampled translate (COM target)
 
@@ -35,6 +38,7 @@ NO_CONTACT_COLOR = (0.0, 1.0, 0.0)  # green: foot in the air
 COM_TARGET_COLOR = (1.0, 0.85, 0.0)
 GROUND_COLOR = (0.55, 0.57, 0.6)
 DEFAULT_SHAPE_COLOR = (0.5, 0.5, 0.5)
+FAILED_ATTRIBUTE = "warp_quad:failed"  # robot_<k>'s bool warp_quad:failed:<leg>: the leg had failed by this sample
 FORMATS = (".usda", ".usdc", ".usdz")
 
 
@@ -192,12 +196,18 @@ def build_stage(
     spacing: float = 1.5,
     ground: bool = True,
     com_marker_radius: float = 0.03,
+    failed_legs=None,
+    leg_bodies: dict[str, Sequence[str]] | None = None,
+    failed_color: tuple[float, float, float] | None = None,
 ) -> Usd.Stage:
     """An in-memory stage of K robots over T samples.
 
     body_poses [T, K, B, 7] world poses (pos, quat xyzw) of the B bodies named by ``body_names``;
     com_targets [T, K, 3] world COM targets; foot_contact [T, K, len(foot_markers)] bool. Robot k is
     placed at (0, k * spacing, 0) (its poses are relative to that offset; spacing 0 keeps world poses).
+    failed_legs [T, K, len(leg_bodies)] bool (the failure tasks): leg j of robot k had failed by sample t;
+    ``leg_bodies`` maps each leg (in failed_legs' column order) to the bodies whose shapes are drawn in
+    ``failed_color`` from then on. Only a leg that fails gets time samples; without failed_legs nothing is written.
     """
     body_names = list(body_names)
     if not body_names:
@@ -222,11 +232,21 @@ def build_stage(
         foot_contact = _array(foot_contact, "foot_contact", (horizon, robots, len(foot_markers)), dtype=bool)
     if not (isinstance(capture_rate, (int, float)) and np.isfinite(capture_rate) and capture_rate > 0):
         raise ValueError(f"capture_rate: must be a positive number of samples per second, got {capture_rate!r}")
+    leg_bodies = {str(leg): list(bodies) for leg, bodies in (leg_bodies or {}).items()}
+    if failed_legs is not None:
+        if not leg_bodies:
+            raise ValueError("failed_legs: needs leg_bodies (each leg's bodies, in failed_legs' column order)")
+        failed_legs = _array(failed_legs, "failed_legs", (horizon, robots, len(leg_bodies)), dtype=bool)
+        color = np.asarray(failed_color if failed_color is not None else (), dtype=np.float64)
+        if color.shape != (3,) or not np.isfinite(color).all():
+            raise ValueError(f"failed_color: expected an RGB triple with failed_legs, got {failed_color!r}")
+        cyan = Vt.Vec3fArray([Gf.Vec3f(*color.tolist())])
     unknown = sorted({s.body for s in shapes} - set(body_names)) + sorted(
         {m.body for m in foot_markers} - set(body_names)
     )
+    unknown += sorted({b for bodies in leg_bodies.values() for b in bodies} - set(body_names))
     if unknown:
-        raise ValueError(f"shapes/foot_markers name unknown body(ies) {unknown}; bodies are {body_names}")
+        raise ValueError(f"shapes/foot_markers/leg_bodies name unknown body(ies) {unknown}; bodies are {body_names}")
 
     stage = Usd.Stage.CreateInMemory()
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
@@ -273,8 +293,25 @@ def build_stage(
             orient = body.AddOrientOp(UsdGeom.XformOp.PrecisionDouble)
             samples.append((translate.GetAttr(), [Gf.Vec3d(*p) for p in poses[:, k, b, :3].tolist()]))
             samples.append((orient.GetAttr(), [Gf.Quatd(w, x, y, z) for x, y, z, w in poses[:, k, b, 3:].tolist()]))
-        for shape in shapes:
-            _define_shape(stage, robot_path.AppendChild(identifiers[body_index[shape.body]]), shape)
+        shape_prims = [
+            (shape, _define_shape(stage, robot_path.AppendChild(identifiers[body_index[shape.body]]), shape))
+            for shape in shapes
+        ]
+        if failed_legs is not None:
+            for j, (leg, bodies) in enumerate(leg_bodies.items()):
+                attribute = robot.GetPrim().CreateAttribute(
+                    f"{FAILED_ATTRIBUTE}:{_identifier(leg, 'leg')}", Sdf.ValueTypeNames.Bool, custom=True
+                )
+                attribute.Set(False)
+                failed = failed_legs[:, k, j].tolist()
+                if not any(failed):
+                    continue  # a leg that never fails keeps its colours and gets no samples
+                samples.append((attribute, failed))
+                for shape, prim in shape_prims:
+                    if shape.body in bodies:
+                        normal = Vt.Vec3fArray([Gf.Vec3f(*map(float, shape.color))])
+                        colours = [cyan if f else normal for f in failed]
+                        samples.append((UsdGeom.Gprim(prim).GetDisplayColorAttr(), colours))
         for f, marker in enumerate(foot_markers):
             path = robot_path.AppendChild(identifiers[body_index[marker.body]]).AppendChild(
                 _identifier(f"{marker.leg}_contact", "foot marker")
@@ -371,4 +408,14 @@ def stage_summary(path: str | os.PathLike) -> str:
         "prims: " + ", ".join(f"{n} {kinds[n]}" for n in sorted(kinds)),
         "customLayerData: " + ", ".join(f"{k}={v!r}" for k, v in sorted(stage.GetRootLayer().customLayerData.items())),
     ]
+    failures = []  # the failure tasks: the first sample each robot's leg is failed in
+    for robot in robots:
+        for attribute in robot.GetAttributes():
+            name = attribute.GetName()
+            if name.startswith(f"{FAILED_ATTRIBUTE}:") and attribute.GetNumTimeSamples():
+                first = next((t for t in attribute.GetTimeSamples() if attribute.Get(t)), None)
+                if first is not None:
+                    failures.append(f"{robot.GetName()} {name.rsplit(':', 1)[-1]} from time {first:g}")
+    if failures:
+        lines.append("failed legs: " + ", ".join(failures))
     return "\n".join(lines)
