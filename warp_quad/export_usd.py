@@ -7,7 +7,9 @@ Rolls the policy out (deterministic: the mode of each head) in K worlds and writ
 Xform per body per robot (time-sampled translate + orient, one time code per control step), the
 asset's collision shapes as UsdGeom Capsule / Cube / Sphere, the centre-of-mass target as a yellow
 sphere and a contact marker on each foot, red while it touches the ground and green while it does
-not. Robots stand side by side along y (--spacing). .usda / .usdc / .usdz by the extension of --out.
+not. In the failure tasks a failed leg's shapes turn cyan from the step it fails, with a time-sampled
+warp_quad:failed:<leg> flag on its robot. Robots stand side by side along y (--spacing).
+.usda / .usdc / .usdz by the extension of --out.
 Nothing is written unless the whole capture succeeds; an existing --out is replaced only with --overwrite.
 """
 
