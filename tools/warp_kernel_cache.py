@@ -1,0 +1,97 @@
+"""Build Warp's CUDA kernel cache for a GPU lease on a machine without a GPU (Warp's NVRTC needs no driver).
+
+    python tools/warp_kernel_cache.py OUT [--arch 90] [--worlds 4]
+
+A lease spends its first minutes compiling Warp modules (ours, Newton's, MuJoCo Warp's). This runs the lease's
+workloads briefly on the CPU, so every module they use is generated with the hashes it will have on the GPU, then
+compiles each loaded module variant for sm_<arch> (90: H100 and H200) into OUT/<warp version>/, the layout of
+~/.cache/warp. Unpack it into ~/.cache/warp on the GPU machine; a module whose code differs there is compiled as
+before, so a stale cache costs nothing but its transfer.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+
+def run_workloads(worlds: int) -> None:
+    """The lease's paths on the CPU: the CUDA tests' env modes, the benchmarks, training of each method, the tasks."""
+    import torch
+
+    from warp_quad.bench import main as bench
+    from warp_quad.env.config import ActionConfig, EnvConfig
+    from warp_quad.env.quadruped import QuadrupedEnv
+
+    out = Path(tempfile.mkdtemp(prefix="warp_kernel_cache_"))
+    bench(["env", "--device", "cpu", "--num-envs", str(worlds), "--steps", "3", "--out", str(out / "env.json")])
+    bench(["train", "--device", "cpu", "--num-envs", str(worlds), "--methods", "ours,mappo,ppo", "--iterations", "1",
+           "--out", str(out / "train.json")])  # fmt: skip
+    for task in ("walk4", "walk3", "walk2", "walk1", "fail1-lift", "fail1-limp"):
+        for mode, choice in (("ours", "learned"), ("ours", "random"), ("offsets", "learned")):
+            action = ActionConfig(mode=mode, choice=choice)
+            env = QuadrupedEnv(EnvConfig(num_envs=worlds, device="cpu", task=task, action=action), randomize=True)
+            env.reset()
+            offsets = torch.zeros(worlds, 4, 3)
+            actions = (torch.zeros(worlds, 4, dtype=torch.long), offsets) if mode == "ours" else offsets
+            for _ in range(2):
+                env.step(actions)
+    shutil.rmtree(out, ignore_errors=True)
+
+
+def compile_loaded_modules(out: Path, arch: int) -> tuple[int, int]:
+    """Every module variant loaded on the CPU, compiled for sm_<arch> into out/<module id>/; (compiled, failed)."""
+    import warp as wp
+    from warp._src import context
+
+    compiled = failed = 0
+    for module in list(context.user_modules.values()):
+        for block_dim in sorted({bd for (ctx, bd) in module.execs if ctx is None}):
+            module_id = module.get_module_identifier(block_dim=block_dim)
+            options = module.resolve_options(wp.config, block_dim=block_dim)
+            try:
+                module._compile(None, out / module_id, output_arch=arch, options=options)
+                compiled += 1
+            except Exception as error:  # one module's failure must not cost the others
+                print(f"  {module.name} (block_dim {block_dim}): {type(error).__name__}: {error}", file=sys.stderr)
+                failed += 1
+    for source in out.rglob("*"):  # the loader needs the binary and its .meta only
+        if source.is_file() and source.suffix not in (".cubin", ".meta"):
+            source.unlink()
+    return compiled, failed
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("out", type=Path)
+    parser.add_argument("--arch", type=int, default=90)
+    parser.add_argument("--worlds", type=int, default=4)
+    args = parser.parse_args()
+    import warp as wp
+
+    target = args.out / wp.config.version
+    if target.exists() and any(target.iterdir()):
+        print(f"{target} is not empty; choose a new OUT", file=sys.stderr)
+        return 2
+    wp.config.quiet = True
+    start = time.perf_counter()
+    run_workloads(args.worlds)
+    print(f"workloads ran on the CPU in {time.perf_counter() - start:.0f} s")
+    start = time.perf_counter()
+    compiled, failed = compile_loaded_modules(target, args.arch)
+    size = sum(p.stat().st_size for p in target.rglob("*") if p.is_file())
+    print(f"{compiled} module variants compiled for sm_{args.arch} ({failed} failed) in "
+          f"{time.perf_counter() - start:.0f} s: {size / 1e6:.1f} MB in {target}")  # fmt: skip
+    return 0 if compiled else 1
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("MUJOCO_GL", "disable")  # nothing here renders
+    sys.exit(main())
