@@ -15,7 +15,8 @@
 # Settings (environment): DEVICE (cuda:0), NUM_ENVS (4096), SAMPLES per training run (11e6: the 16 Table 1 runs in
 # ~12 min at ~250k samples/s), EVAL_EPISODES (300), EVAL_PARALLEL (2), EXTRAS (1: the studies after Table 1),
 # MPC_TASKS ("": e.g. "walk4 walk2" queues `evaluate --policy mpc` after Table 1), SIZES (bench env worlds, 1024,4096)
-# and LARGE_SIZES (16384,32768, timed last, into env_large.json; empty skips them), RUNS.
+# and LARGE_SIZES (16384,32768, timed last, into env_large.json; empty skips them), RUNS, WARP_CACHE_TAR (a packed
+# ~/.cache/warp from tools/warp_kernel_cache.py, unpacked by check).
 # Every stage is safe to call twice: it reads what earlier stages left in files under $RUNS, and a job already
 # running or finished is not started again (FORCE=1 reruns a finished job; a bench whose JSON exists is skipped).
 set -u
@@ -79,6 +80,9 @@ gpu_line() { command -v nvidia-smi > /dev/null && nvidia-smi --query-gpu=name,me
 
 case "$stage" in
   check)
+    if [ -n "${WARP_CACHE_TAR:-}" ] && [ -f "$WARP_CACHE_TAR" ]; then  # tools/warp_kernel_cache.py's, built on the CPU
+      mkdir -p "$HOME/.cache" && tar xzf "$WARP_CACHE_TAR" -C "$HOME/.cache" && echo "warp kernel cache unpacked from $WARP_CACHE_TAR"
+    fi
     gpu_line | tee "$RUNS/bench/gpu.txt"
     nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv >> "$RUNS/bench/gpu.txt" 2>/dev/null
     start check "$PY -m pytest tests/test_cuda.py -q -rs"
