@@ -22,6 +22,24 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
+LAUNCHED_BLOCK_DIMS: dict[str, set[int]] = {}
+
+
+def record_launch_block_dims() -> None:
+    """Remember the block_dim every wp.launch / wp.launch_tiled asks for, by module (the CPU then runs it at 1)."""
+    import warp as wp
+
+    for name in ("launch", "launch_tiled"):
+        launch = getattr(wp, name)
+
+        def recording(kernel, *args, _launch=launch, **kwargs):
+            if kwargs.get("block_dim") is not None:
+                LAUNCHED_BLOCK_DIMS.setdefault(kernel.module.name, set()).add(int(kwargs["block_dim"]))
+            return _launch(kernel, *args, **kwargs)
+
+        setattr(wp, name, recording)
+
+
 def run_workloads(worlds: int) -> None:
     """The lease's paths on the CPU: the CUDA tests' env modes, the benchmarks, training of each method, the tasks."""
     import torch
@@ -47,17 +65,23 @@ def run_workloads(worlds: int) -> None:
 
 
 def compile_loaded_modules(out: Path, arch: int) -> tuple[int, int]:
-    """Every module variant loaded on the CPU, compiled for sm_<arch> into out/<module id>/; (compiled, failed)."""
+    """Every module loaded on the CPU, compiled for sm_<arch> into out/<module id>/; (compiled, failed).
+
+    The CPU runs every kernel with block_dim 1, the GPU with the block_dim its launch asks for (the module's, 256
+    by default), and the block_dim is part of the module's hash: so each module is compiled at the block_dims its
+    launches asked for (`launched_block_dims`) and at its own, the variants the GPU loads."""
     import warp as wp
     from warp._src import context
 
     compiled = failed = 0
     for module in list(context.user_modules.values()):
-        for block_dim in sorted({bd for (ctx, bd) in module.execs if ctx is None}):
-            module_id = module.get_module_identifier(block_dim=block_dim)
+        if not any(ctx is None for (ctx, _) in module.execs):  # never loaded here: not on the lease's path
+            continue
+        for block_dim in sorted({module.options["block_dim"]} | LAUNCHED_BLOCK_DIMS.get(module.name, set())):
             options = module.resolve_options(wp.config, block_dim=block_dim)
+            target = out / module.get_module_identifier(block_dim=block_dim)
             try:
-                module._compile(None, out / module_id, output_arch=arch, options=options)
+                module._compile(None, target, output_arch=arch, options=options)
                 compiled += 1
             except Exception as error:  # one module's failure must not cost the others
                 print(f"  {module.name} (block_dim {block_dim}): {type(error).__name__}: {error}", file=sys.stderr)
@@ -82,6 +106,7 @@ def main() -> int:
         return 2
     wp.config.quiet = True
     start = time.perf_counter()
+    record_launch_block_dims()
     run_workloads(args.worlds)
     print(f"workloads ran on the CPU in {time.perf_counter() - start:.0f} s")
     start = time.perf_counter()
