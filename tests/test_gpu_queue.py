@@ -26,20 +26,38 @@ def queue(tmp_path, monkeypatch):
     return module
 
 
-def test_plan_puts_every_table1_cell_first_then_second_seeds_mpc_and_studies(queue):
+def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     queue.write_plan()
     entries = queue.read_queue()
     names = [e.name for e in entries]
-    assert names[:3] == ["walk4_ours_seed0", "walk4_mappo_seed0", "walk4_ppo_seed0"]
-    assert {e.group for e in entries[:16]} == {"table1"} and len(entries[:16]) == 16
-    assert names[12:16] == [f"{t}_ours_seed1" for t in ("walk4", "walk3", "walk2", "walk1")]
-    assert names[16:18] == ["walk4_mpc", "walk2_mpc"] and not entries[16].trains
-    studies = {e.name: e.overrides for e in entries[18:]}
+    ours = ["walk4_ours_seed0", "walk4_ours-gaussian_seed0", "walk3_ours_seed0", "walk2_ours_seed0", "walk1_ours_seed0"]
+    assert names[:5] == ours  # ours on the four tasks, the previous learner beside walk4 (the learner comparison)
+    baselines = [f"{t}_{m}_seed0" for t in ("walk4", "walk3", "walk2", "walk1") for m in ("mappo", "ppo")]
+    assert names[5:13] == baselines and {e.group for e in entries[5:13]} == {"table1"}
+    assert names[13:15] == ["walk4_mpc", "walk2_mpc"] and not entries[13].trains
+    failure = [f"{t}_{m}_seed0" for m in ("ours", "mappo", "ppo") for t in ("fail1-lift", "fail1-limp")]
+    assert names[15:21] == failure and {e.group for e in entries[15:21]} == {"failure"}
+    assert names[21:25] == [f"{t}_ours_seed1" for t in ("walk4", "walk3", "walk2", "walk1")]
+    studies = {e.name: e.train_overrides for e in entries[25:]}
     assert studies["walk2_ours_choice-random_seed0"] == ["env.action.choice=random"]
-    assert studies["walk4_ours-gaussian_seed0"] == ["learner.distribution=gaussian", "learner.std_mode=bounded"]
+    assert studies["walk1_ours_choice-collision_seed0"] == ["env.action.choice=collision"]
+    assert studies["walk3_ours-gaussian_seed0"] == ["learner.distribution=gaussian", "learner.std_mode=bounded"]
     assert studies["walk1_ours_endcontact_seed0"] == ["env.task.end_on_penalised_contact=true"]
+    assert all(e.samples == 5_000_000 for e in entries if e.trains)  # SAMPLES, when set, is every run's budget
     queue.write_plan()  # a second call keeps the (possibly edited) queue
     assert [e.name for e in queue.read_queue()] == names
+
+
+def test_without_samples_each_task_gets_its_campaign_budget(queue, monkeypatch):
+    monkeypatch.delenv("SAMPLES")
+    monkeypatch.setenv("BUDGET_WALK21", "120e6")
+    budgets = {e.name: e.samples for e in queue.default_plan() if e.trains}
+    assert budgets["walk4_ours_seed0"] == budgets["fail1-limp_ppo_seed0"] == 50_000_000
+    assert budgets["walk2_mappo_seed0"] == budgets["walk1_ours_seed1"] == 120_000_000
+    walk1 = next(e for e in queue.default_plan() if e.name == "walk1_ours_seed0")
+    command = queue.train_command(walk1)
+    assert command[command.index("--max-samples") + 1] == "120000000"
+    assert not any(item.startswith("run.max_samples") for item in command)  # the budget goes to --max-samples only
 
 
 def test_state_and_commands_come_from_the_files_a_run_leaves(queue):

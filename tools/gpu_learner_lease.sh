@@ -5,12 +5,18 @@
 # the baseline code; RESTORE_FROM (optional) names earlier leases' results trees to go on from (gpu_queue.py
 # restore). Everything lands under RUNS; `python3 tools/gpu_queue.py collect OUT` packs it.
 set -u
-export RUNS=${RUNS:-runs/gpu_session} DEVICE=${DEVICE:-cuda:0} NUM_ENVS=${NUM_ENVS:-8192} SAMPLES=${SAMPLES:-30e6}
+export RUNS=${RUNS:-runs/gpu_session} DEVICE=${DEVICE:-cuda:0} NUM_ENVS=${NUM_ENVS:-8192} SAVE_INTERVAL=${SAVE_INTERVAL:-15}
 export EVAL_EPISODES=${EVAL_EPISODES:-300} EVAL_PARALLEL=${EVAL_PARALLEL:-2} CURVE_EVERY=${CURVE_EVERY:-2} PYTHONUNBUFFERED=1
 B=$RUNS/bench; mkdir -p "$B"
 stamp() { echo "[$(date +%H:%M:%S)] $*"; }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv > "$B/gpu.txt" 2>&1
 stamp "gpu: $(tail -1 "$B/gpu.txt")"
+# the campaign's queue (tools/gpu_queue.py default_plan: ours on the four tasks, the baselines, the failure tasks,
+# second seeds, the studies), each run with its budget (BUDGET_WALK43 / BUDGET_WALK21, or SAMPLES for all)
+python3 tools/gpu_queue.py plan
+if [ -n "${RESTORE_FROM:-}" ]; then  # earlier leases' committed results trees, oldest first: done runs stay done
+  stamp "restore from $RESTORE_FROM"; python3 tools/gpu_queue.py restore $RESTORE_FROM
+fi
 if [ -n "${BASE:-}" ] && [ ! -f "$B/train_base_4096.json" ]; then
   stamp "baseline learner: bench train 4096 ours"
   PYTHONPATH="$HOME/wq-site:$BASE" python3 -m warp_quad.bench train --device "$DEVICE" --num-envs 4096 --methods ours \
@@ -21,29 +27,6 @@ SIZES=${TRAIN_SIZES:-4096,16384}
 [ -f "$B/env.json" ] || { stamp "bench env $SIZES"; python3 -m warp_quad.bench env --device "$DEVICE" --num-envs "$SIZES" --steps 100 --out "$B/env.json"; }
 if [ "${PROFILE:-0}" = 1 ] && [ ! -f "$B/profile_4096.json" ]; then
   stamp "bench profile 4096"; python3 -m warp_quad.bench profile --device "$DEVICE" --num-envs 4096 --steps 30 --out "$B/profile_4096.json"
-fi
-if [ ! -f "$RUNS/queue.tsv" ]; then
-  save="learner.save_interval=${SAVE_INTERVAL:-15}"
-  gauss="learner.distribution=gaussian learner.std_mode=bounded"
-  b50="run.max_samples=${BUDGET_WALK43:-50e6}" b100="run.max_samples=${BUDGET_WALK21:-100e6}"
-  row() { printf '%s\t%s\t%s\t%s\t0\t%s\n' "$1" "$2" "$3" "$4" "$5"; }  # name group task method overrides
-  {
-    printf '# name\tgroup\ttask\tmethod\tseed\toverrides\n'
-    # Table 1's budgets (issue order: ours, then the baselines, then the failure tasks, then the studies)
-    row walk4_ours_seed0 table1 walk4 ours "$save $b50"
-    row walk4_ours-gaussian_seed0 std walk4 ours "$save $b50 $gauss"  # the previous learner beside it
-    row walk3_ours_seed0 table1 walk3 ours "$save $b50"
-    for t in walk4 walk3; do for m in mappo ppo; do row ${t}_${m}_seed0 table1 $t $m "$save $b50"; done; done
-    row walk2_ours_seed0 table1 walk2 ours "$save $b100"
-    row walk1_ours_seed0 table1 walk1 ours "$save $b100"
-    for t in fail1-lift fail1-limp; do row ${t}_ours_seed0 failure $t ours "$save $b50"; done
-    row walk4_ours-gaussfree0_seed0 std walk4 ours "$save $b50 learner.distribution=gaussian learner.std_mode=free learner.entropy_coef_continuous=0"
-    for t in fail1-lift fail1-limp; do for m in mappo ppo; do row ${t}_${m}_seed0 failure $t $m "$save $b50"; done; done
-    row walk3_ours-gaussian_seed0 std walk3 ours "$save $b50 $gauss"
-  } > "$RUNS/queue.tsv"
-fi
-if [ -n "${RESTORE_FROM:-}" ]; then  # earlier leases' committed results trees, oldest first: done runs stay done
-  stamp "restore from $RESTORE_FROM"; python3 tools/gpu_queue.py restore $RESTORE_FROM
 fi
 stamp "warp kernel cache after the benchmarks: $(du -sh ~/.cache/warp 2>/dev/null | cut -f1)"
 stamp "queue: $(grep -vc '^#' "$RUNS/queue.tsv") runs at $NUM_ENVS worlds (budgets in queue.tsv)"

@@ -11,8 +11,9 @@
 Everything the stages know is in files under RUNS (default runs/gpu_session): queue.tsv, each run's directory
 (config.yaml, metrics.csv, checkpoints/, train.log, trained.ok, the evaluation JSON in eval/, eval.log), so every
 stage can be called twice and a fresh machine continues from what an earlier one left (a run cut off mid-way resumes
-from its latest checkpoint). Settings come from the environment (see tools/gpu_session.sh): DEVICE, NUM_ENVS, SAMPLES,
-EVAL_EPISODES, EVAL_PARALLEL, EXTRAS, MPC_TASKS, DRY_RUN.
+from its latest checkpoint). Settings come from the environment (see tools/gpu_session.sh): DEVICE, NUM_ENVS, SAMPLES
+(when set, every run's budget), BUDGET_WALK43 / BUDGET_WALK21 (the budgets otherwise: 50e6 / 100e6), EVAL_EPISODES,
+EVAL_PARALLEL, EXTRAS, MPC_TASKS, PLAN_FILTER, SAVE_INTERVAL, DRY_RUN.
 """
 
 from __future__ import annotations
@@ -46,11 +47,12 @@ DRY = setting("DRY_RUN", "0") == "1"
 RUNS = Path(setting("RUNS", "runs/gpu_session_dry" if DRY else "runs/gpu_session"))
 DEVICE = setting("DEVICE", "cpu" if DRY else "cuda:0")
 NUM_ENVS = int(setting("NUM_ENVS", "2" if DRY else "4096"))
-# 16 Table 1 runs x 11M samples at ~250k samples/s (one run alone on an H100) is about 12 minutes
+# the budget of every run when SAMPLES is set (else each task's campaign budget: budget())
 SAMPLES = int(float(setting("SAMPLES", "240" if DRY else "11e6")))
 EVAL_EPISODES = int(setting("EVAL_EPISODES", "2" if DRY else "300"))
 EVAL_PARALLEL = int(setting("EVAL_PARALLEL", "2"))
 PYTHON = setting("PYTHON", sys.executable)
+SAVE_INTERVAL = setting("SAVE_INTERVAL", "")  # iterations between checkpoints (the learner's default when empty)
 
 
 @dataclass
@@ -58,7 +60,7 @@ class Entry:
     """One line of queue.tsv: a training run (then its evaluation), or an evaluation only (method mpc)."""
 
     name: str
-    group: str  # table1 | walk1 | std | choice | mpc: the results/ folder it goes to
+    group: str  # table1 | std | failure | choice | walk1 | mpc: the results/ folder it goes to
     task: str
     method: str
     seed: int
@@ -106,39 +108,74 @@ class Entry:
 
 
 PREVIOUS_LEARNER = ["learner.distribution=gaussian", "learner.std_mode=bounded"]  # the default before 327f240
+GAUSSIAN_FREE_NO_BONUS = ["learner.distribution=gaussian", "learner.std_mode=free", "learner.entropy_coef_continuous=0"]
+FAILURE_TASKS = ("fail1-lift", "fail1-limp")
+
+
+def budget(task: str) -> int:
+    """A run's samples: SAMPLES when it is set (a short lease, the dry run), else the campaign's budget for the task:
+    BUDGET_WALK43 (50e6) for walk4, walk3 and the failure tasks, BUDGET_WALK21 (100e6) for walk2 and walk1, whose
+    curves in the paper's Figure 4 take off late."""
+    if DRY or "SAMPLES" in os.environ:
+        return SAMPLES
+    late = task in ("walk2", "walk1")
+    return int(float(setting("BUDGET_WALK21" if late else "BUDGET_WALK43", "100e6" if late else "50e6")))
 
 
 def default_plan() -> list[Entry]:
-    """Table 1 first (seed 0 of every cell task by task, then ours' second seed), then the studies of issue 11."""
+    """The Table 1 campaign, in the order that gives the most per lease: ours on the four tasks (with the previous
+    learner on walk4 right after ours, the learner comparison), then mappo and ppo, the MPC evaluations (MPC_TASKS),
+    the leg-failure tasks, ours' second seeds, then the studies. Each training run carries its budget."""
+
+    def run(name: str, group: str, task: str, method: str, seed: int = 0, overrides: tuple[str, ...] = ()) -> Entry:
+        samples = budget(task)
+        text = f"{samples / 1e6:g}e6" if samples >= 1e6 else str(samples)
+        every = [f"learner.save_interval={SAVE_INTERVAL}"] if SAVE_INTERVAL else []  # checkpoints for the curves
+        return Entry(name, group, task, method, seed, [f"run.max_samples={text}", *every, *overrides])
+
     entries = []
     for task in TASKS:
-        for method in ("ours", "mappo", "ppo"):
-            entries.append(Entry(f"{task}_{method}_seed0", "table1", task, method, 0, []))
+        entries.append(run(f"{task}_ours_seed0", "table1", task, "ours"))
+        if task == "walk4":
+            entries.append(run("walk4_ours-gaussian_seed0", "std", "walk4", "ours", 0, tuple(PREVIOUS_LEARNER)))
     for task in TASKS:
-        entries.append(Entry(f"{task}_ours_seed1", "table1", task, "ours", 1, []))
-    mpc_tasks = setting("MPC_TASKS", "").split()
-    for task in mpc_tasks:
+        for method in ("mappo", "ppo"):
+            entries.append(run(f"{task}_{method}_seed0", "table1", task, method))
+    for task in setting("MPC_TASKS", "").split():
         entries.append(Entry(f"{task}_mpc", "mpc", task, "mpc", 0, []))
+    for method in ("ours", "mappo", "ppo"):
+        for task in FAILURE_TASKS:
+            entries.append(run(f"{task}_{method}_seed0", "failure", task, method))
+    for task in TASKS:
+        entries.append(run(f"{task}_ours_seed1", "table1", task, "ours", 1))
     if setting("EXTRAS", "1") == "1":
-        entries += [
-            Entry(
-                "walk1_ours_endcontact_seed0", "walk1", "walk1", "ours", 0, ["env.task.end_on_penalised_contact=true"]
-            ),
-            # the previous learner (bounded Gaussian) beside the default tanh head
-            Entry("walk4_ours-gaussian_seed0", "std", "walk4", "ours", 0, PREVIOUS_LEARNER),
-            Entry("walk2_ours_choice-random_seed0", "choice", "walk2", "ours", 0, ["env.action.choice=random"]),
-            Entry("walk2_ours_choice-target_seed0", "choice", "walk2", "ours", 0, ["env.action.choice=target"]),
-            Entry("walk2_ours_choice-collision_seed0", "choice", "walk2", "ours", 0, ["env.action.choice=collision"]),
-            Entry(
+        entries.append(run("walk3_ours-gaussian_seed0", "std", "walk3", "ours", 0, tuple(PREVIOUS_LEARNER)))
+        entries.append(run("walk4_ours-gaussfree0_seed0", "std", "walk4", "ours", 0, tuple(GAUSSIAN_FREE_NO_BONUS)))
+        for task in ("walk2", "walk1"):  # the RMP choice ablation: what the paper credits for beating MAPPO
+            for choice in ("random", "target", "collision"):
+                entries.append(
+                    run(
+                        f"{task}_ours_choice-{choice}_seed0",
+                        "choice",
+                        task,
+                        "ours",
+                        0,
+                        (f"env.action.choice={choice}",),
+                    )
+                )
+        entries.append(
+            run("walk1_ours_endcontact_seed0", "walk1", "walk1", "ours", 0, ("env.task.end_on_penalised_contact=true",))
+        )
+        entries.append(
+            run(
                 "walk1_ours_contact5_seed0",
                 "walk1",
                 "walk1",
                 "ours",
                 0,
-                ["env.task.reward_weights.contact_penalty=-5.0"],
-            ),
-            Entry("walk2_ours-gaussian_seed0", "std", "walk2", "ours", 0, PREVIOUS_LEARNER),
-        ]
+                ("env.task.reward_weights.contact_penalty=-5.0",),
+            )
+        )
     only = setting("PLAN_FILTER", "").split()  # e.g. "walk4_ours_seed0 walk2_": keep entries whose name holds one
     return [e for e in entries if not only or any(part in e.name for part in only)]
 
@@ -158,7 +195,8 @@ def write_plan() -> None:
         "\t".join([e.name, e.group, e.task, e.method, str(e.seed), " ".join(e.overrides)]) for e in default_plan()
     ]
     write_text_atomic(path, "\n".join(lines) + "\n")
-    print(f"wrote {path}: {len(lines) - 1} entries, {SAMPLES:,} samples per training run at {NUM_ENVS} worlds")
+    total = sum(e.samples for e in default_plan() if e.trains)
+    print(f"wrote {path}: {len(lines) - 1} entries, {total:,} training samples in all at {NUM_ENVS} worlds")
 
 
 def read_queue() -> list[Entry]:

@@ -7,13 +7,15 @@
 #   bash tools/gpu_session.sh bench           bench env / profile / train / rmp / large env (background, after check)
 #   bash tools/gpu_session.sh queue           plan the runs and start THE queue worker (waits for bench, then trains)
 #   bash tools/gpu_session.sh mpc             evaluate --policy mpc on MPC_TASKS (background; after bench, beside the queue)
-#   bash tools/gpu_session.sh progress [S]    status of check / bench / queue; stays S s (default 480) to keep the lease
+#   bash tools/gpu_session.sh progress [S]    status of check / bench / queue; stays S s (default 480) to keep the lease,
+#                                             then collects what there is into $OUT (PROGRESS_COLLECT=0: not)
 #   bash tools/gpu_session.sh collect         report + exported policies + CSVs + JSONs + logs -> tarballs in $OUT
 #   bash tools/gpu_session.sh stop            stop the background jobs by their process groups
 #   bash tools/gpu_session.sh dry-run         the whole pipeline on the CPU, tiny sizes (DRY_RUN=1)
 #
-# Settings (environment): DEVICE (cuda:0), NUM_ENVS (4096), SAMPLES per training run (11e6: the 16 Table 1 runs in
-# ~12 min at ~250k samples/s), EVAL_EPISODES (300), EVAL_PARALLEL (2), EXTRAS (1: the studies after Table 1),
+# Settings (environment): DEVICE (cuda:0), NUM_ENVS (4096), BUDGET_WALK43 / BUDGET_WALK21 (each run's samples:
+# 50e6 for walk4, walk3 and the failure tasks, 100e6 for walk2 and walk1), SAMPLES (when set, every run's budget:
+# a short lease), SAVE_INTERVAL (iterations between checkpoints), EVAL_EPISODES (300), EVAL_PARALLEL (2), EXTRAS (1: the studies after Table 1),
 # MPC_TASKS ("": e.g. "walk4 walk2" queues `evaluate --policy mpc` after Table 1), SIZES (bench env worlds, 1024,4096)
 # and LARGE_SIZES (16384,32768, timed last, into env_large.json; empty skips them), RUNS, WARP_CACHE_TAR (a packed
 # ~/.cache/warp from tools/warp_kernel_cache.py, unpacked by check).
@@ -120,7 +122,9 @@ case "$stage" in
     gpu_line
     if [ -f "$RUNS/queue.tsv" ]; then $PY tools/gpu_queue.py progress --seconds "${2:-480}"
     else sleep "${2:-480}"; fi
-    gpu_line ;;
+    gpu_line
+    # what there is so far comes back with every progress call: machines have been taken back mid-lease
+    if [ -f "$RUNS/queue.tsv" ] && [ "${PROGRESS_COLLECT:-1}" = 1 ]; then $PY tools/gpu_queue.py collect "$OUT" | tail -1; fi ;;
   collect)
     rm -rf "$OUT/results.tar.gz"* "$OUT/policies.tar.gz"*
     [ -f "$RUNS/queue.tsv" ] || $PY tools/gpu_queue.py plan
