@@ -272,8 +272,9 @@ def eval_command(entry: Entry) -> list[str]:
         "--out",
         str(entry.eval_json),
     ]
-    if DRY:
-        command += ["--episode-seconds", "0.2", "--batch-size", str(EVAL_EPISODES)]
+    if DRY:  # short episodes; a failure task's must outlast its failure window (3-15 s)
+        seconds = "15.5" if entry.task.startswith("fail") else "0.2"
+        command += ["--episode-seconds", seconds, "--batch-size", str(EVAL_EPISODES)]
     return command
 
 
