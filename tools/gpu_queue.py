@@ -585,8 +585,8 @@ def learner_checkpoint(latest: Path, out: Path) -> None:
 
 
 STUDIES = {  # results/<study>/ runs, beside the Table 1 runs they are compared with
-    "std": ("walk4_ours_seed", "walk2_ours_seed"),
-    "choice": ("walk2_ours_seed", "walk2_mappo_seed"),
+    "std": ("walk4_ours_seed", "walk3_ours_seed"),
+    "choice": ("walk2_ours_seed", "walk2_mappo_seed", "walk1_ours_seed", "walk1_mappo_seed"),
     "walk1": ("walk1_ours_seed",),
 }
 
@@ -615,6 +615,7 @@ def report(results: Path) -> None:
         print(f"report {out}: exit status {done.returncode}" + (f"\n{done.stderr.strip()}" if done.returncode else ""))
 
     run_report([results / "table1", results / "mpc"], results / "report", "method")
+    run_report([results / "failure"], results / "report_extra" / "failure", "method")  # its failures.md
     for study, baselines in STUDIES.items():
         if (results / study).exists():
             compared = [d for d in sorted((results / "table1").glob("*")) if d.name.startswith(baselines)]
