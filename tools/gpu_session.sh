@@ -15,7 +15,8 @@
 #
 # Settings (environment): DEVICE (cuda:0), NUM_ENVS (4096), BUDGET_WALK43 / BUDGET_WALK21 (each run's samples:
 # 50e6 for walk4, walk3 and the failure tasks, 100e6 for walk2 and walk1), SAMPLES (when set, every run's budget:
-# a short lease), SAVE_INTERVAL (iterations between checkpoints), EVAL_EPISODES (300), EVAL_PARALLEL (2), EXTRAS (1: the studies after Table 1),
+# a short lease), SAVE_INTERVAL (iterations between checkpoints), EVAL_EPISODES (300), EVAL_PARALLEL (2),
+# EXTRAS (1: the studies after Table 1),
 # MPC_TASKS ("": e.g. "walk4 walk2" queues `evaluate --policy mpc` after Table 1), SIZES (bench env worlds, 1024,4096)
 # and LARGE_SIZES (16384,32768, timed last, into env_large.json; empty skips them), RUNS, WARP_CACHE_TAR (a packed
 # ~/.cache/warp from tools/warp_kernel_cache.py, unpacked by check).
