@@ -64,7 +64,7 @@ def run_workloads(worlds: int) -> None:
     shutil.rmtree(out, ignore_errors=True)
 
 
-def compile_loaded_modules(out: Path, arch: int) -> tuple[int, int]:
+def compile_loaded_modules(out: Path, arch: int, only: tuple[str, ...] = ()) -> tuple[int, int]:
     """Every module loaded on the CPU, compiled for sm_<arch> into out/<module id>/; (compiled, failed).
 
     The CPU runs every kernel with block_dim 1, the GPU with the block_dim its launch asks for (the module's, 256
@@ -76,6 +76,8 @@ def compile_loaded_modules(out: Path, arch: int) -> tuple[int, int]:
     compiled = failed = 0
     for module in list(context.user_modules.values()):
         if not any(ctx is None for (ctx, _) in module.execs):  # never loaded here: not on the lease's path
+            continue
+        if only and module.name not in only:
             continue
         for block_dim in sorted({module.options["block_dim"]} | LAUNCHED_BLOCK_DIMS.get(module.name, set())):
             options = module.resolve_options(wp.config, block_dim=block_dim)
