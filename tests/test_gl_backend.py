@@ -33,6 +33,16 @@ def test_a_missing_library_is_not_probed(monkeypatch):
     assert not gl_backend.backend_loads("egl")
 
 
+def test_a_backend_whose_start_hangs_is_not_chosen(monkeypatch):
+    monkeypatch.setattr(gl_backend.ctypes.util, "find_library", lambda name: "libEGL.so.1")
+
+    def hang(command, **kwargs):
+        raise gl_backend.subprocess.TimeoutExpired(command, kwargs["timeout"])
+
+    monkeypatch.setattr(gl_backend.subprocess, "run", hang)
+    assert not gl_backend.backend_loads("egl")
+
+
 def test_rendering_is_switched_off_when_no_backend_starts(monkeypatch):
     monkeypatch.delenv("MUJOCO_GL", raising=False)
     monkeypatch.delitem(sys.modules, "mujoco", raising=False)

@@ -33,9 +33,12 @@ def backend_loads(backend: str) -> bool:
     if ctypes.util.find_library(BACKEND_LIBRARIES[backend]) is None:
         return False
     env = {**os.environ, "MUJOCO_GL": backend}
-    probe = subprocess.run(
-        [sys.executable, "-c", "import mujoco"], env=env, capture_output=True, timeout=120, check=False
-    )
+    try:
+        probe = subprocess.run(
+            [sys.executable, "-c", "import mujoco"], env=env, capture_output=True, timeout=120, check=False
+        )
+    except subprocess.TimeoutExpired:  # a GL driver that hangs at start is one that does not start
+        return False
     return probe.returncode == 0
 
 
