@@ -190,12 +190,11 @@ def write_plan() -> None:
         print(f"{path} exists ({len(read_queue())} entries); edit it to change the queue")
         return
     path.parent.mkdir(parents=True, exist_ok=True)
+    plan = default_plan()
     lines = ["# name\tgroup\ttask\tmethod\tseed\toverrides (space separated); runs top to bottom, edit freely"]
-    lines += [
-        "\t".join([e.name, e.group, e.task, e.method, str(e.seed), " ".join(e.overrides)]) for e in default_plan()
-    ]
+    lines += ["\t".join([e.name, e.group, e.task, e.method, str(e.seed), " ".join(e.overrides)]) for e in plan]
     write_text_atomic(path, "\n".join(lines) + "\n")
-    total = sum(e.samples for e in default_plan() if e.trains)
+    total = sum(e.samples for e in plan if e.trains)
     print(f"wrote {path}: {len(lines) - 1} entries, {total:,} training samples in all at {NUM_ENVS} worlds")
 
 

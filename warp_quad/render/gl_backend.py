@@ -47,10 +47,10 @@ def renderer_unavailable_reason() -> str | None:
     backend = os.environ.get("MUJOCO_GL", "glfw").lower()
     if backend in DISABLED:
         return "no OpenGL backend starts here (tried EGL, OSMesa): install libosmesa6 or libegl1, or set MUJOCO_GL"
-    if backend == "osmesa" and ctypes.util.find_library("OSMesa") is None:
+    if backend == "osmesa" and ctypes.util.find_library(BACKEND_LIBRARIES["osmesa"]) is None:
         return "MUJOCO_GL=osmesa but libOSMesa is not installed (Debian/Ubuntu: apt-get install libosmesa6)"
-    if backend == "egl" and ctypes.util.find_library("EGL") is None:
+    if backend == "egl" and ctypes.util.find_library(BACKEND_LIBRARIES["egl"]) is None:
         return "MUJOCO_GL=egl but libEGL is not installed (Debian/Ubuntu: apt-get install libegl1)"
-    if backend not in ("osmesa", "egl") and not os.environ.get("DISPLAY"):
+    if backend not in BACKEND_LIBRARIES and not os.environ.get("DISPLAY"):
         return f"MUJOCO_GL={backend} needs a display; set MUJOCO_GL=osmesa (CPU) or MUJOCO_GL=egl (GPU)"
     return None

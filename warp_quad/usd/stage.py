@@ -120,8 +120,13 @@ def _quat_z_to(direction: np.ndarray) -> Gf.Quatd:
     return Gf.Quatd(rotation.GetQuat())
 
 
+def _color_value(color) -> Vt.Vec3fArray:
+    """A displayColor value: one RGB for the whole gprim."""
+    return Vt.Vec3fArray([Gf.Vec3f(*map(float, color))])
+
+
 def _set_color(gprim: UsdGeom.Gprim, color) -> None:
-    gprim.CreateDisplayColorAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, color))]))
+    gprim.CreateDisplayColorAttr(_color_value(color))
 
 
 def _set_extent(boundable: UsdGeom.Boundable) -> None:
@@ -240,7 +245,7 @@ def build_stage(
         color = np.asarray(failed_color if failed_color is not None else (), dtype=np.float64)
         if color.shape != (3,) or not np.isfinite(color).all():
             raise ValueError(f"failed_color: expected an RGB triple with failed_legs, got {failed_color!r}")
-        cyan = Vt.Vec3fArray([Gf.Vec3f(*color.tolist())])
+        cyan = _color_value(color)
     unknown = sorted({s.body for s in shapes} - set(body_names)) + sorted(
         {m.body for m in foot_markers} - set(body_names)
     )
@@ -282,7 +287,7 @@ def build_stage(
     # Define every prim first (composition needs each definition), then author the time samples in one
     # Sdf.ChangeBlock (one change notification instead of one per sample).
     samples = []  # (attribute, [T] values)
-    red, green = Vt.Vec3fArray([Gf.Vec3f(*CONTACT_COLOR)]), Vt.Vec3fArray([Gf.Vec3f(*NO_CONTACT_COLOR)])
+    red, green = _color_value(CONTACT_COLOR), _color_value(NO_CONTACT_COLOR)
     for k in range(robots):
         robot_path = Sdf.Path(f"/World/robot_{k}")
         robot = UsdGeom.Xform.Define(stage, robot_path)
@@ -309,7 +314,7 @@ def build_stage(
                 samples.append((attribute, failed))
                 for shape, prim in shape_prims:
                     if shape.body in bodies:
-                        normal = Vt.Vec3fArray([Gf.Vec3f(*map(float, shape.color))])
+                        normal = _color_value(shape.color)
                         colours = [cyan if f else normal for f in failed]
                         samples.append((UsdGeom.Gprim(prim).GetDisplayColorAttr(), colours))
         for f, marker in enumerate(foot_markers):
