@@ -3,11 +3,15 @@
 import csv
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import yaml
 
 from warp_quad.train import build_parser, main
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_bad_inputs import TINY  # noqa: E402  (the shared tiny real run)
 
 
 def _error(capsys, argv):
@@ -106,29 +110,11 @@ def test_help_lists_tasks_methods_and_examples():
 
 # ------------------------------------------------------------------------------------------------ real env
 
-_TINY = [
-    "--device",
-    "cpu",
-    "--num-envs",
-    "2",
-    "--max-samples",
-    "16",
-    "--seed",
-    "0",
-    "--no-progress",
-    "learner.num_steps_per_env=4",
-    "learner.num_mini_batches=2",
-    "learner.num_learning_epochs=1",
-    "learner.actor_hidden_dims=[16]",
-    "learner.critic_hidden_dims=[16]",
-    "env.randomization.enabled=false",
-]
-
 
 @pytest.mark.parametrize("method", ["ours", "mappo", "ppo"])
 def test_cli_runs_each_method_and_writes_its_run_dir(method, tmp_path, capsys):
     run_dir = tmp_path / method
-    assert main(["--task", "walk4", "--method", method, "--run-dir", str(run_dir), *_TINY]) == 0
+    assert main(["--task", "walk4", "--method", method, "--run-dir", str(run_dir), *TINY]) == 0
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
     assert config["run"]["method"] == method and config["env"]["num_envs"] == 2
     assert config["env"]["randomization"]["enabled"] is False and config["env"]["action"]["mode"] == (
@@ -155,8 +141,8 @@ def test_cli_resume_continues_bit_exactly_on_the_real_env(tmp_path):
     import torch
 
     straight, split = tmp_path / "straight", tmp_path / "split"
-    assert main(["--method", "ours", "--run-dir", str(straight), *_TINY]) == 0  # 2 iterations
-    assert main(["--method", "ours", "--run-dir", str(split), *_TINY, "--max-samples", "8"]) == 0  # 1 iteration
+    assert main(["--method", "ours", "--run-dir", str(straight), *TINY]) == 0  # 2 iterations
+    assert main(["--method", "ours", "--run-dir", str(split), *TINY, "--max-samples", "8"]) == 0  # 1 iteration
     assert main(["--resume", str(split / "checkpoints" / "latest.pt"), "--max-samples", "16", "--no-progress"]) == 0
 
     timing = {"wall_time", "samples_per_s", "rollout_time", "update_time"}
