@@ -69,19 +69,10 @@ def _lie_down(env):
     env.set_joint_state(q, np.zeros((env.num_envs, env.layout.dofs_per_world)))
 
 
-def test_contact_overflow_is_detected_on_the_device_reported_and_warned_once(monkeypatch):
+def _tiny_mappo_runner(env):
+    """A mappo learner of two iterations' budget (2 steps per iteration, tiny networks) on `env`."""
     from warp_quad.learn.config import LearnerConfig, TrainConfig
     from warp_quad.learn.runner import Runner
-
-    # nconmax=1 becomes the 28 contacts of the asset's initial pose (MuJoCo Warp's minimum): a lying robot makes more
-    with pytest.warns(UserWarning, match="below this asset's worst case"):
-        env = QuadrupedEnv(num_envs=N, device="cpu", seed=0, randomize=False, sim={"nconmax": 1})
-    env.reset()
-    env.step(torch.zeros(N, 4, 3))
-    assert env.info["contact_overflow"].tolist() == [0, 0]  # standing: well within
-    _lie_down(env)
-    env.step(torch.zeros(N, 4, 3))
-    assert all(bits != 0 for bits in env.info["contact_overflow"].tolist())
 
     cfg = TrainConfig(
         env={"num_envs": N},
@@ -94,7 +85,21 @@ def test_contact_overflow_is_detected_on_the_device_reported_and_warned_once(mon
             critic_hidden_dims=[8],
         ),
     )
-    runner = Runner(env, cfg)
+    return Runner(env, cfg)
+
+
+def test_contact_overflow_is_detected_on_the_device_reported_and_warned_once(monkeypatch):
+    # nconmax=1 becomes the 28 contacts of the asset's initial pose (MuJoCo Warp's minimum): a lying robot makes more
+    with pytest.warns(UserWarning, match="below this asset's worst case"):
+        env = QuadrupedEnv(num_envs=N, device="cpu", seed=0, randomize=False, sim={"nconmax": 1})
+    env.reset()
+    env.step(torch.zeros(N, 4, 3))
+    assert env.info["contact_overflow"].tolist() == [0, 0]  # standing: well within
+    _lie_down(env)
+    env.step(torch.zeros(N, 4, 3))
+    assert all(bits != 0 for bits in env.info["contact_overflow"].tolist())
+
+    runner = _tiny_mappo_runner(env)
     real_step = env.step
 
     def step_lying(actions):
@@ -110,22 +115,8 @@ def test_contact_overflow_is_detected_on_the_device_reported_and_warned_once(mon
 
 
 def test_training_metrics_count_nonfinite_actions_and_warn_once(monkeypatch):
-    from warp_quad.learn.config import LearnerConfig, TrainConfig
-    from warp_quad.learn.runner import Runner
-
     env = QuadrupedEnv(num_envs=N, device="cpu", seed=0, randomize=False)
-    cfg = TrainConfig(
-        env={"num_envs": N},
-        run={"method": "mappo", "max_samples": 2 * N * 2, "progress": False},
-        learner=LearnerConfig(
-            num_steps_per_env=2,
-            num_mini_batches=1,
-            num_learning_epochs=1,
-            actor_hidden_dims=[8],
-            critic_hidden_dims=[8],
-        ),
-    )
-    runner = Runner(env, cfg)
+    runner = _tiny_mappo_runner(env)
     real_step = env.step
 
     def step_with_one_nan(actions):
