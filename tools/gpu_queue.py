@@ -47,7 +47,8 @@ DRY = setting("DRY_RUN", "0") == "1"
 RUNS = Path(setting("RUNS", "runs/gpu_session_dry" if DRY else "runs/gpu_session"))
 DEVICE = setting("DEVICE", "cpu" if DRY else "cuda:0")
 NUM_ENVS = int(setting("NUM_ENVS", "2" if DRY else "4096"))
-# the budget of every run when SAMPLES is set (else each task's campaign budget: budget())
+# every run's budget when SAMPLES is set (else each task's campaign budget: budget()); also the budget of a
+# hand-written queue row without run.max_samples (Entry.samples)
 SAMPLES = int(float(setting("SAMPLES", "240" if DRY else "11e6")))
 EVAL_EPISODES = int(setting("EVAL_EPISODES", "2" if DRY else "300"))
 EVAL_PARALLEL = int(setting("EVAL_PARALLEL", "2"))
@@ -153,29 +154,12 @@ def default_plan() -> list[Entry]:
         entries.append(run("walk4_ours-gaussfree0_seed0", "std", "walk4", "ours", 0, tuple(GAUSSIAN_FREE_NO_BONUS)))
         for task in ("walk2", "walk1"):  # the RMP choice ablation: what the paper credits for beating MAPPO
             for choice in ("random", "target", "collision"):
-                entries.append(
-                    run(
-                        f"{task}_ours_choice-{choice}_seed0",
-                        "choice",
-                        task,
-                        "ours",
-                        0,
-                        (f"env.action.choice={choice}",),
-                    )
-                )
-        entries.append(
-            run("walk1_ours_endcontact_seed0", "walk1", "walk1", "ours", 0, ("env.task.end_on_penalised_contact=true",))
-        )
-        entries.append(
-            run(
-                "walk1_ours_contact5_seed0",
-                "walk1",
-                "walk1",
-                "ours",
-                0,
-                ("env.task.reward_weights.contact_penalty=-5.0",),
-            )
-        )
+                override = (f"env.action.choice={choice}",)
+                entries.append(run(f"{task}_ours_choice-{choice}_seed0", "choice", task, "ours", 0, override))
+        end_on_contact = ("env.task.end_on_penalised_contact=true",)
+        entries.append(run("walk1_ours_endcontact_seed0", "walk1", "walk1", "ours", 0, end_on_contact))
+        heavier_contact = ("env.task.reward_weights.contact_penalty=-5.0",)
+        entries.append(run("walk1_ours_contact5_seed0", "walk1", "walk1", "ours", 0, heavier_contact))
     only = setting("PLAN_FILTER", "").split()  # e.g. "walk4_ours_seed0 walk2_": keep entries whose name holds one
     return [e for e in entries if not only or any(part in e.name for part in only)]
 
