@@ -82,7 +82,14 @@ def test_state_and_commands_come_from_the_files_a_run_leaves(queue):
     assert entry.state() == "done"
     assert queue.eval_command(entry)[-2:] == ["--out", str(entry.eval_json)]
     mpc = next(e for e in queue.read_queue() if e.method == "mpc")
-    assert queue.eval_command(mpc)[3:7] == ["--policy", "mpc", "--task", "walk4"]
+    assert queue.eval_command(mpc)[3:8] == ["--policy", "mpc", "--task", "walk4", "--episodes"]
+
+
+def test_mpc_settings_reach_the_planner_as_mpc_overrides(queue, monkeypatch):
+    monkeypatch.setenv("MPC_SETTINGS", "samples=512 gait_weight=0.1")
+    mpc = next(e for e in queue.default_plan() if e.method == "mpc")
+    command = queue.eval_command(mpc)
+    assert command[3:11] == ["--policy", "mpc", "--task", "walk4", "--mpc", "samples=512", "--mpc", "gait_weight=0.1"]
 
 
 def test_pack_splits_large_tarballs_into_parts_that_join_back(queue, tmp_path, monkeypatch):

@@ -14,9 +14,11 @@ from warp_quad.env.quadruped import QuadrupedEnv
 from warp_quad.eval.record import validate_record
 from warp_quad.eval.report import table1_markdown
 from warp_quad.eval.rollout import scripted_policy
+from warp_quad.kernels.env.gait import subtract_gait_cost
 from warp_quad.mpc.cloning import WorldCloner
 from warp_quad.mpc.config import PlannerConfig, apply_overrides, check_planning_budget, for_device
 from warp_quad.mpc.controller import MPCController
+from warp_quad.mpc.gait import gait_reference, leg_phases
 from warp_quad.mpc.planner import SamplingPlanner
 from warp_quad.mpc.spline import spline_basis, spline_shift
 from warp_quad.mpc.update import candidate_weights, combine_candidates
@@ -64,6 +66,9 @@ def test_bad_planner_settings_are_clear_errors():
         ({"update": "cem"}, "mppi, best"),
         ({"noise": -1.0}, "mpc.noise"),
         ({"noise_decay": 0.0}, "noise_decay"),
+        ({"gait_weight": -0.1}, "mpc.gait_weight"),
+        ({"gait_period": 0.0}, "mpc.gait_period"),
+        ({"gait_height": -0.05}, "mpc.gait_height"),
     ]:
         with pytest.raises(ConfigError, match=words):
             PlannerConfig(**fields)
@@ -82,6 +87,76 @@ def test_defaults_per_device_are_tiny_on_cpu_and_dial_mpc_scale_on_cuda():
     assert cpu.samples * cpu.horizon <= 128
     assert cuda.samples >= 256 and cuda.horizon == 25
     assert cuda.env_steps_per_control_step() == cuda.samples * 25 * cuda.iterations / cuda.replan_every
+
+
+def test_reference_gait_trots_on_four_legs_steps_in_turn_on_three_alternates_on_two_and_is_off_on_one():
+    four, three, two = leg_phases((0, 0, 0, 0)), leg_phases((1, 0, 0, 0)), leg_phases((1, 1, 0, 0))
+    assert four == ([0.0, 0.5, 0.5, 0.0], [1.0] * 4, 0.5)  # LF+RH, then RF+LH
+    phases, active, duty = three
+    assert active == [0.0, 1.0, 1.0, 1.0] and sorted(phases[1:]) == pytest.approx([0, 1 / 3, 2 / 3])
+    assert duty == pytest.approx(2 / 3)  # one leg in swing at a time: two always on the ground
+    assert two == ([0.0, 0.0, 0.0, 0.5], [0.0, 0.0, 1.0, 1.0], 0.5)
+    assert leg_phases((1, 1, 0, 1)) is None
+    assert gait_reference(PlannerConfig(gait_weight=0.0), (0, 0, 0, 0), 0.02) is None  # the default: R alone
+    assert gait_reference(PlannerConfig(gait_weight=0.1), (1, 1, 0, 1), 0.02) is None
+
+
+def foot_heights(env) -> np.ndarray:
+    """[N, 4] height of each foot sphere's lowest point, from the model on the host (the kernel's reference)."""
+    body_q = env.state_0.body_q.numpy()
+    shape_body, shape_tf = env.model.shape_body.numpy(), env.model.shape_transform.numpy()
+    radius = env.model.shape_scale.numpy()[:, 0]
+    heights = np.zeros((env.num_envs, 4))
+    for n in range(env.num_envs):
+        for leg in range(4):
+            s = n * env.layout.shapes_per_world + env.layout.leg_shapes[leg, 2]
+            body = wp.transform(*body_q[shape_body[s]])
+            centre = wp.transform_point(body, wp.vec3(*shape_tf[s][:3]))
+            heights[n, leg] = centre[2] - radius[s]
+    return heights
+
+
+def test_gait_cost_is_the_weighted_squared_miss_of_each_gait_foot_and_skips_ended_worlds():
+    env = QuadrupedEnv(task="walk3", num_envs=4, device="cpu", seed=2, randomize=True)
+    env.reset()
+    for _ in range(7):  # feet off their standing heights, 7 steps into the episode
+        env.step(0.8 * torch.randn(4, 4, 3, generator=torch.Generator().manual_seed(5)))
+    cfg = PlannerConfig(gait_weight=0.3, gait_period=0.4, gait_height=0.1, gait_tolerance=0.05)
+    gait = gait_reference(cfg, (1, 0, 0, 0), env.control_dt)
+    phases, active, duty = leg_phases((1, 0, 0, 0))
+    alive = wp.array([1, 1, 0, 1], dtype=int)
+    done = wp.array([False, False, False, True], dtype=bool)
+    total = wp.array([1.0, 2.0, 3.0, 4.0], dtype=float)
+    wp.launch(
+        subtract_gait_cost,
+        dim=4,
+        inputs=[env.robot_args, gait, env.state_0.body_q, env.buffers.episode, done, alive, total],
+    )
+    seconds = env.buffers.episode.episode_step.numpy() * env.control_dt
+    expected = []
+    for n, before in enumerate([1.0, 2.0]):
+        cost = 0.0
+        for leg in range(4):
+            phase = (seconds[n] / 0.4 + phases[leg]) % 1.0
+            target = 0.0 if phase < duty else 0.1 * np.sin(np.pi * (phase - duty) / (1 - duty))
+            cost += active[leg] * ((target - max(foot_heights(env)[n, leg], 0.0)) / 0.05) ** 2
+        expected.append(before - 0.3 * cost)
+    result = total.numpy()
+    assert seconds[0] == pytest.approx(7 * env.control_dt)
+    assert result[:2] == pytest.approx(expected, rel=1e-4) and result[0] < 1.0
+    assert result[2:].tolist() == [3.0, 4.0]  # an ended episode (or a world reset this step) costs nothing
+
+
+def test_planner_with_a_gait_scores_the_same_candidates_lower_by_the_gait_cost_alone():
+    env = QuadrupedEnv(task="walk4", num_envs=2, device="cpu", seed=1, randomize=True)
+    env.reset()
+    plain = SamplingPlanner(env, PlannerConfig(**TINY), seed=0)
+    with_gait = SamplingPlanner(env, PlannerConfig(**TINY, gait_weight=0.2), seed=0)
+    candidates = 0.3 * torch.randn(2, TINY["samples"], TINY["knots"], 12, generator=torch.Generator().manual_seed(1))
+    returns = plain.rollout_returns(candidates.clone()).clone()
+    returns_gait = with_gait.rollout_returns(candidates.clone()).clone()
+    assert torch.all(returns_gait < returns)  # the trot asks feet to lift that these random offsets keep down
+    assert torch.equal(plain.rollout_returns(candidates.clone()), returns)  # R itself is unchanged
 
 
 # ------------------------------------------------------------------------------------------------ cloning

@@ -13,7 +13,7 @@ Everything the stages know is in files under RUNS (default runs/gpu_session): qu
 stage can be called twice and a fresh machine continues from what an earlier one left (a run cut off mid-way resumes
 from its latest checkpoint). Settings come from the environment (see tools/gpu_session.sh): DEVICE, NUM_ENVS, SAMPLES
 (when set, every run's budget), BUDGET_WALK43 / BUDGET_WALK21 (the budgets otherwise: 50e6 / 100e6), EVAL_EPISODES,
-EVAL_PARALLEL, EXTRAS, MPC_TASKS, PLAN_FILTER, SAVE_INTERVAL, DRY_RUN.
+EVAL_PARALLEL, EXTRAS, MPC_TASKS, MPC_SETTINGS, PLAN_FILTER, SAVE_INTERVAL, DRY_RUN.
 """
 
 from __future__ import annotations
@@ -142,8 +142,8 @@ def default_plan() -> list[Entry]:
     for task in TASKS:
         for method in ("mappo", "ppo"):
             entries.append(run(f"{task}_{method}_seed0", "table1", task, method))
-    for task in setting("MPC_TASKS", "").split():
-        entries.append(Entry(f"{task}_mpc", "mpc", task, "mpc", 0, []))
+    for task in setting("MPC_TASKS", "").split():  # MPC_SETTINGS: the planner's key=value overrides (--mpc)
+        entries.append(Entry(f"{task}_mpc", "mpc", task, "mpc", 0, setting("MPC_SETTINGS", "").split()))
     for method in ("ours", "mappo", "ppo"):
         for task in FAILURE_TASKS:
             entries.append(run(f"{task}_{method}_seed0", "failure", task, method))
@@ -239,7 +239,7 @@ def eval_command(entry: Entry) -> list[str]:
     source = (
         ["--checkpoint", str(entry.run_dir / "checkpoints" / "latest.pt")]
         if entry.trains
-        else ["--policy", "mpc", "--task", entry.task]
+        else ["--policy", "mpc", "--task", entry.task, *(arg for item in entry.overrides for arg in ("--mpc", item))]
     )
     command = [
         PYTHON,

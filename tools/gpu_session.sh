@@ -17,7 +17,8 @@
 # 50e6 for walk4, walk3 and the failure tasks, 100e6 for walk2 and walk1), SAMPLES (when set, every run's budget:
 # a short lease), SAVE_INTERVAL (iterations between checkpoints), EVAL_EPISODES (300), EVAL_PARALLEL (2),
 # EXTRAS (1: the studies after Table 1),
-# MPC_TASKS ("": e.g. "walk4 walk2" queues `evaluate --policy mpc` after Table 1), SIZES (bench env worlds, 1024,4096)
+# MPC_TASKS ("": e.g. "walk4 walk2" queues `evaluate --policy mpc` after Table 1), MPC_SETTINGS (planner overrides for
+# both, e.g. "samples=512 gait_weight=0.1"), SIZES (bench env worlds, 1024,4096)
 # and LARGE_SIZES (16384,32768, timed last, into env_large.json; empty skips them), RUNS, WARP_CACHE_TAR (a packed
 # ~/.cache/warp from tools/warp_kernel_cache.py, unpacked by check).
 # Every stage is safe to call twice: it reads what earlier stages left in files under $RUNS, and a job already
@@ -110,7 +111,8 @@ case "$stage" in
     for task in ${MPC_TASKS:-walk4 walk2}; do
       d=$RUNS/mpc/${task}_mpc
       command="$command; mkdir -p $d; [ -f $d/eval/final_seed0.json ] || timeout --foreground ${MPC_SECONDS:-240} $PY -m warp_quad.evaluate \
-        --policy mpc --task $task --device $DEVICE --episodes ${MPC_EPISODES:-16} --seed 0 --out $d/eval/final_seed0.json \
+        --policy mpc --task $task $(for item in ${MPC_SETTINGS:-}; do printf -- '--mpc %s ' "$item"; done)--device $DEVICE \
+        --episodes ${MPC_EPISODES:-16} --seed 0 --out $d/eval/final_seed0.json \
         > $d/eval.log 2>&1; echo \"$task mpc: exit status \$?\""
     done
     start mpc "$command"

@@ -50,6 +50,14 @@ class PlannerConfig:
     """Plan through the RMP layer: every leg runs the target RMP, the planner adds joint offsets on top."""
     max_planning_worlds: int = 16_384
     """Refuse to build more planning worlds than this (evaluated robots x samples)."""
+    gait_weight: float = 0.0
+    """Weight of the reference-gait term in the objective (warp_quad/mpc/gait.py); 0: the paper's reward alone."""
+    gait_period: float = 0.5
+    """[s] one cycle of the reference gait."""
+    gait_height: float = 0.08
+    """[m] peak foot height of a swing in the reference gait."""
+    gait_tolerance: float = 0.05
+    """[m] a foot this far off its reference height costs gait_weight per step."""
 
     def __post_init__(self):
         def integer_at_least(name, low):
@@ -68,10 +76,13 @@ class PlannerConfig:
                 f"mpc.replan_every={self.replan_every} exceeds mpc.horizon={self.horizon}: "
                 "the plan would run out before the next replan"
             )
-        for name in ("noise", "temperature", "action_limit"):
+        for name in ("noise", "temperature", "action_limit", "gait_period", "gait_height", "gait_tolerance"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
                 raise ConfigError(f"mpc.{name} must be a number > 0, got {value!r}")
+        weight = self.gait_weight
+        if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight >= 0:
+            raise ConfigError(f"mpc.gait_weight must be a number >= 0, got {self.gait_weight!r}")
         if not (isinstance(self.noise_decay, (int, float)) and 0 < self.noise_decay <= 1):
             raise ConfigError(f"mpc.noise_decay must be in (0, 1], got {self.noise_decay!r}")
         if self.update not in UPDATES:

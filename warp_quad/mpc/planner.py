@@ -4,7 +4,8 @@ One replan, for all E evaluated robots at once (P = E x K planning worlds in one
 
 1. candidates = nominal + noise (candidate 0 of every robot is the nominal itself), clipped;
 2. every planning world is cloned from its robot's current state and runs its candidate for H control steps
-   through the env's own control step, so its return is the paper's reward R summed until the episode would end;
+   through the env's own control step, so its return is the paper's reward R summed until the episode would end
+   (minus a reference gait's foot-height cost where mpc.gait_weight > 0: warp_quad/mpc/gait.py);
 3. the robot's new nominal is the MPPI (or best-of) combination of its candidates;
 repeated `iterations` times with the noise shrinking by `noise_decay`. Between replans the robot plays the
 nominal's first R actions, then the nominal is shifted R steps on (warm start).
@@ -24,8 +25,10 @@ import warp as wp
 
 from warp_quad.env.quadruped import QuadrupedEnv
 from warp_quad.kernels.env.cloning import accumulate_return, start_returns
+from warp_quad.kernels.env.gait import subtract_gait_cost
 from warp_quad.mpc.cloning import WorldCloner
 from warp_quad.mpc.config import PlannerConfig, check_planning_budget
+from warp_quad.mpc.gait import gait_reference
 from warp_quad.mpc.spline import spline_basis, spline_shift
 from warp_quad.mpc.update import candidate_weights, combine_candidates
 
@@ -49,6 +52,8 @@ class SamplingPlanner:
         self.planning.reset()
         self.cloner = WorldCloner(env, self.planning, samples)
         self._step_phases = self.planning.control_step_phases()
+        penalised = tuple(self.planning.task.penalised_mask.tolist())
+        self._gait = gait_reference(cfg, penalised, self.planning.control_dt)  # None: R alone
         self._model_offset = None  # world offset of the evaluated env whose model the planning worlds hold
         self._graph = None
         device = env.device
@@ -126,6 +131,20 @@ class SamplingPlanner:
             wp.copy(planning.buffers.actuation.actions, self._actions[step])
             for _phase, launch in self._step_phases:  # the env's whole control step, as `step` runs it
                 launch()
+            if self._gait is not None:
+                wp.launch(
+                    subtract_gait_cost,
+                    dim=self.planning_worlds,
+                    inputs=[
+                        planning.robot_args,
+                        self._gait,
+                        planning.state_0.body_q,
+                        planning.buffers.episode,
+                        planning.buffers.out.done,
+                        self._alive,
+                        self._returns,
+                    ],
+                )
             wp.launch(
                 accumulate_return,
                 dim=self.planning_worlds,
