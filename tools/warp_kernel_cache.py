@@ -41,12 +41,15 @@ def record_launch_block_dims() -> None:
 
 
 def run_workloads(worlds: int) -> None:
-    """The lease's paths on the CPU: the CUDA tests' env modes, the benchmarks, training of each method, the tasks."""
+    """The lease's paths on the CPU: the CUDA tests' env modes, the benchmarks, training of each method, the tasks,
+    the MPC planner (its cloning and reference-gait kernels)."""
     import torch
 
     from warp_quad.bench import main as bench
     from warp_quad.env.config import ActionConfig, EnvConfig
     from warp_quad.env.quadruped import QuadrupedEnv
+    from warp_quad.mpc.config import PlannerConfig
+    from warp_quad.mpc.controller import MPCController
 
     out = Path(tempfile.mkdtemp(prefix="warp_kernel_cache_"))
     bench(["env", "--device", "cpu", "--num-envs", str(worlds), "--steps", "3", "--out", str(out / "env.json")])
@@ -61,6 +64,10 @@ def run_workloads(worlds: int) -> None:
             actions = (torch.zeros(worlds, 4, dtype=torch.long), offsets) if mode == "ours" else offsets
             for _ in range(2):
                 env.step(actions)
+    env = QuadrupedEnv(EnvConfig(num_envs=2, device="cpu"), randomize=True)
+    controller = MPCController(env, PlannerConfig(samples=2, horizon=2, knots=2, replan_every=1, gait_weight=0.1))
+    obs, state = env.reset()
+    env.step(controller(obs, state)[0])
     shutil.rmtree(out, ignore_errors=True)
 
 
