@@ -331,8 +331,16 @@ def test_the_default_sizes_fit():
 # -------------------------------------------------------------------------------------------------- interrupts
 
 
+@pytest.fixture
+def sigint_raises():
+    """Python's own SIGINT handler, also where pytest started with SIGINT ignored (a shell's background job)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_ctrl_c_or_sigterm_ends_with_one_line_and_no_partial_output(capsys, monkeypatch, tmp_path, sig):
+def test_ctrl_c_or_sigterm_ends_with_one_line_and_no_partial_output(capsys, monkeypatch, tmp_path, sig, sigint_raises):
     from warp_quad.utils.atomic_io import atomic_path
 
     def interrupted_write(path, record):  # the signal arrives while the JSON is half written
@@ -404,7 +412,9 @@ def _send(sig):
 
 
 @pytest.mark.parametrize("command", ["train", "export_usd", "report"])
-def test_ctrl_c_in_any_command_ends_with_one_line_and_leaves_nothing(capsys, monkeypatch, tmp_path, command):
+def test_ctrl_c_in_any_command_ends_with_one_line_and_leaves_nothing(
+    capsys, monkeypatch, tmp_path, command, sigint_raises
+):
     _write(tmp_path / "runs" / "a.json", _record())
     main, argv = {
         "train": (train.main, ["--run-dir", str(tmp_path / "new_run"), *TINY]),  # stopped while building the env
