@@ -133,13 +133,14 @@ def test_gait_cost_is_the_weighted_squared_miss_of_each_gait_foot_and_skips_ende
         inputs=[env.robot_args, gait, env.state_0.body_q, env.buffers.episode, done, alive, total],
     )
     seconds = env.buffers.episode.episode_step.numpy() * env.control_dt
+    heights = foot_heights(env)
     expected = []
     for n, before in enumerate([1.0, 2.0]):
         cost = 0.0
         for leg in range(4):
             phase = (seconds[n] / 0.4 + phases[leg]) % 1.0
             target = 0.0 if phase < duty else 0.1 * np.sin(np.pi * (phase - duty) / (1 - duty))
-            cost += active[leg] * ((target - max(foot_heights(env)[n, leg], 0.0)) / 0.05) ** 2
+            cost += active[leg] * ((target - max(heights[n, leg], 0.0)) / 0.05) ** 2
         expected.append(before - 0.3 * cost)
     result = total.numpy()
     assert seconds[0] == pytest.approx(7 * env.control_dt)

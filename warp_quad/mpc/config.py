@@ -82,7 +82,7 @@ class PlannerConfig:
                 raise ConfigError(f"mpc.{name} must be a number > 0, got {value!r}")
         weight = self.gait_weight
         if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight >= 0:
-            raise ConfigError(f"mpc.gait_weight must be a number >= 0, got {self.gait_weight!r}")
+            raise ConfigError(f"mpc.gait_weight must be a number >= 0, got {weight!r}")
         if not (isinstance(self.noise_decay, (int, float)) and 0 < self.noise_decay <= 1):
             raise ConfigError(f"mpc.noise_decay must be in (0, 1], got {self.noise_decay!r}")
         if self.update not in UPDATES:
