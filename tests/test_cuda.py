@@ -44,14 +44,15 @@ def test_cuda_and_cpu_agree_on_first_steps():
     torch.testing.assert_close(results[0], results[1], atol=2e-3, rtol=1e-3)
 
 
-@pytest.mark.parametrize("gait_weight", [0.0, 0.1])  # the reference gait's cost is one more launch in the graph
-def test_mpc_planning_loop_has_no_host_sync_and_its_rollout_is_one_graph(gait_weight):
+# the reference gait's and the trunk height's costs are launches in the graph, the effort term torch work beside it
+@pytest.mark.parametrize("terms", [{}, {"gait_weight": 0.1}, {"height_weight": 0.5, "effort_weight": 0.1}])
+def test_mpc_planning_loop_has_no_host_sync_and_its_rollout_is_one_graph(terms):
     from warp_quad.mpc.config import PlannerConfig
     from warp_quad.mpc.controller import MPCController
 
     n = 4
     env = QuadrupedEnv(EnvConfig(num_envs=n, device="cuda:0"), randomize=True)
-    cfg = PlannerConfig(samples=32, horizon=8, knots=3, replan_every=2, iterations=2, gait_weight=gait_weight)
+    cfg = PlannerConfig(samples=32, horizon=8, knots=3, replan_every=2, iterations=2, **terms)
     controller = MPCController(env, cfg, seed=0)
     obs, state = env.reset()
     for _ in range(2):  # first replan: model clone, warm-up rollout and graph capture, all outside the check
@@ -68,7 +69,7 @@ def test_mpc_planning_loop_has_no_host_sync_and_its_rollout_is_one_graph(gait_we
     finally:
         torch.cuda.set_sync_debug_mode("default")
     returns = planner.returns_torch.view(n, cfg.samples)
-    assert torch.isfinite(returns).all() and (gait_weight > 0 or (returns > 0).all())
+    assert torch.isfinite(returns).all() and (terms or (returns > 0).all())
     assert torch.isfinite(obs).all() and actions.abs().sum() > 0  # the nominal moved off zero
     assert planner.env_steps == 11 * cfg.iterations * n * cfg.samples * cfg.horizon  # 11 replans in 22 steps
 

@@ -15,6 +15,7 @@ from warp_quad.eval.record import validate_record
 from warp_quad.eval.report import table1_markdown
 from warp_quad.eval.rollout import scripted_policy
 from warp_quad.kernels.env.gait import subtract_gait_cost
+from warp_quad.kernels.env.stance import subtract_height_cost
 from warp_quad.mpc.cloning import WorldCloner
 from warp_quad.mpc.config import PlannerConfig, apply_overrides, check_planning_budget, for_device
 from warp_quad.mpc.controller import MPCController
@@ -69,6 +70,9 @@ def test_bad_planner_settings_are_clear_errors():
         ({"gait_weight": -0.1}, "mpc.gait_weight"),
         ({"gait_period": 0.0}, "mpc.gait_period"),
         ({"gait_height": -0.05}, "mpc.gait_height"),
+        ({"height_weight": -1.0}, "mpc.height_weight"),
+        ({"height_tolerance": 0.0}, "mpc.height_tolerance"),
+        ({"effort_weight": -0.5}, "mpc.effort_weight"),
     ]:
         with pytest.raises(ConfigError, match=words):
             PlannerConfig(**fields)
@@ -80,6 +84,14 @@ def test_bad_planner_settings_are_clear_errors():
         check_planning_budget(cfg, robots=5, device="cpu", free_bytes=2**40)
     with pytest.raises(ConfigError, match="GiB free"):
         check_planning_budget(cfg, robots=4, device="cpu", free_bytes=2**20)
+
+
+def test_every_planner_setting_has_a_row_in_the_docs_settings_table():
+    from pathlib import Path
+
+    table = (Path(__file__).resolve().parents[1] / "docs" / "MPC.md").read_text()
+    fields = [field.name for field in dataclasses.fields(PlannerConfig)]
+    assert [name for name in fields if f"| `{name}`" not in table] == []
 
 
 def test_defaults_per_device_are_tiny_on_cpu_and_dial_mpc_scale_on_cuda():
@@ -158,6 +170,61 @@ def test_planner_with_a_gait_scores_the_same_candidates_lower_by_the_gait_cost_a
     returns_gait = with_gait.rollout_returns(candidates.clone()).clone()
     assert torch.all(returns_gait < returns)  # the trot asks feet to lift that these random offsets keep down
     assert torch.equal(plain.rollout_returns(candidates.clone()), returns)  # R itself is unchanged
+
+
+def test_height_cost_is_the_weighted_squared_height_error_and_skips_ended_worlds():
+    env = QuadrupedEnv(task="walk4", num_envs=4, device="cpu", seed=3, randomize=True)
+    env.reset()
+    for _ in range(5):  # the trunk off its target height
+        env.step(0.8 * torch.randn(4, 4, 3, generator=torch.Generator().manual_seed(2)))
+    alive = wp.array([1, 1, 0, 1], dtype=int)
+    done = wp.array([False, False, False, True], dtype=bool)
+    total = wp.array([1.0, 2.0, 3.0, 4.0], dtype=float)
+    wp.launch(subtract_height_cost, dim=4, inputs=[0.4, 0.02, env.buffers.out.com_error, done, alive, total])
+    dz = env.buffers.out.com_error.numpy()[:, 2]
+    assert np.all(np.abs(dz[:2]) > 1e-3)  # the case the test is about: a real height error
+    result = total.numpy()
+    assert result[:2] == pytest.approx([1.0 - 0.4 * (dz[0] / 0.02) ** 2, 2.0 - 0.4 * (dz[1] / 0.02) ** 2], rel=1e-5)
+    assert result[2:].tolist() == [3.0, 4.0]
+
+
+def test_planner_with_a_height_term_prefers_the_candidate_that_keeps_the_trunk_up():
+    env = QuadrupedEnv(task="walk4", num_envs=1, device="cpu", seed=1, randomize=False)
+    env.reset()
+    for _ in range(50):  # past the drop from the spawn height: the trunk stands near its target height
+        env.step(torch.zeros(1, 4, 3))
+    cfg = dict(TINY, samples=2)
+    plain = SamplingPlanner(env, PlannerConfig(**cfg), seed=0)
+    with_height = SamplingPlanner(env, PlannerConfig(**cfg, height_weight=1.0, height_tolerance=0.02), seed=0)
+    candidates = torch.zeros(1, 2, TINY["knots"], 12)
+    # candidate 1 bends every knee further (KFE, the third joint of a leg; front knees bend negative): the trunk sinks
+    candidates[0, 1, :, 2::3] = torch.tensor([-0.8, -0.8, 0.8, 0.8])
+    returns = plain.rollout_returns(candidates.clone()).clone()
+    returns_height = with_height.rollout_returns(candidates.clone()).clone()
+    assert torch.all(returns_height < returns)
+    drop = (returns - returns_height)[0]
+    assert drop[1] > 5 * drop[0]  # the sinking candidate pays far more than standing still
+    assert torch.equal(plain.rollout_returns(candidates.clone()), returns)  # R itself is unchanged
+
+
+def test_effort_term_charges_the_squared_offsets_and_a_heavy_one_keeps_the_standing_plan():
+    env = QuadrupedEnv(task="walk4", num_envs=2, device="cpu", seed=1, randomize=True)
+    env.reset()
+    candidates = 0.3 * torch.randn(2, TINY["samples"], TINY["knots"], 12, generator=torch.Generator().manual_seed(4))
+    planner = SamplingPlanner(env, PlannerConfig(**TINY), seed=0)
+    planner.rollout_returns(candidates)
+    steps = torch.einsum("hk,eskd->hesd", planner.basis, candidates)  # [H, E, K, 12] the actions rolled out
+    assert torch.allclose(planner.candidate_effort(), steps.square().mean(dim=3).sum(dim=0), atol=1e-6)
+
+    for _ in range(40):  # standing, past the drop from the spawn height: candidates now differ in what they earn
+        env.step(torch.zeros(2, 4, 3))
+    nominals = {}
+    for weight in (0.0, 1e3):  # best-of from a zero nominal: candidate 0 (all zeros) costs no effort at all
+        planner = SamplingPlanner(env, PlannerConfig(**dict(TINY, update="best"), effort_weight=weight), seed=0)
+        planner.plan()
+        nominals[weight] = planner.nominal.clone()
+    assert nominals[0.0].abs().amax() > 0.1  # without the term some noisy candidate wins
+    assert torch.equal(nominals[1e3], torch.zeros_like(nominals[1e3]))
 
 
 # ------------------------------------------------------------------------------------------------ cloning

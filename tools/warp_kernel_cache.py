@@ -65,7 +65,9 @@ def run_workloads(worlds: int) -> None:
             for _ in range(2):
                 env.step(actions)
     env = QuadrupedEnv(EnvConfig(num_envs=2, device="cpu"), randomize=True)
-    controller = MPCController(env, PlannerConfig(samples=2, horizon=2, knots=2, replan_every=1, gait_weight=0.1))
+    controller = MPCController(
+        env, PlannerConfig(samples=2, horizon=2, knots=2, replan_every=1, gait_weight=0.1, height_weight=0.5)
+    )
     obs, state = env.reset()
     env.step(controller(obs, state)[0])
     shutil.rmtree(out, ignore_errors=True)

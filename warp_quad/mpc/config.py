@@ -58,6 +58,12 @@ class PlannerConfig:
     """[m] peak foot height of a swing in the reference gait."""
     gait_tolerance: float = 0.05
     """[m] a foot this far off its reference height costs gait_weight per step."""
+    height_weight: float = 0.0
+    """Weight of the trunk-height term in the objective (warp_quad/kernels/env/stance.py); 0: no such term."""
+    height_tolerance: float = 0.05
+    """[m] a centre of mass this far below (or above) its target height costs height_weight per step."""
+    effort_weight: float = 0.0
+    """Weight of the joint-offset term: effort_weight x the mean squared offset, per planned step; 0: none."""
 
     def __post_init__(self):
         def integer_at_least(name, low):
@@ -76,13 +82,22 @@ class PlannerConfig:
                 f"mpc.replan_every={self.replan_every} exceeds mpc.horizon={self.horizon}: "
                 "the plan would run out before the next replan"
             )
-        for name in ("noise", "temperature", "action_limit", "gait_period", "gait_height", "gait_tolerance"):
+        for name in (
+            "noise",
+            "temperature",
+            "action_limit",
+            "gait_period",
+            "gait_height",
+            "gait_tolerance",
+            "height_tolerance",
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
                 raise ConfigError(f"mpc.{name} must be a number > 0, got {value!r}")
-        weight = self.gait_weight
-        if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight >= 0:
-            raise ConfigError(f"mpc.gait_weight must be a number >= 0, got {weight!r}")
+        for name in ("gait_weight", "height_weight", "effort_weight"):
+            weight = getattr(self, name)
+            if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight >= 0:
+                raise ConfigError(f"mpc.{name} must be a number >= 0, got {weight!r}")
         if not (isinstance(self.noise_decay, (int, float)) and 0 < self.noise_decay <= 1):
             raise ConfigError(f"mpc.noise_decay must be in (0, 1], got {self.noise_decay!r}")
         if self.update not in UPDATES:

@@ -5,7 +5,9 @@ One replan, for all E evaluated robots at once (P = E x K planning worlds in one
 1. candidates = nominal + noise (candidate 0 of every robot is the nominal itself), clipped;
 2. every planning world is cloned from its robot's current state and runs its candidate for H control steps
    through the env's own control step, so its return is the paper's reward R summed until the episode would end
-   (minus a reference gait's foot-height cost where mpc.gait_weight > 0: warp_quad/mpc/gait.py);
+   (minus a reference gait's foot-height cost where mpc.gait_weight > 0: warp_quad/mpc/gait.py, a trunk-height
+   cost where mpc.height_weight > 0: warp_quad/kernels/env/stance.py, and a joint-offset cost where
+   mpc.effort_weight > 0: `candidate_effort`);
 3. the robot's new nominal is the MPPI (or best-of) combination of its candidates;
 repeated `iterations` times with the noise shrinking by `noise_decay`. Between replans the robot plays the
 nominal's first R actions, then the nominal is shifted R steps on (warm start).
@@ -26,6 +28,7 @@ import warp as wp
 from warp_quad.env.quadruped import QuadrupedEnv
 from warp_quad.kernels.env.cloning import accumulate_return, start_returns
 from warp_quad.kernels.env.gait import subtract_gait_cost
+from warp_quad.kernels.env.stance import subtract_height_cost
 from warp_quad.mpc.cloning import WorldCloner
 from warp_quad.mpc.config import PlannerConfig, check_planning_budget
 from warp_quad.mpc.gait import gait_reference
@@ -82,8 +85,10 @@ class SamplingPlanner:
         self.nominal.mul_((self._episode_step != 0).to(self.nominal.dtype).view(-1, 1, 1))
         for iteration in range(self.cfg.iterations):
             self.sample_candidates(self.cfg.noise * self.cfg.noise_decay**iteration)
-            returns = self.rollout_returns(self.candidates)
-            weights = candidate_weights(returns, self.cfg.update, self.cfg.temperature)
+            objective = self.rollout_returns(self.candidates)
+            if self.cfg.effort_weight > 0:
+                objective = objective - self.cfg.effort_weight * self.candidate_effort()
+            weights = candidate_weights(objective, self.cfg.update, self.cfg.temperature)
             self.nominal.copy_(combine_candidates(weights, self.candidates))
 
     def sample_candidates(self, noise_std: float) -> None:
@@ -100,6 +105,11 @@ class SamplingPlanner:
         self._launch_rollout()
         self.env_steps += self.planning_worlds * self.cfg.horizon
         return self.returns_torch.view(self.env.num_envs, self.cfg.samples)
+
+    def candidate_effort(self) -> torch.Tensor:
+        """[E, K]: the mean squared joint offset summed over the horizon, of the candidates just rolled out."""
+        effort = self.actions_torch.square().mean(dim=2).sum(dim=0)
+        return effort.view(self.env.num_envs, self.cfg.samples)
 
     def sync_model(self) -> None:
         """Copy the evaluated worlds' model parameters when they changed (a new batch: `set_world_offset`)."""
@@ -140,6 +150,19 @@ class SamplingPlanner:
                         self._gait,
                         planning.state_0.body_q,
                         planning.buffers.episode,
+                        planning.buffers.out.done,
+                        self._alive,
+                        self._returns,
+                    ],
+                )
+            if self.cfg.height_weight > 0:
+                wp.launch(
+                    subtract_height_cost,
+                    dim=self.planning_worlds,
+                    inputs=[
+                        float(self.cfg.height_weight),
+                        float(self.cfg.height_tolerance),
+                        planning.buffers.out.com_error,
                         planning.buffers.out.done,
                         self._alive,
                         self._returns,
