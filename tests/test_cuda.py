@@ -44,8 +44,12 @@ def test_cuda_and_cpu_agree_on_first_steps():
     torch.testing.assert_close(results[0], results[1], atol=2e-3, rtol=1e-3)
 
 
-# the reference gait's and the trunk height's costs are launches in the graph, the effort term torch work beside it
-@pytest.mark.parametrize("terms", [{}, {"gait_weight": 0.1}, {"height_weight": 0.5, "effort_weight": 0.1}])
+# the reference gait's and the trunk height's costs are launches in the graph; the effort term and the swing prior
+# are torch work beside it
+TERMS = [{}, {"gait_weight": 0.1}, {"height_weight": 0.5, "effort_weight": 0.1, "swing_lift": 0.3}]
+
+
+@pytest.mark.parametrize("terms", TERMS)
 def test_mpc_planning_loop_has_no_host_sync_and_its_rollout_is_one_graph(terms):
     from warp_quad.mpc.config import PlannerConfig
     from warp_quad.mpc.controller import MPCController

@@ -19,7 +19,7 @@ from warp_quad.kernels.env.stance import subtract_height_cost
 from warp_quad.mpc.cloning import WorldCloner
 from warp_quad.mpc.config import PlannerConfig, apply_overrides, check_planning_budget, for_device
 from warp_quad.mpc.controller import MPCController
-from warp_quad.mpc.gait import gait_reference, leg_phases
+from warp_quad.mpc.gait import SwingPrior, gait_reference, leg_phases
 from warp_quad.mpc.planner import SamplingPlanner
 from warp_quad.mpc.spline import spline_basis, spline_shift
 from warp_quad.mpc.update import candidate_weights, combine_candidates
@@ -73,6 +73,7 @@ def test_bad_planner_settings_are_clear_errors():
         ({"height_weight": -1.0}, "mpc.height_weight"),
         ({"height_tolerance": 0.0}, "mpc.height_tolerance"),
         ({"effort_weight": -0.5}, "mpc.effort_weight"),
+        ({"swing_lift": -0.2}, "mpc.swing_lift"),
     ]:
         with pytest.raises(ConfigError, match=words):
             PlannerConfig(**fields)
@@ -213,8 +214,8 @@ def test_effort_term_charges_the_squared_offsets_and_a_heavy_one_keeps_the_stand
     candidates = 0.3 * torch.randn(2, TINY["samples"], TINY["knots"], 12, generator=torch.Generator().manual_seed(4))
     planner = SamplingPlanner(env, PlannerConfig(**TINY), seed=0)
     planner.rollout_returns(candidates)
-    steps = torch.einsum("hk,eskd->hesd", planner.basis, candidates)  # [H, E, K, 12] the actions rolled out
-    assert torch.allclose(planner.candidate_effort(), steps.square().mean(dim=3).sum(dim=0), atol=1e-6)
+    rolled = planner.actions_torch.view(TINY["horizon"], 2, TINY["samples"], 12)  # the actions rolled out
+    assert torch.allclose(planner.candidate_effort(candidates), rolled.square().mean(dim=3).sum(dim=0), atol=1e-6)
 
     for _ in range(40):  # standing, past the drop from the spawn height: candidates now differ in what they earn
         env.step(torch.zeros(2, 4, 3))
@@ -225,6 +226,44 @@ def test_effort_term_charges_the_squared_offsets_and_a_heavy_one_keeps_the_stand
         nominals[weight] = planner.nominal.clone()
     assert nominals[0.0].abs().amax() > 0.1  # without the term some noisy candidate wins
     assert torch.equal(nominals[1e3], torch.zeros_like(nominals[1e3]))
+
+
+def test_swing_prior_flexes_hip_and_knee_of_swinging_legs_only_along_the_standing_pose():
+    default_q = np.array([[0.0, 0.4, -0.8], [0.0, 0.4, -0.8], [0.0, -0.4, 0.8], [0.0, -0.4, 0.8]], dtype=np.float32)
+    cfg = PlannerConfig(swing_lift=0.3, gait_period=0.4)
+    assert SwingPrior.build(PlannerConfig(), (0, 0, 0, 0), default_q, 0.5, 0.02, "cpu") is None  # the default
+    assert SwingPrior.build(cfg, (1, 1, 0, 1), default_q, 0.5, 0.02, "cpu") is None  # walk1: no gait
+    prior = SwingPrior.build(cfg, (1, 0, 0, 0), default_q, 0.5, 0.02, "cpu")  # walk3: RF, LH, RH step in turn
+    steps = 20  # one 0.4 s cycle at 50 Hz
+    offsets = prior.offsets(torch.tensor([0, 7]), steps).view(steps, 2, 4, 3).numpy()
+    phases, active, duty = leg_phases((1, 0, 0, 0))
+    for world, start in enumerate([0, 7]):
+        for h in range(steps):
+            for leg in range(4):
+                phase = ((start + h) * 0.02 / 0.4 + phases[leg]) % 1.0
+                lift = np.sin(np.pi * (phase - duty) / (1 - duty)) if phase >= duty and active[leg] else 0.0
+                expected = lift * 0.3 / 0.5 * np.sign(default_q[leg]) * np.array([0.0, 1.0, 2.0])
+                np.testing.assert_allclose(offsets[h, world, leg], expected, atol=1e-5)
+    assert np.all(offsets[:, :, 0] == 0)  # the lifted leg of walk3 does not step
+    assert offsets[..., 2].max() > 1.0 and offsets[..., 2].min() < -1.0  # hind knees flex positive, front negative
+
+
+def test_planner_rolls_out_and_plays_the_swing_prior_under_its_offsets():
+    env = QuadrupedEnv(task="walk4", num_envs=2, device="cpu", seed=1, randomize=True)
+    env.reset()
+    for _ in range(3):
+        env.step(torch.zeros(2, 4, 3))
+    planner = SamplingPlanner(env, PlannerConfig(**TINY, swing_lift=0.4), seed=0)
+    prior = planner._swing.offsets(env.views.episode_step, TINY["horizon"])  # [H, E, 12]
+    assert prior.abs().amax() > 0.5  # some leg swings within the horizon
+    candidates = 0.3 * torch.randn(2, TINY["samples"], TINY["knots"], 12, generator=torch.Generator().manual_seed(3))
+    planner.rollout_returns(candidates)
+    spline = torch.einsum("hk,eskd->hesd", planner.basis, candidates)
+    rolled = planner.actions_torch.view(TINY["horizon"], 2, TINY["samples"], 12)
+    torch.testing.assert_close(rolled, spline + prior.unsqueeze(2))
+    planner.nominal.copy_(candidates[:, 1])
+    played = planner.action(0).view(2, 12)
+    torch.testing.assert_close(played, spline[0, :, 1] + prior[0])
 
 
 # ------------------------------------------------------------------------------------------------ cloning

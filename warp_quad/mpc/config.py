@@ -62,6 +62,9 @@ class PlannerConfig:
     """Weight of the trunk-height term in the objective (warp_quad/kernels/env/stance.py); 0: no such term."""
     height_tolerance: float = 0.05
     """[m] a centre of mass this far below (or above) its target height costs height_weight per step."""
+    swing_lift: float = 0.0
+    """[rad] hip flexion at mid-swing of the reference gait's joint-space stepping prior (the knee flexes twice
+    that) under the planner's offsets (warp_quad/mpc/gait.py, SwingPrior); 0: no prior."""
     effort_weight: float = 0.0
     """Weight of the joint-offset term: effort_weight x the mean squared offset, per planned step; 0: none."""
 
@@ -94,7 +97,7 @@ class PlannerConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
                 raise ConfigError(f"mpc.{name} must be a number > 0, got {value!r}")
-        for name in ("gait_weight", "height_weight", "effort_weight"):
+        for name in ("gait_weight", "height_weight", "effort_weight", "swing_lift"):
             weight = getattr(self, name)
             if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight >= 0:
                 raise ConfigError(f"mpc.{name} must be a number >= 0, got {weight!r}")

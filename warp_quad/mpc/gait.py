@@ -1,12 +1,22 @@
-"""The MPC's reference gait (`warp_quad/kernels/env/gait.py`): which legs step, in which order, from the task.
+"""The MPC's reference gait: which legs step, in which order, from the task; its foot-height cost
+(`warp_quad/kernels/env/gait.py`) and its joint-space swing prior (`SwingPrior`).
 
 The task's supporting legs (those it does not penalise) share the gait: four legs trot (diagonal pairs half a
 cycle apart, half the cycle in stance), three step one at a time (a third of a cycle apart, two thirds in stance),
 two alternate. One supporting leg cannot step without hopping, so walk1 gets no reference.
+
+The swing prior is a feed-forward stepping pattern under the planner's offsets: in a leg's swing its hip and knee
+flex further along the standing pose's own signs (knee twice the hip, which lifts the foot nearly straight up),
+by swing_lift * sin(pi * s) rad at the hip, s the share of the swing done. The planner then searches for offsets
+that steer the stepping robot rather than for a step itself, which 16-64 random knot sequences did not find.
 """
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
+import torch
 import warp as wp
 
 from warp_quad.kernels.conventions import LEGS
@@ -46,3 +56,33 @@ def gait_reference(cfg: PlannerConfig, penalised: tuple[float, ...], control_dt:
     gait.weight = float(cfg.gait_weight)
     gait.control_dt = float(control_dt)
     return gait
+
+
+class SwingPrior:
+    """Joint offsets [H, E, 12] (action units) of the stepping pattern for H control steps from each robot's
+    episode step; added to every candidate's actions and to the robot's own. None of it where swing_lift is 0 or
+    the task has no gait (walk1): `build` returns None."""
+
+    def __init__(self, layout, period: float, lift: float, default_q: np.ndarray, action_scale: float, dt, device):
+        phases, active, duty = layout
+        self.phase = torch.tensor(phases, dtype=torch.float32, device=device)  # [4]
+        self.active = torch.tensor(active, dtype=torch.float32, device=device)
+        self.duty, self.period, self.control_dt = float(duty), float(period), float(dt)
+        flex = np.sign(default_q) * np.array([0.0, 1.0, 2.0], dtype=np.float32)  # HAA, HFE, KFE per leg
+        self.direction = torch.tensor(flex * lift / action_scale, dtype=torch.float32, device=device)  # [4, 3]
+
+    @classmethod
+    def build(cls, cfg: PlannerConfig, penalised, default_q, action_scale: float, control_dt: float, device):
+        layout = leg_phases(penalised)
+        if cfg.swing_lift == 0 or layout is None:
+            return None
+        return cls(layout, cfg.gait_period, cfg.swing_lift, default_q, action_scale, control_dt, device)
+
+    def offsets(self, episode_step: torch.Tensor, steps: int) -> torch.Tensor:
+        """[steps, E, 12]: the prior at episode steps episode_step + 0 .. steps - 1."""
+        ahead = torch.arange(steps, device=episode_step.device).view(-1, 1)
+        seconds = (episode_step.view(1, -1) + ahead).to(torch.float32) * self.control_dt  # [steps, E]
+        phase = torch.frac(seconds.unsqueeze(-1) / self.period + self.phase)  # [steps, E, 4]
+        swing = ((phase - self.duty) / (1.0 - self.duty)).clamp_min(0.0)
+        lift = torch.sin(math.pi * swing) * (phase >= self.duty) * self.active
+        return (lift.unsqueeze(-1) * self.direction).flatten(2)

@@ -31,7 +31,7 @@ from warp_quad.kernels.env.gait import subtract_gait_cost
 from warp_quad.kernels.env.stance import subtract_height_cost
 from warp_quad.mpc.cloning import WorldCloner
 from warp_quad.mpc.config import PlannerConfig, check_planning_budget
-from warp_quad.mpc.gait import gait_reference
+from warp_quad.mpc.gait import SwingPrior, gait_reference
 from warp_quad.mpc.spline import spline_basis, spline_shift
 from warp_quad.mpc.update import candidate_weights, combine_candidates
 
@@ -57,6 +57,9 @@ class SamplingPlanner:
         self._step_phases = self.planning.control_step_phases()
         penalised = tuple(self.planning.task.penalised_mask.tolist())
         self._gait = gait_reference(cfg, penalised, self.planning.control_dt)  # None: R alone
+        self._swing = SwingPrior.build(
+            cfg, penalised, env.default_q, env.cfg.sim.action_scale, env.control_dt, env.device
+        )  # None: the offsets alone
         self._model_offset = None  # world offset of the evaluated env whose model the planning worlds hold
         self._graph = None
         device = env.device
@@ -87,7 +90,7 @@ class SamplingPlanner:
             self.sample_candidates(self.cfg.noise * self.cfg.noise_decay**iteration)
             objective = self.rollout_returns(self.candidates)
             if self.cfg.effort_weight > 0:
-                objective = objective - self.cfg.effort_weight * self.candidate_effort()
+                objective = objective - self.cfg.effort_weight * self.candidate_effort(self.candidates)
             weights = candidate_weights(objective, self.cfg.update, self.cfg.temperature)
             self.nominal.copy_(combine_candidates(weights, self.candidates))
 
@@ -102,14 +105,19 @@ class SamplingPlanner:
         self.sync_model()
         flat = candidates.reshape(self.planning_worlds, self.cfg.knots, ACTION_DIM)
         self.actions_torch.copy_(torch.einsum("hk,pkd->hpd", self.basis, flat))
+        if self._swing is not None:  # the same stepping pattern under every candidate of a robot
+            prior = self._swing.offsets(self._episode_step, self.cfg.horizon)
+            self.actions_torch.view(self.cfg.horizon, self.env.num_envs, self.cfg.samples, ACTION_DIM).add_(
+                prior.unsqueeze(2)
+            )
         self._launch_rollout()
         self.env_steps += self.planning_worlds * self.cfg.horizon
         return self.returns_torch.view(self.env.num_envs, self.cfg.samples)
 
-    def candidate_effort(self) -> torch.Tensor:
-        """[E, K]: the mean squared joint offset summed over the horizon, of the candidates just rolled out."""
-        effort = self.actions_torch.square().mean(dim=2).sum(dim=0)
-        return effort.view(self.env.num_envs, self.cfg.samples)
+    def candidate_effort(self, candidates: torch.Tensor) -> torch.Tensor:
+        """[E, K]: the mean squared joint offset of each candidate [E, K, knots, 12] summed over the horizon (the
+        planner's offsets only: a swing prior under them costs nothing)."""
+        return torch.einsum("hk,eskd->hesd", self.basis, candidates).square().mean(dim=3).sum(dim=0)
 
     def sync_model(self) -> None:
         """Copy the evaluated worlds' model parameters when they changed (a new batch: `set_world_offset`)."""
@@ -124,7 +132,10 @@ class SamplingPlanner:
 
     def action(self, phase: int) -> torch.Tensor:
         """Joint offsets [E, 4, 3] of the nominal sequence `phase` control steps after the last replan."""
-        return torch.einsum("k,ekd->ed", self.basis[phase], self.nominal).view(-1, 4, 3)
+        offsets = torch.einsum("k,ekd->ed", self.basis[phase], self.nominal)
+        if self._swing is not None:
+            offsets = offsets + self._swing.offsets(self._episode_step, 1)[0]
+        return offsets.view(-1, 4, 3)
 
     def shift(self) -> None:
         """Move the nominal sequence replan_every steps on (warm start of the next replan)."""
