@@ -228,7 +228,7 @@ def test_effort_term_charges_the_squared_offsets_and_a_heavy_one_keeps_the_stand
     assert torch.equal(nominals[1e3], torch.zeros_like(nominals[1e3]))
 
 
-def test_swing_prior_flexes_hip_and_knee_of_swinging_legs_only_along_the_standing_pose():
+def test_swing_prior_flexes_hip_and_knee_of_swinging_legs_along_the_standing_pose_and_holds_penalised_legs_up():
     default_q = np.array([[0.0, 0.4, -0.8], [0.0, 0.4, -0.8], [0.0, -0.4, 0.8], [0.0, -0.4, 0.8]], dtype=np.float32)
     cfg = PlannerConfig(swing_lift=0.3, gait_period=0.4)
     assert SwingPrior.build(PlannerConfig(), (0, 0, 0, 0), default_q, 0.5, 0.02, "cpu") is None  # the default
@@ -241,10 +241,11 @@ def test_swing_prior_flexes_hip_and_knee_of_swinging_legs_only_along_the_standin
         for h in range(steps):
             for leg in range(4):
                 phase = ((start + h) * 0.02 / 0.4 + phases[leg]) % 1.0
-                lift = np.sin(np.pi * (phase - duty) / (1 - duty)) if phase >= duty and active[leg] else 0.0
+                lift = np.sin(np.pi * (phase - duty) / (1 - duty)) if phase >= duty else 0.0
+                lift = lift if active[leg] else 1.0  # the penalised leg is held at the swing's peak
                 expected = lift * 0.3 / 0.5 * np.sign(default_q[leg]) * np.array([0.0, 1.0, 2.0])
                 np.testing.assert_allclose(offsets[h, world, leg], expected, atol=1e-5)
-    assert np.all(offsets[:, :, 0] == 0)  # the lifted leg of walk3 does not step
+    np.testing.assert_allclose(offsets[:, :, 0], np.broadcast_to([0.0, 0.6, -1.2], (steps, 2, 3)), atol=1e-6)
     assert offsets[..., 2].max() > 1.0 and offsets[..., 2].min() < -1.0  # hind knees flex positive, front negative
 
 

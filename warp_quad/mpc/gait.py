@@ -7,7 +7,8 @@ two alternate. One supporting leg cannot step without hopping, so walk1 gets no 
 
 The swing prior is a feed-forward stepping pattern under the planner's offsets: in a leg's swing its hip and knee
 flex further along the standing pose's own signs (knee twice the hip, which lifts the foot nearly straight up),
-by swing_lift * sin(pi * s) rad at the hip, s the share of the swing done. The planner then searches for offsets
+by swing_lift * sin(pi * s) rad at the hip, s the share of the swing done; the task's penalised legs are held at
+the swing's peak (walk3's lifted leg off the ground from the start). The planner then searches for offsets
 that steer the stepping robot rather than for a step itself, which 16-64 random knot sequences did not find.
 """
 
@@ -67,6 +68,7 @@ class SwingPrior:
         phases, active, duty = layout
         self.phase = torch.tensor(phases, dtype=torch.float32, device=device)  # [4]
         self.active = torch.tensor(active, dtype=torch.float32, device=device)
+        self.held = 1.0 - self.active  # the task's penalised legs: held at the swing's peak, off the ground
         self.duty, self.period, self.control_dt = float(duty), float(period), float(dt)
         flex = np.sign(default_q) * np.array([0.0, 1.0, 2.0], dtype=np.float32)  # HAA, HFE, KFE per leg
         self.direction = torch.tensor(flex * lift / action_scale, dtype=torch.float32, device=device)  # [4, 3]
@@ -84,5 +86,5 @@ class SwingPrior:
         seconds = (episode_step.view(1, -1) + ahead).to(torch.float32) * self.control_dt  # [steps, E]
         phase = torch.frac(seconds.unsqueeze(-1) / self.period + self.phase)  # [steps, E, 4]
         swing = ((phase - self.duty) / (1.0 - self.duty)).clamp_min(0.0)
-        lift = torch.sin(math.pi * swing) * (phase >= self.duty) * self.active
+        lift = torch.sin(math.pi * swing) * (phase >= self.duty) * self.active + self.held
         return (lift.unsqueeze(-1) * self.direction).flatten(2)
