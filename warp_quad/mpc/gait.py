@@ -61,8 +61,8 @@ def gait_reference(cfg: PlannerConfig, penalised: tuple[float, ...], control_dt:
 
 class SwingPrior:
     """Joint offsets [H, E, 12] (action units) of the stepping pattern for H control steps from each robot's
-    episode step; added to every candidate's actions and to the robot's own. None of it where swing_lift is 0 or
-    the task has no gait (walk1): `build` returns None."""
+    episode step, added to every candidate's actions and to the robot's own. `build` returns None where
+    swing_lift is 0 or the task has no gait (walk1)."""
 
     def __init__(self, layout, period: float, lift: float, default_q: np.ndarray, action_scale: float, dt, device):
         phases, active, duty = layout
