@@ -85,6 +85,6 @@ class SwingPrior:
         ahead = torch.arange(steps, device=episode_step.device).view(-1, 1)
         seconds = (episode_step.view(1, -1) + ahead).to(torch.float32) * self.control_dt  # [steps, E]
         phase = torch.frac(seconds.unsqueeze(-1) / self.period + self.phase)  # [steps, E, 4]
-        swing = ((phase - self.duty) / (1.0 - self.duty)).clamp_min(0.0)
-        lift = torch.sin(math.pi * swing) * (phase >= self.duty) * self.active + self.held
+        swing = ((phase - self.duty) / (1.0 - self.duty)).clamp_min(0.0)  # 0 through the stance: sin(0) = 0
+        lift = torch.sin(math.pi * swing) * self.active + self.held
         return (lift.unsqueeze(-1) * self.direction).flatten(2)
