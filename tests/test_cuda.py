@@ -46,7 +46,11 @@ def test_cuda_and_cpu_agree_on_first_steps():
 
 # the reference gait's and the trunk height's costs are launches in the graph; the effort term and the swing prior
 # are torch work beside it
-TERMS = [{}, {"gait_weight": 0.1}, {"height_weight": 0.5, "effort_weight": 0.1, "swing_lift": 0.3}]
+TERMS = [
+    {},
+    {"gait_weight": 0.1},
+    {"height_weight": 0.5, "effort_weight": 0.1, "swing_lift": 0.3, "swing_stride": 1.0},
+]
 
 
 @pytest.mark.parametrize("terms", TERMS)

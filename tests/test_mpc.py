@@ -15,11 +15,13 @@ from warp_quad.eval.record import validate_record
 from warp_quad.eval.report import table1_markdown
 from warp_quad.eval.rollout import scripted_policy
 from warp_quad.kernels.env.gait import subtract_gait_cost
+from warp_quad.kernels.env.observations import STATE_DIM, TRUNK_LAYOUT
 from warp_quad.kernels.env.stance import subtract_height_cost
 from warp_quad.mpc.cloning import WorldCloner
 from warp_quad.mpc.config import PlannerConfig, apply_overrides, check_planning_budget, for_device
+from warp_quad.mpc.config import check_task as check_planner_task
 from warp_quad.mpc.controller import MPCController
-from warp_quad.mpc.gait import SwingPrior, gait_reference, leg_phases
+from warp_quad.mpc.gait import MAX_STRIDE, SwingPrior, gait_reference, leg_phases
 from warp_quad.mpc.planner import SamplingPlanner
 from warp_quad.mpc.spline import spline_basis, spline_shift
 from warp_quad.mpc.update import candidate_weights, combine_candidates
@@ -74,6 +76,8 @@ def test_bad_planner_settings_are_clear_errors():
         ({"height_tolerance": 0.0}, "mpc.height_tolerance"),
         ({"effort_weight": -0.5}, "mpc.effort_weight"),
         ({"swing_lift": -0.2}, "mpc.swing_lift"),
+        ({"swing_stride": -1.0}, "mpc.swing_stride"),
+        ({"stride_feedback": -1.0}, "mpc.stride_feedback"),
     ]:
         with pytest.raises(ConfigError, match=words):
             PlannerConfig(**fields)
@@ -231,9 +235,9 @@ def test_effort_term_charges_the_squared_offsets_and_a_heavy_one_keeps_the_stand
 def test_swing_prior_flexes_hip_and_knee_of_swinging_legs_along_the_standing_pose_and_holds_penalised_legs_up():
     default_q = np.array([[0.0, 0.4, -0.8], [0.0, 0.4, -0.8], [0.0, -0.4, 0.8], [0.0, -0.4, 0.8]], dtype=np.float32)
     cfg = PlannerConfig(swing_lift=0.3, gait_period=0.4)
-    assert SwingPrior.build(PlannerConfig(), (0, 0, 0, 0), default_q, 0.5, 0.02, "cpu") is None  # the default
-    assert SwingPrior.build(cfg, (1, 1, 0, 1), default_q, 0.5, 0.02, "cpu") is None  # walk1: no gait
-    prior = SwingPrior.build(cfg, (1, 0, 0, 0), default_q, 0.5, 0.02, "cpu")  # walk3: RF, LH, RH step in turn
+    assert SwingPrior.build(PlannerConfig(), (0, 0, 0, 0), default_q, 0.5, 0.02, 0.5, "cpu") is None  # the default
+    assert SwingPrior.build(cfg, (1, 1, 0, 1), default_q, 0.5, 0.02, 0.5, "cpu") is None  # walk1: no gait
+    prior = SwingPrior.build(cfg, (1, 0, 0, 0), default_q, 0.5, 0.02, 0.5, "cpu")  # walk3: RF, LH, RH step in turn
     steps = 20  # one 0.4 s cycle at 50 Hz
     offsets = prior.offsets(torch.tensor([0, 7]), steps).view(steps, 2, 4, 3).numpy()
     phases, active, duty = leg_phases((1, 0, 0, 0))
@@ -247,6 +251,48 @@ def test_swing_prior_flexes_hip_and_knee_of_swinging_legs_along_the_standing_pos
                 np.testing.assert_allclose(offsets[h, world, leg], expected, atol=1e-5)
     np.testing.assert_allclose(offsets[:, :, 0], np.broadcast_to([0.0, 0.6, -1.2], (steps, 2, 3)), atol=1e-6)
     assert offsets[..., 2].max() > 1.0 and offsets[..., 2].min() < -1.0  # hind knees flex positive, front negative
+
+
+def test_striding_prior_sweeps_stance_feet_back_and_swing_feet_forward_at_the_desired_velocity():
+    default_q = np.array([[0.0, 0.4, -0.8], [0.0, 0.4, -0.8], [0.0, -0.4, 0.8], [0.0, -0.4, 0.8]], dtype=np.float32)
+    period, dt, height, scale = 0.48, 0.02, 0.5, 0.5  # 24 steps a cycle, 12 in stance
+    cfg = PlannerConfig(swing_stride=1.0, stride_feedback=2.0, gait_period=period)
+    prior = SwingPrior.build(cfg, (0, 0, 0, 0), default_q, scale, dt, height, "cpu")  # walk4: a trot, no lift
+    with pytest.raises(RuntimeError, match="desired_velocity"):
+        prior.offsets(torch.tensor([0]), 1)
+    state = torch.zeros(2, STATE_DIM)
+    state[:, TRUNK_LAYOUT.offset("target_velocity")] = 0.3  # the target walks forward
+    state[1, TRUNK_LAYOUT.offset("com_to_target") + 1] = 0.05  # robot 1 is also 5 cm right of its target
+    velocity = prior.desired_velocity(state)
+    torch.testing.assert_close(velocity, torch.tensor([[0.3, 0.0], [0.3, 0.1]]))
+    steps = round(period / dt)  # one cycle
+    offsets = prior.offsets(torch.tensor([0, 0]), steps).view(steps, 2, 4, 3)
+    amplitude = 0.3 * 0.5 * period / 2  # m: half the distance the body moves over one stance
+    hip_flexion = -amplitude / height / scale  # foot forward of the hip: HFE back (-)
+    # LF starts its stance with the foot forward and ends it behind; the swing brings it forward again
+    torch.testing.assert_close(offsets[0, 0, 0], torch.tensor([0.0, hip_flexion, 0.0]))
+    stance_end = round(0.5 * period / dt)
+    assert offsets[stance_end - 1, 0, 0, 1].item() == pytest.approx((1 - 2 * 11 / 12) * hip_flexion)  # linear
+    assert offsets[:stance_end, 0, 0, 1].diff().min() > 0  # sweeping back monotonically through the stance
+    assert offsets[stance_end:, 0, 0, 1].diff().max() < 0  # and forward through the swing
+    # RF trots half a cycle later; robot 1 also strides to its left (+HAA moves the foot to +y)
+    torch.testing.assert_close(offsets[stance_end, 0, 1], torch.tensor([0.0, hip_flexion, 0.0]))
+    torch.testing.assert_close(offsets[0, 1, 0, 0], torch.tensor(0.1 * 0.5 * period / 2 / height / scale))
+    assert torch.all(offsets[..., 2] == 0)  # knees: no lift asked for
+    state[:, TRUNK_LAYOUT.offset("com_to_target")] = 1.0  # a metre behind: the stride is capped at MAX_STRIDE
+    prior.desired_velocity(state)
+    far = prior.offsets(torch.tensor([0, 0]), 1).view(2, 4, 3)
+    torch.testing.assert_close(far[:, 0, 1], torch.full((2,), -MAX_STRIDE / height / scale))
+    held = SwingPrior.build(cfg, (1, 0, 0, 0), default_q, scale, dt, height, "cpu")  # walk3: LF held, no stride
+    held.desired_velocity(state)
+    assert torch.all(held.offsets(torch.tensor([0, 3]), steps).view(steps, 2, 4, 3)[:, :, 0, :2] == 0)
+
+
+def test_striding_prior_needs_a_level_trunk():
+    check_planner_task(PlannerConfig(swing_stride=1.0), "z")
+    check_planner_task(PlannerConfig(), "x")
+    with pytest.raises(ConfigError, match="mpc.swing_stride needs a task with a level trunk"):
+        check_planner_task(PlannerConfig(swing_stride=1.0), "x")
 
 
 def test_planner_rolls_out_and_plays_the_swing_prior_under_its_offsets():
@@ -265,6 +311,25 @@ def test_planner_rolls_out_and_plays_the_swing_prior_under_its_offsets():
     planner.nominal.copy_(candidates[:, 1])
     played = planner.action(0).view(2, 12)
     torch.testing.assert_close(played, spline[0, :, 1] + prior[0])
+
+
+def test_planner_strides_at_the_velocity_its_robots_need_when_it_replans():
+    env = QuadrupedEnv(task="walk4", num_envs=2, device="cpu", seed=1, randomize=True)
+    env.reset()
+    for _ in range(10):
+        env.step(torch.zeros(2, 4, 3))
+    cfg = PlannerConfig(**TINY, swing_lift=0.3, swing_stride=1.0, stride_feedback=2.0)
+    planner = SamplingPlanner(env, cfg, seed=0)
+    planner.plan()
+    trunk = env.state[:, : TRUNK_LAYOUT.dim]
+    target_velocity = trunk[:, TRUNK_LAYOUT.offset("target_velocity") :][:, :2]
+    to_target = trunk[:, TRUNK_LAYOUT.offset("com_to_target") :][:, :2]
+    assert target_velocity[:, 0].abs().amin() > 0.2  # the target walks along the robot's heading
+    torch.testing.assert_close(planner._swing.velocity, target_velocity + 2.0 * to_target)
+    lift_only = SamplingPlanner(env, dataclasses.replace(cfg, swing_stride=0.0), seed=0)
+    planner.nominal.zero_()  # as the other planner's, which has not planned: what differs is the prior
+    stride = planner.action(0) - lift_only.action(0)
+    assert stride[:, :, 2].abs().amax() == 0 and stride[:, :, :2].abs().amax() > 0.01  # hips stride, knees don't
 
 
 # ------------------------------------------------------------------------------------------------ cloning
@@ -400,6 +465,7 @@ def test_evaluate_cli_refuses_bad_mpc_settings_with_exit_2(tmp_path, capsys):
         (["--mpc", "horizon=4", "--mpc", "replan_every=6"], "exceeds mpc.horizon"),
         (["--mpc", "max_planning_worlds=8", "--batch-size", "2"], "16 planning worlds"),
         (["--mpc", "samples=10000000", "--mpc", "max_planning_worlds=100000000"], "GiB free"),
+        (["--task", "walk2", "--mpc", "swing_stride=1"], "needs a task with a level trunk"),
     ]:
         rc = evaluate_cli.main(["--policy", "mpc", "--episodes", "2", "--device", "cpu", "--out", str(out), *argv])
         err = capsys.readouterr().err

@@ -21,6 +21,7 @@ from warp_quad.eval.progress import StepProgress
 from warp_quad.eval.record import build_record
 from warp_quad.eval.rollout import Policy, make_eval_env, policy_from_args
 from warp_quad.mpc.config import apply_overrides as planner_overrides
+from warp_quad.mpc.config import check_task as check_planner_task
 from warp_quad.mpc.config import for_device as planner_defaults
 from warp_quad.mpc.controller import MPCController, mpc_env_config
 
@@ -220,6 +221,8 @@ def evaluate(
 def mpc_policy(task: str, device: str, seed: int, overrides: list[str]) -> Policy:
     """The sampling MPC as an evaluation policy; its record adds the planner settings and cost."""
     cfg = planner_overrides(planner_defaults(device), overrides)
+    env_config = mpc_env_config(task, seed, cfg)
+    check_planner_task(cfg, env_config.task.posture_axis)
     controllers = []
 
     def make_act(env):
@@ -231,7 +234,7 @@ def mpc_policy(task: str, device: str, seed: int, overrides: list[str]) -> Polic
 
     return Policy(
         "mpc",
-        mpc_env_config(task, seed, cfg),
+        env_config,
         None,
         None,
         make_act,

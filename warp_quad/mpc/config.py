@@ -67,6 +67,11 @@ class PlannerConfig:
     that) under the planner's offsets (warp_quad/mpc/gait.py, SwingPrior); 0: no prior."""
     effort_weight: float = 0.0
     """Weight of the joint-offset term: effort_weight x the mean squared offset, per planned step; 0: none."""
+    swing_stride: float = 0.0
+    """Stride of the stepping prior as a share of the one that walks at the desired velocity (1: matched; hip
+    flexion and abduction sweep the feet back in stance and forward in swing); 0: the prior steps in place."""
+    stride_feedback: float = 1.0
+    """[1/s] the stride's desired velocity: the target's velocity plus this x the planar distance to the target."""
 
     def __post_init__(self):
         def integer_at_least(name, low):
@@ -97,7 +102,7 @@ class PlannerConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
                 raise ConfigError(f"mpc.{name} must be a number > 0, got {value!r}")
-        for name in ("gait_weight", "height_weight", "effort_weight", "swing_lift"):
+        for name in ("gait_weight", "height_weight", "effort_weight", "swing_lift", "swing_stride", "stride_feedback"):
             weight = getattr(self, name)
             if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight >= 0:
                 raise ConfigError(f"mpc.{name} must be a number >= 0, got {weight!r}")
@@ -129,6 +134,16 @@ def for_device(device: str) -> PlannerConfig:
             max_planning_worlds=131_072,
         )
     return PlannerConfig()
+
+
+def check_task(cfg: PlannerConfig, posture_axis: str) -> None:
+    """Settings that only some tasks can use: the stride prior reads the desired velocity in the trunk's x-y
+    plane, which is the ground plane only for a level trunk (posture axis z)."""
+    if cfg.swing_stride > 0 and posture_axis != "z":
+        raise ConfigError(
+            f"mpc.swing_stride needs a task with a level trunk (posture axis z: walk4, walk3, fail1-*), "
+            f"not posture axis {posture_axis!r}"
+        )
 
 
 def apply_overrides(cfg: PlannerConfig, overrides: list[str]) -> PlannerConfig:

@@ -10,6 +10,8 @@ flex further along the standing pose's own signs (knee twice the hip, which lift
 by swing_lift * sin(pi * s) rad at the hip, s the share of the swing done; the task's penalised legs are held at
 the swing's peak (walk3's lifted leg off the ground from the start). The planner then searches for offsets
 that steer the stepping robot rather than for a step itself, which 16-64 random knot sequences did not find.
+Optionally the stepping legs also stride towards the target (`SwingPrior`), so that the planner need not find
+the forward sweep of every foot either.
 """
 
 from __future__ import annotations
@@ -22,9 +24,14 @@ import warp as wp
 
 from warp_quad.kernels.conventions import LEGS
 from warp_quad.kernels.env.gait import GaitReference
+from warp_quad.kernels.env.observations import TRUNK_LAYOUT
 from warp_quad.mpc.config import PlannerConfig
 
 TROT_PHASE = {"LF": 0.0, "RF": 0.5, "LH": 0.5, "RH": 0.0}
+# where the critic state (and every observation) holds the target's velocity and the way to it, trunk frame
+TARGET_VELOCITY = TRUNK_LAYOUT.offset("target_velocity")
+COM_TO_TARGET = TRUNK_LAYOUT.offset("com_to_target")
+MAX_STRIDE = 0.1  # [m] fore-aft / sideways reach of a stride's foot from its hip: 0.2 rad on a 0.5 m leg
 
 
 def leg_phases(penalised: tuple[float, ...]) -> tuple[list[float], list[float], float] | None:
@@ -61,24 +68,45 @@ def gait_reference(cfg: PlannerConfig, penalised: tuple[float, ...], control_dt:
 
 class SwingPrior:
     """Joint offsets [H, E, 12] (action units) of the stepping pattern for H control steps from each robot's
-    episode step, added to every candidate's actions and to the robot's own. `build` returns None where
-    swing_lift is 0 or the task has no gait (walk1)."""
+    episode step, added to every candidate's actions and to the robot's own. `build` returns None where the
+    prior has nothing to do (swing_lift and swing_stride 0, or a task with no gait: walk1).
 
-    def __init__(self, layout, period: float, lift: float, default_q: np.ndarray, action_scale: float, dt, device):
+    With swing_stride > 0 the stepping legs also stride (a Raibert-style foot placement in joint space): over its
+    stance a foot sweeps back from +A to -A relative to its hip, in its swing forward again (-A cos(pi s)), with
+    A = swing_stride x v x (stance seconds) / 2 per planar axis, v the desired velocity in the trunk frame (the
+    target's velocity plus stride_feedback x the planar distance to it, `desired_velocity`), A at most
+    MAX_STRIDE. A foot moves by the hip-to-ground height times the joint angle: +HFE swings it back (-x), +HAA
+    out to +y, on every leg."""
+
+    def __init__(self, layout, cfg: PlannerConfig, default_q: np.ndarray, action_scale: float, dt, leg_height, device):
         phases, active, duty = layout
         self.phase = torch.tensor(phases, dtype=torch.float32, device=device)  # [4]
         self.active = torch.tensor(active, dtype=torch.float32, device=device)
         self.held = 1.0 - self.active  # the task's penalised legs: held at the swing's peak, off the ground
-        self.duty, self.period, self.control_dt = float(duty), float(period), float(dt)
+        self.duty, self.period, self.control_dt = float(duty), float(cfg.gait_period), float(dt)
         flex = np.sign(default_q) * np.array([0.0, 1.0, 2.0], dtype=np.float32)  # HAA, HFE, KFE per leg
-        self.direction = torch.tensor(flex * lift / action_scale, dtype=torch.float32, device=device)  # [4, 3]
+        self.direction = torch.tensor(flex * cfg.swing_lift / action_scale, dtype=torch.float32, device=device)
+        self.stride, self.feedback = float(cfg.swing_stride), float(cfg.stride_feedback)
+        # action units per metre of foot displacement: HAA for y, -HFE for x
+        self.per_metre = 1.0 / (float(leg_height) * action_scale)
+        self.velocity = None  # [E, 2], set by `desired_velocity` before the stride's first offsets
 
     @classmethod
-    def build(cls, cfg: PlannerConfig, penalised, default_q, action_scale: float, control_dt: float, device):
+    def build(
+        cls, cfg: PlannerConfig, penalised, default_q, action_scale: float, control_dt: float, leg_height, device
+    ):
         layout = leg_phases(penalised)
-        if cfg.swing_lift == 0 or layout is None:
+        if (cfg.swing_lift == 0 and cfg.swing_stride == 0) or layout is None:
             return None
-        return cls(layout, cfg.gait_period, cfg.swing_lift, default_q, action_scale, control_dt, device)
+        return cls(layout, cfg, default_q, action_scale, control_dt, leg_height, device)
+
+    def desired_velocity(self, state: torch.Tensor) -> torch.Tensor:
+        """[E, 2] planar velocity the stride walks at, trunk frame, from the critic state [E, S] (kept for the
+        offsets until the next call: one replan's rollouts and the actions played from it use the same)."""
+        target_velocity = state[:, TARGET_VELOCITY : TARGET_VELOCITY + 2]
+        to_target = state[:, COM_TO_TARGET : COM_TO_TARGET + 2]
+        self.velocity = target_velocity + self.feedback * to_target
+        return self.velocity
 
     def offsets(self, episode_step: torch.Tensor, steps: int) -> torch.Tensor:
         """[steps, E, 12]: the prior at episode steps episode_step + 0 .. steps - 1."""
@@ -87,4 +115,17 @@ class SwingPrior:
         phase = torch.frac(seconds.unsqueeze(-1) / self.period + self.phase)  # [steps, E, 4]
         swing = ((phase - self.duty) / (1.0 - self.duty)).clamp_min(0.0)  # 0 through the stance: sin(0) = 0
         lift = torch.sin(math.pi * swing) * self.active + self.held
-        return (lift.unsqueeze(-1) * self.direction).flatten(2)
+        offsets = lift.unsqueeze(-1) * self.direction  # [steps, E, 4, 3]
+        if self.stride > 0:
+            if self.velocity is None:
+                raise RuntimeError("SwingPrior.desired_velocity(state) must run before a striding prior's offsets")
+            stance = (phase / self.duty).clamp_max(1.0)
+            sweep = torch.where(phase < self.duty, 1.0 - 2.0 * stance, -torch.cos(math.pi * swing)) * self.active
+            amplitude = self.velocity * (self.stride * self.duty * self.period / 2.0)  # [E, 2] metres
+            amplitude = amplitude.clamp(-MAX_STRIDE, MAX_STRIDE)
+            foot = sweep.unsqueeze(-1) * amplitude.view(1, -1, 1, 2)  # [steps, E, 4, (x, y)]
+            offsets = (
+                offsets
+                + torch.stack((foot[..., 1], -foot[..., 0], torch.zeros_like(foot[..., 0])), dim=-1) * self.per_metre
+            )
+        return offsets.flatten(2)

@@ -58,7 +58,7 @@ class SamplingPlanner:
         penalised = tuple(self.planning.task.penalised_mask.tolist())
         self._gait = gait_reference(cfg, penalised, self.planning.control_dt)  # None: R alone
         self._swing = SwingPrior.build(
-            cfg, penalised, env.default_q, env.cfg.sim.action_scale, env.control_dt, env.device
+            cfg, penalised, env.default_q, env.cfg.sim.action_scale, env.control_dt, env.standing_height, env.device
         )  # None: the offsets alone
         self._model_offset = None  # world offset of the evaluated env whose model the planning worlds hold
         self._graph = None
@@ -86,6 +86,8 @@ class SamplingPlanner:
         """Replan every robot from its current state: `iterations` rounds of sample, roll out, update."""
         # a robot whose episode just (re)started plans from scratch
         self.nominal.mul_((self._episode_step != 0).to(self.nominal.dtype).view(-1, 1, 1))
+        if self._swing is not None and self.cfg.swing_stride > 0:
+            self._swing.desired_velocity(self.env.state)
         for iteration in range(self.cfg.iterations):
             self.sample_candidates(self.cfg.noise * self.cfg.noise_decay**iteration)
             objective = self.rollout_returns(self.candidates)
