@@ -1,0 +1,40 @@
+"""tools/gpu_lease.sh: the lease's two commands refuse what they cannot do with one line and exit status 2."""
+
+import subprocess
+from pathlib import Path
+
+SCRIPT = Path(__file__).resolve().parent.parent / "tools" / "gpu_lease.sh"
+
+
+def run(*args, env_root: Path) -> subprocess.CompletedProcess:
+    env = {"PATH": "/usr/bin:/bin", "HOME": str(env_root), "LEASE_ROOT": str(env_root / "wq")}
+    return subprocess.run(["bash", str(SCRIPT), *args], capture_output=True, text=True, env=env, timeout=60)
+
+
+def test_an_unknown_stage_exits_2_naming_the_stages(tmp_path):
+    result = run("begin", env_root=tmp_path)
+    assert result.returncode == 2
+    assert result.stderr.strip() == "gpu_lease.sh: unknown stage 'begin' (start, poll)"
+
+
+def test_poll_before_start_exits_2_and_creates_nothing(tmp_path):
+    result = run("poll", env_root=tmp_path)
+    assert result.returncode == 2
+    assert "run start first" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "wq").exists()
+
+
+def test_start_refuses_while_a_lease_runs_and_keeps_its_files(tmp_path):
+    runs = tmp_path / "wq" / "runs" / "gpu_session"
+    runs.mkdir(parents=True)
+    sleeper = subprocess.Popen(["sleep", "30"])
+    try:
+        (runs / "lease.pid").write_text(f"{sleeper.pid}\n")
+        (runs / "lease.log").write_text("earlier work\n")
+        result = run("start", env_root=tmp_path)
+        assert result.returncode == 2
+        assert "already running" in result.stderr
+        assert (runs / "lease.log").read_text() == "earlier work\n"
+    finally:
+        sleeper.kill()
+        sleeper.wait()

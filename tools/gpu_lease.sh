@@ -1,0 +1,84 @@
+#!/usr/bin/env bash
+# One GPU lease from two commands: `start` in the last staging call, then `poll` calls back to back until the lease
+# ends (docs/PERFORMANCE.md, "How a lease runs"). Run from the repository root on the GPU machine.
+#
+#   bash tools/gpu_lease.sh start      copy the code to LEASE_ROOT (so that later calls, which copy the working tree
+#                                      again, cannot change it under running jobs), unpack Warp's kernel cache
+#                                      (WARP_CACHE_TAR, from tools/warp_kernel_cache.py), then in the background:
+#                                      tools/gpu_learner_lease.sh (bench train / env, then the training queue) and,
+#                                      once the benchmarks are done, the CUDA tests and the MPC probes beside the queue
+#   bash tools/gpu_lease.sh poll [S]   wait S seconds (default 0), print the jobs' state, and pack what there is into
+#                                      $OUT (tools/gpu_queue.py collect): every call brings back the lease so far
+#
+# Settings (environment): LEASE_ROOT (~/wq), WARP_CACHE_TAR (.gpu/warp_cache.tar.gz), TRAIN_SIZES (4096: bench train
+# and bench env worlds), BENCH_METHODS (ours,mappo,ppo), NUM_ENVS (8192: the queue's worlds), CUDA_TESTS_SECONDS
+# (400), MPC_PROBES (';'-separated "task name key=value ..." planner settings, each evaluated on MPC_PROBE_EPISODES
+# episodes (16) under MPC_PROBE_SECONDS (400); "" runs none), RESTORE_FROM and the queue's settings
+# (tools/gpu_session.sh). DRY_RUN=1: the same on the CPU at tiny sizes, to check the script before a lease.
+set -u
+stage=${1:-}
+case "$stage" in
+  start|poll) ;;
+  *) echo "gpu_lease.sh: unknown stage '$stage' (start, poll)" >&2; exit 2 ;;
+esac
+ROOT=${LEASE_ROOT:-$HOME/wq}
+export RUNS=runs/gpu_session PYTHONUNBUFFERED=1
+export PYTHONPATH="$ROOT"
+[ -d "$HOME/wq-site" ] && PYTHONPATH="$HOME/wq-site:$ROOT"  # the wheels install.sh unpacked
+DEFAULT_PROBES="walk4 swing0.3_stride1_effort0.5 swing_lift=0.3 swing_stride=1 effort_weight=0.5;walk2 limit2 action_limit=2"
+if [ "${DRY_RUN:-0}" = 1 ]; then
+  export DEVICE=cpu NUM_ENVS=${NUM_ENVS:-2} TRAIN_SIZES=${TRAIN_SIZES:-2} BENCH_METHODS=${BENCH_METHODS:-ours}
+  export SAMPLES=${SAMPLES:-240} EVAL_EPISODES=${EVAL_EPISODES:-2} PLAN_FILTER=${PLAN_FILTER:-walk4_ours_seed0}
+  PROBE_ARGS="--episodes 1 --episode-seconds 0.2"
+else
+  export DEVICE=${DEVICE:-cuda:0} NUM_ENVS=${NUM_ENVS:-8192} TRAIN_SIZES=${TRAIN_SIZES:-4096}
+  export BENCH_METHODS=${BENCH_METHODS:-ours,mappo,ppo}
+  PROBE_ARGS="--episodes ${MPC_PROBE_EPISODES:-16}"
+fi
+
+if [ "$stage" = start ]; then
+  [ -f "$ROOT/$RUNS/lease.pid" ] && kill -0 "$(cat "$ROOT/$RUNS/lease.pid")" 2>/dev/null && {
+    echo "gpu_lease.sh: a lease is already running in $ROOT (pid $(cat "$ROOT/$RUNS/lease.pid"))" >&2; exit 2; }
+  rm -rf "$ROOT" && mkdir -p "$ROOT" || exit 1
+  # the whole tree (with .git where the call brought it, so that records name the revision), less the wheels and runs
+  tar --exclude=./.device --exclude=./runs -cf - . | tar -xf - -C "$ROOT" || exit 1
+  cache=${WARP_CACHE_TAR:-.gpu/warp_cache.tar.gz}
+  if [ "${DRY_RUN:-0}" = 1 ]; then
+    echo "dry run: the kernel cache is for the GPU, not unpacked"
+  elif [ -f "$cache" ]; then
+    mkdir -p "$HOME/.cache" && tar xzf "$cache" -C "$HOME/.cache" && echo "warp kernel cache: $(du -sh "$HOME/.cache/warp" | cut -f1)"
+  else
+    echo "no warp kernel cache at $cache: every module compiles on first use"
+  fi
+  cd "$ROOT" && mkdir -p "$RUNS/bench" "$RUNS/mpc"
+  setsid nohup bash -c "echo \$\$ > $RUNS/lease.pid; bash tools/gpu_learner_lease.sh" > "$RUNS/lease.log" 2>&1 < /dev/null &
+  probes=${MPC_PROBES-$DEFAULT_PROBES}
+  # the CUDA tests and the probes wait for the benchmarks, so that those time the card alone
+  setsid nohup bash -c "
+    for i in \$(seq 300); do [ -f $RUNS/bench/env.json ] && break; sleep 2; done
+    timeout ${CUDA_TESTS_SECONDS:-400} python3 -m pytest tests/test_cuda.py -q -rs -p no:cacheprovider > $RUNS/cuda_tests.log 2>&1
+    echo \$? > $RUNS/cuda_tests.rc
+    IFS=';' read -ra list <<< '$probes'
+    for probe in \"\${list[@]}\"; do
+      set -- \$probe; [ \$# -ge 2 ] || continue; task=\$1; name=\$2; shift 2; d=$RUNS/mpc/\${task}_\$name; mkdir -p \$d/eval
+      timeout ${MPC_PROBE_SECONDS:-400} python3 -m warp_quad.evaluate --policy mpc --task \$task \$(for s in \"\$@\"; do printf -- '--mpc %s ' \$s; done) \
+        --device $DEVICE $PROBE_ARGS --seed 0 --out \$d/eval/final_seed0.json > \$d/eval.log 2>&1
+      echo \"\$task \$name: exit status \$?\"
+    done" > "$RUNS/side.log" 2>&1 < /dev/null &
+  sleep 2
+  echo "started in $ROOT: $RUNS/lease.log (benchmarks, queue), $RUNS/side.log (CUDA tests, MPC probes)"
+  exit 0
+fi
+
+# poll
+cd "$ROOT" 2>/dev/null || { echo "gpu_lease.sh: no lease in $ROOT (run start first)" >&2; exit 2; }
+sleep "${2:-0}"
+echo "== $(date +%H:%M:%S) lease"; tail -n 6 "$RUNS/lease.log"
+echo "== CUDA tests: exit status $(cat "$RUNS/cuda_tests.rc" 2>/dev/null || echo 'not yet')"
+tail -n 4 "$RUNS/cuda_tests.log" 2>/dev/null
+tail -n 4 "$RUNS/side.log" 2>/dev/null
+for log in "$RUNS"/mpc/*/eval.log; do [ -f "$log" ] && { echo "== $log"; tail -c 300 "$log"; echo; }; done
+echo "== queue"; timeout 60 python3 tools/gpu_queue.py progress --seconds 0 2>&1 | tail -n 8
+command -v nvidia-smi > /dev/null && nvidia-smi --query-gpu=name,utilization.gpu,memory.used --format=csv,noheader
+if [ -n "${OUT:-}" ]; then timeout 120 python3 tools/gpu_queue.py collect "$OUT" 2>&1 | grep -v '^|' | tail -n 3; fi
+exit 0
