@@ -78,7 +78,8 @@ echo "== CUDA tests: exit status $(cat "$RUNS/cuda_tests.rc" 2>/dev/null || echo
 tail -n 4 "$RUNS/cuda_tests.log" 2>/dev/null
 tail -n 4 "$RUNS/side.log" 2>/dev/null
 for log in "$RUNS"/mpc/*/eval.log; do [ -f "$log" ] && { echo "== $log"; tail -c 300 "$log"; echo; }; done
-echo "== queue"; timeout 60 python3 tools/gpu_queue.py progress --seconds 0 2>&1 | tail -n 8
+echo "== queue (runs not yet started left out)"
+timeout 60 python3 tools/gpu_queue.py progress --seconds 0 2>&1 | grep -v '| pending |' | awk '!seen[$0]++'
 command -v nvidia-smi > /dev/null && nvidia-smi --query-gpu=name,utilization.gpu,memory.used --format=csv,noheader
 if [ -n "${OUT:-}" ]; then timeout 120 python3 tools/gpu_queue.py collect "$OUT" 2>&1 | grep -v '^|' | tail -n 3; fi
 exit 0
