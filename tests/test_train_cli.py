@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 from warp_quad.train import build_parser, main
+from warp_quad.utils.provenance import git_revision
 
 sys.path.insert(0, str(Path(__file__).parent))
 from test_bad_inputs import TINY  # noqa: E402  (the shared tiny real run)
@@ -129,6 +130,7 @@ def test_cli_runs_each_method_and_writes_its_run_dir(method, tmp_path, capsys):
     assert (run_dir / "checkpoints" / "latest.pt").exists() and (run_dir / "checkpoints" / "iter_000002.pt").exists()
     info = yaml.safe_load((run_dir / "run_info.yaml").read_text())
     assert info["learner_agents"] == (1 if method == "ppo" else 4) and info["appended_agent_id"] is False
+    assert info["code_revision"] == git_revision()  # the code that trained it
 
     # resume one more iteration in the same run dir
     assert main(["--resume", str(run_dir / "checkpoints" / "latest.pt"), "--max-samples", "24", "--no-progress"]) == 0

@@ -14,7 +14,8 @@
 # and bench env worlds), BENCH_METHODS (ours,mappo,ppo), NUM_ENVS (8192: the queue's worlds), CUDA_TESTS_SECONDS
 # (400), MPC_PROBES (';'-separated "task name key=value ..." planner settings, each evaluated on MPC_PROBE_EPISODES
 # episodes (16) under MPC_PROBE_SECONDS (400); "" runs none), RESTORE_FROM and the queue's settings
-# (tools/gpu_session.sh). DRY_RUN=1: the same on the CPU at tiny sizes, to check the script before a lease.
+# (tools/gpu_session.sh). .gpu/REVISION (git describe --always --dirty --abbrev=12, written before the lease) is the
+# revision every record names. DRY_RUN=1: the same on the CPU at tiny sizes, to check the script before a lease.
 set -u
 stage=${1:-}
 case "$stage" in
@@ -24,6 +25,9 @@ esac
 ROOT=${LEASE_ROOT:-$HOME/wq}
 export RUNS=runs/gpu_session PYTHONUNBUFFERED=1
 export PYTHONPATH="$ROOT"
+# the revision the records name: the machine's copy of .git may be missing or stale, so it comes from the CPU side
+# (git describe --always --dirty --abbrev=12 > .gpu/REVISION before the lease; start copies it into the snapshot)
+[ -s "$ROOT/.gpu/REVISION" ] && export WARP_QUAD_REVISION=$(cat "$ROOT/.gpu/REVISION")
 [ -d "$HOME/wq-site" ] && PYTHONPATH="$HOME/wq-site:$ROOT"  # the wheels install.sh unpacked
 DEFAULT_PROBES="walk4 swing0.3_stride1_effort0.5 swing_lift=0.3 swing_stride=1 effort_weight=0.5;walk2 limit2 action_limit=2"
 if [ "${DRY_RUN:-0}" = 1 ]; then
@@ -40,8 +44,10 @@ if [ "$stage" = start ]; then
   [ -f "$ROOT/$RUNS/lease.pid" ] && kill -0 "$(cat "$ROOT/$RUNS/lease.pid")" 2>/dev/null && {
     echo "gpu_lease.sh: a lease is already running in $ROOT (pid $(cat "$ROOT/$RUNS/lease.pid"))" >&2; exit 2; }
   rm -rf "$ROOT" && mkdir -p "$ROOT" || exit 1
-  # the whole tree (with .git where the call brought it, so that records name the revision), less the wheels and runs
-  tar --exclude=./.device --exclude=./runs -cf - . | tar -xf - -C "$ROOT" || exit 1
+  tar --exclude=./.device --exclude=./runs -cf - . | tar -xf - -C "$ROOT" || exit 1  # the tree, less wheels and runs
+  if [ -s "$ROOT/.gpu/REVISION" ]; then export WARP_QUAD_REVISION=$(cat "$ROOT/.gpu/REVISION")
+  else unset WARP_QUAD_REVISION; echo "no .gpu/REVISION: records name the revision of the machine's .git, if any"; fi
+  echo "revision: ${WARP_QUAD_REVISION:-$(cd "$ROOT" && git describe --always --dirty --abbrev=12 2>/dev/null || echo unknown)}"
   cache=${WARP_CACHE_TAR:-.gpu/warp_cache.tar.gz}
   if [ "${DRY_RUN:-0}" = 1 ]; then
     echo "dry run: the kernel cache is for the GPU, not unpacked"

@@ -3,7 +3,7 @@
 Run directory layout:
 
     <run_dir>/config.yaml        the resolved TrainConfig (python -m warp_quad.train --config it repeats the run)
-    <run_dir>/run_info.yaml      derived facts: env dims, learner agents, agent-id input, versions
+    <run_dir>/run_info.yaml      derived facts: env dims, learner agents, agent-id input, code revision, versions
     <run_dir>/metrics.csv        one row per iteration (samples, wall time, samples/s, episode stats, losses ...)
     <run_dir>/events.out.tfevents.*   the same metrics for TensorBoard
     <run_dir>/checkpoints/iter_NNNNNN.pt, latest.pt
@@ -49,6 +49,7 @@ from warp_quad.learn.methods import method_view
 from warp_quad.learn.networks import agent_id_column, build_policy, complete_policy_spec, policy_spec
 from warp_quad.learn.run_dir import check_run_dir
 from warp_quad.utils.atomic_io import remove_orphaned_temp_files
+from warp_quad.utils.provenance import git_revision
 
 # step sums reported as totals per iteration; every other sum is reported as a mean per sample
 ITERATION_TOTALS = ("diverged_resets", "nonfinite_actions", "invalid_choices", "contact_overflows")
@@ -324,6 +325,7 @@ class Runner:
             "resumes": self.resume_history,
             "world_size": self.world_size,
             "device": str(self.device),
+            "code_revision": git_revision(),
             "torch": str(torch.__version__),
             "python": platform.python_version(),
         }

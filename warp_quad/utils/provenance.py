@@ -10,10 +10,16 @@ from pathlib import Path
 import torch
 
 _REPO = Path(__file__).resolve().parent.parent
+REVISION_VARIABLE = "WARP_QUAD_REVISION"
+"""When set, the revision every record names: for code run from a copy whose git metadata is missing or stale (a
+GPU lease's snapshot, a container); `git describe --always --dirty` of the source it was copied from."""
 
 
 def git_revision(directory: str | os.PathLike | None = None) -> str:
-    """`git describe --always --dirty` of the repository holding this package, or "unknown" outside git."""
+    """`git describe --always --dirty` of the repository holding this package ($WARP_QUAD_REVISION when set), or
+    "unknown" outside git."""
+    if os.environ.get(REVISION_VARIABLE):
+        return os.environ[REVISION_VARIABLE]
     directory = Path(directory) if directory is not None else Path(__file__).resolve().parent
     try:
         result = subprocess.run(
@@ -30,7 +36,11 @@ def git_revision(directory: str | os.PathLike | None = None) -> str:
 
 
 def git_commit() -> dict:
-    """Full commit hash and whether tracked files under warp_quad/ differ from it (None, None outside git)."""
+    """Full commit hash and whether tracked files under warp_quad/ differ from it (None, None outside git; the
+    abbreviated revision of $WARP_QUAD_REVISION when set)."""
+    if os.environ.get(REVISION_VARIABLE):
+        revision = os.environ[REVISION_VARIABLE]
+        return {"revision": revision.removesuffix("-dirty"), "dirty": revision.endswith("-dirty")}
     try:
         rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=_REPO, capture_output=True, text=True, check=True)
         dirty = subprocess.run(
