@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from warp_quad.utils.provenance import git_revision
+
 TOOL = Path(__file__).resolve().parent.parent / "tools" / "gpu_queue.py"
 
 
@@ -153,6 +155,7 @@ def test_a_cut_off_run_comes_back_as_a_learner_checkpoint_that_resumes(queue, tm
 
     (resume,) = resumed["resume_history"]
     assert resume["iteration"] == 1 and resume["samples"] == 16 and resume["worlds"].startswith("reset")
+    assert resume["code_revision"] == git_revision()  # which code trained the part after the resume
     info = yaml.safe_load((moved.parent / "run_info.yaml").read_text())
     assert info["resumes"] == resumed["resume_history"]
 

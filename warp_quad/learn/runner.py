@@ -472,6 +472,7 @@ class Runner:
                 "samples": self.samples,
                 "checkpoint": str(path),
                 "worlds": worlds,
+                "code_revision": git_revision(),  # a run resumed across leases may change code between its parts
                 "utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
             },
         ]
