@@ -26,8 +26,10 @@ ROOT=${LEASE_ROOT:-$HOME/wq}
 export RUNS=runs/gpu_session PYTHONUNBUFFERED=1
 export PYTHONPATH="$ROOT"
 # the revision the records name: the machine's copy of .git may be missing or stale, so it comes from the CPU side
-# (git describe --always --dirty --abbrev=12 > .gpu/REVISION before the lease; start copies it into the snapshot)
-[ -s "$ROOT/.gpu/REVISION" ] && export WARP_QUAD_REVISION=$(cat "$ROOT/.gpu/REVISION")
+# (git describe --always --dirty --abbrev=12 > .gpu/REVISION before the lease), read from the snapshot
+use_snapshot_revision() {
+  if [ -s "$ROOT/.gpu/REVISION" ]; then export WARP_QUAD_REVISION=$(cat "$ROOT/.gpu/REVISION"); else unset WARP_QUAD_REVISION; fi
+}
 [ -d "$HOME/wq-site" ] && PYTHONPATH="$HOME/wq-site:$ROOT"  # the wheels install.sh unpacked
 DEFAULT_PROBES="walk4 swing0.3_stride1_effort0.5 swing_lift=0.3 swing_stride=1 effort_weight=0.5;walk2 limit2 action_limit=2"
 if [ "${DRY_RUN:-0}" = 1 ]; then
@@ -45,8 +47,8 @@ if [ "$stage" = start ]; then
     echo "gpu_lease.sh: a lease is already running in $ROOT (pid $(cat "$ROOT/$RUNS/lease.pid"))" >&2; exit 2; }
   rm -rf "$ROOT" && mkdir -p "$ROOT" || exit 1
   tar --exclude=./.device --exclude=./runs -cf - . | tar -xf - -C "$ROOT" || exit 1  # the tree, less wheels and runs
-  if [ -s "$ROOT/.gpu/REVISION" ]; then export WARP_QUAD_REVISION=$(cat "$ROOT/.gpu/REVISION")
-  else unset WARP_QUAD_REVISION; echo "no .gpu/REVISION: records name the revision of the machine's .git, if any"; fi
+  use_snapshot_revision
+  [ -n "${WARP_QUAD_REVISION:-}" ] || echo "no .gpu/REVISION: records name the revision of the machine's .git, if any"
   echo "revision: ${WARP_QUAD_REVISION:-$(cd "$ROOT" && git describe --always --dirty --abbrev=12 2>/dev/null || echo unknown)}"
   cache=${WARP_CACHE_TAR:-.gpu/warp_cache.tar.gz}
   if [ "${DRY_RUN:-0}" = 1 ]; then
@@ -78,6 +80,7 @@ fi
 
 # poll
 cd "$ROOT" 2>/dev/null || { echo "gpu_lease.sh: no lease in $ROOT (run start first)" >&2; exit 2; }
+use_snapshot_revision
 sleep "${2:-0}"
 echo "== $(date +%H:%M:%S) lease"; tail -n 6 "$RUNS/lease.log"
 echo "== CUDA tests: exit status $(cat "$RUNS/cuda_tests.rc" 2>/dev/null || echo 'not yet')"

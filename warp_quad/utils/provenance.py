@@ -15,11 +15,15 @@ REVISION_VARIABLE = "WARP_QUAD_REVISION"
 GPU lease's snapshot, a container); `git describe --always --dirty` of the source it was copied from."""
 
 
+def _named_revision() -> str | None:
+    return os.environ.get(REVISION_VARIABLE) or None  # an empty variable names nothing
+
+
 def git_revision(directory: str | os.PathLike | None = None) -> str:
     """`git describe --always --dirty` of the repository holding this package ($WARP_QUAD_REVISION when set), or
     "unknown" outside git."""
-    if os.environ.get(REVISION_VARIABLE):
-        return os.environ[REVISION_VARIABLE]
+    if named := _named_revision():
+        return named
     directory = Path(directory) if directory is not None else Path(__file__).resolve().parent
     try:
         result = subprocess.run(
@@ -38,9 +42,8 @@ def git_revision(directory: str | os.PathLike | None = None) -> str:
 def git_commit() -> dict:
     """Full commit hash and whether tracked files under warp_quad/ differ from it (None, None outside git; the
     abbreviated revision of $WARP_QUAD_REVISION when set)."""
-    if os.environ.get(REVISION_VARIABLE):
-        revision = os.environ[REVISION_VARIABLE]
-        return {"revision": revision.removesuffix("-dirty"), "dirty": revision.endswith("-dirty")}
+    if named := _named_revision():
+        return {"revision": named.removesuffix("-dirty"), "dirty": named.endswith("-dirty")}
     try:
         rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=_REPO, capture_output=True, text=True, check=True)
         dirty = subprocess.run(
