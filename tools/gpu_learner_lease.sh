@@ -24,10 +24,18 @@ if [ -n "${BASE:-}" ] && [ ! -f "$B/train_base_4096.json" ]; then
 fi
 SIZES=${TRAIN_SIZES:-4096,16384}
 [ -f "$B/train.json" ] || { stamp "bench train $SIZES"; python3 -m warp_quad.bench train --device "$DEVICE" --num-envs "$SIZES" --methods "${BENCH_METHODS:-ours,mappo,ppo}" --iterations 3 --out "$B/train.json"; }
-[ -f "$B/env.json" ] || { stamp "bench env $SIZES"; python3 -m warp_quad.bench env --device "$DEVICE" --num-envs "$SIZES" --steps 100 --out "$B/env.json"; }
+# the learner at a larger world count, one method (TRAIN_LARGE_SIZES="" skips it)
+LARGE=${TRAIN_LARGE_SIZES-16384}
+if [ -n "$LARGE" ] && [ ! -f "$B/train_large.json" ]; then
+  stamp "bench train $LARGE ${TRAIN_LARGE_METHODS:-ours}"
+  python3 -m warp_quad.bench train --device "$DEVICE" --num-envs "$LARGE" --methods "${TRAIN_LARGE_METHODS:-ours}" --iterations 3 --out "$B/train_large.json"
+fi
+ENV=${ENV_SIZES:-$SIZES,$LARGE}; ENV=${ENV%,}
+[ -f "$B/env.json" ] || { stamp "bench env $ENV"; python3 -m warp_quad.bench env --device "$DEVICE" --num-envs "$ENV" --steps 100 --out "$B/env.json"; }
 if [ "${PROFILE:-0}" = 1 ] && [ ! -f "$B/profile_4096.json" ]; then
   stamp "bench profile 4096"; python3 -m warp_quad.bench profile --device "$DEVICE" --num-envs 4096 --steps 30 --out "$B/profile_4096.json"
 fi
+touch "$RUNS/benchmarks.done"  # the CUDA tests and MPC probes of tools/gpu_lease.sh wait for it (made even if one failed)
 stamp "warp kernel cache after the benchmarks: $(du -sh ~/.cache/warp 2>/dev/null | cut -f1)"
 stamp "queue: $(grep -vc '^#' "$RUNS/queue.tsv") runs at $NUM_ENVS worlds (budgets in queue.tsv)"
 python3 tools/gpu_queue.py worker

@@ -11,7 +11,8 @@
 #                                      $OUT (tools/gpu_queue.py collect): every call brings back the lease so far
 #
 # Settings (environment): LEASE_ROOT (~/wq), WARP_CACHE_TAR (.gpu/warp_cache.tar.gz), TRAIN_SIZES (4096: bench train
-# and bench env worlds), BENCH_METHODS (ours,mappo,ppo), NUM_ENVS (8192: the queue's worlds), CUDA_TESTS_SECONDS
+# worlds, for BENCH_METHODS: ours,mappo,ppo), TRAIN_LARGE_SIZES (16384: bench train of TRAIN_LARGE_METHODS, ours, into
+# train_large.json; "" skips it), ENV_SIZES (bench env: both of those), NUM_ENVS (8192: the queue's worlds), CUDA_TESTS_SECONDS
 # (400), MPC_PROBES (';'-separated "task name key=value ..." planner settings, each evaluated on MPC_PROBE_EPISODES
 # episodes (16) under MPC_PROBE_SECONDS (400); "" runs none), RESTORE_FROM and the queue's settings
 # (tools/gpu_session.sh). .gpu/REVISION (git describe --always --dirty --abbrev=12, written before the lease) is the
@@ -34,6 +35,7 @@ use_snapshot_revision() {
 DEFAULT_PROBES="walk4 swing0.3_stride1_effort0.5 swing_lift=0.3 swing_stride=1 effort_weight=0.5;walk2 limit2 action_limit=2"
 if [ "${DRY_RUN:-0}" = 1 ]; then
   export DEVICE=cpu NUM_ENVS=${NUM_ENVS:-2} TRAIN_SIZES=${TRAIN_SIZES:-2} BENCH_METHODS=${BENCH_METHODS:-ours}
+  export TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-4}
   export SAMPLES=${SAMPLES:-240} EVAL_EPISODES=${EVAL_EPISODES:-2} PLAN_FILTER=${PLAN_FILTER:-walk4_ours_seed0}
   PROBE_ARGS="--episodes 1 --episode-seconds 0.2"
 else
@@ -63,7 +65,7 @@ if [ "$stage" = start ]; then
   probes=${MPC_PROBES-$DEFAULT_PROBES}
   # the CUDA tests and the probes wait for the benchmarks, so that those time the card alone
   setsid nohup bash -c "
-    for i in \$(seq 300); do [ -f $RUNS/bench/env.json ] && break; sleep 2; done
+    for i in \$(seq 600); do [ -f $RUNS/benchmarks.done ] && break; sleep 2; done
     timeout ${CUDA_TESTS_SECONDS:-400} python3 -m pytest tests/test_cuda.py -q -rs -p no:cacheprovider > $RUNS/cuda_tests.log 2>&1
     echo \$? > $RUNS/cuda_tests.rc
     IFS=';' read -ra list <<< '$probes'
