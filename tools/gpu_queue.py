@@ -110,6 +110,9 @@ class Entry:
 
 PREVIOUS_LEARNER = ["learner.distribution=gaussian", "learner.std_mode=bounded"]  # the default before 327f240
 GAUSSIAN_FREE_NO_BONUS = ["learner.distribution=gaussian", "learner.std_mode=free", "learner.entropy_coef_continuous=0"]
+TANH_NO_BONUS = ["learner.entropy_coef_continuous=0"]  # the default tanh head without the continuous entropy bonus
+# the learner comparison on walk4, right after the default: the previous learner and the two other remedies
+WALK4_REMEDIES = (("gaussian", PREVIOUS_LEARNER), ("tanh-ent0", TANH_NO_BONUS), ("gaussfree0", GAUSSIAN_FREE_NO_BONUS))
 FAILURE_TASKS = ("fail1-lift", "fail1-limp")
 
 
@@ -125,7 +128,7 @@ def budget(task: str) -> int:
 
 def default_plan() -> list[Entry]:
     """The Table 1 campaign, in the order that gives the most per lease: ours on the four tasks (with the previous
-    learner on walk4 right after ours, the learner comparison), then mappo and ppo, the MPC evaluations (MPC_TASKS),
+    learner and the two other remedies on walk4 right after ours: the learner comparison), then mappo and ppo, the MPC evaluations (MPC_TASKS),
     the leg-failure tasks, ours' second seeds, then the studies. Each training run carries its budget."""
 
     def run(name: str, group: str, task: str, method: str, seed: int = 0, overrides: tuple[str, ...] = ()) -> Entry:
@@ -138,7 +141,8 @@ def default_plan() -> list[Entry]:
     for task in TASKS:
         entries.append(run(f"{task}_ours_seed0", "table1", task, "ours"))
         if task == "walk4":
-            entries.append(run("walk4_ours-gaussian_seed0", "std", "walk4", "ours", 0, tuple(PREVIOUS_LEARNER)))
+            for remedy, overrides in WALK4_REMEDIES:
+                entries.append(run(f"walk4_ours-{remedy}_seed0", "std", "walk4", "ours", 0, tuple(overrides)))
     for task in TASKS:
         for method in ("mappo", "ppo"):
             entries.append(run(f"{task}_{method}_seed0", "table1", task, method))
@@ -151,7 +155,6 @@ def default_plan() -> list[Entry]:
         entries.append(run(f"{task}_ours_seed1", "table1", task, "ours", 1))
     if setting("EXTRAS", "1") == "1":
         entries.append(run("walk3_ours-gaussian_seed0", "std", "walk3", "ours", 0, tuple(PREVIOUS_LEARNER)))
-        entries.append(run("walk4_ours-gaussfree0_seed0", "std", "walk4", "ours", 0, tuple(GAUSSIAN_FREE_NO_BONUS)))
         for task in ("walk2", "walk1"):  # the RMP choice ablation: what the paper credits for beating MAPPO
             for choice in ("random", "target", "collision"):
                 override = (f"env.action.choice={choice}",)
