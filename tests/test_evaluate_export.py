@@ -339,3 +339,62 @@ def test_a_walk4_export_writes_no_failure_samples(tmp_path, capsys):
         if UsdGeom.Gprim(p).GetDisplayColorAttr().GetNumTimeSamples()
     ]
     assert sampled == [] and len(prims) > 50
+
+
+def test_sampled_action_evaluation_is_seeded_recorded_apart_and_differs_from_the_mode(tmp_path, capsys):
+    from warp_quad.learn.env_factory import make_env
+    from warp_quad.learn.runner import Runner
+
+    run_dir = tmp_path / "run"
+    cfg = update_from_dict(
+        for_device("cpu"),
+        {
+            "env": {"task": {"name": "walk4"}, "num_envs": 2, "seed": 0},
+            "run": {"method": "ours", "run_dir": str(run_dir), "progress": False},
+        },
+    )
+    path = Runner(make_env(cfg), cfg, run_dir=run_dir).save(run_dir / "checkpoints" / "iter_000000.pt")
+    common = ["--checkpoint", str(path), "--episodes", "2", "--episode-seconds", EPISODE_SECONDS]
+    common += ["--device", "cpu", "--no-progress"]
+
+    assert evaluate_cli.main(common + ["--seed", "1", "--sample-actions", "both"]) == 0
+    default = run_dir / "eval" / "iter_000000_seed1_sampled-both.json"  # beside, never over, the deterministic JSON
+    first = validate_record(json.loads(default.read_text()), str(default))
+    assert first["extra"]["action_sampling"] == "both"
+    again = tmp_path / "again.json"
+    mode = tmp_path / "deterministic" / "mode.json"
+    other_seed = tmp_path / "other.json"
+    assert evaluate_cli.main(common + ["--seed", "1", "--sample-actions", "both", "--out", str(again)]) == 0
+    assert evaluate_cli.main(common + ["--seed", "1", "--out", str(mode)]) == 0
+    assert evaluate_cli.main(common + ["--seed", "2", "--sample-actions", "both", "--out", str(other_seed)]) == 0
+    again, mode, other_seed = (json.loads(p.read_text()) for p in (again, mode, other_seed))
+    assert again["com_abs_dev"] == first["com_abs_dev"] and again["rmp_choice"] == first["rmp_choice"]
+    assert "action_sampling" not in mode["extra"]
+    assert mode["com_abs_dev"] != first["com_abs_dev"]  # the noise reaches the joints
+    assert mode["rmp_choice"] != first["rmp_choice"]  # and the RMP choice
+    assert other_seed["com_abs_dev"] != first["com_abs_dev"]
+
+    # the report lists sampled evaluations apart from Table 1; the same evaluation seed is no duplicate there
+    from warp_quad.eval.report import report_outputs
+
+    outputs = report_outputs([run_dir / "eval", tmp_path / "deterministic"])
+    assert "| walk4 | ours |" in outputs["table1.md"]
+    assert outputs["table1.md"].count("| walk4 | ours |") == 1  # the deterministic evaluation only
+    sampled = outputs["sampled_actions.md"]
+    assert sampled.count("| both | walk4 | ours |") == 1
+
+
+def test_sample_actions_needs_a_training_checkpoint(checkpoint, tmp_path, capsys):
+    from warp_quad import export_policy
+
+    base = ["--episodes", "1", "--episode-seconds", EPISODE_SECONDS, "--device", "cpu", "--sample-actions", "both"]
+    for policy in (["--policy", "zero"], ["--policy", "mpc"]):
+        assert evaluate_cli.main(base + policy + ["--out", str(tmp_path / "x.json")]) == 2
+        assert "--sample-actions needs --checkpoint" in capsys.readouterr().err
+    exported = tmp_path / "policy.pt"
+    assert export_policy.main(["--checkpoint", str(checkpoint), "--out", str(exported)]) == 0
+    capsys.readouterr()
+    assert evaluate_cli.main(base + ["--checkpoint", str(exported), "--out", str(tmp_path / "x.json")]) == 2
+    err = capsys.readouterr().err
+    assert "exported policy" in err and "needs a training checkpoint" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "x.json").exists()

@@ -84,6 +84,25 @@ def test_sampling_frequencies_and_moments_match_the_distribution():
     assert torch.allclose(action.std(0), std, rtol=0.03)
 
 
+def test_a_seeded_generator_repeats_its_draws_and_leaves_the_global_rng_alone():
+    logits, mean, std = _random_params(n=200, seed=4)
+    dist = HybridDistribution(logits, mean, std)
+    state = torch.get_rng_state()
+    draws = []
+    for _ in range(2):
+        generator = torch.Generator().manual_seed(11)
+        draws.append((dist.sample_choice(generator), dist.sample_continuous(generator)))
+    assert torch.equal(draws[0][0], draws[1][0]) and torch.equal(draws[0][1], draws[1][1])
+    assert torch.equal(torch.get_rng_state(), state)  # evaluate's draws never move training's global stream
+    other = torch.Generator().manual_seed(12)
+    assert not torch.equal(dist.sample_continuous(other), draws[0][1])
+    # the global-RNG path is the one sample() takes: the same stream as before the split
+    torch.manual_seed(3)
+    choice, action = dist.sample()
+    torch.manual_seed(3)
+    assert torch.equal(dist.sample_choice(), choice) and torch.equal(dist.sample_continuous(), action)
+
+
 def test_mode_is_argmax_and_mean():
     logits, mean, std = _random_params()
     choice, action = HybridDistribution(logits, mean, std).mode()

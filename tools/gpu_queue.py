@@ -128,8 +128,9 @@ def budget(task: str) -> int:
 
 def default_plan() -> list[Entry]:
     """The Table 1 campaign, in the order that gives the most per lease: ours on the four tasks (with the previous
-    learner and the two other remedies on walk4 right after ours: the learner comparison), then mappo and ppo, the MPC evaluations (MPC_TASKS),
-    the leg-failure tasks, ours' second seeds, then the studies. Each training run carries its budget."""
+    learner and the two other remedies on walk4 right after ours: the learner comparison), then mappo and ppo, the
+    MPC evaluations (MPC_TASKS), the leg-failure tasks, ours' second seeds, then the studies. Each training run
+    carries its budget."""
 
     def run(name: str, group: str, task: str, method: str, seed: int = 0, overrides: tuple[str, ...] = ()) -> Entry:
         samples = budget(task)

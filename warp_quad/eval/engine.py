@@ -259,11 +259,20 @@ def default_batch_size(policy: Policy, episodes: int, device: str) -> int:
 
 
 def command_policy(
-    checkpoint: str | None, scripted: str | None, task: str | None, device: str, seed: int, mpc: list[str] = ()
+    checkpoint: str | None,
+    scripted: str | None,
+    task: str | None,
+    device: str,
+    seed: int,
+    mpc: list[str] = (),
+    sample_actions: str | None = None,
 ) -> Policy:
-    """The policy an evaluate command line names: a checkpoint, a scripted policy, or the MPC with its settings."""
+    """The policy an evaluate command line names: a checkpoint (deterministic, or with `sample_actions` drawn), a
+    scripted policy, or the MPC with its settings."""
     if mpc and scripted != "mpc":
         raise ValueError("--mpc settings need --policy mpc")
+    if sample_actions is not None and checkpoint is None:
+        raise ValueError("--sample-actions needs --checkpoint (a scripted policy or the MPC has no distribution)")
     if scripted == "mpc":
         return mpc_policy(task or "walk4", device, seed, list(mpc))
-    return policy_from_args(checkpoint, scripted, task, device, seed)
+    return policy_from_args(checkpoint, scripted, task, device, seed, sample_actions)

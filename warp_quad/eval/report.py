@@ -259,6 +259,29 @@ def table1_markdown(evaluations) -> str:
     return out.getvalue()
 
 
+def sampled_actions_markdown(evaluations) -> str:
+    """The evaluations whose actions were drawn from the policy's distribution (evaluate --sample-actions), one row
+    each, by what was sampled: beside the deterministic rows of Table 1 they show how much of a policy's success
+    its exploration noise carries."""
+    out = io.StringIO()
+    out.write("# Evaluations with sampled actions\n\n")
+    out.write(
+        "`evaluate --sample-actions`: the RMP choice, the continuous action or both drawn from the policy's "
+        "distribution as in training, instead of its mode. Not Table 1's protocol, which is deterministic; compare "
+        "each row with the deterministic evaluation of the same checkpoint.\n\n"
+    )
+    header, separator = DETAIL_HEADER.split("\n")
+    out.write("| sampled " + header + "\n|---" + separator + "\n")
+
+    def order(item):
+        path, record = item
+        return (record["task"], record["method"], record["extra"].get("train_seed") or 0, record["seed"], str(path))
+
+    for _path, record in sorted(evaluations, key=order):
+        out.write(f"| {record['extra']['action_sampling']} " + detail_row(record) + "\n")
+    return out.getvalue()
+
+
 # ---------------------------------------------------------------------------------------------- Figure 4
 
 
@@ -485,6 +508,7 @@ def save_figure(figure, path: Path) -> Path:
 REPORT_FILES = {
     "table1.md": None,
     "failures.md": None,
+    "sampled_actions.md": None,
     "figure4.png": PNG_IMAGE,
     "figure4.svg": None,
     "figure4_wall.png": PNG_IMAGE,
@@ -508,10 +532,16 @@ def report_outputs(roots: list[Path], group_by: str = "method") -> dict[str, obj
             f"no evaluation JSON and no training run with a finished episode (metrics.csv + "
             f"config.yaml) under {', '.join(map(str, roots))}"
         )
+    # evaluations with sampled actions (evaluate --sample-actions) measure the noise's share of training's success:
+    # listed apart, never pooled into a cell of the deterministic protocol
+    sampled = [(path, record) for path, record in evaluations if record["extra"].get("action_sampling")]
+    evaluations = [(path, record) for path, record in evaluations if not record["extra"].get("action_sampling")]
     under_failure = [(path, record) for path, record in evaluations if "failure" in record]
     outputs = {"table1.md": table1_markdown([e for e in evaluations if "failure" not in e[1]])}  # the paper's protocol
     if under_failure:
         outputs["failures.md"] = failures_markdown([record for _path, record in under_failure])
+    if sampled:
+        outputs["sampled_actions.md"] = sampled_actions_markdown(sampled)
     if runs:
         outputs["figure4"] = figure4(runs)
         timed = [r for r in runs if r.wall_time is not None and r.wall_time.size]

@@ -55,8 +55,16 @@ class Policy:
         return records_choice(self.method)
 
 
-def load_policy(checkpoint: str | Path, device: str) -> Policy:
+# what --sample-actions may draw from the policy's distribution instead of taking its mode
+ACTION_SAMPLING = ("choice", "continuous", "both")
+
+
+def load_policy(checkpoint: str | Path, device: str, sample_actions: str | None = None, seed: int = 0) -> Policy:
     """The deterministic policy of a learner checkpoint (mode of each head), or of an exported TorchScript policy.
+
+    ``sample_actions`` (a learner checkpoint only; ACTION_SAMPLING) draws the RMP choice, the continuous action or
+    both from the policy's distribution as training does, from a torch generator seeded with ``seed``: a diagnostic
+    of the gap between training-time and deterministic success, never Table 1's protocol.
 
     FileNotFoundError for a missing file, CheckpointError for a corrupt or foreign one.
     """
@@ -64,8 +72,15 @@ def load_policy(checkpoint: str | Path, device: str) -> Policy:
     from warp_quad.export.load import is_torchscript_policy
     from warp_quad.learn.checkpoint import load_checkpoint, policy_from_checkpoint
 
+    if sample_actions is not None and sample_actions not in ACTION_SAMPLING:
+        raise ValueError(f"unknown action sampling {sample_actions!r}; allowed: {', '.join(ACTION_SAMPLING)}")
     path = Path(checkpoint)
     if is_torchscript_policy(path):
+        if sample_actions is not None:
+            raise ValueError(
+                f"{str(path)!r} is an exported policy, which keeps only the deterministic action: "
+                "--sample-actions needs a training checkpoint"
+            )
         method, env_config, samples, make_act = exported_policy(path, device)
         return Policy(method, env_config, str(path), samples, make_act)
     policy, view, config = policy_from_checkpoint(path, device=device)
@@ -76,13 +91,30 @@ def load_policy(checkpoint: str | Path, device: str) -> Policy:
     samples = int(load_checkpoint(path, map_location="cpu").get("samples", 0))
 
     def make_act(env) -> ActFn:
-        def act(obs, state):
-            choice, continuous = policy.act_inference(view.actor_obs(obs, state))
+        if sample_actions is None:
+
+            def act(obs, state):
+                choice, continuous = policy.act_inference(view.actor_obs(obs, state))
+                return view.env_actions(choice, continuous), choice
+
+            return act
+        generator = torch.Generator(device=policy.agent_id.device)
+        generator.manual_seed(seed)
+
+        @torch.no_grad()
+        def sampled_act(obs, state):
+            dist = policy.actor(policy.actor_input(view.actor_obs(obs, state)))
+            choice, continuous = dist.mode()
+            if sample_actions in ("choice", "both") and choice is not None:
+                choice = dist.sample_choice(generator)
+            if sample_actions in ("continuous", "both"):
+                continuous = dist.env_action(dist.sample_continuous(generator))
             return view.env_actions(choice, continuous), choice
 
-        return act
+        return sampled_act
 
-    return Policy(view.method, env_config, str(path), samples, make_act)
+    record_extra = None if sample_actions is None else (lambda: {"action_sampling": sample_actions})
+    return Policy(view.method, env_config, str(path), samples, make_act, record_extra)
 
 
 def scripted_policy(name: str, task: str, device: str, seed: int = 0) -> Policy:
@@ -108,10 +140,12 @@ def scripted_policy(name: str, task: str, device: str, seed: int = 0) -> Policy:
     return Policy(name, env_config, None, None, make_act)
 
 
-def policy_from_args(checkpoint: str | None, scripted: str | None, task: str | None, device: str, seed: int) -> Policy:
+def policy_from_args(
+    checkpoint: str | None, scripted: str | None, task: str | None, device: str, seed: int, sample_actions=None
+) -> Policy:
     """The policy a command line names: a checkpoint (whose task --task may only repeat) or a scripted policy."""
     if checkpoint is not None:
-        policy = load_policy(checkpoint, device)
+        policy = load_policy(checkpoint, device, sample_actions, seed)
         if task is not None and task != policy.task:
             raise ValueError(f"--task {task} differs from the checkpoint's task {policy.task!r}; drop --task")
         return policy

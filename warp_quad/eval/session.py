@@ -10,7 +10,7 @@ from pathlib import Path
 from warp_quad.env.config import FAILURE_MODES, TASKS
 from warp_quad.eval.engine import CPU_BATCH, command_policy, default_batch_size, default_output, evaluate
 from warp_quad.eval.failures import failure_changes
-from warp_quad.eval.rollout import SCRIPTED_POLICIES, Policy
+from warp_quad.eval.rollout import ACTION_SAMPLING, SCRIPTED_POLICIES, Policy
 from warp_quad.kernels.conventions import LEGS
 from warp_quad.learn.output_paths import check_input, check_output
 from warp_quad.sizes import check_evaluate_size
@@ -78,7 +78,16 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
         help="with --failure: the legs that may fail, comma-separated (default: any leg the task does not "
         "penalise); a leg the policy's task penalises is the one that fails instead",
     )
-    add_output_argument(parser, "evaluation JSON (default <run>/eval/<ckpt>_seed<K>[_<failure>].json)", metavar="FILE")
+    parser.add_argument(
+        "--sample-actions",
+        choices=ACTION_SAMPLING,
+        help="with --checkpoint: draw the RMP choice, the continuous action or both from the policy's distribution "
+        "as training does (seeded by --seed) instead of taking its mode, to measure how much of training's success "
+        "the noise carries; not Table 1's protocol (the report lists such evaluations apart)",
+    )
+    add_output_argument(
+        parser, "evaluation JSON (default <run>/eval/<ckpt>_seed<K>[_<failure>][_sampled-<what>].json)", metavar="FILE"
+    )
     add_overwrite_flag(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -105,7 +114,7 @@ def evaluate_command(args: argparse.Namespace) -> tuple[dict, Path]:
         args.checkpoint, "--checkpoint", POLICY_INPUTS, "a training checkpoint or an exported TorchScript policy"
     )
     device = check_device(args.device or default_device())
-    policy = command_policy(args.checkpoint, args.policy, args.task, device, args.seed, args.mpc)
+    policy = command_policy(args.checkpoint, args.policy, args.task, device, args.seed, args.mpc, args.sample_actions)
     if args.failure_legs is not None and args.failure is None:
         raise ValueError("--failure-legs needs --failure lift or --failure limp")
     default = default_output(policy, args.seed)
@@ -113,6 +122,8 @@ def evaluate_command(args: argparse.Namespace) -> tuple[dict, Path]:
         policy = under_failure(policy, args.failure, args.failure_legs)
         legs = "" if args.failure_legs is None else "-" + "".join(args.failure_legs)
         default = default.with_name(f"{default.stem}_{args.failure}{legs}{default.suffix}")
+    if args.sample_actions is not None:
+        default = default.with_name(f"{default.stem}_sampled-{args.sample_actions}{default.suffix}")
     out = check_output(
         args.out or default,
         "--out",

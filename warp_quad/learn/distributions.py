@@ -68,13 +68,20 @@ class HybridDistribution:
 
     def sample(self) -> tuple[torch.Tensor | None, torch.Tensor]:
         """Draw (choice [...] int64 or None, u [..., C]) from the global torch RNG; u is pre-squash."""
-        choice = None
-        if self.choice_log_probs is not None:
-            # Gumbel-max trick: argmax(log p + Gumbel noise) ~ Cat(p)
-            uniform = torch.rand_like(self.choice_log_probs).clamp_(min=1e-12, max=1.0 - 1e-7)
-            choice = torch.argmax(self.choice_log_probs - torch.log(-torch.log(uniform)), dim=-1)
-        continuous = self.mean + self.std * torch.randn_like(self.mean)
-        return choice, continuous
+        choice = None if self.choice_log_probs is None else self.sample_choice()
+        return choice, self.sample_continuous()
+
+    def sample_choice(self, generator: torch.Generator | None = None) -> torch.Tensor:
+        """A categorical draw [...] int64 (Gumbel-max: argmax(log p + Gumbel noise) ~ Cat(p))."""
+        log_probs = self.choice_log_probs
+        uniform = torch.rand(log_probs.shape, generator=generator, device=log_probs.device, dtype=log_probs.dtype)
+        uniform = uniform.clamp_(min=1e-12, max=1.0 - 1e-7)
+        return torch.argmax(log_probs - torch.log(-torch.log(uniform)), dim=-1)
+
+    def sample_continuous(self, generator: torch.Generator | None = None) -> torch.Tensor:
+        """A Gaussian draw u [..., C] (pre-squash)."""
+        noise = torch.randn(self.mean.shape, generator=generator, device=self.mean.device, dtype=self.mean.dtype)
+        return self.mean + self.std * noise
 
     def mode(self) -> tuple[torch.Tensor | None, torch.Tensor]:
         """The deterministic action (choice, env action): argmax of the logits and the (squashed) Gaussian mean."""
