@@ -32,10 +32,11 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     queue.write_plan()
     entries = queue.read_queue()
     names = [e.name for e in entries]
-    remedies = ["walk4_ours-gaussian_seed0", "walk4_ours-tanh-ent0_seed0", "walk4_ours-gaussfree0_seed0"]
-    ours = ["walk4_ours_seed0", *remedies, "walk3_ours_seed0", "walk2_ours_seed0", "walk1_ours_seed0"]
-    assert names[:7] == ours  # ours on the four tasks, the learner comparison beside walk4
-    assert {e.group for e in entries[1:4]} == {"std"}
+    remedies = ["walk4_ours-gaussian_seed0", "walk4_ours-tanh-ent0_seed0"]
+    later = ["walk3_ours_seed0", "walk2_ours_seed0", "walk1_ours_seed0", "walk4_ours-gaussfree0_seed0"]
+    ours = ["walk4_ours_seed0", *remedies, *later]
+    assert names[:7] == ours  # ours on the four tasks, the learner comparison beside walk4 and after walk1
+    assert {e.group for e in entries[1:3]} == {"std"} == {entries[6].group}
     assert entries[2].train_overrides == ["learner.entropy_coef_continuous=0"]
     baselines = [f"{t}_{m}_seed0" for t in ("walk4", "walk3", "walk2", "walk1") for m in ("mappo", "ppo")]
     assert names[7:15] == baselines and {e.group for e in entries[7:15]} == {"table1"}

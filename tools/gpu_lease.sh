@@ -14,7 +14,8 @@
 # worlds, for BENCH_METHODS: ours,mappo,ppo), TRAIN_LARGE_SIZES (16384: bench train of TRAIN_LARGE_METHODS, ours, into
 # train_large.json; "" skips it), ENV_SIZES (bench env: both of those), NUM_ENVS (8192: the queue's worlds), CUDA_TESTS_SECONDS
 # (400), MPC_PROBES (';'-separated "task name key=value ..." planner settings, each evaluated on MPC_PROBE_EPISODES
-# episodes (16) under MPC_PROBE_SECONDS (400); "" runs none), RESTORE_FROM and the queue's settings
+# episodes (16) under MPC_PROBE_SECONDS (400); "" runs none), RESTORE_FROM (default: every committed
+# results/gpu_<card>_<date> tree, oldest first: done runs stay done, cut-off runs resume) and the queue's settings
 # (tools/gpu_session.sh). .gpu/REVISION (git describe --always --dirty --abbrev=12, written before the lease) is the
 # revision every record names. DRY_RUN=1: the same on the CPU at tiny sizes, to check the script before a lease.
 set -u
@@ -32,6 +33,9 @@ use_snapshot_revision() {
   if [ -s "$ROOT/.gpu/REVISION" ]; then export WARP_QUAD_REVISION=$(cat "$ROOT/.gpu/REVISION"); else unset WARP_QUAD_REVISION; fi
 }
 [ -d "$HOME/wq-site" ] && PYTHONPATH="$HOME/wq-site:$ROOT"  # the wheels install.sh unpacked
+committed_leases() {  # results/gpu_<card>_<YYYY-MM-DD> trees ordered by their date
+  for d in results/gpu_*_20??-??-??; do [ -d "$d" ] && echo "${d##*_} $d"; done | sort | cut -d' ' -f2 | tr '\n' ' '
+}
 DEFAULT_PROBES="walk4 swing0.3_stride1_effort0.5 swing_lift=0.3 swing_stride=1 effort_weight=0.5;walk2 limit2 action_limit=2"
 if [ "${DRY_RUN:-0}" = 1 ]; then
   export DEVICE=cpu NUM_ENVS=${NUM_ENVS:-2} TRAIN_SIZES=${TRAIN_SIZES:-2} BENCH_METHODS=${BENCH_METHODS:-ours}
@@ -42,6 +46,8 @@ else
   export DEVICE=${DEVICE:-cuda:0} NUM_ENVS=${NUM_ENVS:-8192} TRAIN_SIZES=${TRAIN_SIZES:-4096}
   export BENCH_METHODS=${BENCH_METHODS:-ours,mappo,ppo}
   PROBE_ARGS="--episodes ${MPC_PROBE_EPISODES:-16}"
+  # go on from every committed lease (results/gpu_<card>_<date>), oldest first; RESTORE_FROM="" starts afresh
+  export RESTORE_FROM=${RESTORE_FROM-$(committed_leases)}
 fi
 
 if [ "$stage" = start ]; then
