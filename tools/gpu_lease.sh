@@ -36,7 +36,9 @@ use_snapshot_revision() {
 committed_leases() {  # results/gpu_<card>_<YYYY-MM-DD> trees ordered by their date
   for d in results/gpu_*_20??-??-??; do [ -d "$d" ] && echo "${d##*_} $d"; done | sort | cut -d' ' -f2 | tr '\n' ' '
 }
-DEFAULT_PROBES="walk4 swing0.3_stride1_effort0.5 swing_lift=0.3 swing_stride=1 effort_weight=0.5;walk2 limit2 action_limit=2"
+# the next MPC probes after 2026-12-21's (walk4 striding 87.5 %, walk2 action_limit=2 6.2 %): the striding prior on
+# walk3, and on walk4 with twice the candidates
+DEFAULT_PROBES="walk3 swing0.3_stride1_effort0.5 swing_lift=0.3 swing_stride=1 effort_weight=0.5;walk4 s512_swing0.3_stride1_effort0.5 samples=512 swing_lift=0.3 swing_stride=1 effort_weight=0.5"
 if [ "${DRY_RUN:-0}" = 1 ]; then
   export DEVICE=cpu NUM_ENVS=${NUM_ENVS:-2} TRAIN_SIZES=${TRAIN_SIZES:-2} BENCH_METHODS=${BENCH_METHODS:-ours}
   export TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-4}
