@@ -13,7 +13,9 @@ from warp_quad.utils.memory import check_fits
 # One world of the env: 146,320-146,717 bytes of GPU memory (docs/PERFORMANCE.md) and ~143 kB of host memory
 # (warp_quad.mpc.config), rounded up. A CUDA env is built on the host first.
 BYTES_PER_WORLD = 160_000
-BYTES_PER_ENV_STEP = 2_048  # rollout storage per world and step (observations, state, actions, values; float32)
+# torch's peak per world and rollout step over a training iteration (the rollout's storage and the update's
+# activations): 1,160,557,568 bytes at 4,096 worlds x 24 steps on an H100 (results/gpu_h100_2026-12-21), rounded up
+BYTES_PER_ENV_STEP = 12_288
 RECORD_BYTES_PER_STEP = 22  # evaluate's records per world and step: COM error, done flags, RMP choices, contacts
 CAPTURE_BYTES_PER_STEP = 19 * 4 + 17 + 19 * 8 * 2  # play: joint coordinates, targets, contacts; MuJoCo qpos copies
 USD_BYTES_PER_STEP = 13 * 7 * 4 * 3 + 17 * 256  # export_usd: body poses (device, host, copy) and USD time samples
