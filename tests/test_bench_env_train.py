@@ -32,6 +32,16 @@ def test_bench_train_records_each_method(tmp_path):
         assert r["training_over_stepping"] > 0
 
 
+def test_bench_train_overrides_reach_the_learner_and_the_record(tmp_path):
+    out = tmp_path / "train.json"
+    argv = ["train", "--device", "cpu", "--num-envs", "2", "--iterations", "1", "--methods", "ppo", "--out", str(out)]
+    assert bench.main(argv + ["learner.num_steps_per_env=8", "learner.num_mini_batches=2"]) == 0
+    record = json.loads(out.read_text())
+    assert record["overrides"] == ["learner.num_steps_per_env=8", "learner.num_mini_batches=2"]
+    (row,) = record["results"]
+    assert row["samples"] == 8 * 2  # one timed iteration of 8 steps in 2 worlds, not the default 24
+
+
 def test_bench_profile_times_every_phase_of_the_control_step(tmp_path, capsys):
     out = tmp_path / "profile.json"
     assert bench.main(["profile", "--device", "cpu", "--num-envs", "2", "--steps", "2", "--out", str(out)]) == 0
@@ -86,11 +96,15 @@ def test_control_step_phases_in_order_are_one_step():
         (["env", "--device", "tpu"], "unknown device"),
         (["env", "--modes", "fast"], "unknown mode"),
         (["train", "--methods", "sac"], "unknown method"),
+        (["train", "env.num_envs=8"], "env.num_envs is set by the command's flags"),
+        (["train", "learner.no_such_field=1"], "no_such_field"),
+        (["train", "learner.precision=fp8"], "learner.precision"),
     ],
 )
-def test_bench_rejects_bad_arguments(argv, message):
-    with pytest.raises(SystemExit, match=message):
-        bench.main(argv)
+def test_bench_rejects_bad_arguments(argv, message, capsys):
+    assert bench.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1, err
 
 
 def test_bench_soak_survives_extreme_and_nonfinite_actions_and_its_counters_add_up(tmp_path, capsys):

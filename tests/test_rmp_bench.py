@@ -36,6 +36,7 @@ def test_bench_rmp_writes_a_record_of_every_case(tmp_path, capsys):
         (["rmp", "--device", "cuda:7"], "unknown device 'cuda:7': this machine has cpu"),
     ],
 )
-def test_bench_rmp_rejects_bad_arguments(argv, message):
-    with pytest.raises(SystemExit, match=message):
-        bench.main(argv)
+def test_bench_rmp_rejects_bad_arguments(argv, message, capsys):
+    assert bench.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1, err

@@ -12,7 +12,8 @@
 #
 # Settings (environment): LEASE_ROOT (~/wq), WARP_CACHE_TAR (.gpu/warp_cache.tar.gz), TRAIN_SIZES (4096: bench train
 # worlds, for BENCH_METHODS: ours,mappo,ppo), TRAIN_LARGE_SIZES (16384: bench train of TRAIN_LARGE_METHODS, ours, into
-# train_large.json; "" skips it), ENV_SIZES (bench env: both of those), NUM_ENVS (8192: the queue's worlds), CUDA_TESTS_SECONDS
+# train_large.json; "" skips it), ENV_SIZES (bench env: both of those), NUM_ENVS (8192: the queue's worlds), LEARNER_SWEEP
+# (';'-separated learner override sets, each a bench train of ours at NUM_ENVS; "" skips it), CUDA_TESTS_SECONDS
 # (400), MPC_PROBES (';'-separated "task name key=value ..." planner settings, each evaluated on MPC_PROBE_EPISODES
 # episodes (16) under MPC_PROBE_SECONDS (400); "" runs none), RESTORE_FROM (default: every committed
 # results/gpu_<card>_<date> tree, oldest first: done runs stay done, cut-off runs resume) and the queue's settings
@@ -43,6 +44,7 @@ if [ "${DRY_RUN:-0}" = 1 ]; then
   export DEVICE=cpu NUM_ENVS=${NUM_ENVS:-2} TRAIN_SIZES=${TRAIN_SIZES:-2} BENCH_METHODS=${BENCH_METHODS:-ours}
   export TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-4}
   export SAMPLES=${SAMPLES:-240} EVAL_EPISODES=${EVAL_EPISODES:-2} PLAN_FILTER=${PLAN_FILTER:-walk4_ours_seed0}
+  export LEARNER_SWEEP=${LEARNER_SWEEP-learner.num_mini_batches=2}
   PROBE_ARGS="--episodes 1 --episode-seconds 0.2"
 else
   export DEVICE=${DEVICE:-cuda:0} NUM_ENVS=${NUM_ENVS:-8192} TRAIN_SIZES=${TRAIN_SIZES:-4096}

@@ -41,4 +41,10 @@ def main(argv: list[str] | None = None) -> int:
     if command is not None and command not in SUBCOMMANDS:
         command = None  # argparse reports the unknown choice with the allowed names
     args = build_parser(command).parse_args(argv)
-    return importlib.import_module(SUBCOMMANDS[args.command][0]).main(args)
+    try:
+        return importlib.import_module(SUBCOMMANDS[args.command][0]).main(args)
+    except SystemExit as stop:
+        if not isinstance(stop.code, str):
+            raise
+        print(stop.code, file=sys.stderr)  # a subcommand's refusal of its input: one line, the usage error's status
+        return 2

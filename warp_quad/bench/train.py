@@ -1,7 +1,8 @@
 """end-to-end training samples/s of ours, mappo and ppo, with the rollout / update split
 
-Each method trains for a few iterations with its device defaults (`warp_quad.learn.config.for_device`); the first
-iteration (kernel compilation, graph capture) is left out of the timing. The environment's own stepping rate,
+Each method trains for a few iterations with its device defaults (`warp_quad.learn.config.for_device`) and any
+`key=value` overrides of the learner or env (`learner.precision=bf16 learner.num_mini_batches=2`, as for train),
+which the record keeps; the first iteration (kernel compilation, graph capture) is left out of the timing. The environment's own stepping rate,
 measured in the same run, is the reference for "training reaches X % of the stepping rate".
 """
 
@@ -20,14 +21,22 @@ from warp_quad.utils.cli_args import add_device_argument, add_output_argument
 METHODS = ("ours", "mappo", "ppo")
 
 
-def bench_runner(method: str, device: str, num_envs: int, iterations: int, task: str, run_dir: str):
-    """A Runner with the device's training defaults for `iterations` iterations, writing no checkpoints (the
-    training benchmark's and the profile's)."""
+# what the flags set: an override of these would be overwritten, so it is refused
+FLAG_KEYS = {"env": ("num_envs", "device"), "run": ("method", "max_samples", "run_dir", "progress")}
+
+
+def bench_runner(
+    method: str, device: str, num_envs: int, iterations: int, task: str, run_dir: str, overrides: dict | None = None
+):
+    """A Runner with the device's training defaults (and `overrides`, a nested mapping of config keys) for
+    `iterations` iterations, writing no checkpoints (the training benchmark's and the profile's)."""
     from warp_quad.learn.config import for_device, update_from_dict
     from warp_quad.learn.env_factory import make_env
     from warp_quad.learn.runner import Runner
 
     cfg = for_device(device)
+    if overrides:
+        cfg = update_from_dict(cfg, overrides, source="overrides")
     cfg = update_from_dict(
         cfg,
         {
@@ -45,9 +54,13 @@ def bench_runner(method: str, device: str, num_envs: int, iterations: int, task:
     return Runner(make_env(cfg), cfg)
 
 
-def time_training(method: str, device: str, num_envs: int, iterations: int, task: str = "walk4") -> dict:
+def time_training(
+    method: str, device: str, num_envs: int, iterations: int, task: str = "walk4", overrides: dict | None = None
+) -> dict:
+    if device.startswith("cuda"):
+        torch.cuda.reset_peak_memory_stats(device)  # this measurement's peak, not the process's
     with tempfile.TemporaryDirectory(prefix="wq_bench_train_") as run_dir:
-        runner = bench_runner(method, device, num_envs, iterations + 1, task, run_dir)
+        runner = bench_runner(method, device, num_envs, iterations + 1, task, run_dir, overrides)
         steps = runner.cfg.learner.num_steps_per_env
         rows = [runner.iterate() for _ in range(iterations + 1)]
     timed = rows[1:]
@@ -64,7 +77,7 @@ def time_training(method: str, device: str, num_envs: int, iterations: int, task
         "rollout_fraction": rollout / (rollout + update),
         "rollout_s": rollout,
         "update_s": update,
-        "peak_cuda_bytes": int(torch.cuda.max_memory_allocated()) if device.startswith("cuda") else None,
+        "peak_cuda_bytes": int(torch.cuda.max_memory_allocated(device)) if device.startswith("cuda") else None,
     }
 
 
@@ -74,6 +87,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--iterations", type=int, default=3, help="timed iterations per method (after one warm-up)")
     parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated: ours, mappo, ppo")
     add_output_argument(parser, "JSON output path (default runs/bench/train_<device>.json)")
+    parser.add_argument(
+        "overrides", nargs="*", metavar="key=value", help="config overrides for every run, e.g. learner.precision=bf16"
+    )
+
+
+def check_overrides(items: list[str]) -> dict:
+    """The nested mapping of `key=value` items, refusing what the flags set; ConfigError for a malformed item."""
+    from warp_quad.learn.config import parse_overrides
+    from warp_quad.utils.config import ConfigError
+
+    overrides = parse_overrides(items)
+    for section, keys in FLAG_KEYS.items():
+        for key in keys:
+            if key in overrides.get(section, {}):
+                raise ConfigError(f"{section}.{key} is set by the command's flags, not by an override")
+    return overrides
 
 
 def main(args: argparse.Namespace) -> int:
@@ -85,6 +114,11 @@ def main(args: argparse.Namespace) -> int:
 
     try:
         device = check_device(args.device)
+        overrides = check_overrides(args.overrides)
+        if overrides:  # unknown keys and bad values fail here, before any world is built
+            from warp_quad.learn.config import for_device, update_from_dict
+
+            update_from_dict(for_device(device), overrides, source="overrides").validate()
     except ConfigError as err:
         raise SystemExit(f"bench train: {err}") from None
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
@@ -98,14 +132,14 @@ def main(args: argparse.Namespace) -> int:
     if not sizes or min(sizes) < 1 or args.iterations < 1:
         raise SystemExit("bench train: world counts and --iterations must be positive")
     wp.config.log_level = wp.LOG_WARNING
-    print(f"train benchmark on {device} ({device_name(device)})")
+    print(f"train benchmark on {device} ({device_name(device)})" + "".join(f" {o}" for o in args.overrides))
     print("| worlds | method | training samples/s | rollout share | env stepping env-steps/s | training / stepping |")
     print("|---|---|---|---|---|---|")
     rows = []
     for n in sizes:
         stepping = time_env(n, device, steps=50, mode="ours")["env_steps_per_s"]
         for method in methods:
-            row = time_training(method, device, n, args.iterations)
+            row = time_training(method, device, n, args.iterations, overrides=overrides)
             row["env_steps_per_s"] = stepping
             row["training_over_stepping"] = row["samples_per_s"] / stepping
             rows.append(row)
@@ -121,6 +155,7 @@ def main(args: argparse.Namespace) -> int:
         "warp_version": wp.__version__,
         "torch_version": torch.__version__,
         "git": git_commit(),
+        "overrides": list(args.overrides),
     }
     out = Path(args.out) if args.out else Path("runs") / "bench" / f"train_{device.replace(':', '')}.json"
     write_json_atomic(out, {**info, "results": rows})
