@@ -2,8 +2,9 @@
 
 Each method trains for a few iterations with its device defaults (`warp_quad.learn.config.for_device`) and any
 `key=value` overrides of the learner or env (`learner.precision=bf16 learner.num_mini_batches=2`, as for train),
-which the record keeps; the first iteration (kernel compilation, graph capture) is left out of the timing. The environment's own stepping rate,
-measured in the same run, is the reference for "training reaches X % of the stepping rate".
+which the record keeps; the first iteration (kernel compilation, graph capture) is left out of the timing. The
+environment's own stepping rate, measured in the same run, is the reference for "training reaches X % of the
+stepping rate".
 """
 
 from __future__ import annotations
