@@ -74,13 +74,19 @@ class HybridDistribution:
     def sample_choice(self, generator: torch.Generator | None = None) -> torch.Tensor:
         """A categorical draw [...] int64 (Gumbel-max: argmax(log p + Gumbel noise) ~ Cat(p))."""
         log_probs = self.choice_log_probs
-        uniform = torch.rand(log_probs.shape, generator=generator, device=log_probs.device, dtype=log_probs.dtype)
+        if generator is None:  # rand_like follows the tensor's strides: training's stream stays what it was
+            uniform = torch.rand_like(log_probs)
+        else:
+            uniform = torch.rand(log_probs.shape, generator=generator, device=log_probs.device, dtype=log_probs.dtype)
         uniform = uniform.clamp_(min=1e-12, max=1.0 - 1e-7)
         return torch.argmax(log_probs - torch.log(-torch.log(uniform)), dim=-1)
 
     def sample_continuous(self, generator: torch.Generator | None = None) -> torch.Tensor:
         """A Gaussian draw u [..., C] (pre-squash)."""
-        noise = torch.randn(self.mean.shape, generator=generator, device=self.mean.device, dtype=self.mean.dtype)
+        if generator is None:
+            noise = torch.randn_like(self.mean)
+        else:
+            noise = torch.randn(self.mean.shape, generator=generator, device=self.mean.device, dtype=self.mean.dtype)
         return self.mean + self.std * noise
 
     def mode(self) -> tuple[torch.Tensor | None, torch.Tensor]:
