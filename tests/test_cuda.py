@@ -1,5 +1,7 @@
 """The CUDA path: graph-captured control step, no host synchronisation inside a rollout. Skipped without CUDA."""
 
+import math
+
 import pytest
 import torch
 
@@ -99,3 +101,67 @@ def test_random_rmp_choice_is_drawn_inside_the_graph_as_on_the_cpu():
             assert env._graph is not None  # the draws below came from graph replays
     assert torch.equal(draws["cpu"], draws["cuda:0"])  # keyed by (seed, world, leg, step), not by device or launch
     assert not torch.equal(draws["cuda:0"][1], draws["cuda:0"][2]) and draws["cuda:0"].float().mean().item() > 0.2
+
+
+def _graphed_learner(graph_update: bool, distribution: str = "gaussian"):
+    from warp_quad.learn.config import LearnerConfig
+    from warp_quad.learn.mappo import MAPPO
+    from warp_quad.learn.networks import ActorCritic, PolicySpec
+
+    cfg = LearnerConfig(
+        num_steps_per_env=8,
+        num_mini_batches=2,
+        num_learning_epochs=4,
+        actor_hidden_dims=[64],
+        critic_hidden_dims=[64],
+        precision="fp32",
+        graph_update=graph_update,
+        distribution=distribution,
+        std_mode="bounded" if distribution == "gaussian" else "free",
+    )
+    torch.manual_seed(0)
+    policy = ActorCritic(PolicySpec(4, 5, 6, 2, 3, 1, [64], [64], append_agent_id=True)).to("cuda:0")
+    return MAPPO(policy, cfg, 32, "cuda:0")
+
+
+def _cuda_rollout(alg, seed):
+    g = torch.Generator().manual_seed(seed)
+    torch.manual_seed(seed)
+    n = alg.storage.num_envs
+    for _ in range(alg.cfg.num_steps_per_env):
+        obs, state = torch.randn(n, 4, 5, generator=g).cuda(), torch.randn(n, 6, generator=g).cuda()
+        alg.act(obs, state)
+        reward = obs[..., 0] + 0.5 * torch.randn(n, 4, generator=g).cuda()
+        done = (torch.rand(n, generator=g) < 0.1).cuda()
+        alg.process_env_step(reward, done, torch.zeros_like(done), torch.randn(n, 6, generator=g).cuda())
+    alg.compute_returns(torch.randn(n, 6, generator=g).cuda())
+
+
+def test_graphed_update_takes_the_eager_steps():
+    # the Gaussian head draws nothing in its losses, so both learners see the same rollouts and shuffles
+    eager, graphed = _graphed_learner(False), _graphed_learner(True)
+    assert graphed.graph_update and not eager.graph_update
+    for update in range(3):  # 8 mini-batch steps each: 3 eager warm-up steps, a capture, then replays
+        metrics = {}
+        for name, alg in (("eager", eager), ("graphed", graphed)):
+            _cuda_rollout(alg, seed=update)
+            metrics[name] = alg.update()
+        for key, value in metrics["eager"].items():
+            assert metrics["graphed"][key] == pytest.approx(value, rel=1e-4, abs=1e-6), key
+    assert graphed.graphed_step.graph is not None
+    for a, b in zip(eager.policy.parameters(), graphed.policy.parameters()):
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
+
+
+def test_graphed_update_of_the_tanh_head_captures_and_learns():
+    # the tanh head's entropy estimate draws noise inside the graph (replayed with fresh Philox offsets), so its
+    # stream need not match the eager one: check that it captures and learns, not that it repeats
+    alg = _graphed_learner(True, "tanh")
+    start = [p.detach().clone() for p in alg.policy.parameters()]
+    for update in range(3):
+        _cuda_rollout(alg, seed=update)
+        metrics = alg.update()
+        assert all(math.isfinite(v) for v in metrics.values()), metrics
+    assert alg.graphed_step.graph is not None
+    assert all(torch.isfinite(p).all() for p in alg.policy.parameters())
+    assert any(not torch.equal(a, p) for a, p in zip(start, alg.policy.parameters()))

@@ -111,3 +111,17 @@ def test_method_views_shape_actions_and_rewards():
         assert "ours, mappo, ppo" in str(e)
     else:
         raise AssertionError("unknown method accepted")
+
+
+def test_graph_update_is_ignored_on_the_cpu():
+    eager, asked = _algorithm(), _algorithm(graph_update=True)
+    asked.policy.load_state_dict(eager.policy.state_dict())
+    assert not asked.graph_update  # a CUDA-only option: the CPU path stays the eager one
+    metrics = []
+    for alg in (eager, asked):  # the same rollout and shuffles for both
+        _fixed_rollout(alg)
+        alg.prepare_update()
+        metrics.append(alg.optimize())
+    assert metrics[0] == metrics[1]
+    for a, b in zip(eager.policy.parameters(), asked.policy.parameters()):
+        assert torch.equal(a, b)

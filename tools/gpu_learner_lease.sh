@@ -37,7 +37,7 @@ if [ "${PROFILE:-0}" = 1 ] && [ ! -f "$B/profile_4096.json" ]; then
 fi
 # the learner's options at the queue's world count, one bench each (LEARNER_SWEEP: ';'-separated override sets;
 # "" skips it): which precision and mini-batch count train fastest on this card (docs/PERFORMANCE.md)
-IFS=';' read -ra sweep <<< "${LEARNER_SWEEP-learner.precision=bf16;learner.precision=fp32;learner.num_mini_batches=2}"
+IFS=';' read -ra sweep <<< "${LEARNER_SWEEP-learner.graph_update=true;learner.precision=bf16;learner.precision=fp32;learner.num_mini_batches=2}"
 for i in "${!sweep[@]}"; do
   [ -n "${sweep[$i]// }" ] && [ ! -f "$B/train_sweep_$i.json" ] || continue
   stamp "bench train $NUM_ENVS ours ${sweep[$i]}"

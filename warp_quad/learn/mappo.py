@@ -48,7 +48,7 @@ def adapt_learning_rate(learning_rate: torch.Tensor, kl: torch.Tensor, cfg: Lear
 def autocast_context(device: torch.device, precision: str):
     """bf16 autocast of the networks on CUDA for precision "bf16"; a no-op otherwise (TF32 is a global flag)."""
     if device.type == "cuda" and precision == "bf16":
-        return torch.autocast("cuda", dtype=torch.bfloat16)
+        return torch.autocast("cuda", dtype=torch.bfloat16, cache_enabled=False)  # no weight cache: graph-safe
     return contextlib.nullcontext()
 
 
@@ -75,8 +75,11 @@ class MAPPO:
         # kernel; float64 on the CPU, where it then steps exactly as a Python float)
         lr_dtype = torch.float32 if self.device.type == "cuda" else torch.float64
         self.learning_rate_tensor = torch.tensor(float(cfg.learning_rate), dtype=lr_dtype, device=self.device)
-        fused = {"fused": True} if self.device.type == "cuda" else {}
+        # a graphed update (learner.graph_update, CUDA, one rank) needs Adam's step counts on the device
+        self.graph_update = bool(cfg.graph_update) and self.device.type == "cuda" and ranks is None
+        fused = {"fused": True, "capturable": self.graph_update} if self.device.type == "cuda" else {}
         self.optimizer = torch.optim.Adam(policy.parameters(), lr=self.learning_rate_tensor, **fused)
+        self.graphed_step = None  # GraphedMiniBatchStep, made at the first update
         configure_matmul_precision(self.device, cfg.precision)
         self.value_normalizer = ValueNormalizer((), beta=cfg.value_norm_beta).to(self.device)
         # data-parallel (learn/distributed.py): same start, then gradients, KL and statistics averaged over ranks
@@ -246,23 +249,9 @@ class MAPPO:
 
     def optimize(self) -> dict[str, float]:
         """Epochs x mini-batches of gradient steps on the prepared rollout; returns mean metrics."""
-        cfg = self.cfg
         totals: dict[str, torch.Tensor] = {}
         num_updates = 0
-        for batch in self.storage.mini_batches(cfg.num_mini_batches, cfg.num_learning_epochs):
-            losses = self.losses(self.normalized_targets(batch))
-            self.optimizer.zero_grad(set_to_none=True)
-            losses["loss"].backward()
-            kl = losses["kl"]
-            if self.ranks is not None:  # one all-reduce: every rank steps with the same gradient and learning rate
-                kl = self.ranks.average_gradients(self.policy.parameters(), kl)[0]
-
-            if cfg.schedule == "adaptive":  # rsl_rl: shrink the step when the policy moved too far
-                adapt_learning_rate(self.learning_rate_tensor, kl, cfg)
-
-            nn.utils.clip_grad_norm_(self.policy.parameters(), cfg.max_grad_norm)
-            self.optimizer.step()
-
+        for losses in self._mini_batch_steps():
             for name, value in losses.items():
                 totals[name] = totals.get(name, 0.0) + value.detach()
             num_updates += 1
@@ -294,6 +283,34 @@ class MAPPO:
             )
         return metrics
 
+    def _mini_batch_steps(self):
+        """One gradient step per mini-batch (eager, or replayed as a CUDA graph); yields each step's losses."""
+        cfg = self.cfg
+        if self.graph_update:
+            from warp_quad.learn.graphed_update import GraphedMiniBatchStep
+
+            for index in self.storage.mini_batch_indices(cfg.num_mini_batches, cfg.num_learning_epochs):
+                if self.graphed_step is None:
+                    self.graphed_step = GraphedMiniBatchStep(self, self.storage.flat(), index.numel())
+                yield self.graphed_step.step(index)
+            return
+        for batch in self.storage.mini_batches(cfg.num_mini_batches, cfg.num_learning_epochs):
+            losses = self.losses(self.normalized_targets(batch))
+            self.optimizer.zero_grad(set_to_none=True)
+            losses["loss"].backward()
+            kl = losses["kl"]
+            if self.ranks is not None:  # one all-reduce: every rank steps with the same gradient and learning rate
+                kl = self.ranks.average_gradients(self.policy.parameters(), kl)[0]
+            self.clip_and_step(kl)
+            yield losses
+
+    def clip_and_step(self, kl: torch.Tensor) -> None:
+        """The KL rule (rsl_rl: shrink the step when the policy moved too far), gradient clipping, Adam's step."""
+        if self.cfg.schedule == "adaptive":
+            adapt_learning_rate(self.learning_rate_tensor, kl, self.cfg)
+        nn.utils.clip_grad_norm_(self.policy.parameters(), self.cfg.max_grad_norm)
+        self.optimizer.step()
+
     def action_noise_square(self) -> torch.Tensor:
         """Mean squared distance [] of the stored rollout's env actions from the deterministic ones (the mean's)."""
         bound = self.policy.actor.action_bound
@@ -319,3 +336,6 @@ class MAPPO:
         self.learning_rate = float(state["learning_rate"])
         for group in self.optimizer.param_groups:  # the loaded groups hold a copy (or an older float): read ours
             group["lr"] = self.learning_rate_tensor
+            if self.device.type == "cuda":
+                group["capturable"] = self.graph_update  # a checkpoint's own flag is not this run's
+        self.graphed_step = None  # Adam's state tensors were replaced: capture again

@@ -126,10 +126,12 @@ class RolloutStorage:
         Yields dicts of tensors with a leading batch dim B = T*N // num_mini_batches. Uses the global
         torch RNG on the storage device (saved in checkpoints, so resumed runs shuffle identically).
         """
-        batch_size = self.num_steps * self.num_envs
-        if num_mini_batches > batch_size:
-            raise ValueError(f"num_mini_batches ({num_mini_batches}) exceeds the rollout's {batch_size} env-steps")
-        mini_batch_size = batch_size // num_mini_batches
+        flat = self.flat()
+        for index in self.mini_batch_indices(num_mini_batches, num_epochs):
+            yield {name: tensor[index] for name, tensor in flat.items()}
+
+    def flat(self) -> dict[str, torch.Tensor]:
+        """The rollout's tensors with (T, N) flattened to one env-step dim: views, at fixed addresses."""
         flat = {
             "actor_inputs": self.actor_inputs.flatten(0, 1),
             "critic_inputs": self.critic_inputs.flatten(0, 1),
@@ -144,8 +146,15 @@ class RolloutStorage:
         if self.choices is not None:
             flat["choices"] = self.choices.flatten(0, 1)
             flat["choice_logits"] = self.choice_logits.flatten(0, 1)
+        return flat
+
+    def mini_batch_indices(self, num_mini_batches: int, num_epochs: int) -> Iterator[torch.Tensor]:
+        """The env-step indices of each mini-batch, one fresh permutation per epoch (the global torch RNG)."""
+        batch_size = self.num_steps * self.num_envs
+        if num_mini_batches > batch_size:
+            raise ValueError(f"num_mini_batches ({num_mini_batches}) exceeds the rollout's {batch_size} env-steps")
+        mini_batch_size = batch_size // num_mini_batches
         for _ in range(num_epochs):
             permutation = torch.randperm(batch_size, device=self.device)
             for i in range(num_mini_batches):
-                index = permutation[i * mini_batch_size : (i + 1) * mini_batch_size]
-                yield {name: tensor[index] for name, tensor in flat.items()}
+                yield permutation[i * mini_batch_size : (i + 1) * mini_batch_size]
