@@ -33,18 +33,20 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     entries = queue.read_queue()
     names = [e.name for e in entries]
     remedies = ["walk4_ours-gaussian_seed0", "walk4_ours-tanh-ent0_seed0"]
-    later = ["walk3_ours_seed0", "walk2_ours_seed0", "walk1_ours_seed0", "walk4_ours-gaussfree0_seed0"]
-    ours = ["walk4_ours_seed0", *remedies, *later]
-    assert names[:7] == ours  # ours on the four tasks, the learner comparison beside walk4 and after walk1
-    assert {e.group for e in entries[1:3]} == {"std"} == {entries[6].group}
-    assert entries[2].train_overrides == ["learner.entropy_coef_continuous=0"]
+    later = ["walk3_ours_seed0", "walk2_ours_seed0", "walk1_ours_seed0"]
+    late_remedies = ["walk2_ours-tanh-ent0_seed0", "walk4_ours-gaussfree0_seed0"]
+    ours = ["walk4_ours_seed0", *remedies, *later, *late_remedies]
+    assert names[:8] == ours  # ours on the four tasks, the learner comparison beside walk4 and after walk1
+    assert {e.group for e in entries[1:3]} == {"std"} == {e.group for e in entries[6:8]}
+    assert entries[2].train_overrides == ["learner.entropy_coef_continuous=0"] == entries[6].train_overrides
+    assert entries[6].task == "walk2"
     baselines = [f"{t}_{m}_seed0" for t in ("walk4", "walk3", "walk2", "walk1") for m in ("mappo", "ppo")]
-    assert names[7:15] == baselines and {e.group for e in entries[7:15]} == {"table1"}
-    assert names[15:17] == ["walk4_mpc", "walk2_mpc"] and not entries[15].trains
+    assert names[8:16] == baselines and {e.group for e in entries[8:16]} == {"table1"}
+    assert names[16:18] == ["walk4_mpc", "walk2_mpc"] and not entries[16].trains
     failure = [f"{t}_{m}_seed0" for m in ("ours", "mappo", "ppo") for t in ("fail1-lift", "fail1-limp")]
-    assert names[17:23] == failure and {e.group for e in entries[17:23]} == {"failure"}
-    assert names[23:27] == [f"{t}_ours_seed1" for t in ("walk4", "walk3", "walk2", "walk1")]
-    studies = {e.name: e.train_overrides for e in entries[27:]}
+    assert names[18:24] == failure and {e.group for e in entries[18:24]} == {"failure"}
+    assert names[24:28] == [f"{t}_ours_seed1" for t in ("walk4", "walk3", "walk2", "walk1")]
+    studies = {e.name: e.train_overrides for e in entries[28:]}
     assert studies["walk2_ours_choice-random_seed0"] == ["env.action.choice=random"]
     assert studies["walk1_ours_choice-collision_seed0"] == ["env.action.choice=collision"]
     assert studies["walk3_ours-gaussian_seed0"] == ["learner.distribution=gaussian", "learner.std_mode=bounded"]

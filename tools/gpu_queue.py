@@ -112,9 +112,10 @@ PREVIOUS_LEARNER = ["learner.distribution=gaussian", "learner.std_mode=bounded"]
 GAUSSIAN_FREE_NO_BONUS = ["learner.distribution=gaussian", "learner.std_mode=free", "learner.entropy_coef_continuous=0"]
 TANH_NO_BONUS = ["learner.entropy_coef_continuous=0"]  # the default tanh head without the continuous entropy bonus
 # the learner comparison on walk4, right after the default: the previous learner and the tanh head without its
-# bonus; the third remedy after ours on the four tasks (the default reached 100 % on walk4 at 50M on 2026-12-21)
+# bonus; after ours on the four tasks, the tanh head without its bonus on walk2 (on the CPU it learned walk4 faster,
+# results/cpu_learner_2026-12-21: is it safe on a task that needs exploration?) and a third remedy on walk4
 WALK4_REMEDIES = (("gaussian", PREVIOUS_LEARNER), ("tanh-ent0", TANH_NO_BONUS))
-LATE_REMEDIES = (("gaussfree0", GAUSSIAN_FREE_NO_BONUS),)
+LATE_REMEDIES = (("walk2", "tanh-ent0", TANH_NO_BONUS), ("walk4", "gaussfree0", GAUSSIAN_FREE_NO_BONUS))
 FAILURE_TASKS = ("fail1-lift", "fail1-limp")
 
 
@@ -130,7 +131,7 @@ def budget(task: str) -> int:
 
 def default_plan() -> list[Entry]:
     """The Table 1 campaign, in the order that gives the most per lease: ours on the four tasks (with the previous
-    learner and the tanh head without its bonus on walk4 right after ours, a third remedy after the four), then
+    learner and the tanh head without its bonus on walk4 right after ours, two more remedies after the four), then
     mappo and ppo, the MPC evaluations (MPC_TASKS), the leg-failure tasks, ours' second seeds, then the studies.
     Each training run carries its budget."""
 
@@ -146,8 +147,8 @@ def default_plan() -> list[Entry]:
         if task == "walk4":
             for remedy, overrides in WALK4_REMEDIES:
                 entries.append(run(f"walk4_ours-{remedy}_seed0", "std", "walk4", "ours", 0, tuple(overrides)))
-    for remedy, overrides in LATE_REMEDIES:
-        entries.append(run(f"walk4_ours-{remedy}_seed0", "std", "walk4", "ours", 0, tuple(overrides)))
+    for task, remedy, overrides in LATE_REMEDIES:
+        entries.append(run(f"{task}_ours-{remedy}_seed0", "std", task, "ours", 0, tuple(overrides)))
     for task in TASKS:
         for method in ("mappo", "ppo"):
             entries.append(run(f"{task}_{method}_seed0", "table1", task, method))
