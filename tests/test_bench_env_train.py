@@ -99,6 +99,7 @@ def test_control_step_phases_in_order_are_one_step():
         (["train", "env.num_envs=8"], "env.num_envs is set by the command's flags"),
         (["train", "learner.no_such_field=1"], "no_such_field"),
         (["train", "learner.precision=fp8"], "learner.precision"),
+        (["train", "--num-envs", "2,64", "learner.num_mini_batches=100"], "num_mini_batches=100 exceeds"),
     ],
 )
 def test_bench_rejects_bad_arguments(argv, message, capsys):

@@ -113,15 +113,6 @@ def main(args: argparse.Namespace) -> int:
     from warp_quad.utils.devices import check_device
     from warp_quad.utils.provenance import device_name, git_commit
 
-    try:
-        device = check_device(args.device)
-        overrides = check_overrides(args.overrides)
-        if overrides:  # unknown keys and bad values fail here, before any world is built
-            from warp_quad.learn.config import for_device, update_from_dict
-
-            update_from_dict(for_device(device), overrides, source="overrides").validate()
-    except ConfigError as err:
-        raise SystemExit(f"bench train: {err}") from None
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     bad = [m for m in methods if m not in METHODS]
     if bad:
@@ -132,6 +123,20 @@ def main(args: argparse.Namespace) -> int:
         raise SystemExit(f"bench train: --num-envs must be comma-separated integers, got {args.num_envs!r}") from None
     if not sizes or min(sizes) < 1 or args.iterations < 1:
         raise SystemExit("bench train: world counts and --iterations must be positive")
+    try:
+        device = check_device(args.device)
+        overrides = check_overrides(args.overrides)
+        if overrides:  # unknown keys and bad values fail here, before any world is built, at every size
+            from warp_quad.learn.config import for_device, update_from_dict
+
+            for n in sizes:
+                update_from_dict(
+                    for_device(device),
+                    {**overrides, "env": {**overrides.get("env", {}), "num_envs": n}},
+                    source="overrides",
+                ).validate()
+    except ConfigError as err:
+        raise SystemExit(f"bench train: {err}") from None
     wp.config.log_level = wp.LOG_WARNING
     print(f"train benchmark on {device} ({device_name(device)})" + "".join(f" {o}" for o in args.overrides))
     print("| worlds | method | training samples/s | rollout share | env stepping env-steps/s | training / stepping |")
