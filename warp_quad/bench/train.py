@@ -26,14 +26,12 @@ METHODS = ("ours", "mappo", "ppo")
 FLAG_KEYS = {"env": ("num_envs", "device"), "run": ("method", "max_samples", "run_dir", "progress")}
 
 
-def bench_runner(
+def bench_config(
     method: str, device: str, num_envs: int, iterations: int, task: str, run_dir: str, overrides: dict | None = None
 ):
-    """A Runner with the device's training defaults (and `overrides`, a nested mapping of config keys) for
-    `iterations` iterations, writing no checkpoints (the training benchmark's and the profile's)."""
+    """The validated run config of a benchmark: the device's training defaults, `overrides` (a nested mapping of
+    config keys), then the benchmark's own sizes; no checkpoints. ConfigError names a bad override."""
     from warp_quad.learn.config import for_device, update_from_dict
-    from warp_quad.learn.env_factory import make_env
-    from warp_quad.learn.runner import Runner
 
     cfg = for_device(device)
     if overrides:
@@ -52,6 +50,17 @@ def bench_runner(
     )
     cfg.learner.save_interval = 10**9
     cfg.validate()
+    return cfg
+
+
+def bench_runner(
+    method: str, device: str, num_envs: int, iterations: int, task: str, run_dir: str, overrides: dict | None = None
+):
+    """A Runner of bench_config for `iterations` iterations (the training benchmark's and the profile's)."""
+    from warp_quad.learn.env_factory import make_env
+    from warp_quad.learn.runner import Runner
+
+    cfg = bench_config(method, device, num_envs, iterations, task, run_dir, overrides)
     return Runner(make_env(cfg), cfg)
 
 
@@ -126,15 +135,9 @@ def main(args: argparse.Namespace) -> int:
     try:
         device = check_device(args.device)
         overrides = check_overrides(args.overrides)
-        if overrides:  # unknown keys and bad values fail here, before any world is built, at every size
-            from warp_quad.learn.config import for_device, update_from_dict
-
-            for n in sizes:
-                update_from_dict(
-                    for_device(device),
-                    {**overrides, "env": {**overrides.get("env", {}), "num_envs": n}},
-                    source="overrides",
-                ).validate()
+        for n in sizes:  # unknown keys and bad values fail here, before any world is built, at every size
+            for method in methods:
+                bench_config(method, device, n, args.iterations + 1, "walk4", "unused", overrides)
     except ConfigError as err:
         raise SystemExit(f"bench train: {err}") from None
     wp.config.log_level = wp.LOG_WARNING

@@ -32,12 +32,8 @@ class GraphedMiniBatchStep:
         self.eager_steps = 0
 
     def _body(self) -> dict[str, torch.Tensor]:
-        learner = self.learner
         batch = {name: tensor[self.index] for name, tensor in self.flat.items()}
-        losses = learner.losses(learner.normalized_targets(batch))
-        losses["loss"].backward()
-        learner.clip_and_step(losses["kl"])
-        return {name: value.detach() for name, value in losses.items()}
+        return {name: value.detach() for name, value in self.learner.gradient_step(batch).items()}
 
     def step(self, index: torch.Tensor) -> dict[str, torch.Tensor]:
         """One mini-batch step on the env-steps `index`; returns its losses (detached; overwritten by the next)."""

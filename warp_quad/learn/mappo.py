@@ -295,21 +295,22 @@ class MAPPO:
                 yield self.graphed_step.step(index)
             return
         for batch in self.storage.mini_batches(cfg.num_mini_batches, cfg.num_learning_epochs):
-            losses = self.losses(self.normalized_targets(batch))
             self.optimizer.zero_grad(set_to_none=True)
-            losses["loss"].backward()
-            kl = losses["kl"]
-            if self.ranks is not None:  # one all-reduce: every rank steps with the same gradient and learning rate
-                kl = self.ranks.average_gradients(self.policy.parameters(), kl)[0]
-            self.clip_and_step(kl)
-            yield losses
+            yield self.gradient_step(batch)
 
-    def clip_and_step(self, kl: torch.Tensor) -> None:
-        """The KL rule (rsl_rl: shrink the step when the policy moved too far), gradient clipping, Adam's step."""
+    def gradient_step(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """Losses, backward into zeroed (or unset) gradients, the KL rule (rsl_rl: shrink the step when the policy
+        moved too far), gradient clipping and Adam's step on one mini-batch; returns its losses."""
+        losses = self.losses(self.normalized_targets(batch))
+        losses["loss"].backward()
+        kl = losses["kl"]
+        if self.ranks is not None:  # one all-reduce: every rank steps with the same gradient and learning rate
+            kl = self.ranks.average_gradients(self.policy.parameters(), kl)[0]
         if self.cfg.schedule == "adaptive":
             adapt_learning_rate(self.learning_rate_tensor, kl, self.cfg)
         nn.utils.clip_grad_norm_(self.policy.parameters(), self.cfg.max_grad_norm)
         self.optimizer.step()
+        return losses
 
     def action_noise_square(self) -> torch.Tensor:
         """Mean squared distance [] of the stored rollout's env actions from the deterministic ones (the mean's)."""
