@@ -22,6 +22,8 @@ if [ -n "${BASE:-}" ] && [ ! -f "$B/train_base_4096.json" ]; then
   PYTHONPATH="$HOME/wq-site:$BASE" python3 -m warp_quad.bench train --device "$DEVICE" --num-envs 4096 --methods ours \
     --iterations 3 --out "$B/train_base_4096.json"
 fi
+# SKIP_BENCHMARKS=1: straight to the queue (a second machine in one session, the benchmarks already brought back)
+if [ "${SKIP_BENCHMARKS:-0}" != 1 ]; then
 SIZES=${TRAIN_SIZES:-4096,16384}
 [ -f "$B/train.json" ] || { stamp "bench train $SIZES"; python3 -m warp_quad.bench train --device "$DEVICE" --num-envs "$SIZES" --methods "${BENCH_METHODS:-ours,mappo,ppo}" --iterations 3 --out "$B/train.json"; }
 # the learner at a larger world count, one method (TRAIN_LARGE_SIZES="" skips it)
@@ -46,6 +48,7 @@ done
 [ -n "${LEARNER_SWEEP-x}" ] && [ ! -f "$B/train_sweep_base.json" ] && {  # the defaults at the same size, beside the sweep
   stamp "bench train $NUM_ENVS ours (defaults)"
   python3 -m warp_quad.bench train --device "$DEVICE" --num-envs "$NUM_ENVS" --methods ours --iterations 3 --out "$B/train_sweep_base.json"; }
+fi
 touch "$RUNS/benchmarks.done"  # the CUDA tests and MPC probes of tools/gpu_lease.sh wait for it (made even if one failed)
 stamp "warp kernel cache after the benchmarks: $(du -sh ~/.cache/warp 2>/dev/null | cut -f1)"
 stamp "queue: $(grep -vc '^#' "$RUNS/queue.tsv") runs at $NUM_ENVS worlds (budgets in queue.tsv)"

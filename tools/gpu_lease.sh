@@ -14,7 +14,7 @@
 # worlds, for BENCH_METHODS: ours,mappo,ppo), TRAIN_LARGE_SIZES (16384: bench train of TRAIN_LARGE_METHODS, ours, into
 # train_large.json; "" skips it), ENV_SIZES (bench env: both of those), NUM_ENVS (8192: the queue's worlds), LEARNER_SWEEP
 # (';'-separated learner override sets, each a bench train of ours at NUM_ENVS; "" skips it), CUDA_TESTS_SECONDS
-# (400), MPC_PROBES (';'-separated "task name key=value ..." planner settings, each evaluated on MPC_PROBE_EPISODES
+# (400; 0 skips them), MPC_PROBES (';'-separated "task name key=value ..." planner settings, each evaluated on MPC_PROBE_EPISODES
 # episodes (16) under MPC_PROBE_SECONDS (400); "" runs none), RESTORE_FROM (default: every committed
 # results/gpu_<card>_<date> tree, oldest first: done runs stay done, cut-off runs resume) and the queue's settings
 # (tools/gpu_session.sh). .gpu/REVISION (git describe --always --dirty --abbrev=12, written before the lease) is the
@@ -76,8 +76,10 @@ if [ "$stage" = start ]; then
   # the CUDA tests and the probes wait for the benchmarks, so that those time the card alone
   setsid nohup bash -c "
     for i in \$(seq 600); do [ -f $RUNS/benchmarks.done ] && break; sleep 2; done
-    timeout ${CUDA_TESTS_SECONDS:-400} python3 -m pytest tests/test_cuda.py -q -rs -p no:cacheprovider > $RUNS/cuda_tests.log 2>&1
-    echo \$? > $RUNS/cuda_tests.rc
+    if [ ${CUDA_TESTS_SECONDS:-400} -gt 0 ]; then
+      timeout ${CUDA_TESTS_SECONDS:-400} python3 -m pytest tests/test_cuda.py -q -rs -p no:cacheprovider > $RUNS/cuda_tests.log 2>&1
+      echo \$? > $RUNS/cuda_tests.rc
+    fi
     IFS=';' read -ra list <<< '$probes'
     for probe in \"\${list[@]}\"; do
       set -- \$probe; [ \$# -ge 2 ] || continue; task=\$1; name=\$2; shift 2; d=$RUNS/mpc/\${task}_\$name; mkdir -p \$d/eval
