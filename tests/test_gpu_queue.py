@@ -32,14 +32,16 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     queue.write_plan()
     entries = queue.read_queue()
     names = [e.name for e in entries]
-    remedies = ["walk4_ours-gaussian_seed0", "walk4_ours-tanh-ent0_seed0"]
-    later = ["walk3_ours_seed0", "walk2_ours_seed0", "walk1_ours_seed0"]
-    late_remedies = ["walk2_ours-tanh-ent0_seed0", "walk4_ours-gaussfree0_seed0"]
-    ours = ["walk4_ours_seed0", *remedies, *later, *late_remedies]
-    assert names[:8] == ours  # ours on the four tasks, the learner comparison beside walk4 and after walk1
-    assert {e.group for e in entries[1:3]} == {"std"} == {e.group for e in entries[6:8]}
-    assert entries[2].train_overrides == ["learner.entropy_coef_continuous=0"] == entries[6].train_overrides
-    assert entries[6].task == "walk2"
+    ours = [
+        *("walk4_ours_seed0", "walk4_ours-gaussian_seed0", "walk4_ours-ent0.01_seed0"),
+        *("walk3_ours_seed0", "walk3_ours-ent0.01_seed0", "walk2_ours_seed0", "walk2_ours-ent0.01_seed0"),
+        "walk1_ours_seed0",
+    ]
+    assert names[:8] == ours  # ours on the four tasks, each followed by its learner comparison
+    assert {e.group for e in entries[:8] if "-" in e.name} == {"std"}
+    previous_bonus = ["learner.entropy_coef_continuous=0.01"]  # the learners before today's spell out what changed
+    assert entries[2].train_overrides == previous_bonus == entries[4].train_overrides == entries[6].train_overrides
+    assert entries[1].train_overrides == ["learner.distribution=gaussian", "learner.std_mode=bounded", *previous_bonus]
     baselines = [f"{t}_{m}_seed0" for t in ("walk4", "walk3", "walk2", "walk1") for m in ("mappo", "ppo")]
     assert names[8:16] == baselines and {e.group for e in entries[8:16]} == {"table1"}
     assert names[16:18] == ["walk4_mpc", "walk2_mpc"] and not entries[16].trains
@@ -49,7 +51,7 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     studies = {e.name: e.train_overrides for e in entries[28:]}
     assert studies["walk2_ours_choice-random_seed0"] == ["env.action.choice=random"]
     assert studies["walk1_ours_choice-collision_seed0"] == ["env.action.choice=collision"]
-    assert studies["walk3_ours-gaussian_seed0"] == ["learner.distribution=gaussian", "learner.std_mode=bounded"]
+    assert studies["walk3_ours-gaussian_seed0"] == entries[1].train_overrides
     assert studies["walk1_ours_endcontact_seed0"] == ["env.task.end_on_penalised_contact=true"]
     assert all(e.samples == 5_000_000 for e in entries if e.trains)  # SAMPLES, when set, is every run's budget
     queue.write_plan()  # a second call keeps the (possibly edited) queue
@@ -179,22 +181,35 @@ def test_a_run_of_its_own_budget_trains_and_resumes_to_it(queue):
     assert queue.train_command(plain)[queue.train_command(plain).index("--max-samples") + 1] == "5000000"
 
 
-def test_restore_goes_on_from_an_earlier_lease(queue, tmp_path):
+def committed_run(queue, results, group, name, entry, samples=None, learner=False, num_envs=None, **changes):
+    """A run as a lease commits it: its config.yaml (the entry's, with `changes` as key=value overrides), and an
+    evaluation naming `samples` and/or a learner checkpoint."""
     import json
 
+    from warp_quad.learn.config import config_to_yaml
+
+    changed = queue.Entry(entry.name, entry.group, entry.task, entry.method, entry.seed, [*entry.overrides])
+    changed.overrides += [f"{key.replace('__', '.')}={value}" for key, value in changes.items()]
+    run = results / group / name
+    run.mkdir(parents=True)
+    (run / "config.yaml").write_text(config_to_yaml(queue.entry_config(changed, num_envs)))
+    if samples is not None:
+        (run / "eval").mkdir()
+        (run / "eval" / "final_seed0.json").write_text(json.dumps({"extra": {"train_samples": samples}}))
+    if learner:
+        (run / "learner.pt").write_bytes(b"learner")
+        (run / "metrics.csv").write_text("iteration,samples\n1,100\n")
+    return run
+
+
+def test_restore_goes_on_from_an_earlier_lease(queue, tmp_path):
     queue.write_plan()
     entries = {e.name: e for e in queue.read_queue()}
     earlier = tmp_path / "results" / "gpu_h100_2026-12-18"
-    finished = earlier / "table1" / "walk4_ours_seed0"
-    (finished / "eval").mkdir(parents=True)
-    (finished / "eval" / "final_seed0.json").write_text(json.dumps({"extra": {"train_samples": 5_000_000}}))
-    short = earlier / "table1" / "walk4_mappo_seed0"  # evaluated, but below the budget, and no learner to resume
-    (short / "eval").mkdir(parents=True)
-    (short / "eval" / "final_seed0.json").write_text(json.dumps({"extra": {"train_samples": 1_000_000}}))
-    cut = earlier / "table1" / "walk3_ours_seed0"
-    cut.mkdir(parents=True)
-    (cut / "learner.pt").write_bytes(b"learner")
-    (cut / "metrics.csv").write_text("iteration,samples\n1,100\n")
+    committed_run(queue, earlier, "table1", "walk4_ours_seed0", entries["walk4_ours_seed0"], samples=5_000_000)
+    # evaluated, but below the budget, and no learner to resume
+    committed_run(queue, earlier, "table1", "walk4_mappo_seed0", entries["walk4_mappo_seed0"], samples=1_000_000)
+    committed_run(queue, earlier, "table1", "walk3_ours_seed0", entries["walk3_ours_seed0"], learner=True)
     assert queue.main(["restore", str(earlier)]) == 0
     assert entries["walk4_ours_seed0"].state() == "done"
     assert (entries["walk4_ours_seed0"].run_dir / queue.RESTORED_DONE).exists()
@@ -202,3 +217,83 @@ def test_restore_goes_on_from_an_earlier_lease(queue, tmp_path):
     resumed = entries["walk3_ours_seed0"]
     assert (resumed.run_dir / "checkpoints" / "latest.pt").read_bytes() == b"learner"
     assert "--resume" in queue.train_command(resumed) and (resumed.run_dir / "metrics.csv").exists()
+
+
+def test_restore_takes_a_run_by_its_config_not_by_its_folder_name(queue, tmp_path, capsys):
+    queue.write_plan()
+    entries = {e.name: e for e in queue.read_queue()}
+    results = tmp_path / "results" / "gpu_h200_2026-12-21"
+    walk4, walk3, walk2 = (entries[f"walk{k}_ours_seed0"] for k in (4, 3, 2))
+    # the cell under its own name, but trained before a default changed: a study now, never the cell
+    committed_run(
+        queue,
+        results,
+        "table1",
+        "walk4_ours_seed0",
+        walk4,
+        samples=5_000_000,
+        learner=True,
+        learner__entropy_coef_continuous=0.01,
+    )
+    # today's defaults under a study's name: that is the cell
+    committed_run(
+        queue,
+        results,
+        "std",
+        "walk4_ours-tanh-ent0_seed0",
+        walk4,
+        samples=5_000_000,
+        learner__save_interval=7,
+        learner__graph_update="true",
+        run__torch_threads=2,
+    )  # none of these learn
+    committed_run(queue, results, "table1", "walk3_ours_seed0", walk3, learner=True, learner__num_mini_batches=2)
+    committed_run(queue, results, "table1", "walk2_ours_seed0", walk2, samples=5_000_000, learner__gamma=0.98)
+    assert queue.main(["restore", str(results)]) == 0
+    said = capsys.readouterr().out
+    assert entries["walk4_ours_seed0"].state() == "done"
+    assert "std/walk4_ours-tanh-ent0_seed0" in (walk4.run_dir / queue.RESTORED_DONE).read_text()
+    assert "learner.entropy_coef_continuous 0.01 (now 0.0)" in said
+    previous = entries["walk4_ours-ent0.01_seed0"]  # the old default's study is the old cell
+    assert previous.state() == "done" and "table1/walk4_ours_seed0" in (previous.run_dir / "trained.ok").read_text()
+    for entry, change in ((walk3, "learner.num_mini_batches 2"), (walk2, "learner.gamma 0.98")):
+        assert entry.state() == "pending" and not (entry.run_dir / "checkpoints").exists()  # starts over
+        assert f"{entry.name}: " in said and change in said
+
+
+def test_campaign_reports_the_committed_runs_that_count_under_the_names_the_queue_gives_them(
+    queue, tmp_path, monkeypatch
+):
+    import subprocess
+
+    monkeypatch.delenv("SAMPLES")  # the campaign's budgets
+    plan = {e.name: e for e in queue.default_plan()}
+    results = tmp_path / "results" / "gpu_h200_2026-12-21"
+    walk4 = plan["walk4_ours_seed0"]
+    old = committed_run(
+        queue,
+        results,
+        "table1",
+        "walk4_ours_seed0",
+        walk4,
+        samples=50_135_040,
+        num_envs=8192,
+        learner__entropy_coef_continuous=0.01,
+    )
+    new = committed_run(queue, results, "std", "walk4_ours-tanh-ent0_seed0", walk4, samples=50_135_040, num_envs=8192)
+    calls = []
+    reports = lambda cmd, check: calls.append(cmd) or subprocess.CompletedProcess(cmd, 0)  # noqa: E731
+    monkeypatch.setattr(queue.subprocess, "run", reports)
+    out = tmp_path / "campaign"
+    assert queue.main(["campaign", str(out), str(results)]) == 0
+    cells = (out / "cells.md").read_text()
+    assert f"| walk4_ours_seed0 | table1 | 50,000,000 | `{new}` (50,135,040 samples) |" in cells
+    assert f"| walk4_ours-ent0.01_seed0 | std | 50,000,000 | `{old}`" in cells
+    assert "| walk3_ours_seed0 | table1 | 50,000,000 | not trained yet |" in cells
+    table1, study = calls
+    assert table1[table1.index("--runs") + 1] == str(new) and table1[-1] == str(out / "table1")
+    links = out / "std" / "runs"
+    assert {p.name for p in links.iterdir()} == {"walk4_ours-ent0.01_seed0", "walk4_ours_seed0"}
+    assert (links / "walk4_ours-ent0.01_seed0").resolve() == old.resolve()  # named as the queue names it
+    assert study[study.index("--group-by") + 1] == "run"
+    assert queue.main(["campaign", str(out), str(results)]) == 2  # an existing output is never replaced

@@ -7,6 +7,7 @@
     python tools/gpu_queue.py progress [--seconds S]   what is done / running, samples/s; returns after S seconds
     python tools/gpu_queue.py collect OUT  report, exported policies, CSVs, JSONs, logs -> a few tarballs in OUT
     python tools/gpu_queue.py restore DIR [DIR ...]   go on from earlier leases' committed results (after plan)
+    python tools/gpu_queue.py campaign OUT DIR [DIR ...]   Table 1 / Figure 4 over the committed runs that count
 
 Everything the stages know is in files under RUNS (default runs/gpu_session): queue.tsv, each run's directory
 (config.yaml, metrics.csv, checkpoints/, train.log, trained.ok, the evaluation JSON in eval/, eval.log), so every
@@ -108,14 +109,17 @@ class Entry:
         return "pending"
 
 
-PREVIOUS_LEARNER = ["learner.distribution=gaussian", "learner.std_mode=bounded"]  # the default before 327f240
-GAUSSIAN_FREE_NO_BONUS = ["learner.distribution=gaussian", "learner.std_mode=free", "learner.entropy_coef_continuous=0"]
-TANH_NO_BONUS = ["learner.entropy_coef_continuous=0"]  # the default tanh head without the continuous entropy bonus
-# the learner comparison on walk4, right after the default: the previous learner and the tanh head without its
-# bonus; after ours on the four tasks, the tanh head without its bonus on walk2 (on the CPU it learned walk4 faster,
-# results/cpu_learner_2026-12-21: is it safe on a task that needs exploration?) and a third remedy on walk4
-WALK4_REMEDIES = (("gaussian", PREVIOUS_LEARNER), ("tanh-ent0", TANH_NO_BONUS))
-LATE_REMEDIES = (("walk2", "tanh-ent0", TANH_NO_BONUS), ("walk4", "gaussfree0", GAUSSIAN_FREE_NO_BONUS))
+# the learners before this one, as overrides of today's defaults: each study run is matched to its committed run by
+# its whole config (restore), so these must spell out every setting that has changed since
+PREVIOUS_BONUS = ["learner.entropy_coef_continuous=0.01"]  # the tanh head with legged_gym's bonus (to 2026-12-21)
+PREVIOUS_LEARNER = ["learner.distribution=gaussian", "learner.std_mode=bounded", *PREVIOUS_BONUS]  # to 327f240
+# the learner comparison, right after each task's ours cell (docs/LEARNER.md): the bounded Gaussian on walk4, the
+# tanh head with its continuous entropy bonus on walk4, walk3 and walk2 (all three trained on 2026-12-21)
+REMEDIES = {
+    "walk4": (("gaussian", PREVIOUS_LEARNER), ("ent0.01", PREVIOUS_BONUS)),
+    "walk3": (("ent0.01", PREVIOUS_BONUS),),
+    "walk2": (("ent0.01", PREVIOUS_BONUS),),
+}
 FAILURE_TASKS = ("fail1-lift", "fail1-limp")
 
 
@@ -130,10 +134,9 @@ def budget(task: str) -> int:
 
 
 def default_plan() -> list[Entry]:
-    """The Table 1 campaign, in the order that gives the most per lease: ours on the four tasks (with the previous
-    learner and the tanh head without its bonus on walk4 right after ours, two more remedies after the four), then
-    mappo and ppo, the MPC evaluations (MPC_TASKS), the leg-failure tasks, ours' second seeds, then the studies.
-    Each training run carries its budget."""
+    """The Table 1 campaign, in the order that gives the most per lease: ours on the four tasks (each followed by
+    its learner comparison runs, REMEDIES), then mappo and ppo, the MPC evaluations (MPC_TASKS), the leg-failure
+    tasks, ours' second seeds, then the studies. Each training run carries its budget."""
 
     def run(name: str, group: str, task: str, method: str, seed: int = 0, overrides: tuple[str, ...] = ()) -> Entry:
         samples = budget(task)
@@ -144,11 +147,8 @@ def default_plan() -> list[Entry]:
     entries = []
     for task in TASKS:
         entries.append(run(f"{task}_ours_seed0", "table1", task, "ours"))
-        if task == "walk4":
-            for remedy, overrides in WALK4_REMEDIES:
-                entries.append(run(f"walk4_ours-{remedy}_seed0", "std", "walk4", "ours", 0, tuple(overrides)))
-    for task, remedy, overrides in LATE_REMEDIES:
-        entries.append(run(f"{task}_ours-{remedy}_seed0", "std", task, "ours", 0, tuple(overrides)))
+        for remedy, overrides in REMEDIES.get(task, ()):
+            entries.append(run(f"{task}_ours-{remedy}_seed0", "std", task, "ours", 0, tuple(overrides)))
     for task in TASKS:
         for method in ("mappo", "ppo"):
             entries.append(run(f"{task}_{method}_seed0", "table1", task, method))
@@ -221,10 +221,12 @@ def train_command(entry: Entry) -> list[str]:
             str(entry.samples),
             "--no-progress",
         ]
+    return [PYTHON, "-m", "warp_quad.train", *train_arguments(entry)]
+
+
+def train_arguments(entry: Entry, num_envs: int | None = None) -> list[str]:
+    """warp_quad.train's arguments for the entry's run from its start (at NUM_ENVS worlds unless given)."""
     return [
-        PYTHON,
-        "-m",
-        "warp_quad.train",
         "--task",
         entry.task,
         "--method",
@@ -234,7 +236,7 @@ def train_command(entry: Entry) -> list[str]:
         "--device",
         DEVICE,
         "--num-envs",
-        str(NUM_ENVS),
+        str(num_envs or NUM_ENVS),
         "--max-samples",
         str(entry.samples),
         "--run-dir",
@@ -530,28 +532,73 @@ def collect(out: Path) -> int:
     return 0
 
 
+# settings that do not change what a run learns: a committed run with other values of these still counts
+NOT_LEARNING = (
+    "run.max_samples",
+    "run.run_dir",
+    "run.progress",
+    "run.torch_threads",
+    "run.episode_window",
+    "env.device",
+    "learner.save_interval",
+    "learner.graph_update",
+)
+
+
+def entry_config(entry: Entry, num_envs: int | None = None):
+    """The TrainConfig the entry trains with today, resolved as warp_quad.train resolves its command line."""
+    from warp_quad import train
+
+    return train.resolve_config(train.build_parser().parse_intermixed_args(train_arguments(entry, num_envs)))
+
+
+def stored_config(run: Path):
+    """A committed run's TrainConfig (its config.yaml, completed as every reader of a stored config does), or None."""
+    from warp_quad.learn.config import TrainConfig, complete_stored_config, update_from_dict
+    from warp_quad.utils.config import load_yaml
+
+    path = run / "config.yaml"
+    if not path.exists():
+        return None
+    return update_from_dict(TrainConfig(), complete_stored_config(load_yaml(path)), source=str(path))
+
+
+def committed_runs(sources: list[Path]) -> list[tuple[Path, object]]:
+    """(run directory, its TrainConfig) of every training run in the results trees, in the order of `sources`."""
+    runs = []
+    for source in sources:
+        for run in sorted(source.glob("*/*/config.yaml")):
+            cfg = stored_config(run.parent)
+            if cfg is not None:
+                runs.append((run.parent, cfg))
+    return runs
+
+
 def restore(sources: list[Path]) -> int:
-    """Go on from earlier leases: for each queue entry, the last of `sources` (results trees as collect packs and
-    the repository keeps them, results/gpu_<card>_<date>/) that holds its run decides. A run evaluated at the entry's
-    budget or more is done (its evaluation is copied, and collect leaves it out: it is committed already); a run cut
-    off (its learner.pt) resumes from that learner checkpoint in fresh worlds, with its metrics.csv continued;
-    anything else starts over."""
+    """Go on from earlier leases: a queue entry takes the last run in `sources` (results trees as collect packs and
+    the repository keeps them, results/gpu_<card>_<date>/) trained with the entry's config, whatever its folder's
+    name (only the NOT_LEARNING settings may differ: a change of a default makes the older runs studies, never
+    cells). A run evaluated at the entry's budget or more is done (its evaluation is copied, and collect leaves it
+    out: it is committed already); a run cut off (its learner.pt) resumes from that learner checkpoint in fresh
+    worlds, with its metrics.csv continued; anything else starts over."""
+    runs = committed_runs(sources)
     for entry in read_queue():
-        found = [
-            source / entry.group / entry.name for source in sources if (source / entry.group / entry.name).is_dir()
-        ]
-        if not found or entry.state() != "pending":
+        if not entry.trains or entry.state() != "pending":
             continue
-        earlier = found[-1]
-        final = earlier / "eval" / "final_seed0.json"
-        samples = json.loads(final.read_text()).get("extra", {}).get("train_samples", 0) if final.exists() else 0
-        if entry.trains and samples >= entry.samples:
+        done, resumable, note = committed_match(entry, runs)
+        if note:
+            print(note)
+        if done:
+            earlier = done
+            final = earlier / "eval" / "final_seed0.json"
             entry.eval_json.parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(final, entry.eval_json)
             (entry.run_dir / "trained.ok").write_text(f"{earlier}\n")
             (entry.run_dir / RESTORED_DONE).write_text(f"{earlier}\n")
-            print(f"{entry.name}: done in {earlier} ({samples:,} samples)")
-        elif entry.trains and (earlier / "learner.pt").exists():
+            print(f"{entry.name}: done in {earlier} ({trained_samples(earlier):,} samples)")
+            continue
+        if resumable:
+            earlier = resumable
             (entry.run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
             shutil.copy2(earlier / "learner.pt", entry.run_dir / "checkpoints" / "latest.pt")
             for name in ("metrics.csv", "run_info.yaml"):
@@ -559,6 +606,85 @@ def restore(sources: list[Path]) -> int:
                     shutil.copy2(earlier / name, entry.run_dir / name)
             print(f"{entry.name}: resumes from {earlier / 'learner.pt'}")
     return 0
+
+
+def committed_match(entry: Entry, runs: list[tuple[Path, object]], num_envs: int | None = None):
+    """(the last of `runs` trained with the entry's config to its budget or more, the last one with a learner
+    checkpoint to resume, a note when the run under the entry's own name was trained with other settings)."""
+    expected = entry_config(entry, num_envs)
+    same = [run for run, cfg in runs if not config_differences(expected, cfg)]
+    note = None
+    namesake = [(run, cfg) for run, cfg in runs if run.parts[-2:] == (entry.group, entry.name)]
+    if namesake and namesake[-1][0] not in same:
+        run, cfg = namesake[-1]
+        changed = ", ".join(f"{key} {then!r} (now {now!r})" for key, now, then in config_differences(expected, cfg))
+        note = f"{entry.name}: {run} was trained with other settings ({changed}): not used"
+    done = [run for run in same if trained_samples(run) >= entry.samples]
+    resumable = [run for run in same if (run / "learner.pt").exists()]
+    return (done[-1] if done else None), (resumable[-1] if resumable else None), note
+
+
+def campaign(out: Path, sources: list[Path], num_envs: int) -> int:
+    """Table 1 and Figure 4 as the committed leases stand: for each training run of the campaign (default_plan),
+    the committed run that restore would count as done (its config, budget and seed), one report per group
+    (`warp_quad.report`: OUT/table1 grouped by method, each study grouped by run) and OUT/cells.md naming where
+    every cell comes from. Nothing in OUT is replaced: it must not exist yet."""
+    if out.exists():
+        print(f"{out} exists: give a new directory (nothing is overwritten)", file=sys.stderr)
+        return 2
+    runs = committed_runs(sources)
+    rows, chosen = [], {}
+    for entry in default_plan():
+        if not entry.trains:
+            continue
+        done, resumable, _ = committed_match(entry, runs, num_envs)
+        if done:
+            chosen.setdefault(entry.group, []).append((entry.name, done))
+            where = f"`{done}` ({trained_samples(done):,} samples)"
+        else:
+            where = f"partial: `{resumable}`" if resumable else "not trained yet"
+        rows.append(f"| {entry.name} | {entry.group} | {entry.samples:,} | {where} |")
+    out.mkdir(parents=True)
+    lines = [
+        "# The campaign's runs as the committed leases stand",
+        "",
+        f"`python tools/gpu_queue.py campaign {out} {' '.join(map(str, sources))}` ({num_envs} worlds, today's"
+        " defaults): a run counts when its config is the one the queue trains now (tools/gpu_queue.py restore).",
+        "",
+        "| run | group | budget | committed run |",
+        "|---|---|---|---|",
+        *rows,
+    ]
+    write_text_atomic(out / "cells.md", "\n".join(lines) + "\n")
+    for group, prefixes in STUDIES.items():  # a study sets its runs beside the Table 1 cells they vary
+        if group in chosen:
+            chosen[group] += [(name, run) for name, run in chosen.get("table1", []) if name.startswith(prefixes)]
+    status = 0
+    for group, cells in chosen.items():
+        if group == "table1":
+            command = ["--runs", *(str(run) for _, run in cells), "--group-by", "method"]
+        else:  # a study's rows are named after its runs: links named as the queue names them, not as committed
+            links = out / group / "runs"
+            links.mkdir(parents=True)
+            for name, run in cells:
+                (links / name).symlink_to(os.path.relpath(run.resolve(), links))
+            command = ["--runs", *(str(links / name) for name, _ in cells), "--group-by", "run"]
+        command = [PYTHON, "-m", "warp_quad.report", *command, "--out", str(out / group)]
+        status = max(status, subprocess.run(command, check=False).returncode)
+    print(f"wrote {out}/cells.md and the reports of {', '.join(chosen) or 'no group'}")
+    return status
+
+
+def trained_samples(run: Path) -> int:
+    """The samples a committed run's final evaluation names (0 without one)."""
+    final = run / "eval" / "final_seed0.json"
+    return int(json.loads(final.read_text()).get("extra", {}).get("train_samples", 0)) if final.exists() else 0
+
+
+def config_differences(expected, stored) -> list[tuple[str, object, object]]:
+    from warp_quad.learn.launch import config_differences as differences
+
+    return differences(expected, stored, NOT_LEARNING)
 
 
 RESTORED_DONE = "restored.ok"  # a run an earlier lease finished: its results are committed, collect skips it
@@ -577,7 +703,7 @@ def learner_checkpoint(latest: Path, out: Path) -> None:
 
 
 STUDIES = {  # results/<study>/ runs, beside the Table 1 runs they are compared with
-    "std": ("walk4_ours_seed", "walk3_ours_seed"),
+    "std": ("walk4_ours_seed", "walk3_ours_seed", "walk2_ours_seed"),
     "choice": ("walk2_ours_seed", "walk2_mappo_seed", "walk1_ours_seed", "walk1_mappo_seed"),
     "walk1": ("walk1_ours_seed",),
 }
@@ -649,10 +775,16 @@ def main(argv=None) -> int:
     gather.add_argument("out")
     again = sub.add_parser("restore")
     again.add_argument("sources", nargs="+", type=Path, help="results trees of earlier leases, oldest first")
+    table = sub.add_parser("campaign")
+    table.add_argument("out", type=Path, help="a new directory for cells.md and the reports")
+    table.add_argument("sources", nargs="+", type=Path, help="results trees of the leases, oldest first")
+    table.add_argument("--num-envs", type=int, default=8192, help="the queue's worlds per run (default 8192)")
     args = parser.parse_args(argv)
     if args.stage == "plan":
         write_plan()
         return 0
+    if args.stage == "campaign":
+        return campaign(args.out, args.sources, args.num_envs)
     if not queue_path().exists():
         print(f"no queue at {queue_path()}: run the queue stage first", file=sys.stderr)
         return 2

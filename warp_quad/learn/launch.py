@@ -93,12 +93,17 @@ def _flat(values: dict, prefix: str = "") -> dict[str, object]:
     return out
 
 
+def config_differences(
+    ours: TrainConfig, theirs: TrainConfig, ignore: tuple[str, ...] = ()
+) -> list[tuple[str, object, object]]:
+    """(key, our value, their value) of every setting (dotted key) that differs, but the keys in `ignore`."""
+    mine, other = _flat(ours.to_dict()), _flat(theirs.to_dict())
+    return [(key, mine[key], other.get(key)) for key in mine if key not in ignore and mine[key] != other.get(key)]
+
+
 def resume_differences(saved: TrainConfig, requested: TrainConfig) -> list[tuple[str, object, object]]:
     """(key, requested value, checkpoint value) of every setting that would change the checkpoint's run."""
-    ours, theirs = _flat(requested.to_dict()), _flat(saved.to_dict())
-    return [
-        (key, ours[key], theirs[key]) for key in ours if key not in CHANGEABLE_ON_RESUME and ours[key] != theirs[key]
-    ]
+    return config_differences(requested, saved, CHANGEABLE_ON_RESUME)
 
 
 def resume_config(args: argparse.Namespace) -> tuple[TrainConfig, str, int, int]:
