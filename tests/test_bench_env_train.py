@@ -30,6 +30,11 @@ def test_bench_train_records_each_method(tmp_path):
     for r in rows:
         assert r["samples"] == r["iterations"] * 24 * 2 and 0 < r["rollout_fraction"] < 1
         assert r["training_over_stepping"] > 0
+        phases = r["rollout_ms_per_control_step"]  # the rollout's time, split: the phases add up to it
+        assert list(phases) == ["policy", "env", "bookkeeping", "other"] and min(phases.values()) >= 0
+        assert phases["env"] > 0 and phases["policy"] > 0
+        rollout_ms = 1000 * r["rollout_s"] / (r["iterations"] * 24)
+        assert sum(phases.values()) == pytest.approx(rollout_ms, rel=1e-6)
 
 
 def test_bench_train_overrides_reach_the_learner_and_the_record(tmp_path):

@@ -292,7 +292,7 @@ def test_campaign_reports_the_committed_runs_that_count_under_the_names_the_queu
     assert "| walk3_ours_seed0 | table1 | 50,000,000 | not trained yet |" in cells
     table1, study = calls
     assert table1[table1.index("--runs") + 1] == str(new) and table1[-1] == str(out / "table1")
-    links = out / "std" / "runs"
+    links = out / "std" / "inputs"
     assert {p.name for p in links.iterdir()} == {"walk4_ours-ent0.01_seed0", "walk4_ours_seed0"}
     assert (links / "walk4_ours-ent0.01_seed0").resolve() == old.resolve()  # named as the queue names it
     assert study[study.index("--group-by") + 1] == "run"

@@ -32,8 +32,8 @@ if [ -n "$LARGE" ] && [ ! -f "$B/train_large.json" ]; then
   stamp "bench train $LARGE ${TRAIN_LARGE_METHODS:-ours}"
   python3 -m warp_quad.bench train --device "$DEVICE" --num-envs "$LARGE" --methods "${TRAIN_LARGE_METHODS:-ours}" --iterations 3 --out "$B/train_large.json"
 fi
-ENV=${ENV_SIZES:-$SIZES,$LARGE}; ENV=${ENV%,}
-[ -f "$B/env.json" ] || { stamp "bench env $ENV"; python3 -m warp_quad.bench env --device "$DEVICE" --num-envs "$ENV" --steps 100 --out "$B/env.json"; }
+ENV=${ENV_SIZES-$SIZES,$LARGE}; ENV=${ENV%,}  # ENV_SIZES="" skips bench env
+[ -z "$ENV" ] || [ -f "$B/env.json" ] || { stamp "bench env $ENV"; python3 -m warp_quad.bench env --device "$DEVICE" --num-envs "$ENV" --steps 100 --out "$B/env.json"; }
 if [ "${PROFILE:-0}" = 1 ] && [ ! -f "$B/profile_4096.json" ]; then
   stamp "bench profile 4096"; python3 -m warp_quad.bench profile --device "$DEVICE" --num-envs 4096 --steps 30 --out "$B/profile_4096.json"
 fi

@@ -664,7 +664,7 @@ def campaign(out: Path, sources: list[Path], num_envs: int) -> int:
         if group == "table1":
             command = ["--runs", *(str(run) for _, run in cells), "--group-by", "method"]
         else:  # a study's rows are named after its runs: links named as the queue names them, not as committed
-            links = out / group / "runs"
+            links = out / group / "inputs"  # not "runs": .gitignore keeps runs/ out of the repository
             links.mkdir(parents=True)
             for name, run in cells:
                 (links / name).symlink_to(os.path.relpath(run.resolve(), links))

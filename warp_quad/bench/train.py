@@ -17,6 +17,7 @@ from pathlib import Path
 import torch
 import warp as wp
 
+from warp_quad.bench.rollout_phases import PHASES, RolloutPhases
 from warp_quad.utils.cli_args import add_device_argument, add_output_argument
 
 METHODS = ("ours", "mappo", "ppo")
@@ -72,11 +73,16 @@ def time_training(
     with tempfile.TemporaryDirectory(prefix="wq_bench_train_") as run_dir:
         runner = bench_runner(method, device, num_envs, iterations + 1, task, run_dir, overrides)
         steps = runner.cfg.learner.num_steps_per_env
-        rows = [runner.iterate() for _ in range(iterations + 1)]
-    timed = rows[1:]
+        phases = RolloutPhases(runner)
+        runner.iterate()  # compilation and graph capture, left out
+        phases.reset()
+        timed = [runner.iterate() for _ in range(iterations)]
+        phase_seconds = phases.seconds()
     rollout = sum(r["rollout_time"] for r in timed)
     update = sum(r["update_time"] for r in timed)
     samples = len(timed) * steps * num_envs
+    control_steps = len(timed) * steps
+    phase_seconds["other"] = max(rollout - sum(phase_seconds.values()), 0.0)
     return {
         "method": method,
         "num_envs": num_envs,
@@ -88,6 +94,9 @@ def time_training(
         "rollout_s": rollout,
         "update_s": update,
         "peak_cuda_bytes": int(torch.cuda.max_memory_allocated(device)) if device.startswith("cuda") else None,
+        # the rollout per control step, phase by phase (warp_quad/bench/rollout_phases.py)
+        "rollout_ms_per_control_step": {k: 1000.0 * v / control_steps for k, v in phase_seconds.items()},
+        "update_ms_per_control_step": 1000.0 * update / control_steps,
     }
 
 
@@ -157,6 +166,13 @@ def main(args: argparse.Namespace) -> int:
                 f"{row['training_over_stepping']:.0%} |",
                 flush=True,
             )
+    print("\none control step of the rollout, device timeline [ms] (then the update's share of it)")
+    print(f"| worlds | method | {' | '.join(PHASES)} | other | update |")
+    print("|---|---|" + "---|" * (len(PHASES) + 2))
+    for row in rows:
+        ms = row["rollout_ms_per_control_step"]
+        cells = " | ".join(f"{ms[k]:.2f}" for k in (*PHASES, "other"))
+        print(f"| {row['num_envs']} | {row['method']} | {cells} | {row['update_ms_per_control_step']:.2f} |")
     info = {
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "device": device,
