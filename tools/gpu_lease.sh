@@ -10,10 +10,10 @@
 #   bash tools/gpu_lease.sh poll [S]   wait S seconds (default 0), print the jobs' state, and pack what there is into
 #                                      $OUT (tools/gpu_queue.py collect): every call brings back the lease so far
 #
-# Settings (environment): LEASE_ROOT (~/wq), WARP_CACHE_TAR (.gpu/warp_cache.tar.gz), TRAIN_SIZES (8192: bench train
-# worlds, for BENCH_METHODS: ours,mappo,ppo), TRAIN_LARGE_SIZES (32768: bench train of TRAIN_LARGE_METHODS, ours, into
-# train_large.json; "" skips it), ENV_SIZES (bench env; "" skips it, the default since the H200 lease of 2026-12-21
-# measured 4,096-32,768 worlds), NUM_ENVS (8192: the queue's worlds), LEARNER_SWEEP
+# Settings (environment): LEASE_ROOT (~/wq), WARP_CACHE_TAR (.gpu/warp_cache.tar.gz), TRAIN_SIZES (4096: bench train
+# worlds, for BENCH_METHODS: ours,mappo,ppo; with ENV_SIZES the check that shows a regression), TRAIN_LARGE_SIZES
+# (8192,32768: bench train of TRAIN_LARGE_METHODS, ours, into train_large.json; "" skips it), ENV_SIZES (4096: bench
+# env; "" skips it), NUM_ENVS (8192: the queue's worlds), LEARNER_SWEEP
 # (';'-separated learner override sets, each a bench train of ours at NUM_ENVS; "" skips it), CUDA_TESTS_SECONDS
 # (400; 0 skips them), MPC_PROBES (';'-separated "task name key=value ..." planner settings, each evaluated on MPC_PROBE_EPISODES
 # episodes (16) under MPC_PROBE_SECONDS (400); "" runs none), RESTORE_FROM (default: every committed
@@ -48,8 +48,11 @@ if [ "${DRY_RUN:-0}" = 1 ]; then
   export LEARNER_SWEEP=${LEARNER_SWEEP-learner.num_mini_batches=2}
   PROBE_ARGS="--episodes 1 --episode-seconds 0.2"
 else
-  export DEVICE=${DEVICE:-cuda:0} NUM_ENVS=${NUM_ENVS:-8192} TRAIN_SIZES=${TRAIN_SIZES:-8192}
-  export BENCH_METHODS=${BENCH_METHODS:-ours,mappo,ppo} TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-32768} ENV_SIZES=${ENV_SIZES-}
+  export DEVICE=${DEVICE:-cuda:0} NUM_ENVS=${NUM_ENVS:-8192} TRAIN_SIZES=${TRAIN_SIZES:-4096}
+  # 4,096-32,768 worlds of bench env were measured on 2026-12-21 (H200): since then 4,096 only, and the rollout's
+  # split at the queue's 8,192 worlds and at 32,768
+  export BENCH_METHODS=${BENCH_METHODS:-ours,mappo,ppo} TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-8192,32768}
+  export ENV_SIZES=${ENV_SIZES-4096}
   # after 2026-12-21's sweep (graphed 0.097 s, 2 mini-batches 0.088 s, TF32 0.122 s per update): the two together
   export LEARNER_SWEEP=${LEARNER_SWEEP-learner.graph_update=true learner.num_mini_batches=2}
   PROBE_ARGS="--episodes ${MPC_PROBE_EPISODES:-16}"
