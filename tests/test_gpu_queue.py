@@ -249,8 +249,12 @@ def test_restore_takes_a_run_by_its_config_not_by_its_folder_name(queue, tmp_pat
     )  # none of these learn
     committed_run(queue, results, "table1", "walk3_ours_seed0", walk3, learner=True, learner__num_mini_batches=2)
     committed_run(queue, results, "table1", "walk2_ours_seed0", walk2, samples=5_000_000, learner__gamma=0.98)
+    unreadable = results / "std" / "walk1_ours-future_seed0"  # a key this code does not know: skipped, said so
+    unreadable.mkdir()
+    (unreadable / "config.yaml").write_text("learner:\n  a_setting_from_the_future: 1\n")
     assert queue.main(["restore", str(results)]) == 0
     said = capsys.readouterr().out
+    assert f"{unreadable / 'config.yaml'}: not used" in said
     assert entries["walk4_ours_seed0"].state() == "done"
     assert "std/walk4_ours-tanh-ent0_seed0" in (walk4.run_dir / queue.RESTORED_DONE).read_text()
     assert "learner.entropy_coef_continuous 0.01 (now 0.0)" in said

@@ -565,10 +565,16 @@ def stored_config(run: Path):
 
 def committed_runs(sources: list[Path]) -> list[tuple[Path, object]]:
     """(run directory, its TrainConfig) of every training run in the results trees, in the order of `sources`."""
+    from warp_quad.utils.config import ConfigError
+
     runs = []
     for source in sources:
         for run in sorted(source.glob("*/*/config.yaml")):
-            cfg = stored_config(run.parent)
+            try:
+                cfg = stored_config(run.parent)
+            except ConfigError as err:  # a config this code cannot read is no run it can go on from
+                print(f"{run}: not used ({err})")
+                continue
             if cfg is not None:
                 runs.append((run.parent, cfg))
     return runs
