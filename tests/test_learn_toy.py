@@ -51,7 +51,10 @@ def train_until_solved(runner: Runner, need_choice: bool) -> tuple[bool, list[di
     "method, learner",
     [
         ("ours", {}),
-        ("ours", {"share_actor_parameters": False}),
+        # four actors of their own on the toy's 512 samples per iteration: in 4 mini-batches of 128 the adaptive
+        # rule's KL estimate keeps the learning rate near its floor (1e-5) and the run needs 70-80+ iterations
+        # (with or without the continuous entropy bonus); in one mini-batch it stays near 1e-3 and solves in ~60
+        ("ours", {"share_actor_parameters": False, "num_mini_batches": 1}),
         ("mappo", {}),
         ("ppo", {}),
         ("mappo", {"reward_mode": "agent"}),
