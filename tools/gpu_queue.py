@@ -595,22 +595,18 @@ def restore(sources: list[Path]) -> int:
         if note:
             print(note)
         if done:
-            earlier = done
-            final = earlier / "eval" / "final_seed0.json"
             entry.eval_json.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(final, entry.eval_json)
-            (entry.run_dir / "trained.ok").write_text(f"{earlier}\n")
-            (entry.run_dir / RESTORED_DONE).write_text(f"{earlier}\n")
-            print(f"{entry.name}: done in {earlier} ({trained_samples(earlier):,} samples)")
-            continue
-        if resumable:
-            earlier = resumable
+            shutil.copy2(done / "eval" / "final_seed0.json", entry.eval_json)
+            (entry.run_dir / "trained.ok").write_text(f"{done}\n")
+            (entry.run_dir / RESTORED_DONE).write_text(f"{done}\n")
+            print(f"{entry.name}: done in {done} ({trained_samples(done):,} samples)")
+        elif resumable:
             (entry.run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
-            shutil.copy2(earlier / "learner.pt", entry.run_dir / "checkpoints" / "latest.pt")
+            shutil.copy2(resumable / "learner.pt", entry.run_dir / "checkpoints" / "latest.pt")
             for name in ("metrics.csv", "run_info.yaml"):
-                if (earlier / name).exists():
-                    shutil.copy2(earlier / name, entry.run_dir / name)
-            print(f"{entry.name}: resumes from {earlier / 'learner.pt'}")
+                if (resumable / name).exists():
+                    shutil.copy2(resumable / name, entry.run_dir / name)
+            print(f"{entry.name}: resumes from {resumable / 'learner.pt'}")
     return 0
 
 

@@ -41,15 +41,14 @@ class GraphedMiniBatchStep:
         if self.graph is not None:
             self.graph.replay()
             return self.outputs
-        optimizer = self.learner.optimizer
         self.stream.wait_stream(torch.cuda.current_stream(self.learner.device))
         with torch.cuda.stream(self.stream):
+            # unset gradients: inside the graph, backward then writes them instead of adding
+            self.learner.optimizer.zero_grad(set_to_none=True)
             if self.eager_steps < WARMUP:
-                optimizer.zero_grad(set_to_none=True)
                 outputs = self._body()
                 self.eager_steps += 1
             else:  # capture (records, runs nothing), then replay this step
-                optimizer.zero_grad(set_to_none=True)  # backward inside the graph writes, not adds, the gradients
                 self.graph = torch.cuda.CUDAGraph()
                 with torch.cuda.graph(self.graph, stream=self.stream):
                     self.outputs = self._body()
