@@ -14,12 +14,13 @@
 # worlds, for BENCH_METHODS: ours,mappo,ppo; with ENV_SIZES the check that shows a regression), TRAIN_LARGE_SIZES
 # (8192,32768: bench train of TRAIN_LARGE_METHODS, ours, into train_large.json; "" skips it), ENV_SIZES (4096: bench
 # env; "" skips it), NUM_ENVS (8192: the queue's worlds), LEARNER_SWEEP
-# (';'-separated learner override sets, each a bench train of ours at NUM_ENVS; "" skips it), CUDA_TESTS_SECONDS
+# (';'-separated override sets, each a bench train of ours at NUM_ENVS; "" skips it), CUDA_TESTS_SECONDS
 # (400; 0 skips them), MPC_PROBES (';'-separated "task name key=value ..." planner settings, each evaluated on MPC_PROBE_EPISODES
 # episodes (16) under MPC_PROBE_SECONDS (400); "" runs none), RESTORE_FROM (default: every committed
 # results/gpu_<card>_<date> tree, oldest first: done runs stay done, cut-off runs resume) and the queue's settings
 # (tools/gpu_session.sh). .gpu/REVISION (git describe --always --dirty --abbrev=12, written before the lease) is the
-# revision every record names. DRY_RUN=1: the same on the CPU at tiny sizes, to check the script before a lease.
+# revision every record names. SHORT=1 (a lease of a few minutes): bench train 4,096 of ours and the sweep only, no
+# CUDA tests or MPC probes beside the queue. DRY_RUN=1: the same on the CPU at tiny sizes, to check the script before a lease.
 set -u
 stage=${1:-}
 case "$stage" in
@@ -48,13 +49,19 @@ if [ "${DRY_RUN:-0}" = 1 ]; then
   export LEARNER_SWEEP=${LEARNER_SWEEP-learner.num_mini_batches=2}
   PROBE_ARGS="--episodes 1 --episode-seconds 0.2"
 else
+  if [ "${SHORT:-0}" = 1 ]; then  # a lease of a few minutes: the 4,096-world check, the sweep, then the queue alone
+    export BENCH_METHODS=${BENCH_METHODS:-ours} TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-} ENV_SIZES=${ENV_SIZES-}
+    export CUDA_TESTS_SECONDS=${CUDA_TESTS_SECONDS:-0} MPC_PROBES=${MPC_PROBES-}
+  fi
   export DEVICE=${DEVICE:-cuda:0} NUM_ENVS=${NUM_ENVS:-8192} TRAIN_SIZES=${TRAIN_SIZES:-4096}
   # 4,096-32,768 worlds of bench env were measured on 2026-12-21 (H200): since then 4,096 only, and the rollout's
   # split at the queue's 8,192 worlds and at 32,768
   export BENCH_METHODS=${BENCH_METHODS:-ours,mappo,ppo} TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-8192,32768}
   export ENV_SIZES=${ENV_SIZES-4096}
-  # after 2026-12-21's sweep (graphed 0.097 s, 2 mini-batches 0.088 s, TF32 0.122 s per update): the two together
-  export LEARNER_SWEEP=${LEARNER_SWEEP-learner.graph_update=true learner.num_mini_batches=2}
+  # after 2026-12-21's sweep (graphed 0.097 s, 2 mini-batches 0.088 s, TF32 0.122 s per update): the two together;
+  # and the env's contact buffers at the walking robot's size (32 contacts / 128 rows, never timed on a GPU) against
+  # the asset's worst case (160 / 512): the solver's kernels are launched over these sizes
+  export LEARNER_SWEEP=${LEARNER_SWEEP-env.sim.nconmax=32 env.sim.njmax=128;learner.graph_update=true learner.num_mini_batches=2}
   PROBE_ARGS="--episodes ${MPC_PROBE_EPISODES:-16}"
   # go on from every committed lease (results/gpu_<card>_<date>), oldest first; RESTORE_FROM="" starts afresh
   export RESTORE_FROM=${RESTORE_FROM-$(committed_leases)}
