@@ -6,15 +6,15 @@ from pathlib import Path
 SCRIPT = Path(__file__).resolve().parent.parent / "tools" / "gpu_lease.sh"
 
 
-def run(*args, env_root: Path) -> subprocess.CompletedProcess:
-    env = {"PATH": "/usr/bin:/bin", "HOME": str(env_root), "LEASE_ROOT": str(env_root / "wq")}
+def run(*args, env_root: Path, **settings: str) -> subprocess.CompletedProcess:
+    env = {"PATH": "/usr/bin:/bin", "HOME": str(env_root), "LEASE_ROOT": str(env_root / "wq"), **settings}
     return subprocess.run(["bash", str(SCRIPT), *args], capture_output=True, text=True, env=env, timeout=60)
 
 
 def test_an_unknown_stage_exits_2_naming_the_stages(tmp_path):
     result = run("begin", env_root=tmp_path)
     assert result.returncode == 2
-    assert result.stderr.strip() == "gpu_lease.sh: unknown stage 'begin' (start, poll)"
+    assert result.stderr.strip() == "gpu_lease.sh: unknown stage 'begin' (start, poll, settings)"
 
 
 def test_poll_before_start_exits_2_and_creates_nothing(tmp_path):
@@ -38,3 +38,18 @@ def test_start_refuses_while_a_lease_runs_and_keeps_its_files(tmp_path):
     finally:
         sleeper.kill()
         sleeper.wait()
+
+
+def test_settings_show_the_full_lease_and_the_short_one_without_starting_anything(tmp_path):
+    full = run("settings", env_root=tmp_path)
+    assert full.returncode == 0, full.stderr
+    assert "bench train: 4096 worlds (ours,mappo,ppo); larger: 8192,32768" in full.stdout
+    assert "env.sim.nconmax=32 env.sim.njmax=128" in full.stdout
+    assert "CUDA tests 400 s" in full.stdout and "MPC probes: walk3" in full.stdout
+    short = run("settings", env_root=tmp_path, SHORT="1")
+    assert short.returncode == 0, short.stderr
+    assert "bench train: 4096 worlds (ours); larger: none" in short.stdout
+    assert "bench env: none" in short.stdout
+    assert "CUDA tests 0 s; MPC probes: none" in short.stdout
+    assert "queue: 8192 worlds on cuda:0" in short.stdout
+    assert not (tmp_path / "wq").exists()

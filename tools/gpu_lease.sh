@@ -7,6 +7,7 @@
 #                                      (WARP_CACHE_TAR, from tools/warp_kernel_cache.py), then in the background:
 #                                      tools/gpu_learner_lease.sh (bench train / env, then the training queue) and,
 #                                      once the benchmarks are done, the CUDA tests and the MPC probes beside the queue
+#   bash tools/gpu_lease.sh settings   print what start would run with this environment, and start nothing
 #   bash tools/gpu_lease.sh poll [S]   wait S seconds (default 0), print the jobs' state, and pack what there is into
 #                                      $OUT (tools/gpu_queue.py collect): every call brings back the lease so far
 #
@@ -24,8 +25,8 @@
 set -u
 stage=${1:-}
 case "$stage" in
-  start|poll) ;;
-  *) echo "gpu_lease.sh: unknown stage '$stage' (start, poll)" >&2; exit 2 ;;
+  start|poll|settings) ;;
+  *) echo "gpu_lease.sh: unknown stage '$stage' (start, poll, settings)" >&2; exit 2 ;;
 esac
 ROOT=${LEASE_ROOT:-$HOME/wq}
 export RUNS=runs/gpu_session PYTHONUNBUFFERED=1
@@ -65,6 +66,15 @@ else
   PROBE_ARGS="--episodes ${MPC_PROBE_EPISODES:-16}"
   # go on from every committed lease (results/gpu_<card>_<date>), oldest first; RESTORE_FROM="" starts afresh
   export RESTORE_FROM=${RESTORE_FROM-$(committed_leases)}
+fi
+
+if [ "$stage" = settings ]; then  # what `start` would run with this environment; starts nothing
+  echo "bench train: ${TRAIN_SIZES} worlds (${BENCH_METHODS}); larger: ${TRAIN_LARGE_SIZES:-none} (${TRAIN_LARGE_METHODS:-ours})"
+  echo "bench env: ${ENV_SIZES:-none}; sweep at $NUM_ENVS worlds: ${LEARNER_SWEEP:-none}; skip benchmarks: ${SKIP_BENCHMARKS:-0}"
+  echo "queue: $NUM_ENVS worlds on $DEVICE, restored from: ${RESTORE_FROM:-nothing}"
+  probes=${MPC_PROBES-$DEFAULT_PROBES}
+  echo "beside the queue: CUDA tests ${CUDA_TESTS_SECONDS:-400} s; MPC probes: ${probes:-none}"
+  exit 0
 fi
 
 if [ "$stage" = start ]; then
