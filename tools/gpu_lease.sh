@@ -68,11 +68,13 @@ else
   export RESTORE_FROM=${RESTORE_FROM-$(committed_leases)}
 fi
 
+probes=${MPC_PROBES-$DEFAULT_PROBES}  # run beside the queue
+
 if [ "$stage" = settings ]; then  # what `start` would run with this environment; starts nothing
-  echo "bench train: ${TRAIN_SIZES} worlds (${BENCH_METHODS}); larger: ${TRAIN_LARGE_SIZES:-none} (${TRAIN_LARGE_METHODS:-ours})"
+  larger=${TRAIN_LARGE_SIZES:+$TRAIN_LARGE_SIZES (${TRAIN_LARGE_METHODS:-ours})}
+  echo "bench train: ${TRAIN_SIZES} worlds (${BENCH_METHODS}); larger: ${larger:-none}"
   echo "bench env: ${ENV_SIZES:-none}; sweep at $NUM_ENVS worlds: ${LEARNER_SWEEP:-none}; skip benchmarks: ${SKIP_BENCHMARKS:-0}"
   echo "queue: $NUM_ENVS worlds on $DEVICE, restored from: ${RESTORE_FROM:-nothing}"
-  probes=${MPC_PROBES-$DEFAULT_PROBES}
   echo "beside the queue: CUDA tests ${CUDA_TESTS_SECONDS:-400} s; MPC probes: ${probes:-none}"
   exit 0
 fi
@@ -95,7 +97,6 @@ if [ "$stage" = start ]; then
   fi
   cd "$ROOT" && mkdir -p "$RUNS/bench" "$RUNS/mpc"
   setsid nohup bash -c "echo \$\$ > $RUNS/lease.pid; bash tools/gpu_learner_lease.sh" > "$RUNS/lease.log" 2>&1 < /dev/null &
-  probes=${MPC_PROBES-$DEFAULT_PROBES}
   # the CUDA tests and the probes wait for the benchmarks, so that those time the card alone
   setsid nohup bash -c "
     for i in \$(seq 600); do [ -f $RUNS/benchmarks.done ] && break; sleep 2; done
