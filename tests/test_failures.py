@@ -323,6 +323,9 @@ def test_a_failure_task_policy_exports_its_wider_observation(tmp_path):
         (["--failure", "explode"], "invalid choice: 'explode'"),
         (["--task", "walk1", "--failure", "lift", "--failure-legs", "LH"], "no leg to stand on"),
         (["--failure", "limp", "--episode-seconds", "2"], "task.failure_window [3.0, 15.0] must end before"),
+        (["--failure-at", "1"], "--failure-at needs --failure lift or --failure limp (a walk4 policy has no"),
+        (["--failure", "lift", "--failure-at", "25"], "task.failure_window [25.0, 25.0] must end before"),
+        (["--failure", "lift", "--failure-at", "nan"], "expected a time >= 0 s, got 'nan'"),
     ],
 )
 def test_bad_failure_flags_of_evaluate_exit_2_and_write_nothing(capsys, tmp_path, argv, expected):
@@ -346,6 +349,39 @@ def test_evaluate_runs_a_walk4_policy_under_a_limp_failure(capsys, tmp_path, mon
     record = json.loads((tmp_path / "eval_walk4_zero_seed0_limp-RH.json").read_text())
     assert record["task"] == "walk4" and record["failure"]["mode"] == "limp"
     assert list(record["failure"]["per_leg"]) == ["RH"] and record["failure"]["all"]["episodes"] == 2
+
+
+def test_failure_at_fixes_the_failure_time_of_every_episode(capsys, tmp_path, monkeypatch):
+    from warp_quad import evaluate as evaluate_cli
+
+    monkeypatch.chdir(tmp_path)
+    argv = ["--policy", "zero", "--task", "walk4", "--episodes", "3", "--episode-seconds", "0.4", "--no-progress"]
+    assert evaluate_cli.main([*argv, "--failure", "limp", "--failure-at", "0.1"]) == 0
+    record = json.loads((tmp_path / "eval_walk4_zero_seed0_limp_at0.1s.json").read_text())
+    assert record["failure"]["window_s"] == [0.1, 0.1] and record["failure"]["all"]["episodes"] == 3
+    # a failure task's policy keeps its own mode and takes the time alone
+    assert evaluate_cli.main(["--policy", "zero", "--task", "fail1-lift", *argv[4:], "--failure-at", "0.2"]) == 0
+    record = json.loads((tmp_path / "eval_fail1-lift_zero_seed0_at0.2s.json").read_text())
+    assert record["failure"]["mode"] == "lift" and record["failure"]["window_s"] == [0.2, 0.2]
+
+
+def test_play_flags_put_any_policy_through_a_failure_at_a_chosen_time():
+    import argparse
+
+    from warp_quad.eval.rollout import scripted_policy
+    from warp_quad.eval.session import failure_from_args, failure_suffix
+    from warp_quad.play import build_parser
+
+    args = build_parser().parse_args(
+        ["--policy", "zero", "--failure", "limp", "--failure-legs", "RH", "--failure-at", "2"]
+    )
+    policy = failure_from_args(scripted_policy("zero", "walk4", "cpu", seed=0), args)
+    task = policy.env_config.task
+    assert task.failure_mode == "limp" and task.failure_legs == ("RH",) and task.failure_window == (2.0, 2.0)
+    assert failure_suffix(args) == "_limp-RH_at2s"
+    none = argparse.Namespace(failure=None, failure_legs=None, failure_at=None)
+    plain = scripted_policy("zero", "walk3", "cpu", seed=0)
+    assert failure_from_args(plain, none) is plain and failure_suffix(none) == ""
 
 
 def test_play_tints_a_failed_leg_from_the_frame_it_fails_in():

@@ -65,19 +65,7 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
         help="planner setting of --policy mpc, repeatable (samples, horizon, knots, noise, "
         "replan_every, ...; docs/MPC.md)",
     )
-    parser.add_argument(
-        "--failure",
-        choices=FAILURE_MODES[1:],
-        help="evaluate under a leg failure mid-episode at the task's failure window (docs/FAILURES.md): the failed "
-        "leg is penalised from then on (lift) or unpowered (limp)",
-    )
-    parser.add_argument(
-        "--failure-legs",
-        type=leg_list,
-        metavar="LEGS",
-        help="with --failure: the legs that may fail, comma-separated (default: any leg the task does not "
-        "penalise); a leg the policy's task penalises is the one that fails instead",
-    )
+    add_failure_arguments(parser, "evaluate")
     parser.add_argument(
         "--sample-actions",
         choices=ACTION_SAMPLING,
@@ -92,6 +80,37 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+def add_failure_arguments(parser: argparse.ArgumentParser, verb: str) -> None:
+    """--failure, --failure-legs and --failure-at: any policy under a leg failure mid-episode (evaluate, play)."""
+    parser.add_argument(
+        "--failure",
+        choices=FAILURE_MODES[1:],
+        help=f"{verb} under a leg failure mid-episode at the task's failure window (docs/FAILURES.md): the failed "
+        "leg is penalised from then on (lift) or unpowered (limp)",
+    )
+    parser.add_argument(
+        "--failure-legs",
+        type=leg_list,
+        metavar="LEGS",
+        help="with --failure: the legs that may fail, comma-separated (default: any leg the task does not "
+        "penalise); a leg the policy's task penalises is the one that fails instead",
+    )
+    parser.add_argument(
+        "--failure-at",
+        type=non_negative_float,
+        metavar="SECONDS",
+        help="with --failure or a failure task's policy: the leg fails at this time into every episode instead of "
+        "at a time drawn from the task's failure window",
+    )
+
+
+def non_negative_float(text: str) -> float:
+    value = float(text)
+    if not value >= 0.0:  # NaN too
+        raise argparse.ArgumentTypeError(f"expected a time >= 0 s, got {text!r}")
+    return value
+
+
 def leg_list(text: str) -> tuple[str, ...]:
     """'LF,RH' -> ('LF', 'RH'), for --failure-legs."""
     legs = tuple(part.strip().upper() for part in text.split(",") if part.strip())
@@ -101,10 +120,39 @@ def leg_list(text: str) -> tuple[str, ...]:
     return legs
 
 
-def under_failure(policy: Policy, mode: str, legs: tuple[str, ...] | None) -> Policy:
-    """`policy` with its environment failing a leg mid-episode (`eval.failures.failure_changes`)."""
-    changes = {"task": failure_changes(policy.env_config.task, mode, legs)}
-    return dataclasses.replace(policy, env_config=apply_overrides(policy.env_config, changes, source="--failure"))
+def under_failure(policy: Policy, mode: str | None, legs: tuple[str, ...] | None, at: float | None = None) -> Policy:
+    """`policy` with its environment failing a leg mid-episode (`eval.failures.failure_changes`; mode None keeps a
+    failure task's own), at `at` seconds into every episode when given."""
+    changes = {} if mode is None else failure_changes(policy.env_config.task, mode, legs)
+    if at is not None:
+        changes["failure_window"] = [at, at]
+    return dataclasses.replace(
+        policy, env_config=apply_overrides(policy.env_config, {"task": changes}, source="--failure")
+    )
+
+
+def failure_from_args(policy: Policy, args: argparse.Namespace) -> Policy:
+    """`policy` under the failure the flags of add_failure_arguments ask for (itself when none); ValueError names a
+    flag that needs another."""
+    if args.failure_legs is not None and args.failure is None:
+        raise ValueError("--failure-legs needs --failure lift or --failure limp")
+    if args.failure_at is not None and args.failure is None and policy.env_config.task.failure_mode == "none":
+        raise ValueError(
+            f"--failure-at needs --failure lift or --failure limp (a {policy.task} policy has no failure of its own)"
+        )
+    if args.failure is None and args.failure_at is None:
+        return policy
+    return under_failure(policy, args.failure, args.failure_legs, args.failure_at)
+
+
+def failure_suffix(args: argparse.Namespace) -> str:
+    """'_limp-RH_at5s' for a default output name: the failure flags given."""
+    suffix = "" if args.failure is None else f"_{args.failure}"
+    if args.failure_legs is not None:
+        suffix += "-" + "".join(args.failure_legs)
+    if args.failure_at is not None:
+        suffix += f"_at{args.failure_at:g}s"
+    return suffix
 
 
 def evaluate_command(args: argparse.Namespace) -> tuple[dict, Path]:
@@ -115,13 +163,9 @@ def evaluate_command(args: argparse.Namespace) -> tuple[dict, Path]:
     )
     device = check_device(args.device or default_device())
     policy = command_policy(args.checkpoint, args.policy, args.task, device, args.seed, args.mpc, args.sample_actions)
-    if args.failure_legs is not None and args.failure is None:
-        raise ValueError("--failure-legs needs --failure lift or --failure limp")
     default = default_output(policy, args.seed)
-    if args.failure is not None:
-        policy = under_failure(policy, args.failure, args.failure_legs)
-        legs = "" if args.failure_legs is None else "-" + "".join(args.failure_legs)
-        default = default.with_name(f"{default.stem}_{args.failure}{legs}{default.suffix}")
+    policy = failure_from_args(policy, args)
+    default = default.with_name(f"{default.stem}{failure_suffix(args)}{default.suffix}")
     if args.sample_actions is not None:
         default = default.with_name(f"{default.stem}_sampled-{args.sample_actions}{default.suffix}")
     out = check_output(

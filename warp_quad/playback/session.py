@@ -9,6 +9,7 @@ from pathlib import Path
 
 from warp_quad.env.config import TASKS
 from warp_quad.eval.rollout import SCRIPTED_POLICIES, Policy, policy_from_args
+from warp_quad.eval.session import add_failure_arguments, failure_from_args, failure_suffix
 from warp_quad.learn.output_paths import check_input, check_output
 from warp_quad.playback.mujoco_play import default_output
 from warp_quad.render.gl_backend import renderer_unavailable_reason
@@ -69,6 +70,7 @@ def add_play_arguments(parser: argparse.ArgumentParser) -> None:
         "--engine mujoco: JSON of both engines' evaluation records (default <run>/eval/<ckpt>_sim2sim_seed<K>.json)",
         metavar="FILE",
     )
+    add_failure_arguments(parser, "play")
     add_device_argument(parser, "cpu or cuda:N for the newton engine (default: cuda:0 if available, else cpu)")
     add_seed_argument(parser)
     parser.add_argument("--no-randomization", action="store_true", help="switch domain randomisation off")
@@ -84,8 +86,8 @@ def play_command(args: argparse.Namespace) -> tuple[str, list[Path]]:
     check_input(
         args.checkpoint, "--checkpoint", POLICY_INPUTS, "a training checkpoint or an exported TorchScript policy"
     )
-    policy = policy_from_args(args.checkpoint, args.policy, args.task, device, args.seed)
-    video, fps, gif = video_settings(policy, args.engine, args.video, args.fps)
+    policy = failure_from_args(policy_from_args(args.checkpoint, args.policy, args.task, device, args.seed), args)
+    video, fps, gif = video_settings(policy, args.engine, args.video, args.fps, failure_suffix(args))
     out = None
     if args.engine == "mujoco":  # both engines hold every episode
         out = check_output(
@@ -152,11 +154,13 @@ def check_engine_flags(engine: str, *, out, episode_seconds) -> None:
         raise ValueError(f"{', '.join(mujoco_only)} belong to --engine mujoco (the sim-to-sim check)")
 
 
-def video_settings(policy: Policy, engine: str, video: str | None, fps: float | None) -> tuple[str | None, float, bool]:
-    """(video path, frame rate, whether it is a GIF): the newton engine's default play_<task>_<method>.mp4, none for
-    mujoco unless given; 30 fps for MP4, 25 for GIF (whose frame times are in 1/100 s)."""
+def video_settings(
+    policy: Policy, engine: str, video: str | None, fps: float | None, suffix: str = ""
+) -> tuple[str | None, float, bool]:
+    """(video path, frame rate, whether it is a GIF): the newton engine's default play_<task>_<method><suffix>.mp4,
+    none for mujoco unless given; 30 fps for MP4, 25 for GIF (whose frame times are in 1/100 s)."""
     if video is None and engine == "newton":
-        video = f"play_{policy.task}_{policy.method}.mp4"
+        video = f"play_{policy.task}_{policy.method}{suffix}.mp4"
     gif = video is not None and Path(video).suffix.lower() == ".gif"
     return video, fps or (GIF_FPS if gif else MP4_FPS), gif
 
