@@ -62,7 +62,7 @@ else
   # after 2026-12-21's sweep (graphed 0.097 s, 2 mini-batches 0.088 s, TF32 0.122 s per update): the two together;
   # and the env's contact buffers at the walking robot's size (32 contacts / 128 rows, never timed on a GPU) against
   # the asset's worst case (160 / 512): the solver's kernels are launched over these sizes
-  export LEARNER_SWEEP=${LEARNER_SWEEP-env.sim.nconmax=32 env.sim.njmax=128;learner.graph_update=true learner.num_mini_batches=2}
+  export LEARNER_SWEEP=${LEARNER_SWEEP-env.sim.nconmax=32 env.sim.njmax=128;env.sim.solver_iterations=4 env.sim.ls_iterations=6;learner.graph_update=true learner.num_mini_batches=2}
   PROBE_ARGS="--episodes ${MPC_PROBE_EPISODES:-16}"
   # go on from every committed lease (results/gpu_<card>_<date>), oldest first; RESTORE_FROM="" starts afresh
   export RESTORE_FROM=${RESTORE_FROM-$(committed_leases)}
