@@ -42,13 +42,15 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     previous_bonus = ["learner.entropy_coef_continuous=0.01"]  # the learners before today's spell out what changed
     assert entries[2].train_overrides == previous_bonus == entries[4].train_overrides == entries[6].train_overrides
     assert entries[1].train_overrides == ["learner.distribution=gaussian", "learner.std_mode=bounded", *previous_bonus]
+    assert (entries[8].name, entries[8].group) == ("walk4_ours_solver4-6_seed0", "solver")
+    assert entries[8].train_overrides == ["env.sim.solver_iterations=4", "env.sim.ls_iterations=6"]
     baselines = [f"{t}_{m}_seed0" for t in ("walk4", "walk3", "walk2", "walk1") for m in ("mappo", "ppo")]
-    assert names[8:16] == baselines and {e.group for e in entries[8:16]} == {"table1"}
-    assert names[16:18] == ["walk4_mpc", "walk2_mpc"] and not entries[16].trains
+    assert names[9:17] == baselines and {e.group for e in entries[9:17]} == {"table1"}
+    assert names[17:19] == ["walk4_mpc", "walk2_mpc"] and not entries[17].trains
     failure = [f"{t}_{m}_seed0" for m in ("ours", "mappo", "ppo") for t in ("fail1-lift", "fail1-limp")]
-    assert names[18:24] == failure and {e.group for e in entries[18:24]} == {"failure"}
-    assert names[24:28] == [f"{t}_ours_seed1" for t in ("walk4", "walk3", "walk2", "walk1")]
-    studies = {e.name: e.train_overrides for e in entries[28:]}
+    assert names[19:25] == failure and {e.group for e in entries[19:25]} == {"failure"}
+    assert names[25:29] == [f"{t}_ours_seed1" for t in ("walk4", "walk3", "walk2", "walk1")]
+    studies = {e.name: e.train_overrides for e in entries[29:]}
     assert studies["walk2_ours_choice-random_seed0"] == ["env.action.choice=random"]
     assert studies["walk1_ours_choice-collision_seed0"] == ["env.action.choice=collision"]
     assert studies["walk3_ours-gaussian_seed0"] == entries[1].train_overrides

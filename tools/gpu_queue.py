@@ -62,7 +62,7 @@ class Entry:
     """One line of queue.tsv: a training run (then its evaluation), or an evaluation only (method mpc)."""
 
     name: str
-    group: str  # table1 | std | failure | choice | walk1 | mpc: the results/ folder it goes to
+    group: str  # table1 | std | solver | failure | choice | walk1 | mpc: the results/ folder it goes to
     task: str
     method: str
     seed: int
@@ -121,6 +121,9 @@ REMEDIES = {
     "walk2": (("ent0.01", PREVIOUS_BONUS),),
 }
 FAILURE_TASKS = ("fail1-lift", "fail1-limp")
+# training with the solver capped at 4 / 6 iterations (38 % more samples/s on an H100, docs/PERFORMANCE.md): whether
+# its policy also walks at 10 / 10 and in plain MuJoCo decides whether the campaign may train that way
+FEWER_SOLVER_ITERATIONS = ("env.sim.solver_iterations=4", "env.sim.ls_iterations=6")
 
 
 def budget(task: str) -> int:
@@ -149,6 +152,7 @@ def default_plan() -> list[Entry]:
         entries.append(run(f"{task}_ours_seed0", "table1", task, "ours"))
         for remedy, overrides in REMEDIES.get(task, ()):
             entries.append(run(f"{task}_ours-{remedy}_seed0", "std", task, "ours", 0, tuple(overrides)))
+    entries.append(run("walk4_ours_solver4-6_seed0", "solver", "walk4", "ours", 0, FEWER_SOLVER_ITERATIONS))
     for task in TASKS:
         for method in ("mappo", "ppo"):
             entries.append(run(f"{task}_{method}_seed0", "table1", task, method))
@@ -708,6 +712,7 @@ STUDIES = {  # results/<study>/ runs, beside the Table 1 runs they are compared 
     "std": ("walk4_ours_seed", "walk3_ours_seed", "walk2_ours_seed"),
     "choice": ("walk2_ours_seed", "walk2_mappo_seed", "walk1_ours_seed", "walk1_mappo_seed"),
     "walk1": ("walk1_ours_seed",),
+    "solver": ("walk4_ours_seed",),
 }
 
 
