@@ -1,7 +1,7 @@
 """How a trained policy fares when the physics solver gets fewer iterations (docs/ENVIRONMENT.md, "Solver iterations").
 
     python tools/solver_study.py CKPT OUT [--settings 10/10,4/6] [--episodes 64] [--seed 1] [--device cpu]
-                                          [--probe-worlds 16] [--probe-seconds 5]
+                                          [--probe-worlds 16] [--probe-seconds 5] [--episode-seconds S]
 
 For each `iterations/ls_iterations` setting: the policy's evaluation (warp_quad.eval.engine.evaluate, the
 evaluate command's record) in an env whose MuJoCo Warp solver is capped there, written to
@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 import time
 from pathlib import Path
@@ -79,6 +78,7 @@ def main(argv=None) -> int:
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--probe-worlds", type=int, default=16)
     parser.add_argument("--probe-seconds", type=float, default=5.0)
+    parser.add_argument("--episode-seconds", type=float, help="override the task's time limit (smoke tests only)")
     args = parser.parse_args(argv)
     try:
         settings = [setting(part) for part in args.settings.split(",")]
@@ -101,7 +101,14 @@ def main(argv=None) -> int:
         probe = probe_iterations(
             policy, worlds=args.probe_worlds, seconds=args.probe_seconds, device=args.device, seed=args.seed
         )
-        record = evaluate(policy, episodes=args.episodes, device=args.device, seed=args.seed, randomize=True)
+        record = evaluate(
+            policy,
+            episodes=args.episodes,
+            device=args.device,
+            seed=args.seed,
+            randomize=True,
+            episode_seconds=args.episode_seconds,
+        )
         name = f"{policy.task}_{policy.method}_solver{iterations}-{ls_iterations}_seed{args.seed}.json"
         write_json_atomic(out / name, record)
         row = {

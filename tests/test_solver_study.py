@@ -1,0 +1,44 @@
+"""tools/solver_study.py: a policy evaluated with the physics solver capped, and the solver's iteration counts."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+TOOL = Path(__file__).resolve().parent.parent / "tools" / "solver_study.py"
+POLICY = Path(__file__).resolve().parent.parent / "results/gpu_h200_2026-12-21/std/walk4_ours-tanh-ent0_seed0/policy.pt"
+
+
+@pytest.fixture(scope="module")
+def study():
+    spec = importlib.util.spec_from_file_location("solver_study", TOOL)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_study_caps_the_solver_and_counts_the_solves_at_the_cap(study, tmp_path):
+    out = tmp_path / "study"
+    argv = [str(POLICY), str(out), "--settings", "10/10,1/1", "--episodes", "1", "--episode-seconds", "0.1"]
+    assert study.main([*argv, "--probe-worlds", "2", "--probe-seconds", "0.1"]) == 0
+    rows = json.loads((out / "solver_study.json").read_text())["settings"]
+    assert [(r["iterations"], r["ls_iterations"]) for r in rows] == [(10, 10), (1, 1)]
+    for row in rows:
+        probe = row["probe"]
+        assert probe["solves"] == 2 * 5 and sum(probe["histogram"]) == probe["solves"]
+        assert len(probe["histogram"]) == row["iterations"] + 1
+        record = json.loads((out / row["evaluation"]).read_text())
+        assert record["task"] == "walk4" and record["episodes"] == 1
+    assert rows[1]["probe"]["at_cap"] == 1.0  # one iteration is every solve's cap
+    assert rows[0]["probe"]["mean"] > 1.0  # a walking robot's contacts need more than one at 10 / 10
+
+
+def test_bad_settings_and_an_existing_folder_exit_2(study, tmp_path, capsys):
+    for argv, message in (
+        ([str(POLICY), str(tmp_path / "a"), "--settings", "4-6"], "expected ITERATIONS/LS_ITERATIONS"),
+        ([str(POLICY), str(tmp_path)], "exists: choose a new folder"),
+    ):
+        with pytest.raises(SystemExit) as exit_info:
+            study.main(argv)
+        assert exit_info.value.code == 2 and message in capsys.readouterr().err
