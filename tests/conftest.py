@@ -1,4 +1,6 @@
+import importlib.util
 import os
+from pathlib import Path
 
 from warp_quad.render.gl_backend import select_gl_backend
 
@@ -28,6 +30,20 @@ def asset_path():
     from warp_quad.env.config import default_asset_path
 
     return str(default_asset_path())
+
+
+@pytest.fixture(scope="session")
+def load_tool():
+    """tools/<name>.py loaded as a module (the tools are scripts, not a package)."""
+
+    def load(name: str):
+        path = Path(__file__).resolve().parents[1] / "tools" / f"{name}.py"
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module
+
+    return load
 
 
 os.environ.setdefault("MPLBACKEND", "Agg")

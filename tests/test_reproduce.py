@@ -1,6 +1,5 @@
 """tools/reproduce.py: committed policies evaluated again with another seed, and the test that says they reproduce."""
 
-import importlib.util
 import json
 import shutil
 import sys
@@ -9,16 +8,12 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-TOOL = ROOT / "tools" / "reproduce.py"
 COMMITTED = ROOT / "results" / "gpu_h200_2026-12-15" / "table1" / "walk3_ours_seed0"
 
 
 @pytest.fixture(scope="module")
-def reproduce():
-    spec = importlib.util.spec_from_file_location("reproduce", TOOL)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def reproduce(load_tool):
+    return load_tool("reproduce")
 
 
 def test_the_two_proportion_test_against_hand_computed_values(reproduce):

@@ -1,21 +1,16 @@
 """tools/solver_study.py: a policy evaluated with the physics solver capped, and the solver's iteration counts."""
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
 
-TOOL = Path(__file__).resolve().parent.parent / "tools" / "solver_study.py"
 POLICY = Path(__file__).resolve().parent.parent / "results/gpu_h200_2026-12-21/std/walk4_ours-tanh-ent0_seed0/policy.pt"
 
 
 @pytest.fixture(scope="module")
-def study():
-    spec = importlib.util.spec_from_file_location("solver_study", TOOL)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def study(load_tool):
+    return load_tool("solver_study")
 
 
 def test_the_study_caps_the_solver_and_counts_the_solves_at_the_cap(study, tmp_path):

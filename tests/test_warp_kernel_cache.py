@@ -1,21 +1,15 @@
 """tools/warp_kernel_cache.py: a module the CPU ran is compiled for the GPU under the name the GPU looks for."""
 
-import importlib.util
-from pathlib import Path
-
 import torch
 
 from warp_quad.env.config import ActionConfig, EnvConfig
 from warp_quad.env.quadruped import QuadrupedEnv
 
-TOOL = Path(__file__).resolve().parent.parent / "tools" / "warp_kernel_cache.py"
 MODULE = "warp_quad.kernels.env.rewards"
 
 
-def test_a_loaded_module_is_compiled_at_its_gpu_block_dim(tmp_path):
-    spec = importlib.util.spec_from_file_location("warp_kernel_cache", TOOL)
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
+def test_a_loaded_module_is_compiled_at_its_gpu_block_dim(tmp_path, load_tool):
+    tool = load_tool("warp_kernel_cache")
     env = QuadrupedEnv(EnvConfig(num_envs=1, device="cpu", action=ActionConfig(mode="offsets")), randomize=False)
     env.reset()
     env.step(torch.zeros(1, 4, 3))
