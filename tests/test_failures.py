@@ -325,7 +325,7 @@ def test_a_failure_task_policy_exports_its_wider_observation(tmp_path):
         (["--failure", "limp", "--episode-seconds", "2"], "task.failure_window [3.0, 15.0] must end before"),
         (["--failure-at", "1"], "--failure-at needs --failure lift or --failure limp (a walk4 policy has no"),
         (["--failure", "lift", "--failure-at", "25"], "task.failure_window [25.0, 25.0] must end before"),
-        (["--failure", "lift", "--failure-at", "nan"], "expected a time >= 0 s, got 'nan'"),
+        (["--failure", "lift", "--failure-at", "nan"], "must be a time >= 0 s, got 'nan'"),
     ],
 )
 def test_bad_failure_flags_of_evaluate_exit_2_and_write_nothing(capsys, tmp_path, argv, expected):

@@ -21,6 +21,7 @@ from warp_quad.utils.cli_args import (
     add_overwrite_flag,
     add_seed_argument,
     default_device,
+    nonnegative_float,
     positive_float,
     positive_int,
 )
@@ -97,18 +98,11 @@ def add_failure_arguments(parser: argparse.ArgumentParser, verb: str) -> None:
     )
     parser.add_argument(
         "--failure-at",
-        type=non_negative_float,
+        type=nonnegative_float,
         metavar="SECONDS",
         help="with --failure or a failure task's policy: the leg fails at this time into every episode instead of "
         "at a time drawn from the task's failure window",
     )
-
-
-def non_negative_float(text: str) -> float:
-    value = float(text)
-    if not value >= 0.0:  # NaN too
-        raise argparse.ArgumentTypeError(f"expected a time >= 0 s, got {text!r}")
-    return value
 
 
 def leg_list(text: str) -> tuple[str, ...]:
