@@ -489,8 +489,6 @@ def collect(out: Path) -> int:
         for name in RUN_FILES:
             if (entry.run_dir / name).exists():
                 shutil.copy2(entry.run_dir / name, target / name)
-        for events in entry.run_dir.glob("events.out.tfevents.*"):
-            shutil.copy2(events, target / events.name)
         for evaluation in (entry.run_dir / "eval").glob("*.json"):  # the final one and the curve
             (target / "eval").mkdir(exist_ok=True)
             shutil.copy2(evaluation, target / "eval" / evaluation.name)
