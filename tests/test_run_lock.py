@@ -72,7 +72,8 @@ def test_a_second_train_into_a_run_being_trained_gets_one_line_naming_the_other_
     samples = (iterations[-1] + 1) * 8
     with warnings.catch_warnings():  # SIGKILL may have left a checkpoint's temporary file, removed with a warning
         warnings.simplefilter("ignore", UserWarning)
-        assert train.main(["--resume", str(latest), "--max-samples", str(samples)]) == 0
+        newest = max(run.glob("checkpoints/iter_*.pt"))  # latest.pt lags it if the kill fell between the two saves
+        assert train.main(["--resume", str(newest), "--max-samples", str(samples)]) == 0
     assert _iterations(run)[-1] == iterations[-1] + 1
 
 
