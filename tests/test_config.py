@@ -39,6 +39,8 @@ def test_unknown_leg_and_bad_ranges():
         SimConfig(dt=-0.01)
     with pytest.raises(ConfigError, match="sim.decimation"):
         SimConfig(decimation=0)
+    with pytest.raises(ConfigError, match="sim.solver_tolerance must be > 0"):
+        SimConfig(solver_tolerance=0.0)
 
 
 def test_task_defaults_fill_in():

@@ -15,10 +15,16 @@ def study(load_tool):
 
 def test_the_study_caps_the_solver_and_counts_the_solves_at_the_cap(study, tmp_path):
     out = tmp_path / "study"
-    argv = [str(POLICY), str(out), "--settings", "10/10,1/1", "--episodes", "1", "--episode-seconds", "0.1"]
+    settings = "10/10,1/1,10/10/1e3"
+    argv = [str(POLICY), str(out), "--settings", settings, "--episodes", "1", "--episode-seconds", "0.1"]
     assert study.main([*argv, "--probe-worlds", "2", "--probe-seconds", "0.1"]) == 0
     rows = json.loads((out / "solver_study.json").read_text())["settings"]
-    assert [(r["iterations"], r["ls_iterations"]) for r in rows] == [(10, 10), (1, 1)]
+    assert [(r["iterations"], r["ls_iterations"], r["solver_tolerance"]) for r in rows] == [
+        (10, 10, 1e-8),
+        (1, 1, 1e-8),
+        (10, 10, 1e3),
+    ]
+    assert rows[2]["evaluation"] == "walk4_ours_solver10-10-tol1000_seed1.json"
     for row in rows:
         probe = row["probe"]
         assert probe["solves"] == 2 * 5 and sum(probe["histogram"]) == probe["solves"]
@@ -27,11 +33,14 @@ def test_the_study_caps_the_solver_and_counts_the_solves_at_the_cap(study, tmp_p
         assert record["task"] == "walk4" and record["episodes"] == 1
     assert rows[1]["probe"]["at_cap"] == 1.0  # one iteration is every solve's cap
     assert rows[0]["probe"]["mean"] > 1.0  # a walking robot's contacts need more than one at 10 / 10
+    assert rows[2]["probe"]["mean"] == 1.0  # a tolerance this loose accepts the first iterate: the option acts
 
 
 def test_bad_settings_and_an_existing_folder_exit_2(study, tmp_path, capsys):
     for argv, message in (
         ([str(POLICY), str(tmp_path / "a"), "--settings", "4-6"], "expected ITERATIONS/LS_ITERATIONS"),
+        ([str(POLICY), str(tmp_path / "a"), "--settings", "4/6/0"], "the tolerance must be > 0"),
+        ([str(POLICY), str(tmp_path / "a"), "--settings", "4/6/1/2"], "expected ITERATIONS/LS_ITERATIONS"),
         ([str(POLICY), str(tmp_path)], "exists: choose a new folder"),
     ):
         with pytest.raises(SystemExit) as exit_info:

@@ -1,11 +1,12 @@
 """How a trained policy fares when the physics solver gets fewer iterations (docs/ENVIRONMENT.md, "Solver iterations").
 
-    python tools/solver_study.py CKPT OUT [--settings 10/10,4/6] [--episodes 64] [--seed 1] [--device cpu]
-                                          [--probe-worlds 16] [--probe-seconds 5] [--episode-seconds S]
+    python tools/solver_study.py CKPT OUT [--settings 10/10,4/6,10/10/1e-5] [--episodes 64] [--seed 1]
+                                          [--device cpu] [--probe-worlds 16] [--probe-seconds 5] [--episode-seconds S]
 
-For each `iterations/ls_iterations` setting: the policy's evaluation (warp_quad.eval.engine.evaluate, the
+For each `iterations/ls_iterations[/tolerance]` setting (the tolerance is env.sim.solver_tolerance, the policy's
+own when left out): the policy's evaluation (warp_quad.eval.engine.evaluate, the
 evaluate command's record) in an env whose MuJoCo Warp solver is capped there, written to
-OUT/<task>_<method>_solver<I>-<L>_seed<K>.json; and a probe of the solver's own iteration counts: --probe-worlds
+OUT/<task>_<method>_solver<I>-<L>[-tol<T>]_seed<K>.json; and a probe of the solver's own iteration counts: --probe-worlds
 worlds run the policy for --probe-seconds, and after each control step the iterations the solver ran in its last
 physics substep are read per world (`solver_niter`; a host copy per step, which training never does). The probe's
 histogram and the share of solves that hit the cap go into OUT/solver_study.json, beside each evaluation's
@@ -23,20 +24,30 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-def setting(text: str) -> tuple[int, int]:
+def setting(text: str) -> tuple[int, int, float | None]:
+    parts = text.split("/")
     try:
-        iterations, ls_iterations = (int(part) for part in text.split("/"))
+        if len(parts) not in (2, 3):
+            raise ValueError
+        iterations, ls_iterations = int(parts[0]), int(parts[1])
+        tolerance = float(parts[2]) if len(parts) == 3 else None
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected ITERATIONS/LS_ITERATIONS such as 4/6, got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"expected ITERATIONS/LS_ITERATIONS[/TOLERANCE] such as 4/6 or 10/10/1e-5, got {text!r}"
+        ) from None
     if iterations < 1 or ls_iterations < 1:
         raise argparse.ArgumentTypeError(f"iterations must be >= 1, got {text!r}")
-    return iterations, ls_iterations
+    if tolerance is not None and not 0 < tolerance < float("inf"):
+        raise argparse.ArgumentTypeError(f"the tolerance must be > 0 and finite, got {text!r}")
+    return iterations, ls_iterations, tolerance
 
 
-def with_solver(policy, iterations: int, ls_iterations: int):
+def with_solver(policy, iterations: int, ls_iterations: int, tolerance: float | None = None):
     from warp_quad.utils.config import apply_overrides
 
     sim = {"solver_iterations": iterations, "ls_iterations": ls_iterations}
+    if tolerance is not None:
+        sim["solver_tolerance"] = tolerance
     return dataclasses.replace(policy, env_config=apply_overrides(policy.env_config, {"sim": sim}, source="study"))
 
 
@@ -72,7 +83,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python tools/solver_study.py", description=__doc__.split("\n\n")[1])
     parser.add_argument("checkpoint", help="learner checkpoint or exported policy")
     parser.add_argument("out", help="output folder (must not exist)")
-    parser.add_argument("--settings", default="10/10,4/6", help="comma-separated ITERATIONS/LS_ITERATIONS")
+    parser.add_argument("--settings", default="10/10,4/6", help="comma-separated ITERATIONS/LS_ITERATIONS[/TOLERANCE]")
     parser.add_argument("--episodes", type=int, default=64)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--device", default="cpu")
@@ -95,8 +106,10 @@ def main(argv=None) -> int:
     base = load_policy(args.checkpoint, args.device)
     out.mkdir(parents=True)
     study = {"checkpoint": args.checkpoint, "device": args.device, "seed": args.seed, "settings": []}
-    for iterations, ls_iterations in settings:
-        policy = with_solver(base, iterations, ls_iterations)
+    for iterations, ls_iterations, tolerance in settings:
+        policy = with_solver(base, iterations, ls_iterations, tolerance)
+        tolerance = float(policy.env_config.sim.solver_tolerance)
+        label = f"{iterations}/{ls_iterations}/{tolerance:g}"
         started = time.perf_counter()
         probe = probe_iterations(
             policy, worlds=args.probe_worlds, seconds=args.probe_seconds, device=args.device, seed=args.seed
@@ -109,11 +122,13 @@ def main(argv=None) -> int:
             randomize=True,
             episode_seconds=args.episode_seconds,
         )
-        name = f"{policy.task}_{policy.method}_solver{iterations}-{ls_iterations}_seed{args.seed}.json"
+        tol = "" if tolerance == 1e-8 else f"-tol{tolerance:g}"  # the default's files keep their earlier names
+        name = f"{policy.task}_{policy.method}_solver{iterations}-{ls_iterations}{tol}_seed{args.seed}.json"
         write_json_atomic(out / name, record)
         row = {
             "iterations": iterations,
             "ls_iterations": ls_iterations,
+            "solver_tolerance": tolerance,
             "probe": probe,
             "evaluation": name,
             "success": record["success"]["rate"],
@@ -123,7 +138,7 @@ def main(argv=None) -> int:
         }
         study["settings"].append(row)
         print(
-            f"{iterations}/{ls_iterations}: success {row['success']:.3f}, tracking {row['tracking_success']:.3f}, "
+            f"{label}: success {row['success']:.3f}, tracking {row['tracking_success']:.3f}, "
             f"COM {'/'.join(f'{v:.2f}' for v in row['com_abs_dev_cm'])} cm; solver iterations mean "
             f"{probe['mean']:.2f}, at the cap in {100 * probe['at_cap']:.1f} % of {probe['solves']} solves",
             flush=True,

@@ -80,6 +80,8 @@ def time_bare_newton(num_envs: int, device: str, steps: int, warmup: int = 5) ->
             nconmax=cfg.sim.nconmax,
             iterations=cfg.sim.solver_iterations,
             ls_iterations=cfg.sim.ls_iterations,
+            tolerance=cfg.sim.solver_tolerance,
+            ls_tolerance=cfg.sim.ls_tolerance,
             cone=cfg.sim.cone,
             impratio=cfg.sim.impratio,
         )

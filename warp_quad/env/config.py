@@ -67,6 +67,10 @@ class SimConfig:
     or tangled robot may) is 142; smaller values warn at construction, and overflows are counted per step."""
     solver_iterations: int = 10
     ls_iterations: int = 10
+    solver_tolerance: float = 1e-8
+    """A world's solve stops once its scaled cost improvement or gradient falls below this (MuJoCo's default)."""
+    ls_tolerance: float = 0.01
+    """The line search stops once the directional derivative falls below this fraction of its start (MuJoCo's)."""
     cone: str = "elliptic"
     """MuJoCo friction cone; elliptic with a high impratio keeps feet from creeping (Menagerie, Isaac Lab on Newton)."""
     impratio: float = 100.0
@@ -91,6 +95,8 @@ class SimConfig:
             "clip_actions",
             "max_joint_velocity",
             "impratio",
+            "solver_tolerance",
+            "ls_tolerance",
         ):
             check_positive(f"sim.{name}", getattr(self, name))
         for name in ("njmax", "nconmax", "solver_iterations", "ls_iterations"):

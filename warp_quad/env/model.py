@@ -86,6 +86,8 @@ def make_solver(model: newton.Model, sim: SimConfig) -> SolverMuJoCo:
         nconmax=sim.nconmax,
         iterations=sim.solver_iterations,
         ls_iterations=sim.ls_iterations,
+        tolerance=sim.solver_tolerance,
+        ls_tolerance=sim.ls_tolerance,
         cone=sim.cone,
         impratio=sim.impratio,
     )
