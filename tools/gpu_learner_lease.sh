@@ -37,17 +37,23 @@ ENV=${ENV_SIZES-$SIZES,$LARGE}; ENV=${ENV%,}  # ENV_SIZES="" skips bench env
 if [ "${PROFILE:-0}" = 1 ] && [ ! -f "$B/profile_4096.json" ]; then
   stamp "bench profile 4096"; python3 -m warp_quad.bench profile --device "$DEVICE" --num-envs 4096 --steps 30 --out "$B/profile_4096.json"
 fi
-# the learner's options at the queue's world count, one bench each (LEARNER_SWEEP: ';'-separated override sets;
-# "" skips it): which precision and mini-batch count train fastest on this card (docs/PERFORMANCE.md)
+# the learner's options at SWEEP_ENVS worlds (the queue's by default), one bench each (LEARNER_SWEEP: ';'-separated
+# override sets; "" skips it): which precision and mini-batch count train fastest on this card (docs/PERFORMANCE.md)
+SWEEP_ENVS=${SWEEP_ENVS:-$NUM_ENVS}
 IFS=';' read -ra sweep <<< "${LEARNER_SWEEP-learner.graph_update=true;learner.precision=bf16;learner.precision=fp32;learner.num_mini_batches=2}"
 for i in "${!sweep[@]}"; do
   [ -n "${sweep[$i]// }" ] && [ ! -f "$B/train_sweep_$i.json" ] || continue
-  stamp "bench train $NUM_ENVS ours ${sweep[$i]}"
-  python3 -m warp_quad.bench train --device "$DEVICE" --num-envs "$NUM_ENVS" --methods ours --iterations 3 --out "$B/train_sweep_$i.json" ${sweep[$i]}
+  stamp "bench train $SWEEP_ENVS ours ${sweep[$i]}"
+  python3 -m warp_quad.bench train --device "$DEVICE" --num-envs "$SWEEP_ENVS" --methods ours --iterations 3 --out "$B/train_sweep_$i.json" ${sweep[$i]}
 done
-[ -n "${LEARNER_SWEEP-x}" ] && [ ! -f "$B/train_sweep_base.json" ] && {  # the defaults at the same size, beside the sweep
-  stamp "bench train $NUM_ENVS ours (defaults)"
-  python3 -m warp_quad.bench train --device "$DEVICE" --num-envs "$NUM_ENVS" --methods ours --iterations 3 --out "$B/train_sweep_base.json"; }
+if [ -n "${LEARNER_SWEEP-x}" ] && [ ! -f "$B/train_sweep_base.json" ]; then  # the defaults at the same size
+  if [ "$SWEEP_ENVS" = "$SIZES" ] && [ -f "$B/train.json" ]; then
+    cp "$B/train.json" "$B/train_sweep_base.json"  # bench train above measured exactly that
+  else
+    stamp "bench train $SWEEP_ENVS ours (defaults)"
+    python3 -m warp_quad.bench train --device "$DEVICE" --num-envs "$SWEEP_ENVS" --methods ours --iterations 3 --out "$B/train_sweep_base.json"
+  fi
+fi
 fi
 touch "$RUNS/benchmarks.done"  # the CUDA tests and MPC probes of tools/gpu_lease.sh wait for it (made even if one failed)
 stamp "warp kernel cache after the benchmarks: $(du -sh ~/.cache/warp 2>/dev/null | cut -f1)"

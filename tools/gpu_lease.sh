@@ -15,7 +15,7 @@
 # worlds, for BENCH_METHODS: ours,mappo,ppo; with ENV_SIZES the check that shows a regression), TRAIN_LARGE_SIZES
 # (8192,32768: bench train of TRAIN_LARGE_METHODS, ours, into train_large.json; "" skips it), ENV_SIZES (4096: bench
 # env; "" skips it), NUM_ENVS (8192: the queue's worlds), LEARNER_SWEEP
-# (';'-separated override sets, each a bench train of ours at NUM_ENVS; "" skips it), CUDA_TESTS_SECONDS
+# (';'-separated override sets, each a bench train of ours at SWEEP_ENVS, default NUM_ENVS; "" skips it), CUDA_TESTS_SECONDS
 # (400; 0 skips them), MPC_PROBES (';'-separated "task name key=value ..." planner settings, each evaluated on MPC_PROBE_EPISODES
 # episodes (16) under MPC_PROBE_SECONDS (400); "" runs none), RESTORE_FROM (default: every committed
 # results/gpu_<card>_<date> tree, oldest first: done runs stay done, cut-off runs resume) and the queue's settings
@@ -73,7 +73,7 @@ probes=${MPC_PROBES-$DEFAULT_PROBES}  # run beside the queue
 if [ "$stage" = settings ]; then  # what `start` would run with this environment; starts nothing
   larger=${TRAIN_LARGE_SIZES:+$TRAIN_LARGE_SIZES (${TRAIN_LARGE_METHODS:-ours})}
   echo "bench train: ${TRAIN_SIZES} worlds (${BENCH_METHODS}); larger: ${larger:-none}"
-  echo "bench env: ${ENV_SIZES:-none}; sweep at $NUM_ENVS worlds: ${LEARNER_SWEEP:-none}; skip benchmarks: ${SKIP_BENCHMARKS:-0}"
+  echo "bench env: ${ENV_SIZES:-none}; sweep at ${SWEEP_ENVS:-$NUM_ENVS} worlds: ${LEARNER_SWEEP:-none}; skip benchmarks: ${SKIP_BENCHMARKS:-0}"
   echo "queue: $NUM_ENVS worlds on $DEVICE, restored from: ${RESTORE_FROM:-nothing}"
   echo "beside the queue: CUDA tests ${CUDA_TESTS_SECONDS:-400} s; MPC probes: ${probes:-none}"
   exit 0
