@@ -6,11 +6,11 @@
 For each `iterations/ls_iterations[/tolerance]` setting (the tolerance is env.sim.solver_tolerance, the policy's
 own when left out): the policy's evaluation (warp_quad.eval.engine.evaluate, the
 evaluate command's record) in an env whose MuJoCo Warp solver is capped there, written to
-OUT/<task>_<method>_solver<I>-<L>[-tol<T>]_seed<K>.json; and a probe of the solver's own iteration counts: --probe-worlds
-worlds run the policy for --probe-seconds, and after each control step the iterations the solver ran in its last
-physics substep are read per world (`solver_niter`; a host copy per step, which training never does). The probe's
-histogram and the share of solves that hit the cap go into OUT/solver_study.json, beside each evaluation's
-success and COM deviation. OUT must not exist.
+OUT/<task>_<method>_solver<I>-<L>[-tol<T>]_seed<K>.json; and a probe of the solver's own iteration counts:
+--probe-worlds worlds run the policy for --probe-seconds, and after each control step the iterations the solver ran
+in its last physics substep are read per world (`solver_niter`; a host copy per step, which training never does).
+The probe's histogram and the share of solves that hit the cap go into OUT/solver_study.json, beside each
+evaluation's success and COM deviation. OUT must not exist.
 """
 
 from __future__ import annotations
