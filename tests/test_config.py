@@ -41,6 +41,8 @@ def test_unknown_leg_and_bad_ranges():
         SimConfig(decimation=0)
     with pytest.raises(ConfigError, match="sim.solver_tolerance must be > 0"):
         SimConfig(solver_tolerance=0.0)
+    with pytest.raises(ConfigError, match="must be >= 1e-06 .MuJoCo Warp's float32 floor"):
+        SimConfig(solver_tolerance=1e-8)  # MuJoCo's own default, which MuJoCo Warp would silently raise
 
 
 def test_task_defaults_fill_in():

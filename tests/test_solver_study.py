@@ -20,8 +20,8 @@ def test_the_study_caps_the_solver_and_counts_the_solves_at_the_cap(study, tmp_p
     assert study.main([*argv, "--probe-worlds", "2", "--probe-seconds", "0.1"]) == 0
     rows = json.loads((out / "solver_study.json").read_text())["settings"]
     assert [(r["iterations"], r["ls_iterations"], r["solver_tolerance"]) for r in rows] == [
-        (10, 10, 1e-8),
-        (1, 1, 1e-8),
+        (10, 10, 1e-6),
+        (1, 1, 1e-6),
         (10, 10, 1e3),
     ]
     assert rows[2]["evaluation"] == "walk4_ours_solver10-10-tol1000_seed1.json"

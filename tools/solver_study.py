@@ -99,6 +99,7 @@ def main(argv=None) -> int:
     if out.exists():
         parser.error(f"{out} exists: choose a new folder")
 
+    from warp_quad.env.config import SimConfig
     from warp_quad.eval.engine import evaluate
     from warp_quad.eval.rollout import load_policy
     from warp_quad.utils.atomic_io import write_json_atomic
@@ -122,7 +123,8 @@ def main(argv=None) -> int:
             randomize=True,
             episode_seconds=args.episode_seconds,
         )
-        tol = "" if tolerance == 1e-8 else f"-tol{tolerance:g}"  # the default's files keep their earlier names
+        default = SimConfig().solver_tolerance
+        tol = "" if tolerance == default else f"-tol{tolerance:g}"  # the default's files keep their earlier names
         name = f"{policy.task}_{policy.method}_solver{iterations}-{ls_iterations}{tol}_seed{args.seed}.json"
         write_json_atomic(out / name, record)
         row = {

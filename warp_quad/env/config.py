@@ -37,6 +37,7 @@ ACTION_MODES = ("ours", "offsets")
 RMP_COMPOSITIONS = ("select", "blend")
 POSTURE_AXES = ("z", "x")
 POSTURE_AXIS_VECTORS = {"z": (0.0, 0.0, 1.0), "x": (1.0, 0.0, 0.0)}  # the trunk-frame axis of each posture_axis
+MIN_SOLVER_TOLERANCE = 1e-6  # mujoco_warp io.put_model: opt.tolerance = max(opt.tolerance, 1e-6)
 
 
 @dataclass
@@ -67,8 +68,9 @@ class SimConfig:
     or tangled robot may) is 142; smaller values warn at construction, and overflows are counted per step."""
     solver_iterations: int = 10
     ls_iterations: int = 10
-    solver_tolerance: float = 1e-8
-    """A world's solve stops once its scaled cost improvement or gradient falls below this (MuJoCo's default)."""
+    solver_tolerance: float = 1e-6
+    """A world's solve stops once its scaled cost improvement or gradient falls below this; MuJoCo's 1e-8 is meant
+    for float64, and MuJoCo Warp's float32 solver raises anything lower to 1e-6, so lower values are refused."""
     ls_tolerance: float = 0.01
     """The line search stops once the directional derivative falls below this fraction of its start (MuJoCo's)."""
     cone: str = "elliptic"
@@ -99,6 +101,11 @@ class SimConfig:
             "ls_tolerance",
         ):
             check_positive(f"sim.{name}", getattr(self, name))
+        require(
+            self.solver_tolerance >= MIN_SOLVER_TOLERANCE,
+            f"sim.solver_tolerance must be >= {MIN_SOLVER_TOLERANCE:g} (MuJoCo Warp's float32 floor), "
+            f"got {self.solver_tolerance!r}",
+        )
         for name in ("njmax", "nconmax", "solver_iterations", "ls_iterations"):
             value = getattr(self, name)
             require(is_integer(value) and value >= 1, f"sim.{name} must be an integer >= 1, got {value!r}")
