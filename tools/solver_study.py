@@ -2,6 +2,7 @@
 
     python tools/solver_study.py CKPT OUT [--settings 10/10,4/6,10/10/1e-5] [--episodes 64] [--seed 1]
                                           [--device cpu] [--probe-worlds 16] [--probe-seconds 5] [--episode-seconds S]
+                                          [--env sim.impratio=1 ...]
 
 For each `iterations/ls_iterations[/tolerance]` setting (the tolerance is env.sim.solver_tolerance, the policy's
 own when left out): the policy's evaluation (warp_quad.eval.engine.evaluate, the
@@ -10,7 +11,8 @@ OUT/<task>_<method>_solver<I>-<L>[-tol<T>]_seed<K>.json; and a probe of the solv
 --probe-worlds worlds run the policy for --probe-seconds, and after each control step the iterations the solver ran
 in its last physics substep are read per world (`solver_niter`; a host copy per step, which training never does).
 The probe's histogram and the share of solves that hit the cap go into OUT/solver_study.json, beside each
-evaluation's success and COM deviation. OUT must not exist.
+evaluation's success and COM deviation. --env KEY=VALUE items (env config keys, e.g. sim.cone=pyramidal) change the
+physics of every setting, and the study records them. OUT must not exist.
 """
 
 from __future__ import annotations
@@ -42,13 +44,15 @@ def setting(text: str) -> tuple[int, int, float | None]:
     return iterations, ls_iterations, tolerance
 
 
-def with_solver(policy, iterations: int, ls_iterations: int, tolerance: float | None = None):
+def with_solver(policy, iterations: int, ls_iterations: int, tolerance: float | None = None, env: tuple = ()):
+    """The policy in an env whose solver is capped at iterations / ls_iterations, with the `env` key=value items."""
     from warp_quad.utils.config import apply_overrides
 
+    env_config = apply_overrides(policy.env_config, list(env), source="--env") if env else policy.env_config
     sim = {"solver_iterations": iterations, "ls_iterations": ls_iterations}
     if tolerance is not None:
         sim["solver_tolerance"] = tolerance
-    return dataclasses.replace(policy, env_config=apply_overrides(policy.env_config, {"sim": sim}, source="study"))
+    return dataclasses.replace(policy, env_config=apply_overrides(env_config, {"sim": sim}, source="study"))
 
 
 def probe_iterations(policy, *, worlds: int, seconds: float, device: str, seed: int) -> dict:
@@ -90,6 +94,7 @@ def main(argv=None) -> int:
     parser.add_argument("--probe-worlds", type=int, default=16)
     parser.add_argument("--probe-seconds", type=float, default=5.0)
     parser.add_argument("--episode-seconds", type=float, help="override the task's time limit (smoke tests only)")
+    parser.add_argument("--env", action="append", default=[], metavar="KEY=VALUE", help="env config item, repeatable")
     args = parser.parse_args(argv)
     try:
         settings = [setting(part) for part in args.settings.split(",")]
@@ -103,12 +108,16 @@ def main(argv=None) -> int:
     from warp_quad.eval.engine import evaluate
     from warp_quad.eval.rollout import load_policy
     from warp_quad.utils.atomic_io import write_json_atomic
+    from warp_quad.utils.config import ConfigError
 
     base = load_policy(args.checkpoint, args.device)
+    try:  # every setting's config, checked before the first rollout
+        policies = [with_solver(base, *s, env=tuple(args.env)) for s in settings]
+    except ConfigError as error:
+        parser.error(str(error))
     out.mkdir(parents=True)
-    study = {"checkpoint": args.checkpoint, "device": args.device, "seed": args.seed, "settings": []}
-    for iterations, ls_iterations, tolerance in settings:
-        policy = with_solver(base, iterations, ls_iterations, tolerance)
+    study = {"checkpoint": args.checkpoint, "device": args.device, "seed": args.seed, "env": args.env, "settings": []}
+    for (iterations, ls_iterations, _), policy in zip(settings, policies):
         tolerance = float(policy.env_config.sim.solver_tolerance)
         label = f"{iterations}/{ls_iterations}/{tolerance:g}"
         started = time.perf_counter()
