@@ -61,8 +61,10 @@ else
   export ENV_SIZES=${ENV_SIZES-4096}
   # after 2026-12-21's sweep (graphed 0.097 s, 2 mini-batches 0.088 s, TF32 0.122 s per update): the two together;
   # and the env's contact buffers at the walking robot's size (32 contacts / 128 rows, never timed on a GPU) against
-  # the asset's worst case (160 / 512): the solver's kernels are launched over these sizes
-  export LEARNER_SWEEP=${LEARNER_SWEEP-env.sim.nconmax=32 env.sim.njmax=128;env.sim.solver_iterations=4 env.sim.ls_iterations=6;learner.graph_update=true learner.num_mini_batches=2}
+  # the asset's worst case (160 / 512): the solver's kernels are launched over these sizes; and 8 / 8 solver
+  # iterations, the lowest cap under which the CPU saw the 10 / 10 policies keep their physics (4 / 6 was timed on
+  # 2026-12-23; results/cpu_solver_2026-12-24/caps/)
+  export LEARNER_SWEEP=${LEARNER_SWEEP-env.sim.nconmax=32 env.sim.njmax=128;env.sim.solver_iterations=8 env.sim.ls_iterations=8;learner.graph_update=true learner.num_mini_batches=2}
   PROBE_ARGS="--episodes ${MPC_PROBE_EPISODES:-16}"
   # go on from every committed lease (results/gpu_<card>_<date>), oldest first; RESTORE_FROM="" starts afresh
   export RESTORE_FROM=${RESTORE_FROM-$(committed_leases)}
