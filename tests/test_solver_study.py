@@ -50,11 +50,12 @@ def test_bad_settings_and_an_existing_folder_exit_2(study, tmp_path, capsys):
 
 def test_env_items_reach_every_setting_and_bad_ones_exit_2_before_any_output(study, tmp_path, capsys):
     out = tmp_path / "study"
-    env = ["--env", "task.episode_seconds=0.1", "--env", "sim.cone=pyramidal"]
+    # the pyramidal cone takes four rows per contact: the asset's worst case needs more than the default njmax
+    env = ["--env", "task.episode_seconds=0.1", "--env", "sim.cone=pyramidal", "--env", "sim.njmax=640"]
     argv = [str(POLICY), str(out), "--settings", "10/10", "--episodes", "1", "--probe-worlds", "2", *env]
     assert study.main([*argv, "--probe-seconds", "0.1"]) == 0
     result = json.loads((out / "solver_study.json").read_text())
-    assert result["env"] == ["task.episode_seconds=0.1", "sim.cone=pyramidal"]
+    assert result["env"] == env[1::2]
     record = json.loads((out / result["settings"][0]["evaluation"]).read_text())
     assert record["max_episode_length"] == 5  # the episode the env item set: 0.1 s of 0.02 s control steps
     with pytest.raises(SystemExit) as exit_info:
