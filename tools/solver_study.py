@@ -115,6 +115,7 @@ def main(argv=None) -> int:
         policies = [with_solver(base, *s, env=tuple(args.env)) for s in settings]
     except ConfigError as error:
         parser.error(str(error))
+    default_tolerance = SimConfig().solver_tolerance
     out.mkdir(parents=True)
     study = {"checkpoint": args.checkpoint, "device": args.device, "seed": args.seed, "env": args.env, "settings": []}
     for (iterations, ls_iterations, _), policy in zip(settings, policies):
@@ -132,8 +133,7 @@ def main(argv=None) -> int:
             randomize=True,
             episode_seconds=args.episode_seconds,
         )
-        default = SimConfig().solver_tolerance
-        tol = "" if tolerance == default else f"-tol{tolerance:g}"  # the default's files keep their earlier names
+        tol = "" if tolerance == default_tolerance else f"-tol{tolerance:g}"  # the default's files keep their names
         name = f"{policy.task}_{policy.method}_solver{iterations}-{ls_iterations}{tol}_seed{args.seed}.json"
         write_json_atomic(out / name, record)
         row = {

@@ -21,7 +21,7 @@ from warp_quad.utils.cli_args import (
     add_overwrite_flag,
     add_seed_argument,
     default_device,
-    nonnegative_float,
+    nonnegative_seconds,
     positive_float,
     positive_int,
 )
@@ -98,7 +98,7 @@ def add_failure_arguments(parser: argparse.ArgumentParser, verb: str) -> None:
     )
     parser.add_argument(
         "--failure-at",
-        type=nonnegative_float,
+        type=nonnegative_seconds,
         metavar="SECONDS",
         help="with --failure or a failure task's policy: the leg fails at this time into every episode instead of "
         "at a time drawn from the task's failure window",

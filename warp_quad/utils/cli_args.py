@@ -57,7 +57,7 @@ def _number(parse, accept, what: str, invalid: str | None = None):
 positive_int = _number(int, lambda v: v >= 1, "a positive integer")
 nonnegative_int = _number(int, lambda v: v >= 0, "a non-negative integer")
 positive_float = _number(float, lambda v: math.isfinite(v) and v > 0, "a positive number")
-nonnegative_float = _number(float, lambda v: math.isfinite(v) and v >= 0, "a time >= 0 s", invalid="a number")
+nonnegative_seconds = _number(float, lambda v: math.isfinite(v) and v >= 0, "a time >= 0 s", invalid="a number")
 finite_float = _number(float, math.isfinite, "a finite number", invalid="a number")  # neither NaN nor infinite
 
 
