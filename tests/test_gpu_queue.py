@@ -21,6 +21,12 @@ def queue(tmp_path, monkeypatch):
     monkeypatch.delenv("DRY_RUN", raising=False)
     monkeypatch.delenv("PLAN_FILTER", raising=False)
     monkeypatch.setenv("MPC_TASKS", "walk4 walk2")
+    monkeypatch.delenv("RUN_OVERRIDES", raising=False)
+    return load_queue(monkeypatch)
+
+
+def load_queue(monkeypatch):
+    """The tool as a module, its settings read from the environment as it is now."""
     spec = importlib.util.spec_from_file_location("gpu_queue", TOOL)
     module = importlib.util.module_from_spec(spec)
     monkeypatch.setitem(sys.modules, "gpu_queue", module)  # dataclasses look their module up there
@@ -70,6 +76,21 @@ def test_without_samples_each_task_gets_its_campaign_budget(queue, monkeypatch):
     command = queue.train_command(walk1)
     assert command[command.index("--max-samples") + 1] == "120000000"
     assert not any(item.startswith("run.max_samples") for item in command)  # the budget goes to --max-samples only
+
+
+def test_run_overrides_go_onto_every_new_run_and_only_settings_that_do_not_learn(queue, monkeypatch, capsys):
+    monkeypatch.setenv("RUN_OVERRIDES", "learner.graph_update=true")
+    queue = load_queue(monkeypatch)
+    assert queue.main(["plan"]) == 0
+    trained = [e for e in queue.read_queue() if e.trains]
+    assert trained and all("learner.graph_update=true" in e.train_overrides for e in trained)
+    command = queue.train_command(trained[0])
+    assert command[command.index("learner.graph_update=true") - 1] != "--resume"
+    queue.queue_path().unlink()
+    monkeypatch.setenv("RUN_OVERRIDES", "learner.graph_update=true learner.gamma=0.9")  # would make every run a study
+    queue = load_queue(monkeypatch)
+    assert queue.main(["plan"]) == 2
+    assert "'learner.gamma=0.9'" in capsys.readouterr().err and not queue.queue_path().exists()
 
 
 def test_state_and_commands_come_from_the_files_a_run_leaves(queue):

@@ -13,7 +13,7 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv > "$B/gpu.t
 stamp "gpu: $(tail -1 "$B/gpu.txt")"
 # the campaign's queue (tools/gpu_queue.py default_plan: ours on the four tasks, the baselines, the failure tasks,
 # second seeds, the studies), each run with its budget (BUDGET_WALK43 / BUDGET_WALK21, or SAMPLES for all)
-python3 tools/gpu_queue.py plan
+python3 tools/gpu_queue.py plan || exit 2
 if [ -n "${RESTORE_FROM:-}" ]; then  # earlier leases' committed results trees, oldest first: done runs stay done
   stamp "restore from $RESTORE_FROM"; python3 tools/gpu_queue.py restore $RESTORE_FROM
 fi

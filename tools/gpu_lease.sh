@@ -19,7 +19,7 @@
 # (400; 0 skips them), MPC_PROBES (';'-separated "task name key=value ..." planner settings, each evaluated on MPC_PROBE_EPISODES
 # episodes (16) under MPC_PROBE_SECONDS (400); "" runs none), RESTORE_FROM (default: every committed
 # results/gpu_<card>_<date> tree, oldest first: done runs stay done, cut-off runs resume) and the queue's settings
-# (tools/gpu_session.sh). .gpu/REVISION (git describe --always --dirty --abbrev=12, written before the lease) is the
+# (tools/gpu_session.sh; RUN_OVERRIDES, learner.graph_update=true by default). .gpu/REVISION (git describe --always --dirty --abbrev=12, written before the lease) is the
 # revision every record names. SHORT=1 (a lease of a few minutes): bench train 4,096 of ours and the sweep only, no
 # CUDA tests or MPC probes beside the queue. DRY_RUN=1: the same on the CPU at tiny sizes, to check the script before a lease.
 set -u
@@ -70,13 +70,16 @@ else
   export RESTORE_FROM=${RESTORE_FROM-$(committed_leases)}
 fi
 
+# every new run of the queue replays its update as a CUDA graph (0.122 -> 0.097 s per 8,192-world update on the H200
+# of 2026-12-21; it does not change what a run learns, so the runs count as cells); RUN_OVERRIDES= trains eagerly
+export RUN_OVERRIDES=${RUN_OVERRIDES-learner.graph_update=true}
 probes=${MPC_PROBES-$DEFAULT_PROBES}  # run beside the queue
 
 if [ "$stage" = settings ]; then  # what `start` would run with this environment; starts nothing
   larger=${TRAIN_LARGE_SIZES:+$TRAIN_LARGE_SIZES (${TRAIN_LARGE_METHODS:-ours})}
   echo "bench train: ${TRAIN_SIZES} worlds (${BENCH_METHODS}); larger: ${larger:-none}"
   echo "bench env: ${ENV_SIZES:-none}; sweep at ${SWEEP_ENVS:-$NUM_ENVS} worlds: ${LEARNER_SWEEP:-none}; skip benchmarks: ${SKIP_BENCHMARKS:-0}"
-  echo "queue: $NUM_ENVS worlds on $DEVICE, restored from: ${RESTORE_FROM:-nothing}"
+  echo "queue: $NUM_ENVS worlds on $DEVICE, every new run with: ${RUN_OVERRIDES:-no overrides}, restored from: ${RESTORE_FROM:-nothing}"
   echo "beside the queue: CUDA tests ${CUDA_TESTS_SECONDS:-400} s; MPC probes: ${probes:-none}"
   exit 0
 fi

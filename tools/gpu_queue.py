@@ -14,7 +14,7 @@ Everything the stages know is in files under RUNS (default runs/gpu_session): qu
 stage can be called twice and a fresh machine continues from what an earlier one left (a run cut off mid-way resumes
 from its latest checkpoint). Settings come from the environment (see tools/gpu_session.sh): DEVICE, NUM_ENVS, SAMPLES
 (when set, every run's budget), BUDGET_WALK43 / BUDGET_WALK21 (the budgets otherwise: 50e6 / 100e6), EVAL_EPISODES,
-EVAL_PARALLEL, EXTRAS, MPC_TASKS, MPC_SETTINGS, PLAN_FILTER, SAVE_INTERVAL, DRY_RUN.
+EVAL_PARALLEL, EXTRAS, MPC_TASKS, MPC_SETTINGS, PLAN_FILTER, SAVE_INTERVAL, RUN_OVERRIDES, DRY_RUN.
 """
 
 from __future__ import annotations
@@ -55,6 +55,9 @@ EVAL_EPISODES = int(setting("EVAL_EPISODES", "2" if DRY else "300"))
 EVAL_PARALLEL = int(setting("EVAL_PARALLEL", "2"))
 PYTHON = setting("PYTHON", sys.executable)
 SAVE_INTERVAL = setting("SAVE_INTERVAL", "")  # iterations between checkpoints (the learner's default when empty)
+# key=value settings every new training run of the plan gets; only those that do not change what a run learns
+# (NOT_LEARNING), so that the runs still count as the campaign's cells (a resumed run keeps its checkpoint's)
+RUN_OVERRIDES = setting("RUN_OVERRIDES", "").split()
 
 
 @dataclass
@@ -145,6 +148,7 @@ def default_plan() -> list[Entry]:
         samples = budget(task)
         text = f"{samples / 1e6:g}e6" if samples >= 1e6 else str(samples)
         every = [f"learner.save_interval={SAVE_INTERVAL}"] if SAVE_INTERVAL else []  # checkpoints for the curves
+        every += RUN_OVERRIDES
         return Entry(name, group, task, method, seed, [f"run.max_samples={text}", *every, *overrides])
 
     entries = []
@@ -179,6 +183,16 @@ def default_plan() -> list[Entry]:
 
 def queue_path() -> Path:
     return RUNS / "queue.tsv"
+
+
+def run_overrides_error() -> str | None:
+    """Why RUN_OVERRIDES cannot go onto every run, or None: each item must set one of NOT_LEARNING."""
+    for item in RUN_OVERRIDES:
+        key = item.partition("=")[0]
+        if "=" not in item or key not in NOT_LEARNING:
+            allowed = ", ".join(NOT_LEARNING)
+            return f"RUN_OVERRIDES item {item!r}: only key=value of {allowed} (they do not change what a run learns)"
+    return None
 
 
 def write_plan() -> None:
@@ -786,6 +800,9 @@ def main(argv=None) -> int:
     table.add_argument("--num-envs", type=int, default=8192, help="the queue's worlds per run (default 8192)")
     args = parser.parse_args(argv)
     if args.stage == "plan":
+        if error := run_overrides_error():
+            print(f"gpu_queue.py: {error}", file=sys.stderr)
+            return 2
         write_plan()
         return 0
     if args.stage == "campaign":
