@@ -10,9 +10,7 @@ our layer. One env-step is one control step of one world (policy steps x worlds)
 from __future__ import annotations
 
 import argparse
-import datetime
 import time
-from pathlib import Path
 
 import newton
 import torch
@@ -202,10 +200,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from warp_quad.bench.records import record_header, record_path
     from warp_quad.utils.atomic_io import write_json_atomic
     from warp_quad.utils.config import ConfigError
     from warp_quad.utils.devices import check_device
-    from warp_quad.utils.provenance import device_name, git_commit
 
     try:
         device = check_device(args.device)
@@ -223,13 +221,7 @@ def main(args: argparse.Namespace) -> int:
         raise SystemExit(f"bench env: unknown mode(s) {bad}; allowed: offsets, ours")
     wp.config.log_level = wp.LOG_WARNING
     info = {
-        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "device": device,
-        "device_name": device_name(device),
-        "warp_version": wp.__version__,
-        "newton_version": newton.__version__,
-        "torch_version": torch.__version__,
-        "git": git_commit(),
+        **record_header(device),
         "settings": {
             "steps": args.steps,
             "decimation": EnvConfig().sim.decimation,
@@ -244,7 +236,7 @@ def main(args: argparse.Namespace) -> int:
     )
     print(format_header(modes))
     rows = run(device, sizes, args.steps, modes=modes)
-    out = Path(args.out) if args.out else Path("runs") / "bench" / f"env_{device.replace(':', '')}.json"
+    out = record_path(args.out, "env", device)
     write_json_atomic(out, {**info, "results": rows})
     print(f"wrote {out}")
     return 0

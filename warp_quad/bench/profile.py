@@ -13,10 +13,8 @@ Outside the normal path: nothing here runs in training.
 from __future__ import annotations
 
 import argparse
-import datetime
 import tempfile
 import time
-from pathlib import Path
 
 import torch
 import warp as wp
@@ -135,10 +133,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from warp_quad.bench.records import record_header, record_path
     from warp_quad.utils.atomic_io import write_json_atomic
     from warp_quad.utils.config import ConfigError
     from warp_quad.utils.devices import check_device
-    from warp_quad.utils.provenance import device_name, git_commit
+    from warp_quad.utils.provenance import device_name
 
     try:
         device = check_device(args.device)
@@ -153,15 +152,10 @@ def main(args: argparse.Namespace) -> int:
     result = profile_control_step(args.method, device, args.num_envs, args.steps, task=args.task)
     print(format_table(result), flush=True)
     info = {
-        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "device": device,
-        "device_name": device_name(device),
-        "warp_version": wp.__version__,
-        "torch_version": torch.__version__,
-        "git": git_commit(),
+        **record_header(device),
         "timing": "perf_counter between device synchronisations (torch and Warp)",
     }
-    out = Path(args.out) if args.out else Path("runs") / "bench" / f"profile_{device.replace(':', '')}.json"
+    out = record_path(args.out, "profile", device)
     write_json_atomic(out, {**info, "results": [result]})
     print(f"wrote {out}")
     return 0

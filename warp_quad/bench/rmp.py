@@ -18,22 +18,20 @@ Warp's CPU backend runs a kernel on one thread, so on the CPU torch gets one thr
 from __future__ import annotations
 
 import argparse
-import datetime
 import statistics
 import time
-from pathlib import Path
 
 import torch
 import warp as wp
 
 from warp_quad import rmp
+from warp_quad.bench.records import record_header, record_path
 from warp_quad.kernels.rmp.batched import closest_points_kernel, collision_rmp_kernel, target_rmp_kernel
 from warp_quad.rmp import reference as ref
 from warp_quad.utils.atomic_io import write_json_atomic
 from warp_quad.utils.cli_args import add_device_argument, add_output_argument, add_seed_argument
 from warp_quad.utils.config import ConfigError
 from warp_quad.utils.devices import check_device
-from warp_quad.utils.provenance import device_name, git_commit
 
 CASES = ("composite", "composite_blend", "target_leaf", "collision_leaf", "closest_points")
 SCHEMA = "warp_quad.bench.rmp/1"
@@ -280,14 +278,9 @@ def main(args: argparse.Namespace) -> int:
 
     info = {
         "schema": SCHEMA,
-        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "device": device,
-        "device_name": device_name(device),
-        "warp_version": wp.__version__,
-        "torch_version": torch.__version__,
+        **record_header(device),
         "torch_threads": torch.get_num_threads(),
         "warp_cpu_threads": 1,
-        "git": git_commit(),
         "settings": {
             "min_time_s": args.min_time,
             "seed": args.seed,
@@ -303,7 +296,7 @@ def main(args: argparse.Namespace) -> int:
     )
     print(format_header())
     rows = run(device, batches, cases, min_time=args.min_time, seed=args.seed)
-    out = Path(args.out) if args.out else Path("runs") / "bench" / f"rmp_{device.replace(':', '')}.json"
+    out = record_path(args.out, "rmp", device)
     write_json_atomic(out, {**info, "results": rows})
     print(f"wrote {out}")
     return 0

@@ -10,9 +10,7 @@ stepping rate".
 from __future__ import annotations
 
 import argparse
-import datetime
 import tempfile
-from pathlib import Path
 
 import torch
 import warp as wp
@@ -126,10 +124,11 @@ def check_overrides(items: list[str]) -> dict:
 
 def main(args: argparse.Namespace) -> int:
     from warp_quad.bench.env import time_env
+    from warp_quad.bench.records import record_header, record_path
     from warp_quad.utils.atomic_io import write_json_atomic
     from warp_quad.utils.config import ConfigError
     from warp_quad.utils.devices import check_device
-    from warp_quad.utils.provenance import device_name, git_commit
+    from warp_quad.utils.provenance import device_name
 
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     bad = [m for m in methods if m not in METHODS]
@@ -174,15 +173,10 @@ def main(args: argparse.Namespace) -> int:
         cells = " | ".join(f"{ms[k]:.2f}" for k in (*PHASES, "other"))
         print(f"| {row['num_envs']} | {row['method']} | {cells} | {row['update_ms_per_control_step']:.2f} |")
     info = {
-        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "device": device,
-        "device_name": device_name(device),
-        "warp_version": wp.__version__,
-        "torch_version": torch.__version__,
-        "git": git_commit(),
+        **record_header(device),
         "overrides": list(args.overrides),
     }
-    out = Path(args.out) if args.out else Path("runs") / "bench" / f"train_{device.replace(':', '')}.json"
+    out = record_path(args.out, "train", device)
     write_json_atomic(out, {**info, "results": rows})
     print(f"wrote {out}")
     return 0
