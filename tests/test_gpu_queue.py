@@ -269,6 +269,8 @@ def test_restore_takes_a_run_by_its_config_not_by_its_folder_name(queue, tmp_pat
         learner__save_interval=7,
         learner__graph_update="true",
         run__torch_threads=2,
+        env__sim__nconmax=32,
+        env__sim__njmax=128,
     )  # none of these learn
     committed_run(queue, results, "table1", "walk3_ours_seed0", walk3, learner=True, learner__num_mini_batches=2)
     committed_run(queue, results, "table1", "walk2_ours_seed0", walk2, samples=5_000_000, learner__gamma=0.98)
