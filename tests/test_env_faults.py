@@ -96,8 +96,12 @@ def test_contact_overflow_is_detected_on_the_device_reported_and_warned_once(mon
     env.step(torch.zeros(N, 4, 3))
     assert env.info["contact_overflow"].tolist() == [0, 0]  # standing: well within
     _lie_down(env)
-    env.step(torch.zeros(N, 4, 3))
-    assert all(bits != 0 for bits in env.info["contact_overflow"].tolist())
+    _obs, _state, reward, terminated, _truncated, info = env.step(torch.zeros(N, 4, 3))
+    assert all(bits != 0 for bits in info["contact_overflow"].tolist())
+    # simulated with contacts dropped: reset like a diverged world, with nothing of it reaching the learner
+    assert terminated.all() and int(info["diverged_resets"]) == N and not reward.any()
+    env.step(torch.zeros(N, 4, 3))  # the reset worlds stand again, within the buffers, and walk on
+    assert env.info["contact_overflow"].tolist() == [0, 0] and int(env.info["diverged_resets"]) == 0
 
     runner = _tiny_mappo_runner(env)
     real_step = env.step

@@ -201,6 +201,7 @@ class QuadrupedEnv:
 
     def _score(self):
         """Measure every world, then its reward, termination and observation (no physics, no resets)."""
+        self.buffers.contact_overflow.zero_()  # no physics ran, so no contacts overflowed
         self._measure_all()
         self._rewards()
         self._observe(mask=self.buffers.all_worlds, only_masked=False)
@@ -273,7 +274,16 @@ class QuadrupedEnv:
         wp.launch(
             measure_worlds,
             dim=self.num_envs,
-            inputs=[self.robot_args, self.task_args, s.body_q, s.body_qd, mask, int(only_masked), b.measured],
+            inputs=[
+                self.robot_args,
+                self.task_args,
+                s.body_q,
+                s.body_qd,
+                mask,
+                int(only_masked),
+                b.contact_overflow,
+                b.measured,
+            ],
         )
 
     def _rewards(self):

@@ -54,6 +54,7 @@ def measure_worlds(
     body_qd: wp.array(dtype=wp.spatial_vector),
     mask: wp.array(dtype=bool),  # measure only these worlds when only_masked
     only_masked: int,
+    contact_overflow: wp.array(dtype=int),  # [N] this step's capacity-overflow bits (the env's fault count)
     measured: Measurements,  # output, every field
 ):
     n = wp.tid()
@@ -77,7 +78,10 @@ def measure_worlds(
         moment += m * wp.transform_point(X, robot.body_com[b])
         momentum += m * lin
         fastest = wp.max(fastest, wp.max(wp.length(lin), wp.length(ang)))
-    measured.diverged[n] = (not finite) or fastest > task.max_body_speed
+    # a world whose contacts overflowed was simulated with some of them dropped: reset it as a diverged one (the
+    # masked pass re-measures freshly reset worlds, which this step's bits no longer describe)
+    overflowed = only_masked == 0 and contact_overflow[n] != 0
+    measured.diverged[n] = (not finite) or fastest > task.max_body_speed or overflowed
     if not finite:
         # keep downstream arithmetic finite; the world is reset this step
         measured.com[n] = wp.vec3(0.0)
