@@ -33,7 +33,8 @@ def torchrun(*args: str, timeout: float = 300.0) -> subprocess.CompletedProcess:
     done = subprocess.run(command, cwd=REPO, env=env, capture_output=True, text=True, timeout=timeout)
     rank_lines = "\n".join(line for line in done.stderr.splitlines() if line.startswith("[rank"))
     assert done.returncode == 0, (
-        f"torchrun failed ({done.returncode}):\n{done.stdout[-2000:]}\n{rank_lines[-6000:]}\n{done.stderr[-2000:]}"
+        # the ranks' own output comes before torchrun's summary of ~2,000 characters: keep enough to show a crash
+        f"torchrun failed ({done.returncode}):\n{done.stdout[-2000:]}\n{rank_lines[-6000:]}\n{done.stderr[-10000:]}"
     )
     return done
 
