@@ -19,9 +19,10 @@
 # (400; 0 skips them), MPC_PROBES (';'-separated "task name key=value ..." planner settings, each evaluated on MPC_PROBE_EPISODES
 # episodes (16) under MPC_PROBE_SECONDS (400); "" runs none), RESTORE_FROM (default: every committed
 # results/gpu_<card>_<date> tree, oldest first: done runs stay done, cut-off runs resume) and the queue's settings
-# (tools/gpu_session.sh; RUN_OVERRIDES, by default the graphed update and 32 / 128 contact buffers). .gpu/REVISION (git describe --always --dirty --abbrev=12, written before the lease) is the
-# revision every record names. SHORT=1 (a lease of a few minutes): bench train 4,096 of ours and the sweep only, no
-# CUDA tests or MPC probes beside the queue. DRY_RUN=1: the same on the CPU at tiny sizes, to check the script before a lease.
+# (tools/gpu_session.sh; RUN_OVERRIDES, by default the graphed update and 32 / 128 contact buffers).
+# .gpu/REVISION (git describe --always --dirty --abbrev=12, written before the lease) is the revision every record
+# names. SHORT=1 (a lease of a few minutes): bench train 4,096 of ours and the sweep only, no CUDA tests or MPC probes
+# beside the queue. DRY_RUN=1: the same on the CPU at tiny sizes, to check the script before a lease.
 set -u
 stage=${1:-}
 case "$stage" in
@@ -72,8 +73,8 @@ fi
 
 # every new run of the queue replays its update as a CUDA graph (0.122 -> 0.097 s per 8,192-world update on the H200
 # of 2026-12-21) and sizes its contact buffers for what walking and falling robots use (at most 28 contacts and 27
-# rows per world on the CPU, results/cpu_contacts_2026-12-24/; overflows are counted): neither changes what a run
-# learns, so the runs count as cells; RUN_OVERRIDES= trains with the defaults
+# rows per world on the CPU, results/cpu_contacts_2026-12-24/; an overflowed world is reset and counted): neither
+# changes what a run learns, so the runs count as cells; RUN_OVERRIDES= trains with the defaults
 export RUN_OVERRIDES=${RUN_OVERRIDES-learner.graph_update=true env.sim.nconmax=32 env.sim.njmax=128}
 probes=${MPC_PROBES-$DEFAULT_PROBES}  # run beside the queue
 

@@ -558,9 +558,9 @@ NOT_LEARNING = (
     "env.device",
     "learner.save_interval",
     "learner.graph_update",
-    # buffer capacities: they change the physics only where a world overflows them, which the env counts
-    # (metrics.csv contact_overflow); trained walking and falling robots use at most 28 contacts and 27 constraint
-    # rows per world (results/cpu_contacts_2026-12-24/)
+    # buffer capacities: they change the physics only where a world overflows them, which the env counts and
+    # resets (metrics.csv contact_overflows); trained walking and falling robots use at most 28 contacts and 27
+    # constraint rows per world (results/cpu_contacts_2026-12-24/)
     "env.sim.nconmax",
     "env.sim.njmax",
 )
