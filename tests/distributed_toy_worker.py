@@ -18,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from toy_env import ToyTeamEnv  # noqa: E402
 
 from warp_quad.learn.config import LearnerConfig, TrainConfig  # noqa: E402
-from warp_quad.learn.distributed import RankGroup, flat_parameters  # noqa: E402
+from warp_quad.learn.distributed import RankGroup, end_rank_process, flat_parameters  # noqa: E402
 from warp_quad.learn.runner import Runner  # noqa: E402
 
 NUM_ENVS, STEPS, ITERATIONS, SPLIT_AT = 8, 8, 3, 2
@@ -110,3 +110,4 @@ def main(out_dir: Path) -> None:
 
 if __name__ == "__main__":
     main(Path(sys.argv[1]))
+    end_rank_process(0)  # as warp_quad.train's ranks end: gloo can abort a rank in Python's finalisation

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import datetime
 import os
+import sys
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -61,6 +62,24 @@ def rank_seed(seed: int, rank: int) -> int:
     return int(
         np.random.SeedSequence([seed, rank]).generate_state(1)[0]
     )  # 32 bits: numpy's legacy seeding takes no more
+
+
+def started_by_torchrun() -> bool:
+    """Whether this process is one of several ranks that torchrun started."""
+    return int(os.environ.get("WORLD_SIZE", "1")) > 1
+
+
+def end_rank_process(code: int):
+    """Leave a torchrun rank without Python's finalisation, once its files are closed and its process group is gone.
+
+    After the last collective, gloo's worker thread may still be releasing that work's tensors; if the release needs
+    the GIL while the interpreter finalises, the thread exits inside a C++ destructor and the process aborts
+    (SIGABRT, "terminate called without an active exception"; 2 of 10 two-rank CPU runs on a loaded 2-core machine,
+    a backtrace showed ProcessGroupGloo::runLoop destroying the barrier's work). Nothing of the run is left to
+    finalise by then, so the rank ends here with its exit status."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 @dataclass(frozen=True)
