@@ -54,23 +54,15 @@ def summary(values, caps: list[int]) -> dict:
 
 def measure(policy, *, worlds: int, seconds: float, device: str, seed: int, caps: list[tuple[int, int]]) -> dict:
     import numpy as np
-    import torch
 
-    from warp_quad.eval.rollout import make_eval_env
+    from warp_quad.eval.rollout import stepped_env
 
-    torch.manual_seed(seed)
-    env = make_eval_env(policy, num_envs=worlds, device=device, seed=seed, randomize=True)
-    act = policy.make_act(env)
-    obs, state = env.reset()
     contacts, rows, falls = [], [], 0
-    with torch.inference_mode():
-        for _ in range(int(round(seconds / env.control_dt))):
-            action, _choice = act(obs, state)
-            obs, state, _reward, terminated, _truncated, _info = env.step(action)
-            falls += int(terminated.sum())
-            world_contacts, world_rows = usage_of_step(env.solver, worlds)
-            contacts.append(world_contacts)
-            rows.append(world_rows)
+    for env, terminated in stepped_env(policy, num_envs=worlds, seconds=seconds, device=device, seed=seed):
+        falls += int(terminated.sum())
+        world_contacts, world_rows = usage_of_step(env.solver, worlds)
+        contacts.append(world_contacts)
+        rows.append(world_rows)
     contacts, rows = np.stack(contacts), np.stack(rows)  # [steps, N]
     pool_fill = contacts.sum(axis=1) / worlds  # contacts per world, pooled, each step
     return {

@@ -58,21 +58,11 @@ def with_solver(policy, iterations: int, ls_iterations: int, tolerance: float | 
 def probe_iterations(policy, *, worlds: int, seconds: float, device: str, seed: int) -> dict:
     """Histogram of the solver's iteration counts over `worlds` worlds and `seconds` of the policy walking."""
     import numpy as np
-    import torch
 
-    from warp_quad.eval.rollout import make_eval_env
+    from warp_quad.eval.rollout import stepped_env
 
-    torch.manual_seed(seed)
-    env = make_eval_env(policy, num_envs=worlds, device=device, seed=seed, randomize=True)
-    act = policy.make_act(env)
-    obs, state = env.reset()
-    counts = []
-    with torch.inference_mode():
-        for _ in range(int(round(seconds / env.control_dt))):
-            action, _choice = act(obs, state)
-            obs, state, *_ = env.step(action)
-            counts.append(env.solver.mjw_data.solver_niter.numpy().copy())
-    counts = np.concatenate(counts)
+    steps = stepped_env(policy, num_envs=worlds, seconds=seconds, device=device, seed=seed)
+    counts = np.concatenate([env.solver.mjw_data.solver_niter.numpy().copy() for env, _terminated in steps])
     cap = int(policy.env_config.sim.solver_iterations)
     histogram = np.bincount(counts, minlength=cap + 1)
     return {

@@ -9,7 +9,7 @@ training config.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -173,3 +173,17 @@ def make_eval_env(
     if episode_seconds is not None:
         changes["task"]["episode_seconds"] = float(episode_seconds)
     return QuadrupedEnv(apply_overrides(policy.env_config, changes, source="evaluation"))
+
+
+def stepped_env(policy: Policy, *, num_envs: int, seconds: float, device: str, seed: int) -> Iterator[tuple]:
+    """The policy walking `num_envs` randomised worlds for `seconds`: yields (env, terminated [N]) after each control
+    step, for tools that read the simulator between steps (host copies that training never makes)."""
+    torch.manual_seed(seed)
+    env = make_eval_env(policy, num_envs=num_envs, device=device, seed=seed, randomize=True)
+    act = policy.make_act(env)
+    obs, state = env.reset()
+    for _ in range(int(round(seconds / env.control_dt))):
+        with torch.inference_mode():
+            action, _choice = act(obs, state)
+            obs, state, _reward, terminated, _truncated, _info = env.step(action)
+        yield env, terminated
