@@ -32,7 +32,7 @@ from warp_quad.cli import add_device_argument, add_output_argument, add_seed_arg
 from warp_quad.env.config import TASKS
 from warp_quad.learn.checkpoint import CheckpointError
 from warp_quad.learn.config import METHODS
-from warp_quad.learn.distributed import end_rank_process, started_by_torchrun
+from warp_quad.learn.distributed import end_rank_process, launched_by_torchrun
 from warp_quad.learn.launch import check_start, resolve_config, run_config, train  # noqa: F401  (resolve_config: tests)
 from warp_quad.sizes import check_train_size
 from warp_quad.utils.cli_args import positive_count
@@ -79,6 +79,6 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     status = main()
-    if started_by_torchrun():
+    if launched_by_torchrun():
         end_rank_process(status)
     sys.exit(status)

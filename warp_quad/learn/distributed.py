@@ -64,11 +64,6 @@ def rank_seed(seed: int, rank: int) -> int:
     )  # 32 bits: numpy's legacy seeding takes no more
 
 
-def started_by_torchrun() -> bool:
-    """Whether this process is one of several ranks that torchrun started."""
-    return int(os.environ.get("WORLD_SIZE", "1")) > 1
-
-
 def end_rank_process(code: int):
     """Leave a torchrun rank without Python's finalisation, once its files are closed and its process group is gone.
 
