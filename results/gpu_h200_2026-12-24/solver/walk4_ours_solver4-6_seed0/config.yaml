@@ -5,14 +5,12 @@ env:
   world_offset: 0
   asset: ''
   task:
-    name: walk2
-    penalised_legs:
-    - LF
-    - RF
-    target_height: 0.75
-    target_speed: 0.1
-    posture_axis: x
-    max_tilt: 0.0
+    name: walk4
+    penalised_legs: []
+    target_height: 0.45
+    target_speed: 0.3
+    posture_axis: z
+    max_tilt: 1.0
     episode_seconds: 20.0
     gap_decay: 0.999
     reward_weights:
@@ -39,10 +37,12 @@ env:
     effort_limit: 80.0
     clip_actions: 100.0
     self_collisions: true
-    njmax: 512
-    nconmax: 160
-    solver_iterations: 10
-    ls_iterations: 10
+    njmax: 128
+    nconmax: 32
+    solver_iterations: 4
+    ls_iterations: 6
+    solver_tolerance: 1.0e-06
+    ls_tolerance: 0.01
     cone: elliptic
     impratio: 100.0
     cuda_graph: true
@@ -109,7 +109,7 @@ learner:
   min_std: 0.05
   max_std: 1.2
   precision: tf32
-  graph_update: false
+  graph_update: true
   share_actor_parameters: true
   agent_id_input: auto
   normalize_observations: true
@@ -121,8 +121,8 @@ learner:
   save_interval: 15
 run:
   method: ours
-  max_samples: 100000000
-  run_dir: runs/gpu_session/table1/walk2_ours_seed0
+  max_samples: 50000000
+  run_dir: runs/gpu_session/solver/walk4_ours_solver4-6_seed0
   progress: false
   episode_window: 100
   torch_threads: 1

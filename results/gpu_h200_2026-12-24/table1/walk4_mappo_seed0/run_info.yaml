@@ -5,7 +5,7 @@ env_state_dim: 68
 env_obs_agent_id_column: 31
 learner_agents: 4
 actor_input_dim: 36
-num_choices: 2
+num_choices: 0
 action_dim: 3
 appended_agent_id: false
 team_reward: true
@@ -13,6 +13,6 @@ samples_per_iteration: 196608
 resumes: []
 world_size: 1
 device: cuda:0
-code_revision: 2cec7150cffe
+code_revision: 0b8244f1b2ba
 torch: 2.11.0+cu130
 python: 3.12.3
