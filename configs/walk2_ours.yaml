@@ -33,7 +33,7 @@ learner:
   gamma: 0.99
   lam: 0.95
   clip_param: 0.2
-  entropy_coef_continuous: 0.0     # not legged_gym's 0.01: no bonus on the tanh head (docs/LEARNER.md)
+  entropy_coef_continuous: 0.01    # walk2 keeps legged_gym's bonus: 97 % tracking at 100M samples, 46 % without (docs/LEARNER.md)
   entropy_coef_discrete: 0.01     # used by ours only (the RMP-choice head)
   actor_hidden_dims: [512, 256, 128]
   critic_hidden_dims: [512, 256, 128]

@@ -40,13 +40,19 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     names = [e.name for e in entries]
     ours = [
         *("walk4_ours_seed0", "walk4_ours-gaussian_seed0", "walk4_ours-ent0.01_seed0"),
-        *("walk3_ours_seed0", "walk3_ours-ent0.01_seed0", "walk2_ours_seed0", "walk2_ours-ent0.01_seed0"),
+        *("walk3_ours_seed0", "walk3_ours-ent0.01_seed0", "walk2_ours_seed0", "walk2_ours-ent0_seed0"),
         "walk1_ours_seed0",
     ]
     assert names[:8] == ours  # ours on the four tasks, each followed by its learner comparison
     assert {e.group for e in entries[:8] if "-" in e.name} == {"std"}
     previous_bonus = ["learner.entropy_coef_continuous=0.01"]  # the learners before today's spell out what changed
-    assert entries[2].train_overrides == previous_bonus == entries[4].train_overrides == entries[6].train_overrides
+    assert entries[2].train_overrides == previous_bonus == entries[4].train_overrides
+    # walk2's own learner setting goes onto every walk2 run of every method, and its study takes it off
+    walk2 = [e for e in entries if e.task == "walk2" and e.trains]
+    assert {e.method for e in walk2} == {"ours", "mappo", "ppo"} and len(walk2) > 4
+    assert all(e.train_overrides == previous_bonus for e in walk2 if e.name in ("walk2_ours_seed0", "walk2_ppo_seed0"))
+    assert entries[6].train_overrides == ["learner.entropy_coef_continuous=0.0"]
+    assert all("learner.entropy_coef_continuous=0.01" not in e.train_overrides for e in entries if e.task == "walk1")
     assert entries[1].train_overrides == ["learner.distribution=gaussian", "learner.std_mode=bounded", *previous_bonus]
     assert (entries[8].name, entries[8].group) == ("walk4_ours_solver4-6_seed0", "solver")
     assert entries[8].train_overrides == ["env.sim.solver_iterations=4", "env.sim.ls_iterations=6"]
@@ -57,7 +63,7 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     assert names[19:25] == failure and {e.group for e in entries[19:25]} == {"failure"}
     assert names[25:29] == [f"{t}_ours_seed1" for t in ("walk4", "walk3", "walk2", "walk1")]
     studies = {e.name: e.train_overrides for e in entries[29:]}
-    assert studies["walk2_ours_choice-random_seed0"] == ["env.action.choice=random"]
+    assert studies["walk2_ours_choice-random_seed0"] == [*previous_bonus, "env.action.choice=random"]
     assert studies["walk1_ours_choice-collision_seed0"] == ["env.action.choice=collision"]
     assert studies["walk3_ours-gaussian_seed0"] == entries[1].train_overrides
     assert studies["walk1_ours_endcontact_seed0"] == ["env.task.end_on_penalised_contact=true"]

@@ -114,7 +114,7 @@ def test_method_views_shape_actions_and_rewards():
 
 
 def test_graph_update_is_ignored_on_the_cpu():
-    eager, asked = _algorithm(), _algorithm(graph_update=True)
+    eager, asked = _algorithm(graph_update=False), _algorithm()  # the default asks for the graphed step
     asked.policy.load_state_dict(eager.policy.state_dict())
     assert not asked.graph_update  # a CUDA-only option: the CPU path stays the eager one
     metrics = []

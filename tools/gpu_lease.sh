@@ -15,11 +15,11 @@
 # worlds, for BENCH_METHODS: ours,mappo,ppo; with ENV_SIZES the check that shows a regression), TRAIN_LARGE_SIZES
 # (8192,32768: bench train of TRAIN_LARGE_METHODS, ours, into train_large.json; "" skips it), ENV_SIZES (4096: bench
 # env; "" skips it), NUM_ENVS (8192: the queue's worlds), LEARNER_SWEEP
-# (';'-separated override sets, each a bench train of ours at SWEEP_ENVS, default NUM_ENVS; "" skips it), CUDA_TESTS_SECONDS
+# (';'-separated override sets, each a bench train of ours at SWEEP_ENVS, default TRAIN_SIZES; "" skips it), CUDA_TESTS_SECONDS
 # (400; 0 skips them), MPC_PROBES (';'-separated "task name key=value ..." planner settings, each evaluated on MPC_PROBE_EPISODES
 # episodes (16) under MPC_PROBE_SECONDS (400); "" runs none), RESTORE_FROM (default: every committed
 # results/gpu_<card>_<date> tree, oldest first: done runs stay done, cut-off runs resume) and the queue's settings
-# (tools/gpu_session.sh; RUN_OVERRIDES, by default the graphed update and 32 / 128 contact buffers).
+# (tools/gpu_session.sh; RUN_OVERRIDES, none by default).
 # .gpu/REVISION (git describe --always --dirty --abbrev=12, written before the lease) is the revision every record
 # names. SHORT=1 (a lease of a few minutes): bench train 4,096 of ours and the sweep only, no CUDA tests or MPC probes
 # beside the queue. DRY_RUN=1: the same on the CPU at tiny sizes, to check the script before a lease.
@@ -60,22 +60,20 @@ else
   # split at the queue's 8,192 worlds and at 32,768
   export BENCH_METHODS=${BENCH_METHODS:-ours,mappo,ppo} TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-8192,32768}
   export ENV_SIZES=${ENV_SIZES-4096}
-  # after 2026-12-21's sweep (graphed 0.097 s, 2 mini-batches 0.088 s, TF32 0.122 s per update): the two together;
-  # and the env's contact buffers at the walking robot's size (32 contacts / 128 rows, never timed on a GPU) against
-  # the asset's worst case (160 / 512): the solver's kernels are launched over these sizes; and 8 / 8 solver
-  # iterations, the lowest cap under which the CPU saw the 10 / 10 policies keep their physics (4 / 6 was timed on
-  # 2026-12-23; results/cpu_solver_2026-12-24/caps/)
-  export LEARNER_SWEEP=${LEARNER_SWEEP-env.sim.nconmax=32 env.sim.njmax=128;env.sim.solver_iterations=8 env.sim.ls_iterations=8;learner.graph_update=true learner.num_mini_batches=2}
+  # after 2026-12-24's sweep at 8,192 worlds (the graphed update with two mini-batches 3.6 against 7.7 ms of update per
+  # control step, 8 / 8 solver iterations +6 %, 32 / 128 contact buffers +0 %; results/gpu_h200_2026-12-24/bench/):
+  # two mini-batches on top of the graphed update (the default since then) at 4,096 worlds, the learner-share target's
+  export SWEEP_ENVS=${SWEEP_ENVS:-$TRAIN_SIZES}
+  export LEARNER_SWEEP=${LEARNER_SWEEP-learner.num_mini_batches=2}
   PROBE_ARGS="--episodes ${MPC_PROBE_EPISODES:-16}"
   # go on from every committed lease (results/gpu_<card>_<date>), oldest first; RESTORE_FROM="" starts afresh
   export RESTORE_FROM=${RESTORE_FROM-$(committed_leases)}
 fi
 
-# every new run of the queue replays its update as a CUDA graph (0.122 -> 0.097 s per 8,192-world update on the H200
-# of 2026-12-21) and sizes its contact buffers for what walking and falling robots use (at most 28 contacts and 27
-# rows per world on the CPU, results/cpu_contacts_2026-12-24/; an overflowed world is reset and counted): neither
-# changes what a run learns, so the runs count as cells; RUN_OVERRIDES= trains with the defaults
-export RUN_OVERRIDES=${RUN_OVERRIDES-learner.graph_update=true env.sim.nconmax=32 env.sim.njmax=128}
+# key=value settings every new run gets: only those that do not change what a run learns (tools/gpu_queue.py
+# NOT_LEARNING), so the runs still count as cells. None by default: the graphed update is the default since
+# 2026-12-24, and 32 / 128 contact buffers trained no faster than the asset's worst case (160 / 512) that day
+export RUN_OVERRIDES=${RUN_OVERRIDES-}
 probes=${MPC_PROBES-$DEFAULT_PROBES}  # run beside the queue
 
 if [ "$stage" = settings ]; then  # what `start` would run with this environment; starts nothing

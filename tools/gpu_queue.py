@@ -116,12 +116,17 @@ class Entry:
 # its whole config (restore), so these must spell out every setting that has changed since
 PREVIOUS_BONUS = ["learner.entropy_coef_continuous=0.01"]  # the tanh head with legged_gym's bonus (to 2026-12-21)
 PREVIOUS_LEARNER = ["learner.distribution=gaussian", "learner.std_mode=bounded", *PREVIOUS_BONUS]  # to 327f240
+# a task's own learner settings, for every method and run of the task (as configs/<task>_<method>.yaml has them):
+# walk2 keeps the continuous entropy bonus, with which it tracked its target in 97 % of the evaluated episodes at
+# 100M samples against 46 % without (docs/LEARNER.md, "The continuous entropy bonus")
+TASK_LEARNER = {"walk2": ("learner.entropy_coef_continuous=0.01",)}
 # the learner comparison, right after each task's ours cell (docs/LEARNER.md): the bounded Gaussian on walk4, the
-# tanh head with its continuous entropy bonus on walk4, walk3 and walk2 (all three trained on 2026-12-21)
+# tanh head with its continuous entropy bonus on walk4 and walk3 (trained on 2026-12-21), and walk2 without it
+# (finished on 2026-12-24)
 REMEDIES = {
     "walk4": (("gaussian", PREVIOUS_LEARNER), ("ent0.01", PREVIOUS_BONUS)),
     "walk3": (("ent0.01", PREVIOUS_BONUS),),
-    "walk2": (("ent0.01", PREVIOUS_BONUS),),
+    "walk2": (("ent0", ("learner.entropy_coef_continuous=0.0",)),),
 }
 FAILURE_TASKS = ("fail1-lift", "fail1-limp")
 # training with the solver capped at 4 / 6 iterations (38 % more samples/s on an H100, docs/PERFORMANCE.md): whether
@@ -149,7 +154,9 @@ def default_plan() -> list[Entry]:
         text = f"{samples / 1e6:g}e6" if samples >= 1e6 else str(samples)
         every = [f"learner.save_interval={SAVE_INTERVAL}"] if SAVE_INTERVAL else []  # checkpoints for the curves
         every += RUN_OVERRIDES
-        return Entry(name, group, task, method, seed, [f"run.max_samples={text}", *every, *overrides])
+        overridden = {item.partition("=")[0] for item in overrides}
+        own = [item for item in TASK_LEARNER.get(task, ()) if item.partition("=")[0] not in overridden]
+        return Entry(name, group, task, method, seed, [f"run.max_samples={text}", *every, *own, *overrides])
 
     entries = []
     for task in TASKS:

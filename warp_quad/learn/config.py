@@ -119,9 +119,10 @@ class LearnerConfig:
     precision: str = "tf32"
     """Matrix products of the networks on CUDA: "tf32" (TensorFloat-32 matmuls), "bf16" (autocast to bfloat16),
     "fp32" (full float32). The CPU always computes in float32."""
-    graph_update: bool = False
+    graph_update: bool = True
     """CUDA, one process: capture one PPO mini-batch step as a CUDA graph and replay it for every mini-batch
-    (learn/graphed_update.py); the eager step is launch-bound on large cards. Ignored on the CPU."""
+    (learn/graphed_update.py); the eager step is launch-bound on large cards (0.20 -> 0.095 s per 8,192-world
+    update, docs/PERFORMANCE.md). Ignored on the CPU and with several ranks; false runs the eager step."""
     share_actor_parameters: bool = True
     """One actor network for all agents (agent id as input) instead of one parameter set per agent."""
     agent_id_input: str = "auto"
