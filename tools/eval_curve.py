@@ -2,11 +2,18 @@
 
     python tools/eval_curve.py RUN_DIR [RUN_DIR ...] [--episodes 300] [--device cuda:0] [--seed 0] [--every K]
 
-For each run, one evaluation env is built (from its first checkpoint, as `python -m warp_quad.evaluate` builds
-it) and each `checkpoints/iter_*.pt` (every K-th, and always the last) is run for one episode per world
-with the mode of each head. Writes RUN_DIR/eval/curve.json: per checkpoint the iteration, the training samples,
-success (no fall within the task's time limit) with its Wilson interval, tracking success (success and a
-mean planar COM deviation under TRACKING_TOLERANCE_M), the mean COM deviation and the mean episode length.
+For each run, the chosen `checkpoints/iter_*.pt` (every K-th, and always the last) are evaluated together: one
+evaluation env (built from the first checkpoint, as `python -m warp_quad.evaluate` builds it) of --episodes
+worlds per checkpoint, each checkpoint's policy driving its own block of worlds with the mode of each head, one
+episode per world. On a GPU that is one rollout of a few thousand worlds where one rollout of --episodes worlds
+per checkpoint was latency-bound (11 s each on the H200 of 2026-12-24, beside a training run, 17 of them for a
+100M-sample run); the batched rollout's time on a GPU is not measured yet. The last checkpoint drives the first
+block, the worlds `evaluate --episodes N --seed S` runs, so its point repeats the final evaluation; the others see
+other randomised episodes of the same distribution (block k of a rollout: its worlds k x N ... (k + 1) x N - 1).
+At most --batch checkpoints share a rollout; the next ones start a rollout of their own. Writes
+RUN_DIR/eval/curve_seed<S>.json: per checkpoint the iteration, the training samples, success (no fall within the
+task's time limit) with its Wilson interval, tracking success (success and a mean planar COM deviation under
+TRACKING_TOLERANCE_M), the mean COM deviation and the mean episode length.
 """
 
 from __future__ import annotations
@@ -50,26 +57,61 @@ def score(batch: dict[str, np.ndarray]) -> dict:
     }
 
 
-def evaluate_run(run_dir: Path, episodes: int, device: str, seed: int, every: int) -> dict:
+def blocks_act(acts: list, episodes: int):
+    """One act over consecutive blocks of `episodes` worlds, block k driven by acts[k] (deterministic, per world)."""
+
+    def act(obs, state):
+        parts = [
+            a(obs[k * episodes : (k + 1) * episodes], state[k * episodes : (k + 1) * episodes])
+            for k, a in enumerate(acts)
+        ]
+        choices = [choice for _, choice in parts]
+        choice = None if choices[0] is None else torch.cat(choices)
+        actions = [action for action, _ in parts]
+        if isinstance(actions[0], tuple):  # ours: (RMP choice, joint offsets)
+            return tuple(torch.cat(field) for field in zip(*actions)), choice
+        return torch.cat(actions), choice
+
+    return act
+
+
+def evaluate_run(
+    run_dir: Path, episodes: int, device: str, seed: int, every: int, batch: int = 64, episode_seconds=None
+) -> dict:
     paths = checkpoints(run_dir, every)
     if not paths:
         raise FileNotFoundError(f"{run_dir}: no checkpoints/iter_*.pt")
-    first = load_policy(paths[0], device)
-    env = make_eval_env(first, num_envs=episodes, device=device, seed=seed, randomize=True)
-    rows = []
-    for path in paths:
+    order = [paths[-1], *paths[:-1]]  # the last checkpoint on the first block: the final evaluation's worlds
+    rows = {}
+    first = None
+    for start in range(0, len(order), batch):
+        group = order[start : start + batch]
         started = time.perf_counter()
-        policy = load_policy(path, device)
+        policies = [load_policy(path, device) for path in group]
+        first = first or policies[0]
+        env = make_eval_env(
+            policies[0],
+            num_envs=episodes * len(group),
+            device=device,
+            seed=seed,
+            randomize=True,
+            episode_seconds=episode_seconds,
+        )
         torch.manual_seed(seed)
-        batch = rollout_first_episodes(env, policy.make_act(env), record_choice=False)
-        row = {
-            "checkpoint": path.name,
-            "iteration": int(re.findall(r"\d+", path.stem)[0]),
-            "samples": policy.samples,
-            **score(batch),
-            "seconds": time.perf_counter() - started,
-        }
-        rows.append(row)
+        records = rollout_first_episodes(env, blocks_act([p.make_act(env) for p in policies], episodes), False)
+        seconds = time.perf_counter() - started
+        for k, (path, policy) in enumerate(zip(group, policies)):
+            block = {name: value[:, k * episodes : (k + 1) * episodes] for name, value in records.items()}
+            rows[path] = {
+                "checkpoint": path.name,
+                "iteration": int(re.findall(r"\d+", path.stem)[0]),
+                "samples": policy.samples,
+                **score(block),
+                "seconds": seconds / len(group),  # the shared rollout's wall time, split evenly
+            }
+        del env
+    for path in paths:
+        row = rows[path]
         print(
             f"{run_dir.name} {path.name}: {row['samples'] / 1e6:.1f}M samples, success {row['success']:.3f}, "
             f"tracking {row['tracking_success']:.3f}, planar COM {100 * row['planar_com_dev_m']:.1f} cm",
@@ -83,7 +125,8 @@ def evaluate_run(run_dir: Path, episodes: int, device: str, seed: int, every: in
         "device": device,
         "randomization": True,
         "tracking_tolerance_m": TRACKING_TOLERANCE_M,
-        "curve": rows,
+        "worlds": "one block of --episodes worlds per checkpoint, the last checkpoint on the first",
+        "curve": [rows[path] for path in paths],
     }
 
 
@@ -94,9 +137,16 @@ def main(argv=None) -> int:
     parser.add_argument("--device", default="cuda:0" if torch.cuda.is_available() else "cpu")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--every", type=int, default=1, help="evaluate every K-th checkpoint (and the last)")
+    parser.add_argument("--batch", type=int, default=64, help="checkpoints evaluated in one rollout, at most")
+    parser.add_argument("--episode-seconds", type=float, help="override the task's time limit (smoke tests only)")
     args = parser.parse_args(argv)
+    for name in ("episodes", "every", "batch"):
+        if getattr(args, name) < 1:
+            parser.error(f"--{name} must be at least 1, got {getattr(args, name)}")
     for run_dir in args.runs:
-        result = evaluate_run(run_dir, args.episodes, args.device, args.seed, args.every)
+        result = evaluate_run(
+            run_dir, args.episodes, args.device, args.seed, args.every, args.batch, args.episode_seconds
+        )
         out = run_dir / "eval" / f"curve_seed{args.seed}.json"
         out.parent.mkdir(parents=True, exist_ok=True)
         write_json_atomic(out, result)
