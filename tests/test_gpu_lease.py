@@ -44,7 +44,8 @@ def test_settings_show_the_full_lease_and_the_short_one_without_starting_anythin
     full = run("settings", env_root=tmp_path)
     assert full.returncode == 0, full.stderr
     assert "bench train: 4096 worlds (ours,mappo,ppo); larger: 8192,32768" in full.stdout
-    assert "env.sim.nconmax=32 env.sim.njmax=128" in full.stdout
+    assert "sweep at 4096 worlds: learner.num_mini_batches=2" in full.stdout  # the learner-share target's size
+    assert "every new run with: no overrides" in full.stdout  # the graphed update is the default now
     assert "CUDA tests 400 s" in full.stdout and "MPC probes: walk3" in full.stdout
     short = run("settings", env_root=tmp_path, SHORT="1")
     assert short.returncode == 0, short.stderr

@@ -761,6 +761,8 @@ def report(results: Path) -> None:
         done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
         out.mkdir(parents=True, exist_ok=True)
         (out / "report.log").write_text(done.stdout + done.stderr)
+        for vector in out.glob("*.svg"):  # the PNGs come back; the campaign's reports keep both (the tree's size)
+            vector.unlink()
         print(f"report {out}: exit status {done.returncode}" + (f"\n{done.stderr.strip()}" if done.returncode else ""))
 
     run_report([results / "table1", results / "mpc"], results / "report", "method")
