@@ -14,11 +14,21 @@ from warp_quad.eval.rollout import load_policy, make_eval_env
 EPISODES, SECONDS, SEED = 2, 0.4, 3
 
 
+def trained(tmp_path_factory, method: str):
+    run = tmp_path_factory.mktemp("curve") / method
+    command = ["--run-dir", str(run), *TINY, "--method", method, "--max-samples", "24", "learner.save_interval=1"]
+    assert train.main(command) == 0
+    return run
+
+
 @pytest.fixture(scope="module")
 def three_checkpoints(tmp_path_factory):
-    run = tmp_path_factory.mktemp("curve") / "run"
-    assert train.main(["--run-dir", str(run), *TINY, "--max-samples", "24", "learner.save_interval=1"]) == 0
-    return run
+    return trained(tmp_path_factory, "ours")  # actions (RMP choice, joint offsets)
+
+
+@pytest.fixture(scope="module")
+def three_ppo_checkpoints(tmp_path_factory):
+    return trained(tmp_path_factory, "ppo")  # one joint-offset tensor from the critic-state input
 
 
 def alone(path, world_offset: int) -> dict:
@@ -30,11 +40,13 @@ def alone(path, world_offset: int) -> dict:
     return rollout_first_episodes(env, policy.make_act(env), False)
 
 
-def test_each_checkpoint_scores_as_it_would_alone_on_its_block_of_worlds(load_tool, three_checkpoints):
+@pytest.mark.parametrize("fixture", ["three_checkpoints", "three_ppo_checkpoints"])
+def test_each_checkpoint_scores_as_it_would_alone_on_its_block_of_worlds(load_tool, request, fixture):
+    run = request.getfixturevalue(fixture)
     curve = load_tool("eval_curve")
-    paths = curve.checkpoints(three_checkpoints, 1)
+    paths = curve.checkpoints(run, 1)
     assert len(paths) == 3
-    result = curve.evaluate_run(three_checkpoints, EPISODES, "cpu", SEED, 1, batch=64, episode_seconds=SECONDS)
+    result = curve.evaluate_run(run, EPISODES, "cpu", SEED, 1, batch=64, episode_seconds=SECONDS)
     rows = {row["checkpoint"]: row for row in result["curve"]}
     assert [row["checkpoint"] for row in result["curve"]] == [p.name for p in paths]  # in training order
     numbers = ("success", "tracking_success", "planar_com_dev_m", "com_abs_dev_m", "mean_episode_length")

@@ -88,7 +88,8 @@ def evaluate_run(
         group = order[start : start + batch]
         started = time.perf_counter()
         policies = [load_policy(path, device) for path in group]
-        first = first or policies[0]
+        if first is None:
+            first = policies[0]
         env = make_eval_env(
             policies[0],
             num_envs=episodes * len(group),
