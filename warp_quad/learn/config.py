@@ -87,8 +87,7 @@ class LearnerConfig:
     """Entropy bonus weight of the continuous head. 0 by default: with the tanh head a bonus holds the std near the
     squashed entropy's maximum, so the noise stops shrinking (legged_gym's 0.01 is for its plain Gaussian). walk2
     tracked its target far more often with it (one seed each): its presets (configs/walk2_*.yaml) and campaign runs
-    use 0.01;
-    docs/LEARNER.md, "The continuous entropy bonus", has the GPU runs behind both choices."""
+    use 0.01; docs/LEARNER.md, "The continuous entropy bonus", has the GPU runs behind both choices."""
     entropy_coef_discrete: float = 0.01
     """Entropy bonus weight of the categorical (RMP choice) head."""
     max_grad_norm: float = 1.0
