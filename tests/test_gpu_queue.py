@@ -53,6 +53,12 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     assert all(e.train_overrides == previous_bonus for e in walk2 if e.name in ("walk2_ours_seed0", "walk2_ppo_seed0"))
     assert entries[6].train_overrides == ["learner.entropy_coef_continuous=0.0"]
     assert all("learner.entropy_coef_continuous=0.01" not in e.train_overrides for e in entries if e.task == "walk1")
+    from warp_quad.learn.config import TASK_LEARNER_DEFAULTS  # what `train --task` applies: the same settings
+
+    spelled = {
+        task: {f"learner.{key}={value}" for key, value in own.items()} for task, own in TASK_LEARNER_DEFAULTS.items()
+    }
+    assert spelled == {task: set(items) for task, items in queue.TASK_LEARNER.items()}
     assert entries[1].train_overrides == ["learner.distribution=gaussian", "learner.std_mode=bounded", *previous_bonus]
     assert (entries[8].name, entries[8].group) == ("walk4_ours_solver4-6_seed0", "solver")
     assert entries[8].train_overrides == ["env.sim.solver_iterations=4", "env.sim.ls_iterations=6"]

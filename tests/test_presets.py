@@ -45,3 +45,16 @@ def test_a_preset_is_found_by_name_and_command_line_flags_win_over_it():
 def test_an_unknown_preset_name_lists_the_presets():
     with pytest.raises(ConfigError, match="walk4_ours"):
         config_path("walk5_ours")
+
+
+def test_walk2_trains_with_its_own_entropy_bonus_unless_a_file_flag_or_override_sets_it():
+    def bonus(*argv):
+        cfg = train.resolve_config(train.build_parser().parse_args([*argv, "--device", "cpu"]))
+        return cfg.env.task.name, cfg.learner.entropy_coef_continuous
+
+    assert bonus("--task", "walk2") == ("walk2", 0.01)  # the task's own setting (TASK_LEARNER_DEFAULTS)
+    assert bonus("--task", "walk2", "learner.gamma=0.9") == ("walk2", 0.01)  # other overrides leave it
+    assert bonus("--task", "walk2", "learner.entropy_coef_continuous=0") == ("walk2", 0.0)  # an override wins
+    assert bonus("--task", "walk3") == ("walk3", 0.0) and bonus() == ("walk4", 0.0)  # the other tasks: none
+    assert bonus("--config", "walk4_ours", "--task", "walk2") == ("walk2", 0.0)  # the file sets it
+    assert bonus("--config", "walk2_mappo") == ("walk2", 0.01)

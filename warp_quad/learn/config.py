@@ -389,6 +389,12 @@ def sectioned(values: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+# a task's own learner settings, where no config file, flag or override sets them (launch.resolve_config): walk2
+# tracked its moving target in 97 % of the evaluated episodes at 100M samples with the continuous entropy bonus and
+# in 46 % without (docs/LEARNER.md, "The continuous entropy bonus"; configs/walk2_*.yaml set it too)
+TASK_LEARNER_DEFAULTS: dict[str, dict[str, Any]] = {"walk2": {"entropy_coef_continuous": 0.01}}
+
+
 MISSING = object()
 
 

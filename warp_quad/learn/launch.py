@@ -15,6 +15,7 @@ import torch
 from warp_quad.learn.checkpoint import load_checkpoint
 from warp_quad.learn.config import (
     MISSING,
+    TASK_LEARNER_DEFAULTS,
     TrainConfig,
     complete_stored_config,
     for_device,
@@ -69,7 +70,7 @@ def flag_values(args: argparse.Namespace, overrides: dict) -> dict:
 
 def resolve_config(args: argparse.Namespace) -> TrainConfig:
     """Defaults for the device < --config file < flags < key=value overrides (a flag and an override of the same
-    setting must agree); validated."""
+    setting must agree), then the task's own learner settings where none of those set them; validated."""
     file_values = sectioned(load_yaml(config_path(args.config))) if args.config else {}
     override_values = parse_overrides(args.overrides)
     flags = flag_values(args, override_values)
@@ -78,9 +79,21 @@ def resolve_config(args: argparse.Namespace) -> TrainConfig:
     cfg = update_from_dict(cfg, file_values, source=f"config file {args.config!r}")
     cfg = update_from_dict(cfg, flags, source="command line")
     cfg = update_from_dict(cfg, override_values, source="overrides")
+    cfg = with_task_learner_defaults(cfg, (file_values, flags, override_values))
     if args.no_progress:
         cfg = dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, progress=False))
     return cfg
+
+
+def with_task_learner_defaults(cfg: TrainConfig, given: tuple[dict, ...]) -> TrainConfig:
+    """`cfg` with its task's own learner settings (TASK_LEARNER_DEFAULTS) where none of `given` (the config file,
+    the flags, the overrides) sets them."""
+    own = {
+        key: value
+        for key, value in TASK_LEARNER_DEFAULTS.get(cfg.env.task.name, {}).items()
+        if all(lookup(sectioned(values), ("learner", key)) is MISSING for values in given)
+    }
+    return update_from_dict(cfg, {"learner": own}, source=f"{cfg.env.task.name}'s learner settings") if own else cfg
 
 
 def _flat(values: dict, prefix: str = "") -> dict[str, object]:
