@@ -50,7 +50,7 @@ def test_settings_show_the_full_lease_and_the_short_one_without_starting_anythin
     short = run("settings", env_root=tmp_path, SHORT="1")
     assert short.returncode == 0, short.stderr
     assert "bench train: 4096 worlds (ours); larger: none" in short.stdout
-    assert "bench env: none" in short.stdout
+    assert "bench env: 4096" in short.stdout  # the regression check every lease starts with
     assert "CUDA tests 0 s; MPC probes: none" in short.stdout
     assert "queue: 8192 worlds on cuda:0" in short.stdout
     assert not (tmp_path / "wq").exists()

@@ -21,8 +21,8 @@
 # results/gpu_<card>_<date> tree, oldest first: done runs stay done, cut-off runs resume) and the queue's settings
 # (tools/gpu_session.sh; RUN_OVERRIDES, none by default).
 # .gpu/REVISION (git describe --always --dirty --abbrev=12, written before the lease) is the revision every record
-# names. SHORT=1 (a lease of a few minutes): bench train 4,096 of ours and the sweep only, no CUDA tests or MPC probes
-# beside the queue. DRY_RUN=1: the same on the CPU at tiny sizes, to check the script before a lease.
+# names. SHORT=1 (a lease of a few minutes): bench train and bench env at 4,096 of ours and the sweep only, no CUDA
+# tests or MPC probes beside the queue. DRY_RUN=1: the same on the CPU at tiny sizes, to check the script before a lease.
 set -u
 stage=${1:-}
 case "$stage" in
@@ -51,8 +51,8 @@ if [ "${DRY_RUN:-0}" = 1 ]; then
   export LEARNER_SWEEP=${LEARNER_SWEEP-learner.num_mini_batches=2}
   PROBE_ARGS="--episodes 1 --episode-seconds 0.2"
 else
-  if [ "${SHORT:-0}" = 1 ]; then  # a lease of a few minutes: the 4,096-world check, the sweep, then the queue alone
-    export BENCH_METHODS=${BENCH_METHODS:-ours} TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-} ENV_SIZES=${ENV_SIZES-}
+  if [ "${SHORT:-0}" = 1 ]; then  # a lease of a few minutes: the 4,096-world checks, the sweep, then the queue alone
+    export BENCH_METHODS=${BENCH_METHODS:-ours} TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-}
     export CUDA_TESTS_SECONDS=${CUDA_TESTS_SECONDS:-0} MPC_PROBES=${MPC_PROBES-}
   fi
   export DEVICE=${DEVICE:-cuda:0} NUM_ENVS=${NUM_ENVS:-8192} TRAIN_SIZES=${TRAIN_SIZES:-4096}
