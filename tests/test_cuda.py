@@ -103,7 +103,7 @@ def test_random_rmp_choice_is_drawn_inside_the_graph_as_on_the_cpu():
     assert not torch.equal(draws["cuda:0"][1], draws["cuda:0"][2]) and draws["cuda:0"].float().mean().item() > 0.2
 
 
-def _graphed_learner(graph_update: bool, distribution: str = "gaussian"):
+def _graphed_learner(graph_update: bool, distribution: str = "gaussian", precision: str = "fp32"):
     from warp_quad.learn.config import LearnerConfig
     from warp_quad.learn.mappo import MAPPO
     from warp_quad.learn.networks import ActorCritic, PolicySpec
@@ -114,7 +114,7 @@ def _graphed_learner(graph_update: bool, distribution: str = "gaussian"):
         num_learning_epochs=4,
         actor_hidden_dims=[64],
         critic_hidden_dims=[64],
-        precision="fp32",
+        precision=precision,
         graph_update=graph_update,
         distribution=distribution,
         std_mode="bounded" if distribution == "gaussian" else "free",
@@ -153,10 +153,12 @@ def test_graphed_update_takes_the_eager_steps():
         torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
 
 
-def test_graphed_update_of_the_tanh_head_captures_and_learns():
+@pytest.mark.parametrize("precision", ["fp32", "tf32", "bf16"])
+def test_graphed_update_of_the_tanh_head_captures_and_learns(precision):
     # the tanh head's entropy estimate draws noise inside the graph (replayed with fresh Philox offsets), so its
-    # stream need not match the eager one: check that it captures and learns, not that it repeats
-    alg = _graphed_learner(True, "tanh")
+    # stream need not match the eager one: check that it captures and learns, not that it repeats; in every
+    # precision, since the graphed update is the default (bf16 autocasts inside the captured step)
+    alg = _graphed_learner(True, "tanh", precision)
     start = [p.detach().clone() for p in alg.policy.parameters()]
     for update in range(3):
         _cuda_rollout(alg, seed=update)
