@@ -5,6 +5,7 @@ import torch
 from warp_quad.eval.metrics import (
     alive_mask,
     com_abs_deviation,
+    difference_interval,
     first_episode_outcome,
     rmp_choice_fractions,
     summarize_episodes,
@@ -90,6 +91,22 @@ def test_wilson_interval_matches_textbook_value():
         wilson_interval(5, 4)
     with pytest.raises(ValueError, match="trials"):
         wilson_interval(0, 0)
+
+
+def test_difference_interval_matches_newcombes_published_method_10():
+    # Newcombe (1998), Statistics in Medicine 17:873, Table II, method 10 (hybrid score), to his 4 decimals
+    for (a, n_a, b, n_b), expected in {
+        (56, 70, 48, 80): (0.0524, 0.3339),
+        (9, 10, 3, 10): (0.1705, 0.8090),
+        (5, 56, 0, 29): (-0.0381, 0.1926),
+        (10, 10, 0, 10): (0.6075, 1.0000),
+    }.items():
+        low, high = difference_interval(a, n_a, b, n_b)
+        assert (round(low, 4), round(high, 4)) == expected, (a, n_a, b, n_b)
+    low, high = difference_interval(30, 300, 30, 300)  # equal proportions: symmetric about 0
+    assert low == pytest.approx(-high) and low < 0 < high
+    with pytest.raises(ValueError, match="trials"):
+        difference_interval(1, 2, 0, 0)
 
 
 def test_rmp_choice_fractions_count_only_alive_steps():

@@ -385,7 +385,7 @@ def test_table1_marks_evaluations_off_the_papers_protocol():
     few = _record(task="walk2", episodes=10)
     off = dict(_record(task="walk1", episodes=300), randomization=False)
     text = table1_markdown([(Path(f"{r['task']}.json"), r) for r in (full, short, few, off)])
-    table = text.split("## Evaluations")[0]
+    table = text.split("## Ours against the other methods")[0]  # Table 1 itself, before the comparisons
     on, off = table.split("## Domain randomisation off")
 
     def ours(section):  # task -> the "ours" cell

@@ -107,6 +107,28 @@ def test_table1_pools_seeds_marks_missing_cells_and_shows_paper_numbers(tmp_path
         assert len({row.count("|") for row in rows}) <= 1, table
 
 
+def test_table1_says_where_ours_differs_from_each_method_with_newcombes_interval(tmp_path):
+    from warp_quad.eval.metrics import difference_interval
+
+    def section(text):
+        return text.split("## Ours against the other methods")[1].split("## Evaluations")[0]
+
+    ours = _write(tmp_path / "ours.json", _record(episodes=20, falls=0))
+    alone = table1_markdown(find_evaluations([ours]))
+    assert "## Ours against the other methods" in alone and "| walk2 | on | 98.3%, inside our interval |" in alone
+    assert "| walk2 | ppo |" not in alone  # nothing to compare with
+    _write(tmp_path / "ppo.json", _record(method="ppo", episodes=20, falls=10))
+    _write(tmp_path / "mappo.json", _record(method="mappo", episodes=20, falls=1))
+    text = section(table1_markdown(find_evaluations([tmp_path])))
+    low, high = difference_interval(20, 20, 10, 20)
+    ppo = next(line for line in text.splitlines() if line.startswith("| walk2 | ppo |"))
+    assert f"+50.0 points [{100 * low:+.1f}, {100 * high:+.1f}]: ours higher" in ppo
+    mappo = next(line for line in text.splitlines() if line.startswith("| walk2 | mappo |"))
+    assert "+5.0 points [" in mappo and "no difference shown" in mappo  # 20 / 20 against 19 / 20
+    _write(tmp_path / "walk1.json", _record(task="walk1", episodes=300, falls=2))
+    assert "| walk1 | on | 86.2%, below our interval |" in table1_markdown(find_evaluations([tmp_path]))
+
+
 def test_penalised_contact_fraction_reaches_the_record_table_and_detail_row(tmp_path):
     # LF down on the first 2 of 5 steps; falls end episodes at step 2, so fallen episodes count 2 of 2 steps
     record = _record(task="walk2", falls=4, contact_steps=2)

@@ -137,6 +137,21 @@ def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tu
     return low, high
 
 
+def difference_interval(
+    successes_a: int, trials_a: int, successes_b: int, trials_b: int, confidence: float = 0.95
+) -> tuple[float, float]:
+    """Interval for the difference of two independent proportions p_a - p_b: Newcombe's hybrid score interval
+    (his method 10, Statistics in Medicine 17:873, 1998), built from each proportion's Wilson interval."""
+    low_a, high_a = wilson_interval(successes_a, trials_a, confidence)  # these check the counts
+    low_b, high_b = wilson_interval(successes_b, trials_b, confidence)
+    p_a, p_b = successes_a / trials_a, successes_b / trials_b
+    difference = p_a - p_b
+    return (
+        difference - math.sqrt((p_a - low_a) ** 2 + (high_b - p_b) ** 2),
+        difference + math.sqrt((high_a - p_a) ** 2 + (p_b - low_b) ** 2),
+    )
+
+
 def rmp_choice_fractions(rmp_choice, alive, num_rmps: int = len(RMP_CHOICES)) -> np.ndarray:
     """How often each RMP was chosen, per leg [L, num_rmps], over the alive steps; rows sum to 1."""
     rmp_choice = _to_numpy(rmp_choice, "rmp_choice")

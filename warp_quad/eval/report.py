@@ -19,7 +19,7 @@ import yaml
 
 from warp_quad.eval.failures import failures_markdown
 from warp_quad.eval.learning import learning_figure, read_learning_run
-from warp_quad.eval.metrics import wilson_interval
+from warp_quad.eval.metrics import difference_interval, wilson_interval
 from warp_quad.eval.record import (
     DETAIL_HEADER,
     PROTOCOL_EPISODES,
@@ -201,6 +201,76 @@ def protocol_note(cells: dict[tuple[str, str, bool], Cell]) -> str:
     return "".join(lines)
 
 
+def _tracked(cell: Cell) -> tuple[int, int] | None:
+    """(tracking successes, episodes) pooled over the cell's evaluations that record tracking, or None."""
+    tracked = [r for r in cell.records if r.get("tracking_success")]
+    if not tracked:
+        return None
+    return sum(r["tracking_success"]["count"] for r in tracked), sum(r["episodes"] for r in tracked)
+
+
+def _difference_text(ours: tuple[int, int], theirs: tuple[int, int]) -> str:
+    """'+2.3 points [-0.4, 5.1]: no difference shown' for ours - theirs, with its 95 % interval."""
+    low, high = difference_interval(*ours, *theirs)
+    difference = ours[0] / ours[1] - theirs[0] / theirs[1]
+    verdict = "ours higher" if low > 0 else "ours lower" if high < 0 else "no difference shown"
+    return f"{100 * difference:+.1f} points [{100 * low:+.1f}, {100 * high:+.1f}]: {verdict}"
+
+
+def _against_paper(cell: Cell, task: str) -> str:
+    entry = PAPER_TABLE1.get(task, {}).get("ours")
+    if entry is None or entry[1] is None:
+        return MISSING
+    low, high = wilson_interval(cell.successes, cell.episodes)
+    paper = entry[1] / 100
+    where = (
+        "inside our interval" if low <= paper <= high else "below our interval" if paper < low else "above our interval"
+    )
+    return f"{entry[1]:g}%, {where}"
+
+
+def comparison_markdown(cells: dict[tuple[str, str, bool], Cell], tasks, methods) -> str:
+    """Ours against every other method of the same task (in a study grouped by run: every other run): the
+    difference in success and in tracking success with Newcombe's 95 % interval, and where the paper's success
+    for ours lies against our interval."""
+    rows = []
+    for randomization in sorted({k[2] for k in cells}, reverse=True):
+        for task in tasks:
+            ours = cells.get((task, "ours", randomization))
+            if ours is None:
+                continue
+            for method in methods:
+                theirs = cells.get((task, method, randomization))
+                if method == "ours" or theirs is None:
+                    continue
+                mine, other = _tracked(ours), _tracked(theirs)
+                tracking = MISSING if mine is None or other is None else _difference_text(mine, other)
+                success = _difference_text((ours.successes, ours.episodes), (theirs.successes, theirs.episodes))
+                rows.append(f"| {task} | {method} | {'on' if randomization else 'off'} | {success} | {tracking} |")
+    paper = [
+        f"| {task} | {'on' if randomization else 'off'} | {_against_paper(cell, task)} |"
+        for (task, method, randomization), cell in sorted(cells.items(), key=lambda kv: tasks.index(kv[0][0]))
+        if method == "ours"
+    ]
+    if not paper:
+        return ""
+    out = "\n## Ours against the other methods\n\n"
+    if rows:
+        out += (
+            "Success and tracking success of ours minus the other's (a baseline, or in a study another run), in "
+            "percentage points, with Newcombe's 95 % interval for a difference of two proportions (from the two "
+            "Wilson intervals); a verdict only where the interval excludes 0.\n\n"
+            "| task | against | randomisation | success: ours - it | tracking success: ours - it |\n"
+            "|---|---|---|---|---|\n" + "\n".join(rows) + "\n\n"
+        )
+    else:
+        out += "No other method has a cell of the tasks ours was evaluated on.\n\n"
+    return (
+        out + "The paper's success for ours against our 95 % interval:\n\n"
+        "| task | randomisation | paper (ours) |\n|---|---|---|\n" + "\n".join(paper) + "\n"
+    )
+
+
 def table1_markdown(evaluations) -> str:
     """Table 1 (tasks x methods, ours beside the paper) plus the per-evaluation detail table."""
     cells = group_cells(evaluations)
@@ -236,6 +306,7 @@ def table1_markdown(evaluations) -> str:
                 ]
             out.write("| " + " | ".join(row) + " |\n")
     out.write(protocol_note(cells))
+    out.write(comparison_markdown(cells, tasks, methods))
     out.write("\n## Evaluations\n\n")
     if evaluations:
         out.write(DETAIL_HEADER + "\n")
