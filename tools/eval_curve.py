@@ -3,7 +3,7 @@
     python tools/eval_curve.py RUN_DIR [RUN_DIR ...] [--episodes 300] [--device cuda:0] [--seed 0] [--every K]
 
 For each run, the chosen `checkpoints/iter_*.pt` (every K-th, and always the last) are evaluated together: one
-evaluation env (built from the first checkpoint, as `python -m warp_quad.evaluate` builds it) of --episodes
+evaluation env (built from the last checkpoint, as `python -m warp_quad.evaluate` builds it) of --episodes
 worlds per checkpoint, each checkpoint's policy driving its own block of worlds with the mode of each head, one
 episode per world. On a GPU that is one rollout of a few thousand worlds where one rollout of --episodes worlds
 per checkpoint was latency-bound (11 s each on the H200 of 2026-12-24, beside a training run, 17 of them for a
