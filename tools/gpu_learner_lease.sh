@@ -38,9 +38,9 @@ if [ "${PROFILE:-0}" = 1 ] && [ ! -f "$B/profile_4096.json" ]; then
   stamp "bench profile 4096"; python3 -m warp_quad.bench profile --device "$DEVICE" --num-envs 4096 --steps 30 --out "$B/profile_4096.json"
 fi
 # the learner's options at SWEEP_ENVS worlds (the queue's by default), one bench each (LEARNER_SWEEP: ';'-separated
-# override sets; "" skips it): which precision and mini-batch count train fastest on this card (docs/PERFORMANCE.md)
+# override sets; "" skips it): the eager update, precisions and mini-batch counts against the defaults (docs/PERFORMANCE.md)
 SWEEP_ENVS=${SWEEP_ENVS:-$NUM_ENVS}
-IFS=';' read -ra sweep <<< "${LEARNER_SWEEP-learner.graph_update=true;learner.precision=bf16;learner.precision=fp32;learner.num_mini_batches=2}"
+IFS=';' read -ra sweep <<< "${LEARNER_SWEEP-learner.graph_update=false;learner.precision=bf16;learner.precision=fp32;learner.num_mini_batches=2}"
 for i in "${!sweep[@]}"; do
   [ -n "${sweep[$i]// }" ] && [ ! -f "$B/train_sweep_$i.json" ] || continue
   stamp "bench train $SWEEP_ENVS ours ${sweep[$i]}"

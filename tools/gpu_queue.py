@@ -116,8 +116,9 @@ class Entry:
 # its whole config (restore), so these must spell out every setting that has changed since
 PREVIOUS_BONUS = ["learner.entropy_coef_continuous=0.01"]  # the tanh head with legged_gym's bonus (to 2026-12-21)
 PREVIOUS_LEARNER = ["learner.distribution=gaussian", "learner.std_mode=bounded", *PREVIOUS_BONUS]  # to 327f240
-# a task's own learner settings (warp_quad.learn.config.TASK_LEARNER_DEFAULTS, which `train --task` applies too),
-# spelled out on every run of the task so that queue.tsv shows them: walk2 keeps the continuous entropy bonus
+# a task's own learner settings, as warp_quad.learn.config.TASK_LEARNER_DEFAULTS has them (`train --task` applies
+# those; importing that module here would load warp and newton, 4 s, into every call of this tool; a test keeps
+# the two equal), spelled out on every run of the task: walk2 keeps the continuous entropy bonus
 TASK_LEARNER = {"walk2": ("learner.entropy_coef_continuous=0.01",)}
 # the learner comparison, right after each task's ours cell (docs/LEARNER.md): the bounded Gaussian on walk4, the
 # tanh head with its continuous entropy bonus on walk4 and walk3 (trained on 2026-12-21), and walk2 without it

@@ -122,14 +122,17 @@ class Cell:
         ]
         return float(np.mean(values)) if values else None
 
-    def tracking_text(self) -> str:
-        """Pooled tracking success (success within TRACKING_TOLERANCE_M planar COM deviation) with its interval."""
+    def tracking_counts(self) -> tuple[int, int] | None:
+        """(tracking successes, episodes) pooled over the evaluations that record tracking, or None."""
         tracked = [r for r in self.records if r.get("tracking_success")]
         if not tracked:
-            return MISSING
-        count = sum(r["tracking_success"]["count"] for r in tracked)
-        episodes = sum(r["episodes"] for r in tracked)
-        return format_percent_ci(count, episodes, wilson_interval(count, episodes))
+            return None
+        return sum(r["tracking_success"]["count"] for r in tracked), sum(r["episodes"] for r in tracked)
+
+    def tracking_text(self) -> str:
+        """Pooled tracking success (success within TRACKING_TOLERANCE_M planar COM deviation) with its interval."""
+        counts = self.tracking_counts()
+        return MISSING if counts is None else format_percent_ci(*counts, wilson_interval(*counts))
 
     def contact_text(self) -> str:
         value = self.penalised_contact
@@ -201,14 +204,6 @@ def protocol_note(cells: dict[tuple[str, str, bool], Cell]) -> str:
     return "".join(lines)
 
 
-def _tracked(cell: Cell) -> tuple[int, int] | None:
-    """(tracking successes, episodes) pooled over the cell's evaluations that record tracking, or None."""
-    tracked = [r for r in cell.records if r.get("tracking_success")]
-    if not tracked:
-        return None
-    return sum(r["tracking_success"]["count"] for r in tracked), sum(r["episodes"] for r in tracked)
-
-
 def _difference_text(ours: tuple[int, int], theirs: tuple[int, int]) -> str:
     """'+2.3 points [-0.4, 5.1]: no difference shown' for ours - theirs, with its 95 % interval."""
     low, high = difference_interval(*ours, *theirs)
@@ -243,7 +238,7 @@ def comparison_markdown(cells: dict[tuple[str, str, bool], Cell], tasks, methods
                 theirs = cells.get((task, method, randomization))
                 if method == "ours" or theirs is None:
                     continue
-                mine, other = _tracked(ours), _tracked(theirs)
+                mine, other = ours.tracking_counts(), theirs.tracking_counts()
                 tracking = MISSING if mine is None or other is None else _difference_text(mine, other)
                 success = _difference_text((ours.successes, ours.episodes), (theirs.successes, theirs.episodes))
                 rows.append(f"| {task} | {method} | {'on' if randomization else 'off'} | {success} | {tracking} |")
