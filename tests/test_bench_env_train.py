@@ -14,12 +14,29 @@ def test_bench_env_records_ours_and_bare_newton(tmp_path, capsys):
     assert record["device"] == "cpu" and record["newton_version"] and "revision" in record["git"]
     (row,) = record["results"]
     assert row["num_envs"] == 2
-    for key in ("bare_newton", "offsets", "ours"):
+    for key in ("bare_newton", "offsets", "ours", "ours-still"):
         assert row[key]["env_steps_per_s"] > 0
     assert row["ours"]["overhead_vs_bare"] == pytest.approx(
         row["bare_newton"]["env_steps_per_s"] / row["ours"]["env_steps_per_s"]
     )
     assert "bare Newton" in capsys.readouterr().out
+
+
+def test_the_still_mode_runs_the_rmp_layer_but_moves_no_joint_target():
+    from warp_quad.bench.env import MODES, zero_actions
+    from warp_quad.env import QuadrupedEnv
+    from warp_quad.env.config import ActionConfig, EnvConfig
+
+    corrections = {}
+    for mode in ("ours", "ours-still"):
+        env = QuadrupedEnv(EnvConfig(num_envs=2, seed=3, action=ActionConfig(**MODES[mode])), randomize=True)
+        env.reset()
+        for _ in range(3):
+            env.step(zero_actions(env, 2))
+        assert env.action_layer.uses_choice  # the RMP layer is the one stepping
+        corrections[mode] = env.action_layer.joint_correction.numpy()
+    assert abs(corrections["ours"]).max() > 1e-4  # the target RMP moves the legs under zero actions
+    assert abs(corrections["ours-still"]).max() == 0.0  # the same kernels, their correction scaled to zero
 
 
 def test_bench_train_records_each_method(tmp_path):

@@ -51,6 +51,19 @@ def test_settings_show_the_full_lease_and_the_short_one_without_starting_anythin
     assert short.returncode == 0, short.stderr
     assert "bench train: 4096 worlds (ours); larger: none" in short.stdout
     assert "bench env: 4096" in short.stdout  # the regression check every lease starts with
+    assert "sweep at 4096 worlds: none" in short.stdout  # a short lease's minutes go to the queue
     assert "CUDA tests 0 s; MPC probes: none" in short.stdout
     assert "queue: 8192 worlds on cuda:0" in short.stdout
     assert not (tmp_path / "wq").exists()
+
+
+def test_restore_goes_through_the_committed_leases_by_date_a_second_lease_that_day_last(tmp_path):
+    for name in ("gpu_h200_2026-12-24b", "gpu_h100_2026-12-24", "gpu_h200_2026-12-21", "cpu_check_2026-12-25"):
+        (tmp_path / "results" / name).mkdir(parents=True)
+    env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "LEASE_ROOT": str(tmp_path / "wq"), "LANG": "en_US.UTF-8"}
+    result = subprocess.run(
+        ["bash", str(SCRIPT), "settings"], capture_output=True, text=True, env=env, cwd=tmp_path, timeout=60
+    )
+    assert result.returncode == 0, result.stderr
+    restored = result.stdout.split("restored from: ")[1].split("\n")[0].split()
+    assert restored == ["results/gpu_h200_2026-12-21", "results/gpu_h100_2026-12-24", "results/gpu_h200_2026-12-24b"]

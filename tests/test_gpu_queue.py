@@ -67,8 +67,12 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     assert names[17:19] == ["walk4_mpc", "walk2_mpc"] and not entries[17].trains
     failure = [f"{t}_{m}_seed0" for m in ("ours", "mappo", "ppo") for t in ("fail1-lift", "fail1-limp")]
     assert names[19:25] == failure and {e.group for e in entries[19:25]} == {"failure"}
-    assert names[25:29] == [f"{t}_ours_seed1" for t in ("walk4", "walk3", "walk2", "walk1")]
-    studies = {e.name: e.train_overrides for e in entries[29:]}
+    under = ["walk4_ours_seed0_under-lift", "walk4_ours_seed0_under-limp"]
+    under += ["walk3_ours_seed0_under-lift-LF", "walk3_ours_seed0_under-limp-LF"]
+    assert names[25:29] == under and not any(e.trains for e in entries[25:29])
+    assert entries[28].overrides == ["source=walk3_ours_seed0", "failure=limp", "failure-legs=LF"]
+    assert names[29:33] == [f"{t}_ours_seed1" for t in ("walk4", "walk3", "walk2", "walk1")]
+    studies = {e.name: e.train_overrides for e in entries[33:]}
     assert studies["walk2_ours_choice-random_seed0"] == [*previous_bonus, "env.action.choice=random"]
     assert studies["walk1_ours_choice-collision_seed0"] == ["env.action.choice=collision"]
     assert studies["walk3_ours-gaussian_seed0"] == entries[1].train_overrides
@@ -128,6 +132,39 @@ def test_state_and_commands_come_from_the_files_a_run_leaves(queue):
     assert queue.eval_command(entry)[-2:] == ["--out", str(entry.eval_json)]
     mpc = next(e for e in queue.read_queue() if e.method == "mpc")
     assert queue.eval_command(mpc)[3:8] == ["--policy", "mpc", "--task", "walk4", "--episodes"]
+
+
+def test_a_policy_under_failure_is_evaluated_from_the_checkpoint_its_source_entry_has(queue, tmp_path):
+    queue.write_plan()
+    entries = {e.name: e for e in queue.read_queue()}
+    under = entries["walk3_ours_seed0_under-lift-LF"]
+    assert under.state() == "pending" and under.group == "failure"
+    trained = entries["walk3_ours_seed0"].run_dir / "checkpoints" / "latest.pt"
+    trained.parent.mkdir(parents=True)
+    trained.write_bytes(b"")  # trained in this lease
+    command = queue.eval_command(under)
+    assert command[3:9] == ["--checkpoint", str(trained), "--failure", "lift", "--failure-legs", "LF"]
+    assert command[-2:] == ["--out", str(under.eval_json)]
+    trained.unlink()  # done in a committed lease instead: its exported policy
+    committed = tmp_path / "results" / "gpu_h100_2026-12-23" / "table1" / "walk3_ours_seed0"
+    (trained.parent.parent / queue.RESTORED_DONE).write_text(f"{committed}\n")
+    assert queue.eval_command(under)[4] == str(committed / "policy.pt")
+    walk4 = queue.eval_command(entries["walk4_ours_seed0_under-limp"])
+    assert walk4[5:7] == ["--failure", "limp"] and "--failure-legs" not in walk4  # a random leg
+
+
+def test_restore_takes_a_committed_evaluation_of_a_policy_under_failure(queue, tmp_path):
+    queue.write_plan()
+    lease = tmp_path / "results" / "gpu_h200_2026-12-25"
+    committed = lease / "failure" / "walk4_ours_seed0_under-lift" / "eval" / "final_seed0.json"
+    committed.parent.mkdir(parents=True)
+    committed.write_text('{"task": "walk4"}')
+    assert queue.restore([tmp_path / "results" / "gpu_h100_2026-12-21", lease]) == 0
+    entries = {e.name: e for e in queue.read_queue()}
+    assert entries["walk4_ours_seed0_under-lift"].state() == "done"
+    assert entries["walk4_ours_seed0_under-lift"].eval_json.read_text() == '{"task": "walk4"}'
+    assert (entries["walk4_ours_seed0_under-lift"].run_dir / queue.RESTORED_DONE).exists()  # collect skips it
+    assert entries["walk4_ours_seed0_under-limp"].state() == "pending"  # not evaluated anywhere yet
 
 
 def test_mpc_settings_reach_the_planner_as_mpc_overrides(queue, monkeypatch):
@@ -323,7 +360,15 @@ def test_campaign_reports_the_committed_runs_that_count_under_the_names_the_queu
     )
     new = committed_run(queue, results, "std", "walk4_ours-tanh-ent0_seed0", walk4, samples=50_135_040, num_envs=8192)
     calls = []
-    reports = lambda cmd, check: calls.append(cmd) or subprocess.CompletedProcess(cmd, 0)  # noqa: E731
+
+    def reports(cmd, check):  # warp_quad.report's figures, in both formats
+        calls.append(cmd)
+        report_dir = Path(cmd[-1])
+        report_dir.mkdir(parents=True, exist_ok=True)
+        for name in ("figure4.png", "figure4.svg"):
+            (report_dir / name).write_text("figure")
+        return subprocess.CompletedProcess(cmd, 0)
+
     monkeypatch.setattr(queue.subprocess, "run", reports)
     out = tmp_path / "campaign"
     assert queue.main(["campaign", str(out), str(results)]) == 0
@@ -337,4 +382,6 @@ def test_campaign_reports_the_committed_runs_that_count_under_the_names_the_queu
     assert {p.name for p in links.iterdir()} == {"walk4_ours-ent0.01_seed0", "walk4_ours_seed0"}
     assert (links / "walk4_ours-ent0.01_seed0").resolve() == old.resolve()  # named as the queue names it
     assert study[study.index("--group-by") + 1] == "run"
+    # every device call carries the tree: the PNGs are committed, the SVGs (regenerable, larger) are not
+    assert {p.name for p in (out / "table1").iterdir()} == {"figure4.png"}
     assert queue.main(["campaign", str(out), str(results)]) == 2  # an existing output is never replaced

@@ -21,7 +21,7 @@
 # results/gpu_<card>_<date> tree, oldest first: done runs stay done, cut-off runs resume) and the queue's settings
 # (tools/gpu_session.sh; RUN_OVERRIDES, none by default).
 # .gpu/REVISION (git describe --always --dirty --abbrev=12, written before the lease) is the revision every record
-# names. SHORT=1 (a lease of a few minutes): bench train and bench env at 4,096 of ours and the sweep only, no CUDA
+# names. SHORT=1 (a lease of a few minutes): bench train and bench env at 4,096 of ours only, no sweep, no CUDA
 # tests or MPC probes beside the queue. DRY_RUN=1: the same on the CPU at tiny sizes, to check the script before a lease.
 set -u
 stage=${1:-}
@@ -38,8 +38,8 @@ use_snapshot_revision() {
   if [ -s "$ROOT/.gpu/REVISION" ]; then export WARP_QUAD_REVISION=$(cat "$ROOT/.gpu/REVISION"); else unset WARP_QUAD_REVISION; fi
 }
 [ -d "$HOME/wq-site" ] && PYTHONPATH="$HOME/wq-site:$ROOT"  # the wheels install.sh unpacked
-committed_leases() {  # results/gpu_<card>_<YYYY-MM-DD> trees ordered by their date
-  for d in results/gpu_*_20??-??-??; do [ -d "$d" ] && echo "${d##*_} $d"; done | sort | cut -d' ' -f2 | tr '\n' ' '
+committed_leases() {  # results/gpu_<card>_<YYYY-MM-DD>[b, c, ...: a later lease that day] trees, oldest first
+  for d in results/gpu_*_20??-??-??*; do [ -d "$d" ] && echo "${d##*_} $d"; done | LC_ALL=C sort | cut -d' ' -f2 | tr '\n' ' '
 }
 # the next MPC probes after 2026-12-21's (walk4 striding 87.5 %, walk2 action_limit=2 6.2 %): the striding prior on
 # walk3, and on walk4 with twice the candidates
@@ -51,9 +51,11 @@ if [ "${DRY_RUN:-0}" = 1 ]; then
   export LEARNER_SWEEP=${LEARNER_SWEEP-learner.num_mini_batches=2}
   PROBE_ARGS="--episodes 1 --episode-seconds 0.2"
 else
-  if [ "${SHORT:-0}" = 1 ]; then  # a lease of a few minutes: the 4,096-world checks, the sweep, then the queue alone
+  if [ "${SHORT:-0}" = 1 ]; then  # a lease of a few minutes: the 4,096-world checks, then the queue alone
     export BENCH_METHODS=${BENCH_METHODS:-ours} TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-}
     export CUDA_TESTS_SECONDS=${CUDA_TESTS_SECONDS:-0} MPC_PROBES=${MPC_PROBES-}
+    # the sweep's two mini-batches were timed at 4,096 on 2026-12-24 (+3 %): its 40 s go to the queue now
+    export LEARNER_SWEEP=${LEARNER_SWEEP-}
   fi
   export DEVICE=${DEVICE:-cuda:0} NUM_ENVS=${NUM_ENVS:-8192} TRAIN_SIZES=${TRAIN_SIZES:-4096}
   # 4,096-32,768 worlds of bench env were measured on 2026-12-21 (H200): since then 4,096 only, and the rollout's

@@ -62,10 +62,12 @@ RUN_OVERRIDES = setting("RUN_OVERRIDES", "").split()
 
 @dataclass
 class Entry:
-    """One line of queue.tsv: a training run (then its evaluation), or an evaluation only (method mpc)."""
+    """One line of queue.tsv: a training run (then its evaluation), or an evaluation only: method mpc (the planner),
+    or method policy (the policy another entry trained, under the `evaluate` flags of its other overrides)."""
 
     name: str
     group: str  # table1 | std | solver | failure | choice | walk1 | mpc: the results/ folder it goes to
+    # (method policy: overrides "source=<entry name>" then evaluate's flags as key=value, e.g. failure-legs=LF)
     task: str
     method: str
     seed: int
@@ -91,7 +93,7 @@ class Entry:
 
     @property
     def trains(self) -> bool:
-        return self.method != "mpc"
+        return self.method not in ("mpc", "policy")
 
     @property
     def eval_json(self) -> Path:
@@ -129,6 +131,9 @@ REMEDIES = {
     "walk2": (("ent0", ("learner.entropy_coef_continuous=0.0",)),),
 }
 FAILURE_TASKS = ("fail1-lift", "fail1-limp")
+# Table 1 cells evaluated under the failure tasks' schedule (issue: a leg failing mid-episode): walk4's policy with a
+# random leg failing, walk3's with the failure on the leg it carries (LF)
+POLICIES_UNDER_FAILURE = (("walk4_ours_seed0", ""), ("walk3_ours_seed0", "LF"))
 # training with the solver capped at 4 / 6 iterations (38 % more samples/s on an H100, docs/PERFORMANCE.md): whether
 # its policy also walks at 10 / 10 and in plain MuJoCo decides whether the campaign may train that way
 FEWER_SOLVER_ITERATIONS = ("env.sim.solver_iterations=4", "env.sim.ls_iterations=6")
@@ -172,6 +177,11 @@ def default_plan() -> list[Entry]:
     for method in ("ours", "mappo", "ppo"):
         for task in FAILURE_TASKS:
             entries.append(run(f"{task}_{method}_seed0", "failure", task, method))
+    for source, legs in POLICIES_UNDER_FAILURE:  # the policies a user has today, beside the failure-trained ones
+        for mode in ("lift", "limp"):
+            flags = [f"failure={mode}", *([f"failure-legs={legs}"] if legs else [])]
+            name = f"{source}_under-{mode}" + (f"-{legs}" if legs else "")
+            entries.append(Entry(name, "failure", source.split("_")[0], "policy", 0, [f"source={source}", *flags]))
     for task in TASKS:
         entries.append(run(f"{task}_ours_seed1", "table1", task, "ours", 1))
     if setting("EXTRAS", "1") == "1":
@@ -271,12 +281,24 @@ def train_arguments(entry: Entry, num_envs: int | None = None) -> list[str]:
     ]
 
 
+def trained_policy(name: str) -> Path:
+    """The checkpoint of the queue's entry `name`: trained in this lease, or the committed run restore found."""
+    entry = next(e for e in read_queue() if e.name == name)
+    latest = entry.run_dir / "checkpoints" / "latest.pt"
+    done = entry.run_dir / RESTORED_DONE
+    return ROOT / done.read_text().strip() / "policy.pt" if not latest.exists() and done.exists() else latest
+
+
 def eval_command(entry: Entry) -> list[str]:
-    source = (
-        ["--checkpoint", str(entry.run_dir / "checkpoints" / "latest.pt")]
-        if entry.trains
-        else ["--policy", "mpc", "--task", entry.task, *(arg for item in entry.overrides for arg in ("--mpc", item))]
-    )
+    if entry.trains:
+        source = ["--checkpoint", str(entry.run_dir / "checkpoints" / "latest.pt")]
+    elif entry.method == "policy":
+        name = entry.overrides[0].partition("=")[2]
+        flags = [arg for item in entry.overrides[1:] for arg in ("--" + item.partition("=")[0], item.partition("=")[2])]
+        source = ["--checkpoint", str(trained_policy(name)), *flags]
+    else:
+        planner = [arg for item in entry.overrides for arg in ("--mpc", item)]
+        source = ["--policy", "mpc", "--task", entry.task, *planner]
     command = [
         PYTHON,
         "-m",
@@ -292,7 +314,7 @@ def eval_command(entry: Entry) -> list[str]:
         str(entry.eval_json),
     ]
     if DRY:  # short episodes; a failure task's must outlast its failure window (3-15 s)
-        seconds = "15.5" if entry.task.startswith("fail") else "0.2"
+        seconds = "15.5" if entry.task.startswith("fail") or entry.method == "policy" else "0.2"
         command += ["--episode-seconds", seconds, "--batch-size", str(EVAL_EPISODES)]
     return command
 
@@ -617,6 +639,15 @@ def restore(sources: list[Path]) -> int:
     worlds, with its metrics.csv continued; anything else starts over."""
     runs = committed_runs(sources)
     for entry in read_queue():
+        if entry.method == "policy" and entry.state() == "pending":  # an evaluation an earlier lease made
+            found = [s / entry.group / entry.name for s in sources]
+            found = [run for run in found if (run / "eval" / "final_seed0.json").exists()]
+            if found:
+                entry.eval_json.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(found[-1] / "eval" / "final_seed0.json", entry.eval_json)
+                (entry.run_dir / RESTORED_DONE).write_text(f"{found[-1]}\n")
+                print(f"{entry.name}: evaluated in {found[-1]}")
+            continue
         if not entry.trains or entry.state() != "pending":
             continue
         done, resumable, note = committed_match(entry, runs)
@@ -701,6 +732,8 @@ def campaign(out: Path, sources: list[Path], num_envs: int) -> int:
             command = ["--runs", *(str(links / name) for name, _ in cells), "--group-by", "run"]
         command = [PYTHON, "-m", "warp_quad.report", *command, "--out", str(out / group)]
         status = max(status, subprocess.run(command, check=False).returncode)
+        for vector in (out / group).glob("*.svg"):  # the PNGs stay: every call to the GPU carries the tree
+            vector.unlink()
     print(f"wrote {out}/cells.md and the reports of {', '.join(chosen) or 'no group'}")
     return status
 
@@ -761,7 +794,7 @@ def report(results: Path) -> None:
         done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
         out.mkdir(parents=True, exist_ok=True)
         (out / "report.log").write_text(done.stdout + done.stderr)
-        for vector in out.glob("*.svg"):  # the PNGs come back; the campaign's reports keep both (the tree's size)
+        for vector in out.glob("*.svg"):  # the PNGs come back (the tree's size)
             vector.unlink()
         print(f"report {out}: exit status {done.returncode}" + (f"\n{done.stderr.strip()}" if done.returncode else ""))
 

@@ -3,8 +3,11 @@
 Environment throughput: env-steps/s of QuadrupedEnv and of a bare Newton SolverMuJoCo loop on the same asset.
 
 The bare loop has the same worlds, solver settings and `decimation` physics substeps per control step, with a
-constant joint torque and no RMP / observation / reward / reset work, so ours / bare is the measured overhead of
-our layer. One env-step is one control step of one world (policy steps x worlds).
+constant joint torque and no RMP / observation / reward / reset work. Under zero actions `offsets` holds the
+standing pose as the bare loop does, while `ours` lets the target RMP move the legs, so the physics of a moving
+robot is part of its cost; `ours-still` runs every RMP kernel with its correction scaled to zero
+(`action.rmp_scale=0`): the robot stands as in `offsets`, and still / bare is the cost of our layer alone.
+One env-step is one control step of one world (policy steps x worlds).
 """
 
 from __future__ import annotations
@@ -28,12 +31,26 @@ def _sync(device: wp.context.Device):
     wp.synchronize_device(device)
 
 
+MODES = {  # the env's action settings of each timed mode
+    "offsets": {"mode": "offsets"},
+    "ours": {"mode": "ours"},
+    "ours-still": {"mode": "ours", "rmp_scale": 0.0},
+}
+
+
+def zero_actions(env: QuadrupedEnv, num_envs: int):
+    offsets = torch.zeros(num_envs, 4, 3, device=env.device)
+    if env.action_layer.uses_choice:  # ours: every leg on its target RMP
+        return torch.zeros(num_envs, 4, dtype=torch.long, device=env.device), offsets
+    return offsets
+
+
 def time_env(num_envs: int, device: str, steps: int, mode: str = "offsets", warmup: int = 5) -> dict:
     memory = _MemoryProbe(device)
-    env = QuadrupedEnv(EnvConfig(num_envs=num_envs, device=device, action=ActionConfig(mode=mode)), randomize=True)
+    action = ActionConfig(**MODES[mode])
+    env = QuadrupedEnv(EnvConfig(num_envs=num_envs, device=device, action=action), randomize=True)
     env.reset()
-    offsets = torch.zeros(num_envs, 4, 3, device=env.device)
-    actions = (torch.zeros(num_envs, 4, dtype=torch.long, device=env.device), offsets) if mode == "ours" else offsets
+    actions = zero_actions(env, num_envs)
     for _ in range(warmup):
         env.step(actions)
     _sync(env.wp_device)
@@ -154,7 +171,7 @@ class _MemoryProbe:
         }
 
 
-def run(device: str, num_envs: list[int], steps: int, modes=("offsets", "ours")) -> list[dict]:
+def run(device: str, num_envs: list[int], steps: int, modes=tuple(MODES)) -> list[dict]:
     rows = []
     for n in num_envs:
         bare = time_bare_newton(n, device, steps)
@@ -168,7 +185,7 @@ def run(device: str, num_envs: list[int], steps: int, modes=("offsets", "ours"))
     return rows
 
 
-def format_header(modes=("offsets", "ours")) -> str:
+def format_header(modes=tuple(MODES)) -> str:
     cols = (
         ["worlds", "bare Newton env-steps/s"]
         + [f"{m} env-steps/s (x bare cost)" for m in modes]
@@ -182,7 +199,7 @@ def _per_world_text(result: dict) -> str:
     return "—" if memory is None else f"{memory['bytes_per_world'] / 1024:,.0f} KiB"
 
 
-def format_row(row: dict, modes=("offsets", "ours")) -> str:
+def format_row(row: dict, modes=tuple(MODES)) -> str:
     cells = [str(row["num_envs"]), f"{row['bare_newton']['env_steps_per_s']:,.0f}"]
     for m in modes:
         if m in row:
@@ -195,7 +212,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_device_argument(parser, "cpu or cuda:N", default="cpu")
     parser.add_argument("--num-envs", default="16,64", help="comma-separated world counts (e.g. 256,1024,4096,16384)")
     parser.add_argument("--steps", type=int, default=100, help="timed control steps per measurement")
-    parser.add_argument("--modes", default="offsets,ours", help="action modes of our env to time: offsets, ours")
+    parser.add_argument(
+        "--modes", default="offsets,ours,ours-still", help=f"action modes of our env to time: {', '.join(MODES)}"
+    )
     add_output_argument(parser, "JSON output path (default runs/bench/env_<device>.json)")
 
 
@@ -216,9 +235,9 @@ def main(args: argparse.Namespace) -> int:
     if not sizes or min(sizes) < 1 or args.steps < 1:
         raise SystemExit("bench env: world counts and --steps must be positive")
     modes = tuple(m.strip() for m in args.modes.split(",") if m.strip())
-    bad = [m for m in modes if m not in ("offsets", "ours")]
+    bad = [m for m in modes if m not in MODES]
     if bad:
-        raise SystemExit(f"bench env: unknown mode(s) {bad}; allowed: offsets, ours")
+        raise SystemExit(f"bench env: unknown mode(s) {bad}; allowed: {', '.join(MODES)}")
     wp.config.log_level = wp.LOG_WARNING
     info = {
         **record_header(device),
