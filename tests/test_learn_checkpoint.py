@@ -71,6 +71,16 @@ def test_resume_continues_bit_exactly(method, tmp_path):
     assert _rows(tmp_path / "straight" / "metrics.csv")[2:] == _rows(tmp_path / "resumed" / "metrics.csv")
 
 
+def test_latest_is_a_byte_copy_of_the_newest_checkpoint_and_the_saves_are_counted(tmp_path):
+    runner = Runner(ToyTeamEnv(num_envs=N), _config(tmp_path / "run", 4))
+    runner.learn()
+    checkpoints = tmp_path / "run" / "checkpoints"
+    assert sorted(p.name for p in checkpoints.iterdir()) == ["iter_000002.pt", "iter_000004.pt", "latest.pt"]
+    assert (checkpoints / "latest.pt").read_bytes() == (checkpoints / "iter_000004.pt").read_bytes()
+    assert load_checkpoint(checkpoints / "latest.pt")["iteration"] == 4
+    assert runner.checkpoint_count == 2 and runner.checkpoint_seconds > 0
+
+
 def test_resume_in_the_same_run_dir_keeps_one_row_per_iteration(tmp_path):
     runner = Runner(ToyTeamEnv(num_envs=N), _config(tmp_path / "run", 4))
     runner.learn()

@@ -2,6 +2,7 @@
 
 import csv
 import os
+import re
 import shutil
 import signal
 import sys
@@ -86,10 +87,14 @@ def test_resume_outside_a_runs_checkpoints_dir_needs_its_own_run_dir(capsys, run
     assert "holds another run" in capsys.readouterr().err
     assert _snapshot(run_copy) == before
     continued = tmp_path / "continued"
+    capsys.readouterr()
     assert (
         train.main(["--resume", str(loose), "--max-samples", "24", "--run-dir", str(continued), "--no-progress"]) == 0
     )
     assert _iterations(continued) == [3] and _snapshot(run_copy) == before
+    captured = capsys.readouterr()  # where the run's time went besides its iterations, in its log
+    assert re.search(r"worlds built in [0-9.]+ s, the learner in [0-9.]+ s", captured.err)
+    assert re.search(r"1 checkpoint written in [0-9.]+ s; results in", captured.out)
 
 
 def test_resume_at_or_past_max_samples_says_there_is_nothing_to_do(capsys, run_copy):

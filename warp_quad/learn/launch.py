@@ -9,6 +9,7 @@ import contextlib
 import dataclasses
 import signal
 import sys
+import time
 
 import torch
 
@@ -255,7 +256,8 @@ def learn(runner, cfg: TrainConfig, ranks: RankGroup | None, prog: str) -> int:
             f"{cfg.env.task.name}/{cfg.run.method}: {runner.samples} samples{ranks_note(ranks)} in "
             f"{runner.wall_time:.0f} s "
             f"({last['samples_per_s']:.0f} samples/s last iteration), mean episode length "
-            f"{last['mean_episode_length']:.1f}; "
+            f"{last['mean_episode_length']:.1f}, {runner.checkpoint_count} checkpoint"
+            f"{'' if runner.checkpoint_count == 1 else 's'} written in {runner.checkpoint_seconds:.1f} s; "
             f"results in {runner.run_dir}"
         )
     return 0
@@ -296,6 +298,7 @@ def train(cfg: TrainConfig, checkpoint: str | None, iteration: int | None, prog:
     with contextlib.ExitStack() as held:
         try:
             take_run_dir(held, run_dir, checkpoint, iteration, ranks)
+            started = time.perf_counter()
             if ranks is None:
                 env = make_env(cfg)
             else:  # the config keeps the device as given (so the same command line resumes); the env is on this rank's
@@ -303,7 +306,15 @@ def train(cfg: TrainConfig, checkpoint: str | None, iteration: int | None, prog:
                     cfg, run=dataclasses.replace(cfg.run, progress=cfg.run.progress and ranks.is_writer)
                 )
                 env = make_env(cfg, world_offset=ranks.rank * cfg.env.num_envs, device=str(ranks.device))
+            built = time.perf_counter()
             runner = Runner(env, cfg, ranks=ranks)
+            if runner.is_writer:  # where a run's time goes before its first iteration (wall_time counts iterations)
+                name, learner_seconds = f"{cfg.env.task.name}/{cfg.run.method}", time.perf_counter() - built
+                print(
+                    f"{name}: {cfg.env.num_envs} worlds built in {built - started:.1f} s, "
+                    f"the learner in {learner_seconds:.1f} s",
+                    file=sys.stderr,
+                )
             if checkpoint:
                 runner.load(checkpoint)
                 if runner.is_writer:

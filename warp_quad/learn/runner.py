@@ -48,7 +48,7 @@ from warp_quad.learn.mappo import MAPPO
 from warp_quad.learn.methods import method_view
 from warp_quad.learn.networks import agent_id_column, build_policy, complete_policy_spec, policy_spec
 from warp_quad.learn.run_dir import check_run_dir
-from warp_quad.utils.atomic_io import remove_orphaned_temp_files
+from warp_quad.utils.atomic_io import copy_file_atomic, remove_orphaned_temp_files
 from warp_quad.utils.provenance import git_revision
 
 # step sums reported as totals per iteration; every other sum is reported as a mean per sample
@@ -113,6 +113,7 @@ class Runner:
         self.iteration = 0
         self.samples = 0
         self.wall_time = 0.0
+        self.checkpoint_count, self.checkpoint_seconds = 0, 0.0  # this process's saves, outside wall_time
         self.last_metrics: dict[str, float] = {}
         self.choice_names = list(getattr(env, "choice_names", [f"choice{k}" for k in range(self.view.num_choices)]))
         self.agent_names = list(getattr(env, "agent_names", [f"agent{a}" for a in range(int(env.num_agents))]))
@@ -372,14 +373,18 @@ class Runner:
 
         With several ranks every rank must call it; rank 0 writes and the others return None.
         """
+        started = time.perf_counter()
         payload = self.checkpoint_payload()
         if payload is None:
             return None
         if path is not None:
-            return save_checkpoint(path, payload)
-        directory = self.run_dir / "checkpoints"
-        written = save_checkpoint(directory / f"iter_{self.iteration:06d}.pt", payload)
-        save_checkpoint(directory / "latest.pt", payload)
+            written = save_checkpoint(path, payload)
+        else:  # serialised once (the env snapshot is tens of MB at 8,192 worlds), latest.pt a copy of the file
+            directory = self.run_dir / "checkpoints"
+            written = save_checkpoint(directory / f"iter_{self.iteration:06d}.pt", payload)
+            copy_file_atomic(written, directory / "latest.pt")
+        self.checkpoint_count += 1
+        self.checkpoint_seconds += time.perf_counter() - started
         return written
 
     def load(self, path: str | os.PathLike) -> None:
