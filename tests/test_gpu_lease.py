@@ -43,15 +43,15 @@ def test_start_refuses_while_a_lease_runs_and_keeps_its_files(tmp_path):
 def test_settings_show_the_full_lease_and_the_short_one_without_starting_anything(tmp_path):
     full = run("settings", env_root=tmp_path)
     assert full.returncode == 0, full.stderr
-    assert "bench train: 4096 worlds (ours,mappo,ppo); larger: 8192,32768" in full.stdout
-    assert "sweep at 4096 worlds: learner.num_mini_batches=2" in full.stdout  # the learner-share target's size
+    assert "bench train: 4096 worlds (ours,mappo,ppo); larger: 8192,16384,32768" in full.stdout
+    assert "bench env: 4096,16384;" in full.stdout  # the sizes the env-step target names
+    assert "sweep at 4096 worlds: none" in full.stdout  # no learner setting left to time
     assert "every new run with: no overrides" in full.stdout  # the graphed update is the default now
-    assert "CUDA tests 400 s" in full.stdout and "MPC probes: walk3" in full.stdout
+    assert "CUDA tests 400 s" in full.stdout and "MPC probes: walk3" in full.stdout and "walk2 rmp_limit2" in full.stdout
     short = run("settings", env_root=tmp_path, SHORT="1")
     assert short.returncode == 0, short.stderr
     assert "bench train: 4096 worlds (ours); larger: none" in short.stdout
-    assert "bench env: 4096" in short.stdout  # the regression check every lease starts with
-    assert "sweep at 4096 worlds: none" in short.stdout  # a short lease's minutes go to the queue
+    assert "bench env: 4096;" in short.stdout  # the regression check every lease starts with
     assert "CUDA tests 0 s; MPC probes: none" in short.stdout
     assert "queue: 8192 worlds on cuda:0" in short.stdout
     assert not (tmp_path / "wq").exists()

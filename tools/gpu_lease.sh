@@ -13,16 +13,16 @@
 #
 # Settings (environment): LEASE_ROOT (~/wq), WARP_CACHE_TAR (.gpu/warp_cache.tar.gz), TRAIN_SIZES (4096: bench train
 # worlds, for BENCH_METHODS: ours,mappo,ppo; with ENV_SIZES the check that shows a regression), TRAIN_LARGE_SIZES
-# (8192,32768: bench train of TRAIN_LARGE_METHODS, ours, into train_large.json; "" skips it), ENV_SIZES (4096: bench
-# env; "" skips it), NUM_ENVS (8192: the queue's worlds), LEARNER_SWEEP
-# (';'-separated override sets, each a bench train of ours at SWEEP_ENVS, default TRAIN_SIZES; "" skips it), CUDA_TESTS_SECONDS
+# (8192,16384,32768: bench train of TRAIN_LARGE_METHODS, ours, into train_large.json; "" skips it), ENV_SIZES
+# (4096,16384: bench env; "" skips it), NUM_ENVS (8192: the queue's worlds), LEARNER_SWEEP (none by default;
+# ';'-separated override sets, each a bench train of ours at SWEEP_ENVS, default TRAIN_SIZES), CUDA_TESTS_SECONDS
 # (400; 0 skips them), MPC_PROBES (';'-separated "task name key=value ..." planner settings, each evaluated on MPC_PROBE_EPISODES
 # episodes (16) under MPC_PROBE_SECONDS (400); "" runs none), RESTORE_FROM (default: every committed
 # results/gpu_<card>_<date> tree, oldest first: done runs stay done, cut-off runs resume) and the queue's settings
 # (tools/gpu_session.sh; RUN_OVERRIDES, none by default).
 # .gpu/REVISION (git describe --always --dirty --abbrev=12, written before the lease) is the revision every record
-# names. SHORT=1 (a lease of a few minutes): bench train and bench env at 4,096 of ours only, no sweep, no CUDA
-# tests or MPC probes beside the queue. DRY_RUN=1: the same on the CPU at tiny sizes, to check the script before a lease.
+# names. SHORT=1 (a lease of a few minutes): bench train and bench env at 4,096 of ours only, no CUDA tests or MPC
+# probes beside the queue. DRY_RUN=1: the same on the CPU at tiny sizes, to check the script before a lease.
 set -u
 stage=${1:-}
 case "$stage" in
@@ -42,8 +42,9 @@ committed_leases() {  # results/gpu_<card>_<YYYY-MM-DD>[b, c, ...: a later lease
   for d in results/gpu_*_20??-??-??*; do [ -d "$d" ] && echo "${d##*_} $d"; done | LC_ALL=C sort | cut -d' ' -f2 | tr '\n' ' '
 }
 # the next MPC probes after 2026-12-21's (walk4 striding 87.5 %, walk2 action_limit=2 6.2 %): the striding prior on
-# walk3, and on walk4 with twice the candidates
-DEFAULT_PROBES="walk3 swing0.3_stride1_effort0.5 swing_lift=0.3 swing_stride=1 effort_weight=0.5;walk4 s512_swing0.3_stride1_effort0.5 samples=512 swing_lift=0.3 swing_stride=1 effort_weight=0.5"
+# walk3, on walk4 with twice the candidates, and walk2 through the target RMP (which pulls the centre of mass up
+# towards walk2's raised target) with the learners' offset range
+DEFAULT_PROBES="walk3 swing0.3_stride1_effort0.5 swing_lift=0.3 swing_stride=1 effort_weight=0.5;walk4 s512_swing0.3_stride1_effort0.5 samples=512 swing_lift=0.3 swing_stride=1 effort_weight=0.5;walk2 rmp_limit2 rmp=true action_limit=2"
 if [ "${DRY_RUN:-0}" = 1 ]; then
   export DEVICE=cpu NUM_ENVS=${NUM_ENVS:-2} TRAIN_SIZES=${TRAIN_SIZES:-2} BENCH_METHODS=${BENCH_METHODS:-ours}
   export TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-4}
@@ -54,19 +55,17 @@ else
   if [ "${SHORT:-0}" = 1 ]; then  # a lease of a few minutes: the 4,096-world checks, then the queue alone
     export BENCH_METHODS=${BENCH_METHODS:-ours} TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-}
     export CUDA_TESTS_SECONDS=${CUDA_TESTS_SECONDS:-0} MPC_PROBES=${MPC_PROBES-}
-    # the sweep's two mini-batches were timed at 4,096 on 2026-12-24 (+3 %): its 40 s go to the queue now
-    export LEARNER_SWEEP=${LEARNER_SWEEP-}
+    export ENV_SIZES=${ENV_SIZES-4096}
   fi
   export DEVICE=${DEVICE:-cuda:0} NUM_ENVS=${NUM_ENVS:-8192} TRAIN_SIZES=${TRAIN_SIZES:-4096}
-  # 4,096-32,768 worlds of bench env were measured on 2026-12-21 (H200): since then 4,096 only, and the rollout's
-  # split at the queue's 8,192 worlds and at 32,768
-  export BENCH_METHODS=${BENCH_METHODS:-ours,mappo,ppo} TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-8192,32768}
-  export ENV_SIZES=${ENV_SIZES-4096}
-  # after 2026-12-24's sweep at 8,192 worlds (the graphed update with two mini-batches 3.6 against 7.7 ms of update per
-  # control step, 8 / 8 solver iterations +6 %, 32 / 128 contact buffers +0 %; results/gpu_h200_2026-12-24/bench/):
-  # two mini-batches on top of the graphed update (the default since then) at 4,096 worlds, the learner-share target's
+  # the learner issue's sizes with the graphed update (default since 0b8244f; 4,096 timed on 2026-12-24): ours at
+  # 8,192-32,768 worlds, and the env step at the two sizes its target names, ours-still beside ours
+  export BENCH_METHODS=${BENCH_METHODS:-ours,mappo,ppo} TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-8192,16384,32768}
+  export ENV_SIZES=${ENV_SIZES-4096,16384}
+  # no sweep by default: 2026-12-24's two (solver iterations, contact buffers, the graphed update, two mini-batches at
+  # 8,192 and at 4,096 worlds; results/gpu_h200_2026-12-24*/bench/) left no learner setting to time
   export SWEEP_ENVS=${SWEEP_ENVS:-$TRAIN_SIZES}
-  export LEARNER_SWEEP=${LEARNER_SWEEP-learner.num_mini_batches=2}
+  export LEARNER_SWEEP=${LEARNER_SWEEP-}
   PROBE_ARGS="--episodes ${MPC_PROBE_EPISODES:-16}"
   # go on from every committed lease (results/gpu_<card>_<date>), oldest first; RESTORE_FROM="" starts afresh
   export RESTORE_FROM=${RESTORE_FROM-$(committed_leases)}
