@@ -42,9 +42,9 @@ committed_leases() {  # results/gpu_<card>_<YYYY-MM-DD>[b, c, ...: a later lease
   for d in results/gpu_*_20??-??-??*; do [ -d "$d" ] && echo "${d##*_} $d"; done | LC_ALL=C sort | cut -d' ' -f2 | tr '\n' ' '
 }
 # the next MPC probes after 2026-12-21's (walk4 striding 87.5 %, walk2 action_limit=2 6.2 %): the striding prior on
-# walk3, on walk4 with twice the candidates, and walk2 through the target RMP (which pulls the centre of mass up
-# towards walk2's raised target) with the learners' offset range
-DEFAULT_PROBES="walk3 swing0.3_stride1_effort0.5 swing_lift=0.3 swing_stride=1 effort_weight=0.5;walk4 s512_swing0.3_stride1_effort0.5 samples=512 swing_lift=0.3 swing_stride=1 effort_weight=0.5;walk2 rmp_limit2 rmp=true action_limit=2"
+# walk3, on walk4 with twice the candidates, and walk2 with predictive sampling at twice the noise and the learners'
+# offset range (on the CPU at 64 candidates it lifted the front legs, docs/MPC.md)
+DEFAULT_PROBES="walk3 swing0.3_stride1_effort0.5 swing_lift=0.3 swing_stride=1 effort_weight=0.5;walk4 s512_swing0.3_stride1_effort0.5 samples=512 swing_lift=0.3 swing_stride=1 effort_weight=0.5;walk2 best_noise0.6_limit2 update=best noise=0.6 action_limit=2"
 if [ "${DRY_RUN:-0}" = 1 ]; then
   export DEVICE=cpu NUM_ENVS=${NUM_ENVS:-2} TRAIN_SIZES=${TRAIN_SIZES:-2} BENCH_METHODS=${BENCH_METHODS:-ours}
   export TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-4}
