@@ -32,7 +32,7 @@ def test_the_still_mode_runs_the_rmp_layer_but_moves_no_joint_target():
         env = QuadrupedEnv(EnvConfig(num_envs=2, seed=3, action=ActionConfig(**MODES[mode])), randomize=True)
         env.reset()
         for _ in range(3):
-            env.step(zero_actions(env, 2))
+            env.step(zero_actions(env))
         assert env.action_layer.uses_choice  # the RMP layer is the one stepping
         corrections[mode] = env.action_layer.joint_correction.numpy()
     assert abs(corrections["ours"]).max() > 1e-4  # the target RMP moves the legs under zero actions

@@ -7,8 +7,9 @@ evaluation env (built from the last checkpoint, as `python -m warp_quad.evaluate
 worlds per checkpoint, each checkpoint's policy driving its own block of worlds with the mode of each head, one
 episode per world. On a GPU that is one rollout of a few thousand worlds where one rollout of --episodes worlds
 per checkpoint was latency-bound (11 s each on the H200 of 2026-12-24, beside a training run, 17 of them for a
-100M-sample run); the batched rollout's time on a GPU is not measured yet. The last checkpoint drives the first
-block, the worlds `evaluate --episodes N --seed S` runs, so its point repeats the final evaluation; the others see
+100M-sample run); batched, 17 checkpoints x 300 worlds took about 50 s beside training on the same card. The last
+checkpoint drives the first block, the worlds `evaluate --episodes N --seed S` runs, so its point repeats the final
+evaluation; the others see
 other randomised episodes of the same distribution (block k of a rollout: its worlds k x N ... (k + 1) x N - 1).
 At most --batch checkpoints share a rollout; the next ones start a rollout of their own. Writes
 RUN_DIR/eval/curve_seed<S>.json: per checkpoint the iteration, the training samples, success (no fall within the

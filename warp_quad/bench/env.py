@@ -38,10 +38,10 @@ MODES = {  # the env's action settings of each timed mode
 }
 
 
-def zero_actions(env: QuadrupedEnv, num_envs: int):
-    offsets = torch.zeros(num_envs, 4, 3, device=env.device)
+def zero_actions(env: QuadrupedEnv):
+    offsets = torch.zeros(env.num_envs, 4, 3, device=env.device)
     if env.action_layer.uses_choice:  # ours: every leg on its target RMP
-        return torch.zeros(num_envs, 4, dtype=torch.long, device=env.device), offsets
+        return torch.zeros(env.num_envs, 4, dtype=torch.long, device=env.device), offsets
     return offsets
 
 
@@ -50,7 +50,7 @@ def time_env(num_envs: int, device: str, steps: int, mode: str = "offsets", warm
     action = ActionConfig(**MODES[mode])
     env = QuadrupedEnv(EnvConfig(num_envs=num_envs, device=device, action=action), randomize=True)
     env.reset()
-    actions = zero_actions(env, num_envs)
+    actions = zero_actions(env)
     for _ in range(warmup):
         env.step(actions)
     _sync(env.wp_device)

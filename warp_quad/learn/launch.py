@@ -309,10 +309,9 @@ def train(cfg: TrainConfig, checkpoint: str | None, iteration: int | None, prog:
             built = time.perf_counter()
             runner = Runner(env, cfg, ranks=ranks)
             if runner.is_writer:  # where a run's time goes before its first iteration (wall_time counts iterations)
-                name, learner_seconds = f"{cfg.env.task.name}/{cfg.run.method}", time.perf_counter() - built
                 print(
-                    f"{name}: {cfg.env.num_envs} worlds built in {built - started:.1f} s, "
-                    f"the learner in {learner_seconds:.1f} s",
+                    f"{cfg.env.task.name}/{cfg.run.method}: {cfg.env.num_envs} worlds built in "
+                    f"{built - started:.1f} s, the learner in {time.perf_counter() - built:.1f} s",
                     file=sys.stderr,
                 )
             if checkpoint:

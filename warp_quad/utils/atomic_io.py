@@ -31,8 +31,7 @@ def _check_writable(target: Path, ancestor: Path, what: str) -> None:
     if not ancestor.is_dir():
         raise OutputPathError(f"{what} {str(target)!r} cannot be created: {str(ancestor)!r} is a file, not a directory")
     try:
-        with tempfile.TemporaryFile(dir=ancestor):
-            pass
+        tempfile.TemporaryFile(dir=ancestor).close()  # created and removed at once
     except OSError as error:
         raise OutputPathError(
             f"{what} {str(target)!r} cannot be created: directory {str(ancestor)!r} is not writable ({error.strerror})"
