@@ -794,8 +794,8 @@ def report(results: Path) -> None:
         done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
         out.mkdir(parents=True, exist_ok=True)
         (out / "report.log").write_text(done.stdout + done.stderr)
-        for vector in out.glob("*.svg"):  # the PNGs come back (the tree's size)
-            vector.unlink()
+        for figure in [*out.glob("*.svg"), *out.glob("*.png")]:  # the tables come back: every device call carries
+            figure.unlink()  # the committed tree, and the campaign draws the figures from the committed CSVs
         print(f"report {out}: exit status {done.returncode}" + (f"\n{done.stderr.strip()}" if done.returncode else ""))
 
     run_report([results / "table1", results / "mpc"], results / "report", "method")
