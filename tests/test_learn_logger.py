@@ -45,6 +45,17 @@ def test_fresh_logger_starts_a_new_csv(tmp_path):
     assert [r["iteration"] for r in _csv(tmp_path / "metrics.csv")] == ["1"]
 
 
+def test_csv_floats_keep_seven_significant_digits(tmp_path):
+    values = {"wall_time": 192.9617440670002, "termination_rate": 2.0345052083333332e-05, "returns": -3443.171226806641}
+    with TrainingLogger(tmp_path, iteration=0, samples=0, max_samples=10, progress=False, description="t") as log:
+        log.log(_row(1, **values, episodes=float("inf")))
+    row = _csv(tmp_path / "metrics.csv")[0]
+    assert (row["wall_time"], row["termination_rate"], row["returns"]) == ("192.9617", "2.034505e-05", "-3443.171")
+    for name, value in values.items():
+        assert math.isclose(float(row[name]), value, rel_tol=1e-6)
+    assert row["episodes"] == "inf" and row["samples"] == "10"  # non-finite and integer values as they are
+
+
 def test_run_files_hold_the_config_and_run_info(tmp_path):
     write_run_files(tmp_path / "run", "task: walk2\n", {"num_choices": 2})
     assert yaml.safe_load((tmp_path / "run" / "config.yaml").read_text()) == {"task": "walk2"}

@@ -106,7 +106,8 @@ class TrainingLogger:
             writer = csv.DictWriter(f, fieldnames=self._csv_columns, extrasaction="ignore", lineterminator="\n")
             if new_file:
                 writer.writeheader()
-            writer.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+            # 7 significant digits (float32's precision, what the metrics are computed in) halve the file against repr
+            writer.writerow({k: (format(v, ".7g") if isinstance(v, float) else v) for k, v in row.items()})
 
     def close(self) -> None:
         self._bar.close()
