@@ -106,7 +106,8 @@ class TrainingLogger:
             writer = csv.DictWriter(f, fieldnames=self._csv_columns, extrasaction="ignore", lineterminator="\n")
             if new_file:
                 writer.writeheader()
-            # 7 significant digits (float32's precision, what the metrics are computed in) halve the file against repr
+            # 7 significant digits: float32's precision for the learner's metrics, 1 ms for timings below 10^4 s;
+            # half the bytes of repr
             writer.writerow({k: (format(v, ".7g") if isinstance(v, float) else v) for k, v in row.items()})
 
     def close(self) -> None:
