@@ -630,6 +630,13 @@ def committed_runs(sources: list[Path]) -> list[tuple[Path, object]]:
     return runs
 
 
+def take_evaluation(entry: Entry, run: Path) -> None:
+    """The entry is done with the committed `run`'s final evaluation (named in RESTORED_DONE for trained_policy)."""
+    entry.eval_json.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(run / "eval" / "final_seed0.json", entry.eval_json)
+    (entry.run_dir / RESTORED_DONE).write_text(f"{run}\n")
+
+
 def restore(sources: list[Path]) -> int:
     """Go on from earlier leases: a queue entry takes the last run in `sources` (results trees as collect packs and
     the repository keeps them, results/gpu_<card>_<date>/) trained with the entry's config, whatever its folder's
@@ -643,9 +650,7 @@ def restore(sources: list[Path]) -> int:
             found = [s / entry.group / entry.name for s in sources]
             found = [run for run in found if (run / "eval" / "final_seed0.json").exists()]
             if found:
-                entry.eval_json.parent.mkdir(parents=True, exist_ok=True)
-                shutil.copy2(found[-1] / "eval" / "final_seed0.json", entry.eval_json)
-                (entry.run_dir / RESTORED_DONE).write_text(f"{found[-1]}\n")
+                take_evaluation(entry, found[-1])
                 print(f"{entry.name}: evaluated in {found[-1]}")
             continue
         if not entry.trains or entry.state() != "pending":
@@ -654,10 +659,8 @@ def restore(sources: list[Path]) -> int:
         if note:
             print(note)
         if done:
-            entry.eval_json.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(done / "eval" / "final_seed0.json", entry.eval_json)
+            take_evaluation(entry, done)
             (entry.run_dir / "trained.ok").write_text(f"{done}\n")
-            (entry.run_dir / RESTORED_DONE).write_text(f"{done}\n")
             print(f"{entry.name}: done in {done} ({trained_samples(done):,} samples)")
         elif resumable:
             (entry.run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
