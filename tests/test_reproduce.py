@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-COMMITTED = ROOT / "results" / "gpu_h200_2026-12-15" / "table1" / "walk3_ours_seed0"
+COMMITTED = ROOT / "results" / "gpu_h100_2026-12-23" / "table1" / "walk3_ours_seed0"
 
 
 @pytest.fixture(scope="module")
