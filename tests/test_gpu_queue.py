@@ -65,12 +65,13 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     baselines = [f"{t}_{m}_seed0" for t in ("walk4", "walk3", "walk2", "walk1") for m in ("mappo", "ppo")]
     assert names[9:17] == baselines and {e.group for e in entries[9:17]} == {"table1"}
     assert names[17:19] == ["walk4_mpc", "walk2_mpc"] and not entries[17].trains
-    failure = [f"{t}_{m}_seed0" for m in ("ours", "mappo", "ppo") for t in ("fail1-lift", "fail1-limp")]
-    assert names[19:25] == failure and {e.group for e in entries[19:25]} == {"failure"}
+    assert names[19:21] == ["fail1-lift_ours_seed0", "fail1-limp_ours_seed0"]
     under = ["walk4_ours_seed0_under-lift", "walk4_ours_seed0_under-limp"]
     under += ["walk3_ours_seed0_under-lift-LF", "walk3_ours_seed0_under-limp-LF"]
-    assert names[25:29] == under and not any(e.trains for e in entries[25:29])
-    assert entries[28].overrides == ["source=walk3_ours_seed0", "failure=limp", "failure-legs=LF"]
+    assert names[21:25] == under and not any(e.trains for e in entries[21:25])  # seconds each: before the baselines
+    assert entries[24].overrides == ["source=walk3_ours_seed0", "failure=limp", "failure-legs=LF"]
+    failure = [f"{t}_{m}_seed0" for m in ("mappo", "ppo") for t in ("fail1-lift", "fail1-limp")]
+    assert names[25:29] == failure and {e.group for e in entries[19:29]} == {"failure"}
     assert names[29:33] == [f"{t}_ours_seed1" for t in ("walk4", "walk3", "walk2", "walk1")]
     studies = {e.name: e.train_overrides for e in entries[33:]}
     assert studies["walk2_ours_choice-random_seed0"] == [*previous_bonus, "env.action.choice=random"]

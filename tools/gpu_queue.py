@@ -152,7 +152,7 @@ def budget(task: str) -> int:
 def default_plan() -> list[Entry]:
     """The Table 1 campaign, in the order that gives the most per lease: ours on the four tasks (each followed by
     its learner comparison runs, REMEDIES), then mappo and ppo, the MPC evaluations (MPC_TASKS), the leg-failure
-    tasks, ours' second seeds, then the studies. Each training run carries its budget."""
+    tasks (ours, the Table 1 policies under failures, mappo and ppo), ours' second seeds, then the studies. Each training run carries its budget."""
 
     def run(name: str, group: str, task: str, method: str, seed: int = 0, overrides: tuple[str, ...] = ()) -> Entry:
         samples = budget(task)
@@ -174,14 +174,17 @@ def default_plan() -> list[Entry]:
             entries.append(run(f"{task}_{method}_seed0", "table1", task, method))
     for task in setting("MPC_TASKS", "").split():  # MPC_SETTINGS: the planner's key=value overrides (--mpc)
         entries.append(Entry(f"{task}_mpc", "mpc", task, "mpc", 0, setting("MPC_SETTINGS", "").split()))
-    for method in ("ours", "mappo", "ppo"):
-        for task in FAILURE_TASKS:
-            entries.append(run(f"{task}_{method}_seed0", "failure", task, method))
-    for source, legs in POLICIES_UNDER_FAILURE:  # the policies a user has today, beside the failure-trained ones
+    for task in FAILURE_TASKS:
+        entries.append(run(f"{task}_ours_seed0", "failure", task, "ours"))
+    # the policies a user has today, beside the failure-trained ones: seconds each, so before the baselines' runs
+    for source, legs in POLICIES_UNDER_FAILURE:
         for mode in ("lift", "limp"):
             flags = [f"failure={mode}", *([f"failure-legs={legs}"] if legs else [])]
             name = f"{source}_under-{mode}" + (f"-{legs}" if legs else "")
             entries.append(Entry(name, "failure", source.split("_")[0], "policy", 0, [f"source={source}", *flags]))
+    for method in ("mappo", "ppo"):
+        for task in FAILURE_TASKS:
+            entries.append(run(f"{task}_{method}_seed0", "failure", task, method))
     for task in TASKS:
         entries.append(run(f"{task}_ours_seed1", "table1", task, "ours", 1))
     if setting("EXTRAS", "1") == "1":
