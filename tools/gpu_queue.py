@@ -152,7 +152,8 @@ def budget(task: str) -> int:
 def default_plan() -> list[Entry]:
     """The Table 1 campaign, in the order that gives the most per lease: ours on the four tasks (each followed by
     its learner comparison runs, REMEDIES), then mappo and ppo, the MPC evaluations (MPC_TASKS), the leg-failure
-    tasks (ours, the Table 1 policies under failures, mappo and ppo), ours' second seeds, then the studies. Each training run carries its budget."""
+    tasks (ours, the Table 1 policies under failures, mappo and ppo), ours' second seeds, then the studies. Each
+    training run carries its budget."""
 
     def run(name: str, group: str, task: str, method: str, seed: int = 0, overrides: tuple[str, ...] = ()) -> Entry:
         samples = budget(task)
