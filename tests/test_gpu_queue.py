@@ -360,6 +360,9 @@ def test_campaign_reports_the_committed_runs_that_count_under_the_names_the_queu
         learner__entropy_coef_continuous=0.01,
     )
     new = committed_run(queue, results, "std", "walk4_ours-tanh-ent0_seed0", walk4, samples=50_135_040, num_envs=8192)
+    under = results / "failure" / "walk4_ours_seed0_under-limp"  # a Table 1 policy evaluated under failures
+    (under / "eval").mkdir(parents=True)
+    (under / "eval" / "final_seed0.json").write_text('{"task": "walk4"}')
     calls = []
 
     def reports(cmd, check):  # warp_quad.report's figures, in both formats
@@ -377,7 +380,13 @@ def test_campaign_reports_the_committed_runs_that_count_under_the_names_the_queu
     assert f"| walk4_ours_seed0 | table1 | 50,000,000 | `{new}` (50,135,040 samples) |" in cells
     assert f"| walk4_ours-ent0.01_seed0 | std | 50,000,000 | `{old}`" in cells
     assert "| walk3_ours_seed0 | table1 | 50,000,000 | not trained yet |" in cells
-    table1, study = calls
+    assert f"| walk4_ours_seed0_under-limp | failure | — | evaluated: `{under}` |" in cells
+    assert "| walk3_ours_seed0_under-lift-LF | failure | — | not evaluated yet |" in cells
+    table1, study, failure = calls
+    assert failure[failure.index("--runs") + 1 : failure.index("--group-by")] == [
+        str(out / "failure" / "inputs" / "walk4_ours_seed0_under-limp")
+    ]
+    assert (out / "failure" / "inputs" / "walk4_ours_seed0_under-limp").resolve() == under.resolve()
     assert table1[table1.index("--runs") + 1] == str(new) and table1[-1] == str(out / "table1")
     links = out / "std" / "inputs"
     assert {p.name for p in links.iterdir()} == {"walk4_ours-ent0.01_seed0", "walk4_ours_seed0"}

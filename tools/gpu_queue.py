@@ -651,11 +651,10 @@ def restore(sources: list[Path]) -> int:
     runs = committed_runs(sources)
     for entry in read_queue():
         if entry.method == "policy" and entry.state() == "pending":  # an evaluation an earlier lease made
-            found = [s / entry.group / entry.name for s in sources]
-            found = [run for run in found if (run / "eval" / "final_seed0.json").exists()]
+            found = committed_evaluation(entry, sources)
             if found:
-                take_evaluation(entry, found[-1])
-                print(f"{entry.name}: evaluated in {found[-1]}")
+                take_evaluation(entry, found)
+                print(f"{entry.name}: evaluated in {found}")
             continue
         if not entry.trains or entry.state() != "pending":
             continue
@@ -676,6 +675,13 @@ def restore(sources: list[Path]) -> int:
     return 0
 
 
+def committed_evaluation(entry: Entry, sources: list[Path]) -> Path | None:
+    """The last of `sources` holding a policy entry's evaluation (GROUP/NAME/eval/final_seed0.json), or None."""
+    found = [s / entry.group / entry.name for s in sources]
+    found = [run for run in found if (run / "eval" / "final_seed0.json").exists()]
+    return found[-1] if found else None
+
+
 def committed_match(entry: Entry, runs: list[tuple[Path, object]], num_envs: int | None = None):
     """(the last of `runs` trained with the entry's config to its budget or more, the last one with a learner
     checkpoint to resume, a note when the run under the entry's own name was trained with other settings)."""
@@ -694,15 +700,23 @@ def committed_match(entry: Entry, runs: list[tuple[Path, object]], num_envs: int
 
 def campaign(out: Path, sources: list[Path], num_envs: int) -> int:
     """Table 1 and Figure 4 as the committed leases stand: for each training run of the campaign (default_plan),
-    the committed run that restore would count as done (its config, budget and seed), one report per group
-    (`warp_quad.report`: OUT/table1 grouped by method, each study grouped by run) and OUT/cells.md naming where
-    every cell comes from. Nothing in OUT is replaced: it must not exist yet."""
+    the committed run that restore would count as done (its config, budget and seed), and for each evaluation of a
+    trained policy (method `policy`, the Table 1 policies under failures) the last lease that made it; one report
+    per group (`warp_quad.report`: OUT/table1 grouped by method, each study grouped by run) and OUT/cells.md naming
+    where every cell comes from. Nothing in OUT is replaced: it must not exist yet."""
     if out.exists():
         print(f"{out} exists: give a new directory (nothing is overwritten)", file=sys.stderr)
         return 2
     runs = committed_runs(sources)
     rows, chosen = [], {}
     for entry in default_plan():
+        if entry.method == "policy":  # a Table 1 policy under another task's setting: its evaluation is the row
+            found = committed_evaluation(entry, sources)
+            if found:
+                chosen.setdefault(entry.group, []).append((entry.name, found))
+            where = f"evaluated: `{found}`" if found else "not evaluated yet"
+            rows.append(f"| {entry.name} | {entry.group} | — | {where} |")
+            continue
         if not entry.trains:
             continue
         done, resumable, _ = committed_match(entry, runs, num_envs)
