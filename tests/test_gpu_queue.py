@@ -72,8 +72,9 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     assert entries[24].overrides == ["source=walk3_ours_seed0", "failure=limp", "failure-legs=LF"]
     failure = [f"{t}_{m}_seed0" for m in ("mappo", "ppo") for t in ("fail1-lift", "fail1-limp")]
     assert names[25:29] == failure and {e.group for e in entries[19:29]} == {"failure"}
-    assert names[29:33] == [f"{t}_ours_seed1" for t in ("walk4", "walk3", "walk2", "walk1")]
-    studies = {e.name: e.train_overrides for e in entries[33:]}
+    assert names[29:34] == [*(f"{t}_ours_seed1" for t in ("walk4", "walk3", "walk2", "walk1")), "walk4_ours_seed2"]
+    assert entries[33].seed == 2 and entries[33].train_overrides == entries[0].train_overrides
+    studies = {e.name: e.train_overrides for e in entries[34:]}
     assert studies["walk2_ours_choice-random_seed0"] == [*previous_bonus, "env.action.choice=random"]
     assert studies["walk1_ours_choice-collision_seed0"] == ["env.action.choice=collision"]
     assert studies["walk3_ours-gaussian_seed0"] == entries[1].train_overrides

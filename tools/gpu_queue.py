@@ -152,8 +152,8 @@ def budget(task: str) -> int:
 def default_plan() -> list[Entry]:
     """The Table 1 campaign, in the order that gives the most per lease: ours on the four tasks (each followed by
     its learner comparison runs, REMEDIES), then mappo and ppo, the MPC evaluations (MPC_TASKS), the leg-failure
-    tasks (ours, the Table 1 policies under failures, mappo and ppo), ours' second seeds, then the studies. Each
-    training run carries its budget."""
+    tasks (ours, the Table 1 policies under failures, mappo and ppo), ours' second seeds and walk4's third, then
+    the studies. Each training run carries its budget."""
 
     def run(name: str, group: str, task: str, method: str, seed: int = 0, overrides: tuple[str, ...] = ()) -> Entry:
         samples = budget(task)
@@ -188,6 +188,9 @@ def default_plan() -> list[Entry]:
             entries.append(run(f"{task}_{method}_seed0", "failure", task, method))
     for task in TASKS:
         entries.append(run(f"{task}_ours_seed1", "table1", task, "ours", 1))
+    # a third walk4 seed (2.5 minutes): the walk4 cell's evaluation curve, the learner issue's samples to 95 %, was
+    # lost with seed 0's checkpoints and cut off with seed 1's lease
+    entries.append(run("walk4_ours_seed2", "table1", "walk4", "ours", 2))
     if setting("EXTRAS", "1") == "1":
         entries.append(run("walk3_ours-gaussian_seed0", "std", "walk3", "ours", 0, tuple(PREVIOUS_LEARNER)))
         for task in ("walk2", "walk1"):  # the RMP choice ablation: what the paper credits for beating MAPPO
