@@ -137,7 +137,7 @@ def test_state_and_commands_come_from_the_files_a_run_leaves(queue):
     assert entry.state() == "done"
     assert queue.eval_command(entry)[-2:] == ["--out", str(entry.eval_json)]
     mpc = next(e for e in queue.read_queue() if e.method == "mpc")
-    assert queue.eval_command(mpc)[3:8] == ["--policy", "mpc", "--task", "walk4", "--episodes"]
+    assert queue.eval_command(mpc)[3:9] == ["--policy", "mpc", "--task", "walk4", "--mpc", "swing_lift=0.3"]
 
 
 def test_a_policy_under_failure_is_evaluated_from_the_checkpoint_its_source_entry_has(queue, tmp_path):
@@ -178,6 +178,90 @@ def test_mpc_settings_reach_the_planner_as_mpc_overrides(queue, monkeypatch):
     mpc = next(e for e in queue.default_plan() if e.method == "mpc")
     command = queue.eval_command(mpc)
     assert command[3:11] == ["--policy", "mpc", "--task", "walk4", "--mpc", "samples=512", "--mpc", "gait_weight=0.1"]
+
+
+def mpc_evaluation(lease: Path, name: str, task: str, overrides: list[str], episodes: int, drop=()) -> Path:
+    """An MPC evaluation record as `evaluate --policy mpc` writes it on CUDA (`drop`: settings it predates)."""
+    import json
+
+    from warp_quad.mpc.config import apply_overrides, for_device, to_record
+
+    planner = to_record(apply_overrides(for_device("cuda:0"), overrides))
+    for key in drop:
+        del planner[key]
+    record = {"task": task, "method": "mpc", "seed": 0, "randomization": True, "episodes": episodes}
+    record["extra"] = {"planner": planner, "episode_seconds_override": False}
+    path = lease / "mpc" / name / "eval" / "final_seed0.json"
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps(record))
+    return path.parent.parent
+
+
+def test_every_task_has_an_mpc_cell_with_its_own_planner_settings(queue, monkeypatch):
+    monkeypatch.delenv("MPC_TASKS")
+    monkeypatch.delenv("MPC_SETTINGS", raising=False)
+    queue = load_queue(monkeypatch)
+    cells = [e for e in queue.default_plan() if e.method == "mpc"]
+    tasks = ("walk4", "walk3", "walk2", "walk1")
+    assert [(e.name, e.overrides) for e in cells] == [(f"{t}_mpc", list(queue.MPC_CELLS[t])) for t in tasks]
+    command = queue.eval_command(cells[2])
+    assert command[3:9] == ["--policy", "mpc", "--task", "walk2", "--mpc", "action_limit=2"]
+    assert command[command.index("--episodes") + 1] == str(queue.MPC_EPISODES) == "64"  # not the learned cells' 300
+    monkeypatch.setenv("MPC_EPISODES", "128")
+    assert load_queue(monkeypatch).eval_command(cells[2])[9:11] == ["--episodes", "128"]
+
+
+def test_restore_takes_an_mpc_cell_evaluated_at_its_settings_and_episodes(queue, tmp_path):
+    queue.write_plan()
+    entries = {e.name: e for e in queue.read_queue()}
+    walk4, walk2 = entries["walk4_mpc"], entries["walk2_mpc"]
+    older, newer = tmp_path / "results" / "gpu_h100_2026-12-21", tmp_path / "results" / "gpu_h100_2026-12-25"
+    # the cell's settings, from before `lean` existed (it counts at its default) and on a planner batch of its own
+    cell = mpc_evaluation(older, "walk4_cell", "walk4", [*walk4.overrides, "max_planning_worlds=4096"], 64, ["lean"])
+    mpc_evaluation(newer, "walk4_probe", "walk4", walk4.overrides, 16)  # too few episodes for the cell
+    mpc_evaluation(newer, "walk4_k512", "walk4", [*walk4.overrides, "samples=512"], 64)  # another planner
+    mpc_evaluation(newer, "walk2_as_walk4", "walk4", walk2.overrides, 64)  # walk2's settings on another task
+    assert [run.name for _, run in queue.planner_evaluations(walk4, [older, newer])] == ["walk4_cell", "walk4_probe"]
+    assert queue.restore([older, newer]) == 0
+    assert walk4.state() == "done" and (walk4.run_dir / queue.RESTORED_DONE).read_text().strip() == str(cell)
+    assert walk2.state() == "pending"
+
+
+def test_an_mpc_cell_plans_beside_the_training_runs_one_at_a_time(tmp_path, monkeypatch):
+    monkeypatch.setenv("RUNS", str(tmp_path / "runs"))
+    monkeypatch.setenv("SAMPLES", "5e6")
+    monkeypatch.setenv("PLAN_FILTER", "walk4_mpc walk2_mpc walk4_ours_seed1")
+    monkeypatch.delenv("MPC_TASKS", raising=False)
+    queue = load_queue(monkeypatch)
+    queue.write_plan()
+    assert [e.name for e in queue.read_queue()] == ["walk4_mpc", "walk2_mpc", "walk4_ours_seed1"]
+    log, planning = [], {"done": False}
+
+    class Evaluation:  # an MPC evaluation runs until the training run has ended; the others end at once
+        def __init__(self, entry):
+            self.entry, self.returncode = entry, None
+            log.append(f"evaluate {entry.name}")
+
+        def poll(self):
+            if self.entry.method == "mpc" and not planning["done"]:
+                return None
+            self.entry.eval_json.parent.mkdir(parents=True, exist_ok=True)
+            self.entry.eval_json.write_text('{"success": {"rate": 1.0}}')
+            self.returncode = 0
+            return 0
+
+    def train(entry):
+        log.append(f"train {entry.name}")
+        (entry.run_dir / "trained.ok").parent.mkdir(parents=True, exist_ok=True)
+        (entry.run_dir / "trained.ok").write_text("")
+        planning["done"] = True
+        return True
+
+    monkeypatch.setattr(queue, "start_eval", Evaluation)
+    monkeypatch.setattr(queue, "train", train)
+    assert queue.worker() == 0
+    # the second MPC cell waits for the first; the training run and its evaluation do not
+    assert log == ["evaluate walk4_mpc", "train walk4_ours_seed1", "evaluate walk4_ours_seed1", "evaluate walk2_mpc"]
 
 
 def test_pack_splits_large_tarballs_into_parts_that_join_back(queue, tmp_path, monkeypatch):
@@ -368,6 +452,9 @@ def test_campaign_reports_the_committed_runs_that_count_under_the_names_the_queu
     under = results / "failure" / "walk4_ours_seed0_under-limp"  # a Table 1 policy evaluated under failures
     (under / "eval").mkdir(parents=True)
     (under / "eval" / "final_seed0.json").write_text('{"task": "walk4"}')
+    walk4_planner = list(queue.MPC_CELLS["walk4"])
+    planned = mpc_evaluation(results, "walk4_mpc", "walk4", walk4_planner, 64)
+    mpc_evaluation(results, "walk4_s256_probe", "walk4", walk4_planner, 16)  # later, but fewer episodes
     calls = []
 
     def reports(cmd, check):  # warp_quad.report's figures, in both formats
@@ -387,12 +474,16 @@ def test_campaign_reports_the_committed_runs_that_count_under_the_names_the_queu
     assert "| walk3_ours_seed0 | table1 | 50,000,000 | not trained yet |" in cells
     assert f"| walk4_ours_seed0_under-limp | failure | — | evaluated: `{under}` |" in cells
     assert "| walk3_ours_seed0_under-lift-LF | failure | — | not evaluated yet |" in cells
+    settings = "swing_lift=0.3 swing_stride=1 effort_weight=0.5"
+    assert f"| walk4_mpc | mpc: `{settings}` | 64 episodes | evaluated: `{planned}` (64 episodes) |" in cells
+    assert "| walk2_mpc | mpc: `action_limit=2` | 64 episodes | not evaluated yet |" in cells
     table1, study, failure = calls
     assert failure[failure.index("--runs") + 1 : failure.index("--group-by")] == [
         str(out / "failure" / "inputs" / "walk4_ours_seed0_under-limp")
     ]
     assert (out / "failure" / "inputs" / "walk4_ours_seed0_under-limp").resolve() == under.resolve()
-    assert table1[table1.index("--runs") + 1] == str(new) and table1[-1] == str(out / "table1")
+    assert table1[table1.index("--runs") + 1 : table1.index("--group-by")] == [str(new), str(planned)]
+    assert table1[-1] == str(out / "table1")
     links = out / "std" / "inputs"
     assert {p.name for p in links.iterdir()} == {"walk4_ours-ent0.01_seed0", "walk4_ours_seed0"}
     assert (links / "walk4_ours-ent0.01_seed0").resolve() == old.resolve()  # named as the queue names it

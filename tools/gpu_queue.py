@@ -14,7 +14,7 @@ Everything the stages know is in files under RUNS (default runs/gpu_session): qu
 stage can be called twice and a fresh machine continues from what an earlier one left (a run cut off mid-way resumes
 from its latest checkpoint). Settings come from the environment (see tools/gpu_session.sh): DEVICE, NUM_ENVS, SAMPLES
 (when set, every run's budget), BUDGET_WALK43 / BUDGET_WALK21 (the budgets otherwise: 50e6 / 100e6), EVAL_EPISODES,
-EVAL_PARALLEL, EXTRAS, MPC_TASKS, MPC_SETTINGS, PLAN_FILTER, SAVE_INTERVAL, RUN_OVERRIDES, DRY_RUN.
+EVAL_PARALLEL, EXTRAS, MPC_TASKS (default: every task of MPC_CELLS), MPC_SETTINGS, MPC_EPISODES, PLAN_FILTER, SAVE_INTERVAL, RUN_OVERRIDES, DRY_RUN.
 """
 
 from __future__ import annotations
@@ -137,6 +137,20 @@ POLICIES_UNDER_FAILURE = (("walk4_ours_seed0", ""), ("walk3_ours_seed0", "LF"))
 # training with the solver capped at 4 / 6 iterations (38 % more samples/s on an H100, docs/PERFORMANCE.md): whether
 # its policy also walks at 10 / 10 and in plain MuJoCo decides whether the campaign may train that way
 FEWER_SOLVER_ITERATIONS = ("env.sim.solver_iterations=4", "env.sim.ls_iterations=6")
+# each task's Table 1 MPC cell: the planner's settings on top of its CUDA defaults (warp_quad/mpc/config.py), the
+# best of the GPU probes so far (docs/MPC.md): the striding prior with the effort term walks on walk4 (14 of 16) and
+# carries walk3 no better than the rest (1 of 16); walk2 with the learners' offset range (1 of 16; predictive
+# sampling at twice the noise: 0 of 16); walk1 with the effort term (6 of 16 up, none tracking its target)
+MPC_CELLS = {
+    "walk4": ("swing_lift=0.3", "swing_stride=1", "effort_weight=0.5"),
+    "walk3": ("swing_lift=0.3", "swing_stride=1", "effort_weight=0.5"),
+    "walk2": ("action_limit=2",),
+    "walk1": ("effort_weight=0.5",),
+}
+# an MPC cell's episodes, one batch: at 256 candidates a robot, 64 robots are 16,384 planning worlds; 300 (the
+# learned cells' count) would be 76,800, about five times the 16-robot probes' 0.26-0.28 s a control step
+MPC_EPISODES = int(setting("MPC_EPISODES", "2" if DRY else "64"))
+PLANNER_NOT_COMPARED = ("max_planning_worlds",)  # how the planning worlds are batched, not what the planner does
 
 
 def budget(task: str) -> int:
@@ -173,8 +187,9 @@ def default_plan() -> list[Entry]:
     for task in TASKS:
         for method in ("mappo", "ppo"):
             entries.append(run(f"{task}_{method}_seed0", "table1", task, method))
-    for task in setting("MPC_TASKS", "").split():  # MPC_SETTINGS: the planner's key=value overrides (--mpc)
-        entries.append(Entry(f"{task}_mpc", "mpc", task, "mpc", 0, setting("MPC_SETTINGS", "").split()))
+    for task in setting("MPC_TASKS", " ".join(MPC_CELLS)).split():  # MPC_SETTINGS replaces the cells' settings
+        planner = setting("MPC_SETTINGS", "").split() or list(MPC_CELLS.get(task, ()))
+        entries.append(Entry(f"{task}_mpc", "mpc", task, "mpc", 0, planner))
     for task in FAILURE_TASKS:
         entries.append(run(f"{task}_ours_seed0", "failure", task, "ours"))
     # the policies a user has today, beside the failure-trained ones: seconds each, so before the baselines' runs
@@ -319,7 +334,7 @@ def eval_command(entry: Entry) -> list[str]:
         "warp_quad.evaluate",
         *source,
         "--episodes",
-        str(EVAL_EPISODES),
+        str(MPC_EPISODES if entry.method == "mpc" else EVAL_EPISODES),
         "--device",
         DEVICE,
         "--seed",
@@ -402,13 +417,18 @@ def worker() -> int:
             (entry.run_dir / marker).unlink(missing_ok=True)
     evaluations: dict[str, tuple[Entry, subprocess.Popen]] = {}
 
+    # an MPC cell plans beside the training runs in a slot of its own, one at a time: a planner evaluation takes
+    # minutes, and it must not hold up the runs behind it nor their evaluations (EVAL_PARALLEL counts those)
+    def planning() -> int:
+        return sum(entry.method == "mpc" for entry, _ in evaluations.values())
+
     def reap(block_until_below: int) -> None:
         while True:
             for name, (entry, process) in list(evaluations.items()):
                 if process.poll() is not None:
                     finish_eval(entry, process)
                     del evaluations[name]
-            if len(evaluations) < block_until_below:
+            if len(evaluations) - planning() < block_until_below:
                 return
             time.sleep(1.0)
 
@@ -424,7 +444,11 @@ def worker() -> int:
                 break
             time.sleep(1.0)
             continue
-        entry = pending[0]
+        startable = [e for e in pending if e.method != "mpc" or not planning()]
+        if not startable:  # only MPC cells left, one planning
+            time.sleep(1.0)
+            continue
+        entry = startable[0]
         if entry.state() == "pending" and entry.trains and not train(entry):
             continue
         reap(block_until_below=EVAL_PARALLEL)
@@ -556,6 +580,8 @@ def collect(out: Path) -> int:
             if not (entry.run_dir / "trained.ok").exists():  # cut off: the next lease resumes the learner
                 learner_checkpoint(latest, policies / entry.group / entry.name / "learner.pt")
     for evaluation in (RUNS / "mpc").glob("*/eval/*.json"):  # the mpc stage's, queued or not
+        if (evaluation.parent.parent / RESTORED_DONE).exists():  # a committed cell restore took: not a new one
+            continue
         target = results / "mpc" / evaluation.parent.parent.name
         (target / "eval").mkdir(parents=True, exist_ok=True)
         shutil.copy2(evaluation, target / "eval" / evaluation.name)
@@ -666,6 +692,12 @@ def restore(sources: list[Path]) -> int:
                 take_evaluation(entry, found)
                 print(f"{entry.name}: evaluated in {found}")
             continue
+        if entry.method == "mpc" and entry.state() == "pending":  # a cell evaluated at its episodes or more
+            found = [run for episodes, run in planner_evaluations(entry, sources) if episodes >= MPC_EPISODES]
+            if found:
+                take_evaluation(entry, found[-1])
+                print(f"{entry.name}: evaluated in {found[-1]}")
+            continue
         if not entry.trains or entry.state() != "pending":
             continue
         done, resumable, note = committed_match(entry, runs)
@@ -692,6 +724,33 @@ def committed_evaluation(entry: Entry, sources: list[Path]) -> Path | None:
     return found[-1] if found else None
 
 
+def planner_evaluations(entry: Entry, sources: list[Path]) -> list[tuple[int, Path]]:
+    """(episodes, folder) of every committed MPC evaluation (SOURCE/mpc/*/eval/final_seed0.json, a queued cell's or a
+    probe's) of the entry's task at the entry's planner settings, oldest first: seed 0, randomisation on, the task's
+    own episode length, and every planner setting as the CUDA defaults with the entry's overrides make it (a setting
+    a record predates counts at its default, which is the planner before that setting existed)."""
+    from warp_quad.mpc.config import apply_overrides, for_device, to_record
+
+    expected = to_record(apply_overrides(for_device("cuda:0"), list(entry.overrides)))
+    defaults = to_record(for_device("cuda:0"))
+    found = []
+    for source in sources:
+        for path in sorted((source / "mpc").glob("*/eval/final_seed0.json")):
+            record = json.loads(path.read_text())
+            extra = record.get("extra", {})
+            planner = extra.get("planner") or {}
+            same = all(
+                planner.get(key, defaults[key]) == value
+                for key, value in expected.items()
+                if key not in PLANNER_NOT_COMPARED
+            )
+            own_length = not extra.get("episode_seconds_override", False)
+            if same and own_length and record.get("task") == entry.task and record.get("seed") == 0:
+                if record.get("randomization", False):
+                    found.append((int(record.get("episodes", 0)), path.parent.parent))
+    return found
+
+
 def committed_match(entry: Entry, runs: list[tuple[Path, object]], num_envs: int | None = None):
     """(the last of `runs` trained with the entry's config to its budget or more, the last one with a learner
     checkpoint to resume, a note when the run under the entry's own name was trained with other settings)."""
@@ -711,15 +770,25 @@ def committed_match(entry: Entry, runs: list[tuple[Path, object]], num_envs: int
 def campaign(out: Path, sources: list[Path], num_envs: int) -> int:
     """Table 1 and Figure 4 as the committed leases stand: for each training run of the campaign (default_plan),
     the committed run that restore would count as done (its config, budget and seed), and for each evaluation of a
-    trained policy (method `policy`, the Table 1 policies under failures) the last lease that made it; one report
+    trained policy (method `policy`, the Table 1 policies under failures) the last lease that made it, for each MPC
+    cell (MPC_CELLS) the committed evaluation of its planner settings with the most episodes; one report
     per group (`warp_quad.report`: OUT/table1 grouped by method, each study grouped by run) and OUT/cells.md naming
     where every cell comes from. Nothing in OUT is replaced: it must not exist yet."""
     if out.exists():
         print(f"{out} exists: give a new directory (nothing is overwritten)", file=sys.stderr)
         return 2
     runs = committed_runs(sources)
-    rows, chosen = [], {}
+    rows, chosen, planned = [], {}, []
     for entry in default_plan():
+        if entry.method == "mpc":  # the MPC column: the cell's evaluation with the most episodes, the latest of equals
+            found = planner_evaluations(entry, sources)
+            best = max(reversed(found), key=lambda item: item[0]) if found else None
+            if best:
+                planned.append((entry.name, best[1]))
+            settings = " ".join(entry.overrides) or "the CUDA defaults"
+            where = f"evaluated: `{best[1]}` ({best[0]} episodes)" if best else "not evaluated yet"
+            rows.append(f"| {entry.name} | mpc: `{settings}` | {MPC_EPISODES} episodes | {where} |")
+            continue
         if entry.method == "policy":  # a Table 1 policy under another task's setting: its evaluation is the row
             found = committed_evaluation(entry, sources)
             if found:
@@ -751,6 +820,8 @@ def campaign(out: Path, sources: list[Path], num_envs: int) -> int:
     for group, prefixes in STUDIES.items():  # a study sets its runs beside the Table 1 cells they vary
         if group in chosen:
             chosen[group] += [(name, run) for name, run in chosen.get("table1", []) if name.startswith(prefixes)]
+    if planned:  # after the studies took their Table 1 cells: a study compares learned runs
+        chosen.setdefault("table1", []).extend(planned)
     status = 0
     for group, cells in chosen.items():
         if group == "table1":
