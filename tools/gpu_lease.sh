@@ -41,11 +41,11 @@ use_snapshot_revision() {
 committed_leases() {  # results/gpu_<card>_<YYYY-MM-DD>[b, c, ...: a later lease that day] trees, oldest first
   for d in results/gpu_*_20??-??-??*; do [ -d "$d" ] && echo "${d##*_} $d"; done | LC_ALL=C sort | cut -d' ' -f2 | tr '\n' ' '
 }
-# the next MPC probes: walk4 with twice the candidates under the striding prior (87.5 % at 256 on 2026-12-21) and
-# walk2 with predictive sampling at twice the noise and the learners' offset range (on the CPU at 64 candidates it
-# lifted the front legs, docs/MPC.md); the striding prior on walk3 fell in 15 of 16 (2026-12-24c). A probe beside
-# the queue halves the queue's speed while it runs (153k against 354k samples/s that day)
-DEFAULT_PROBES="walk4 s512_swing0.3_stride1_effort0.5 samples=512 swing_lift=0.3 swing_stride=1 effort_weight=0.5;walk2 best_noise0.6_limit2 update=best noise=0.6 action_limit=2"
+# MPC probes try planner settings beside the queue; the queue itself evaluates each task's MPC cell (tools/gpu_queue.py
+# MPC_CELLS, one planner at a time beside training). None by default: the last ones (2026-12-25: walk4 at 512
+# candidates, 14 of 16 as at 256; walk2 with predictive sampling at twice the noise, 0 of 16; docs/MPC.md) left no
+# setting to try next on the GPU. A probe halves the queue's speed while it runs (153-186k against 354-405k samples/s)
+DEFAULT_PROBES=""
 if [ "${DRY_RUN:-0}" = 1 ]; then
   export DEVICE=cpu NUM_ENVS=${NUM_ENVS:-2} TRAIN_SIZES=${TRAIN_SIZES:-2} BENCH_METHODS=${BENCH_METHODS:-ours}
   export TRAIN_LARGE_SIZES=${TRAIN_LARGE_SIZES-4}

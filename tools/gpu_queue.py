@@ -14,7 +14,8 @@ Everything the stages know is in files under RUNS (default runs/gpu_session): qu
 stage can be called twice and a fresh machine continues from what an earlier one left (a run cut off mid-way resumes
 from its latest checkpoint). Settings come from the environment (see tools/gpu_session.sh): DEVICE, NUM_ENVS, SAMPLES
 (when set, every run's budget), BUDGET_WALK43 / BUDGET_WALK21 (the budgets otherwise: 50e6 / 100e6), EVAL_EPISODES,
-EVAL_PARALLEL, EXTRAS, MPC_TASKS (default: every task of MPC_CELLS), MPC_SETTINGS, MPC_EPISODES, PLAN_FILTER, SAVE_INTERVAL, RUN_OVERRIDES, DRY_RUN.
+EVAL_PARALLEL, EXTRAS, MPC_TASKS (default: every task of MPC_CELLS), MPC_SETTINGS, MPC_EPISODES, PLAN_FILTER,
+SAVE_INTERVAL, RUN_OVERRIDES, DRY_RUN.
 """
 
 from __future__ import annotations
@@ -147,8 +148,8 @@ MPC_CELLS = {
     "walk2": ("action_limit=2",),
     "walk1": ("effort_weight=0.5",),
 }
-# an MPC cell's episodes, one batch: at 256 candidates a robot, 64 robots are 16,384 planning worlds; 300 (the
-# learned cells' count) would be 76,800, about five times the 16-robot probes' 0.26-0.28 s a control step
+# an MPC cell's episodes, one batch: at 256 candidates a robot, 64 robots are 16,384 planning worlds, about 10 minutes
+# of a shared H100 for 20 s episodes; 300 (the learned cells' count) would be 76,800, about 40 (docs/MPC.md)
 MPC_EPISODES = int(setting("MPC_EPISODES", "2" if DRY else "64"))
 PLANNER_NOT_COMPARED = ("max_planning_worlds",)  # how the planning worlds are batched, not what the planner does
 
