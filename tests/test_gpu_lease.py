@@ -47,9 +47,10 @@ def test_settings_show_the_full_lease_and_the_short_one_without_starting_anythin
     assert "bench env: 4096,16384;" in full.stdout  # the sizes the env-step target names
     assert "sweep at 4096 worlds: none" in full.stdout  # no learner setting left to time
     assert "every new run with: no overrides" in full.stdout  # the graphed update is the default now
-    assert "CUDA tests 400 s" in full.stdout and "MPC probes: walk4 s512_" in full.stdout
-    assert "walk3" not in full.stdout  # its striding probe fell in 15 of 16 (2026-12-24c): not run again
-    assert "walk2 best_noise0.6_limit2 update=best" in full.stdout  # the walk2 planner that lifted the front legs
+    # no probes by default: the queue evaluates the MPC cells, and the last probes (2026-12-25) left none to try
+    assert "CUDA tests 400 s; MPC probes: none" in full.stdout
+    probed = run("settings", env_root=tmp_path, MPC_PROBES="walk1 k512 samples=512")
+    assert "MPC probes: walk1 k512 samples=512" in probed.stdout
     short = run("settings", env_root=tmp_path, SHORT="1")
     assert short.returncode == 0, short.stderr
     assert "bench train: 4096 worlds (ours); larger: none" in short.stdout

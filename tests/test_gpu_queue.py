@@ -64,25 +64,26 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     assert entries[8].train_overrides == ["env.sim.solver_iterations=4", "env.sim.ls_iterations=6"]
     baselines = [f"{t}_{m}_seed0" for t in ("walk4", "walk3", "walk2", "walk1") for m in ("mappo", "ppo")]
     assert names[9:17] == baselines and {e.group for e in entries[9:17]} == {"table1"}
-    assert names[17:19] == ["walk4_mpc", "walk2_mpc"] and not entries[17].trains
-    assert names[19:21] == ["fail1-lift_ours_seed0", "fail1-limp_ours_seed0"]
+    assert names[17:19] == ["fail1-lift_ours_seed0", "fail1-limp_ours_seed0"]
     under = ["walk4_ours_seed0_under-lift", "walk4_ours_seed0_under-limp"]
     under += ["walk3_ours_seed0_under-lift-LF", "walk3_ours_seed0_under-limp-LF"]
-    assert names[21:25] == under and not any(e.trains for e in entries[21:25])  # seconds each: before the baselines
-    assert entries[24].overrides == ["source=walk3_ours_seed0", "failure=limp", "failure-legs=LF"]
+    assert names[19:23] == under and not any(e.trains for e in entries[19:23])  # seconds each: before the baselines
+    assert entries[22].overrides == ["source=walk3_ours_seed0", "failure=limp", "failure-legs=LF"]
     failure = [f"{t}_{m}_seed0" for m in ("mappo", "ppo") for t in ("fail1-lift", "fail1-limp")]
-    assert names[25:29] == failure and {e.group for e in entries[19:29]} == {"failure"}
-    assert names[29:34] == [*(f"{t}_ours_seed1" for t in ("walk4", "walk3", "walk2", "walk1")), "walk4_ours_seed2"]
-    assert entries[33].seed == 2 and entries[33].train_overrides == entries[0].train_overrides
-    assert (names[34], entries[34].seed, entries[34].group) == ("walk4_ppo_seed1", 1, "table1")
-    assert entries[34].train_overrides == entries[10].train_overrides  # walk4_ppo_seed0's settings
-    studies = {e.name: e.train_overrides for e in entries[35:]}
+    assert names[23:27] == failure and {e.group for e in entries[17:27]} == {"failure"}
+    assert names[27:32] == [*(f"{t}_ours_seed1" for t in ("walk4", "walk3", "walk2", "walk1")), "walk4_ours_seed2"]
+    assert entries[31].seed == 2 and entries[31].train_overrides == entries[0].train_overrides
+    assert (names[32], entries[32].seed, entries[32].group) == ("walk4_ppo_seed1", 1, "table1")
+    assert entries[32].train_overrides == entries[10].train_overrides  # walk4_ppo_seed0's settings
+    studies = {e.name: e.train_overrides for e in entries[33:-2]}
     assert studies["walk2_ours_choice-random_seed0"] == [*previous_bonus, "env.action.choice=random"]
     assert studies["walk1_ours_choice-collision_seed0"] == ["env.action.choice=collision"]
     assert studies["walk3_ours-gaussian_seed0"] == entries[1].train_overrides
     assert studies["walk1_ours_endcontact_seed0"] == ["env.task.end_on_penalised_contact=true"]
-    assert names[-2:] == ["walk2_mappo_seed1", "walk1_ppo_seed1"] and entries[-1].seed == 1  # the baselines' seeds
-    assert entries[-2].train_overrides == next(e for e in entries if e.name == "walk2_mappo_seed0").train_overrides
+    assert names[-4:-2] == ["walk2_mappo_seed1", "walk1_ppo_seed1"] and entries[-3].seed == 1  # the baselines' seeds
+    assert entries[-4].train_overrides == next(e for e in entries if e.name == "walk2_mappo_seed0").train_overrides
+    # the MPC cells last: a planner beside the queue halves its speed
+    assert names[-2:] == ["walk4_mpc", "walk2_mpc"] and not any(e.trains for e in entries[-2:])
     assert all(e.samples == 5_000_000 for e in entries if e.trains)  # SAMPLES, when set, is every run's budget
     queue.write_plan()  # a second call keeps the (possibly edited) queue
     assert [e.name for e in queue.read_queue()] == names
@@ -234,6 +235,8 @@ def test_an_mpc_cell_plans_beside_the_training_runs_one_at_a_time(tmp_path, monk
     monkeypatch.delenv("MPC_TASKS", raising=False)
     queue = load_queue(monkeypatch)
     queue.write_plan()
+    header, *rows = queue.queue_path().read_text().splitlines()
+    queue.queue_path().write_text("\n".join([header, *rows[1:], rows[0]]) + "\n")  # a queue edited by hand
     assert [e.name for e in queue.read_queue()] == ["walk4_mpc", "walk2_mpc", "walk4_ours_seed1"]
     log, planning = [], {"done": False}
 

@@ -166,9 +166,9 @@ def budget(task: str) -> int:
 
 def default_plan() -> list[Entry]:
     """The Table 1 campaign, in the order that gives the most per lease: ours on the four tasks (each followed by
-    its learner comparison runs, REMEDIES), then mappo and ppo, the MPC evaluations (MPC_TASKS), the leg-failure
-    tasks (ours, the Table 1 policies under failures, mappo and ppo), ours' second seeds and walk4's third, then
-    the studies. Each training run carries its budget."""
+    its learner comparison runs, REMEDIES), then mappo and ppo, the leg-failure tasks (ours, the Table 1 policies
+    under failures, mappo and ppo), ours' second seeds and walk4's third, the studies, the baselines' second seeds,
+    then the MPC cells (MPC_TASKS). Each training run carries its budget."""
 
     def run(name: str, group: str, task: str, method: str, seed: int = 0, overrides: tuple[str, ...] = ()) -> Entry:
         samples = budget(task)
@@ -188,9 +188,6 @@ def default_plan() -> list[Entry]:
     for task in TASKS:
         for method in ("mappo", "ppo"):
             entries.append(run(f"{task}_{method}_seed0", "table1", task, method))
-    for task in setting("MPC_TASKS", " ".join(MPC_CELLS)).split():  # MPC_SETTINGS replaces the cells' settings
-        planner = setting("MPC_SETTINGS", "").split() or list(MPC_CELLS.get(task, ()))
-        entries.append(Entry(f"{task}_mpc", "mpc", task, "mpc", 0, planner))
     for task in FAILURE_TASKS:
         entries.append(run(f"{task}_ours_seed0", "failure", task, "ours"))
     # the policies a user has today, beside the failure-trained ones: seconds each, so before the baselines' runs
@@ -224,6 +221,12 @@ def default_plan() -> list[Entry]:
         # ppo by 4.3): whether that is the method or the seed
         entries.append(run("walk2_mappo_seed1", "table1", "walk2", "mappo", 1))
         entries.append(run("walk1_ppo_seed1", "table1", "walk1", "ppo", 1))
+    # the MPC cells last: a planner beside the queue halves its speed (docs/PERFORMANCE.md, 2026-12-25), and on walk3,
+    # walk2 and walk1 the 16-episode probes that stand for the cells until then show a planner that does not do the
+    # task, which more episodes would only measure more tightly
+    for task in setting("MPC_TASKS", " ".join(MPC_CELLS)).split():  # MPC_SETTINGS replaces the cells' settings
+        planner = setting("MPC_SETTINGS", "").split() or list(MPC_CELLS.get(task, ()))
+        entries.append(Entry(f"{task}_mpc", "mpc", task, "mpc", 0, planner))
     only = setting("PLAN_FILTER", "").split()  # e.g. "walk4_ours_seed0 walk2_": keep entries whose name holds one
     return [e for e in entries if not only or any(part in e.name for part in only)]
 
