@@ -16,8 +16,9 @@
 # (8192,16384,32768: bench train of TRAIN_LARGE_METHODS, ours, into train_large.json; "" skips it), ENV_SIZES
 # (4096,16384: bench env; "" skips it), NUM_ENVS (8192: the queue's worlds), LEARNER_SWEEP (none by default;
 # ';'-separated override sets, each a bench train of ours at SWEEP_ENVS, default TRAIN_SIZES), CUDA_TESTS_SECONDS
-# (400; 0 skips them), MPC_PROBES (';'-separated "task name key=value ..." planner settings, each evaluated on MPC_PROBE_EPISODES
-# episodes (16) under MPC_PROBE_SECONDS (400); "" runs none), RESTORE_FROM (default: every committed
+# (400; 0 skips them), MPC_PROBES (';'-separated "task name key=value ..." planner settings, each evaluated on
+# MPC_PROBE_EPISODES episodes (16) under MPC_PROBE_SECONDS (600: a 512-candidate probe beside training took about
+# 415 s); "" runs none), RESTORE_FROM (default: every committed
 # results/gpu_<card>_<date> tree, oldest first: done runs stay done, cut-off runs resume) and the queue's settings
 # (tools/gpu_session.sh; RUN_OVERRIDES, none by default).
 # .gpu/REVISION (git describe --always --dirty --abbrev=12, written before the lease) is the revision every record
@@ -115,7 +116,7 @@ if [ "$stage" = start ]; then
     IFS=';' read -ra list <<< '$probes'
     for probe in \"\${list[@]}\"; do
       set -- \$probe; [ \$# -ge 2 ] || continue; task=\$1; name=\$2; shift 2; d=$RUNS/mpc/\${task}_\$name; mkdir -p \$d/eval
-      timeout ${MPC_PROBE_SECONDS:-400} python3 -m warp_quad.evaluate --policy mpc --task \$task \$(for s in \"\$@\"; do printf -- '--mpc %s ' \$s; done) \
+      timeout ${MPC_PROBE_SECONDS:-600} python3 -m warp_quad.evaluate --policy mpc --task \$task \$(for s in \"\$@\"; do printf -- '--mpc %s ' \$s; done) \
         --device $DEVICE $PROBE_ARGS --seed 0 --out \$d/eval/final_seed0.json > \$d/eval.log 2>&1
       echo \"\$task \$name: exit status \$?\"
     done" > "$RUNS/side.log" 2>&1 < /dev/null &
