@@ -748,10 +748,9 @@ def planner_evaluations(entry: Entry, sources: list[Path]) -> list[tuple[int, Pa
                 for key, value in expected.items()
                 if key not in PLANNER_NOT_COMPARED
             )
-            own_length = not extra.get("episode_seconds_override", False)
-            if same and own_length and record.get("task") == entry.task and record.get("seed") == 0:
-                if record.get("randomization", False):
-                    found.append((int(record.get("episodes", 0)), path.parent.parent))
+            protocol = record.get("randomization", False) and not extra.get("episode_seconds_override", False)
+            if same and protocol and record.get("task") == entry.task and record.get("seed") == 0:
+                found.append((int(record.get("episodes", 0)), path.parent.parent))
     return found
 
 

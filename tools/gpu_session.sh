@@ -106,10 +106,12 @@ case "$stage" in
     echo "worker pid (after check / bench end): $(cat "$RUNS/worker.pid" 2>/dev/null || echo 'not yet')"
     follow queue "${QUEUE_WAIT:-20}" ;;
   mpc)
-    # MPC_EPISODES (16) sized so that each evaluation fits about 3 minutes at the CUDA planner defaults (docs/MPC.md)
+    # MPC_EPISODES (16) sized so that each evaluation fits about 3 minutes at the CUDA planner defaults (docs/MPC.md);
+    # a probe's folder, not the queue's cell (mpc/<task>_mpc, tools/gpu_queue.py MPC_CELLS): the campaign still
+    # counts a probe for a cell whose planner settings it has
     command="$(wait_for check); $(wait_for bench)"
     for task in ${MPC_TASKS:-walk4 walk2}; do
-      d=$RUNS/mpc/${task}_mpc
+      d=$RUNS/mpc/${task}_probe
       command="$command; mkdir -p $d; [ -f $d/eval/final_seed0.json ] || timeout --foreground ${MPC_SECONDS:-240} $PY -m warp_quad.evaluate \
         --policy mpc --task $task $(for item in ${MPC_SETTINGS:-}; do printf -- '--mpc %s ' "$item"; done)--device $DEVICE \
         --episodes ${MPC_EPISODES:-16} --seed 0 --out $d/eval/final_seed0.json \
