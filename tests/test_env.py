@@ -280,6 +280,27 @@ def test_penalised_contact_ends_the_episode_only_when_asked(end_on_contact):
     assert not terminated.any()
 
 
+def test_penalised_contact_ends_the_episode_only_after_its_grace_period():
+    from warp_quad.env.config import TaskConfig
+
+    task = TaskConfig(name="walk3", end_on_penalised_contact=True, penalised_contact_grace_s=0.06)
+    env = QuadrupedEnv(task=task, num_envs=N, device="cpu", seed=0, randomize=False)
+    assert env.control_dt == pytest.approx(0.02)  # the grace is three control steps
+    env.reset()
+    env.set_joint_state(standing_pose(env), np.zeros((N, env.layout.dofs_per_world)))  # LF down from the start
+    ended = [bool(env.score_current_state()[1].any()) for _ in range(5)]
+    assert ended == [False, False, False, True, True]
+
+
+@pytest.mark.parametrize("grace", [-0.5, 20.0, "2"])
+def test_a_grace_period_outside_the_episode_is_refused(grace):
+    from warp_quad.env.config import TaskConfig
+    from warp_quad.utils.config import ConfigError
+
+    with pytest.raises(ConfigError, match="penalised_contact_grace_s"):
+        TaskConfig(name="walk1", end_on_penalised_contact=True, penalised_contact_grace_s=grace)
+
+
 def test_graph_warm_up_step_leaves_the_worlds_where_they_were():
     """On CUDA the first step runs one warm-up control step before capturing the graph; it must not count as a step."""
     gen = torch.Generator().manual_seed(3)

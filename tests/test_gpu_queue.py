@@ -80,6 +80,8 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     assert studies["walk1_ours_choice-collision_seed0"] == ["env.action.choice=collision"]
     assert studies["walk3_ours-gaussian_seed0"] == entries[1].train_overrides
     assert studies["walk1_ours_endcontact_seed0"] == ["env.task.end_on_penalised_contact=true"]
+    grace = ["env.task.end_on_penalised_contact=true", "env.task.penalised_contact_grace_s=2.0"]
+    assert studies["walk1_ours_endcontact-grace2_seed0"] == grace
     assert names[-4:-2] == ["walk2_mappo_seed1", "walk1_ppo_seed1"] and entries[-3].seed == 1  # the baselines' seeds
     assert entries[-4].train_overrides == next(e for e in entries if e.name == "walk2_mappo_seed0").train_overrides
     # the MPC cells last: a planner beside the queue halves its speed
@@ -139,6 +141,13 @@ def test_state_and_commands_come_from_the_files_a_run_leaves(queue):
     assert queue.eval_command(entry)[-2:] == ["--out", str(entry.eval_json)]
     mpc = next(e for e in queue.read_queue() if e.method == "mpc")
     assert queue.eval_command(mpc)[3:9] == ["--policy", "mpc", "--task", "walk4", "--mpc", "swing_lift=0.3"]
+
+
+def test_progress_without_seconds_prints_one_status_table(queue, capsys):
+    queue.write_plan()
+    assert queue.progress(0) == 0
+    out = capsys.readouterr().out
+    assert out.count("| run | state |") == 1 and "| pending |" in out
 
 
 def test_a_policy_under_failure_is_evaluated_from_the_checkpoint_its_source_entry_has(queue, tmp_path):

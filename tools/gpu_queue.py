@@ -217,6 +217,10 @@ def default_plan() -> list[Entry]:
         entries.append(run("walk1_ours_endcontact_seed0", "walk1", "walk1", "ours", 0, end_on_contact))
         heavier_contact = ("env.task.reward_weights.contact_penalty=-5.0",)
         entries.append(run("walk1_ours_contact5_seed0", "walk1", "walk1", "ours", 0, heavier_contact))
+        # termination after a 2 s grace: ending at the first touch ends every episode on the four-legged spawn,
+        # before the robot can rise onto its leg (0 % in 2026-12-25b)
+        grace = (*end_on_contact, "env.task.penalised_contact_grace_s=2.0")
+        entries.append(run("walk1_ours_endcontact-grace2_seed0", "walk1", "walk1", "ours", 0, grace))
         # second seeds of the two baselines that beat ours with one seed each (walk2 / mappo by 2.2 points, walk1 /
         # ppo by 4.3): whether that is the method or the seed
         entries.append(run("walk2_mappo_seed1", "table1", "walk2", "mappo", 1))
@@ -533,6 +537,8 @@ def progress(seconds: float, every: float = 30.0) -> int:
     """Print the queue's status now, a one-line summary every `every` s, and the status again at the end."""
     start = time.time()
     print("\n".join(status_lines()), flush=True)
+    if seconds <= 0:  # one table: a second one read a moment later can repeat a training run's row
+        return 0
     while time.time() - start < seconds:
         if not queue_alive():
             print("the queue is not running", flush=True)

@@ -159,6 +159,10 @@ class TaskConfig:
     end_on_penalised_contact: bool = False
     """End the episode as a fall when a penalised leg touches the ground (not in the paper, whose reward only
     penalises it: off by default)."""
+    penalised_contact_grace_s: float = 0.0
+    """With end_on_penalised_contact: the first seconds of an episode in which a penalised leg touching the ground
+    does not end it (its penalty still counts). The robot starts on four feet, so walk1 ending at once never gets
+    to rise onto its one leg."""
     failure_mode: str | None = None
     """A leg failure mid-episode: 'none'; 'lift' (from the failure on, the failed legs are penalised as walk3's LF
     is); 'limp' (their actuators give no torque: passive joints with `limp_damping` only)."""
@@ -197,6 +201,11 @@ class TaskConfig:
         require(
             isinstance(self.end_on_penalised_contact, bool),
             f"task.end_on_penalised_contact must be true or false, got {self.end_on_penalised_contact!r}",
+        )
+        require(
+            is_number(self.penalised_contact_grace_s) and 0 <= self.penalised_contact_grace_s < self.episode_seconds,
+            f"task.penalised_contact_grace_s must be in [0, task.episode_seconds={self.episode_seconds:g}), "
+            f"got {self.penalised_contact_grace_s!r}",
         )
         self._check_failure()
 

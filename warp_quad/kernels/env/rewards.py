@@ -137,8 +137,9 @@ def rewards_and_terminations(
     fell = measured.trunk_lowest[n] < task.contact_height or base_pos[2] < task.min_base_height
     if task.max_tilt > 0.0 and psi > task.max_tilt:
         fell = True
-    if task.end_on_penalised_contact != 0 and wp.dot(inputs.leg_contact, inputs.penalised) > 0.0:
-        fell = True
+    if task.end_on_penalised_contact != 0 and t > task.contact_grace_steps:
+        if wp.dot(inputs.leg_contact, inputs.penalised) > 0.0:
+            fell = True
     timed_out = t >= task.max_episode_steps
     out.terminated[n] = fell
     out.truncated[n] = timed_out and not fell
