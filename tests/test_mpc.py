@@ -81,6 +81,7 @@ def test_bad_planner_settings_are_clear_errors():
         ({"swing_share": 1.0}, "mpc.swing_share"),
         ({"lean": -0.01}, "mpc.lean"),
         ({"swing_share": -0.1}, "mpc.swing_share"),
+        ({"contact_weight": -1.0}, "mpc.contact_weight"),
     ]:
         with pytest.raises(ConfigError, match=words):
             PlannerConfig(**fields)
@@ -221,6 +222,21 @@ def test_planner_with_a_height_term_prefers_the_candidate_that_keeps_the_trunk_u
     drop = (returns - returns_height)[0]
     assert drop[1] > 5 * drop[0]  # the sinking candidate pays far more than standing still
     assert torch.equal(plain.rollout_returns(candidates.clone()), returns)  # R itself is unchanged
+
+
+def test_a_heavier_contact_weight_charges_the_planner_for_a_penalised_leg_down_and_leaves_the_task_alone():
+    env = QuadrupedEnv(task="walk3", num_envs=1, device="cpu", seed=1, randomize=False)
+    env.reset()
+    for _ in range(20):  # standing on all four feet: walk3's penalised LF is down
+        env.step(torch.zeros(1, 4, 3))
+    cfg = dict(TINY, samples=2)
+    plain = SamplingPlanner(env, PlannerConfig(**cfg), seed=0)
+    heavy = SamplingPlanner(env, PlannerConfig(**cfg, contact_weight=5.0), seed=0)
+    assert heavy.planning.task.reward_weights["contact_penalty"] == 5 * env.task.reward_weights["contact_penalty"]
+    assert env.task.reward_weights["contact_penalty"] == -1.0  # the evaluated env keeps the task's reward
+    candidates = torch.zeros(1, 2, TINY["knots"], 12)
+    drop = plain.rollout_returns(candidates.clone()).clone() - heavy.rollout_returns(candidates.clone())
+    assert torch.all(drop >= 4.0)  # four extra penalties per step at least once: LF stays down all horizon long
 
 
 def test_effort_term_charges_the_squared_offsets_and_a_heavy_one_keeps_the_standing_plan():

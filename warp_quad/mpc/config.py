@@ -81,6 +81,10 @@ class PlannerConfig:
     leg or pair in swing at any time (trot and two legs 1/2, three legs 1/3). Below that, all supporting legs are
     down between swings: a crawl that can shift its weight before the next foot lifts."""
 
+    contact_weight: float = 1.0
+    """The objective's penalised-contact term as a multiple of the task's weight (the paper's reward: 1). The
+    evaluated robot's metrics do not depend on it; a heavier one makes the planner hold the penalised legs up."""
+
     def __post_init__(self):
         def integer_at_least(name, low):
             value = getattr(self, name)
@@ -118,6 +122,7 @@ class PlannerConfig:
             "swing_stride",
             "stride_feedback",
             "lean",
+            "contact_weight",
         ):
             weight = getattr(self, name)
             if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight >= 0:

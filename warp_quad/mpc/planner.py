@@ -38,10 +38,15 @@ from warp_quad.mpc.update import candidate_weights, combine_candidates
 ACTION_DIM = 12  # 4 legs x 3 joint offsets
 
 
-def planning_env_config(env_cfg, worlds: int):
-    """The evaluated env's config with `worlds` worlds and no per-step actuator noise (see the module docstring)."""
+def planning_env_config(env_cfg, worlds: int, contact_weight: float = 1.0):
+    """The evaluated env's config with `worlds` worlds, no per-step actuator noise (see the module docstring) and
+    its reward's penalised-contact weight times `contact_weight` (the planner's objective only)."""
     randomization = dataclasses.replace(env_cfg.randomization, joint_dynamic_error=0.0)
-    return dataclasses.replace(env_cfg, num_envs=worlds, world_offset=0, randomization=randomization)
+    task = env_cfg.task
+    if contact_weight != 1.0:
+        weights = {**task.reward_weights, "contact_penalty": contact_weight * task.reward_weights["contact_penalty"]}
+        task = dataclasses.replace(task, reward_weights=weights)
+    return dataclasses.replace(env_cfg, num_envs=worlds, world_offset=0, randomization=randomization, task=task)
 
 
 class SamplingPlanner:
@@ -51,7 +56,7 @@ class SamplingPlanner:
         self.env, self.cfg = env, cfg
         robots, samples, horizon, knots = env.num_envs, cfg.samples, cfg.horizon, cfg.knots
         self.planning_worlds = check_planning_budget(cfg, robots, str(env.device))
-        self.planning = QuadrupedEnv(planning_env_config(env.cfg, self.planning_worlds))
+        self.planning = QuadrupedEnv(planning_env_config(env.cfg, self.planning_worlds, cfg.contact_weight))
         self.planning.reset()
         self.cloner = WorldCloner(env, self.planning, samples)
         self._step_phases = self.planning.control_step_phases()
