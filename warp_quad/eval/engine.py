@@ -28,6 +28,7 @@ from warp_quad.mpc.controller import MPCController, mpc_env_config
 EXTRA_STEPS = 4  # steps past the time limit allowed for the env to report its time-outs
 CHECK_EVERY = 50  # steps between host-side checks whether every world's first episode has ended
 CPU_BATCH = 32
+CONTACTS = ("leg_contact", "thigh_shank_contact")  # [N, 4] per-step contacts of the env's info, kept as bools
 FAILURE_SCHEDULE = ("failure_step", "failure_legs")  # what a reset drew for the failure tasks, read once per batch
 
 
@@ -65,7 +66,7 @@ def rollout_first_episodes(
     terminated = torch.zeros(horizon, n, dtype=torch.bool, device=device)
     truncated = torch.zeros(horizon, n, dtype=torch.bool, device=device)
     choice = torch.zeros(horizon, n, env.num_agents, dtype=torch.int8, device=device) if record_choice else None
-    leg_contact = None
+    contacts: dict[str, torch.Tensor] = {}  # CONTACTS the env reports, as bools
     kept: dict[str, torch.Tensor] = {}
     taken = {name: [] for name in snapshots or {}}
     ended = torch.zeros(n, dtype=torch.bool, device=device)
@@ -82,12 +83,11 @@ def rollout_first_episodes(
             obs, state, *_reward, term, trunc, info = env.step(action)
             if choice is not None:
                 choice[steps].copy_(info.get("rmp_choice", rmp_choice))
-            if "leg_contact" in info:
-                if leg_contact is None:
-                    leg_contact = torch.zeros(
-                        horizon, n, info["leg_contact"].shape[-1], dtype=torch.bool, device=device
-                    )
-                leg_contact[steps].copy_(info["leg_contact"] > 0.5)
+            for name in CONTACTS:
+                if name in info:
+                    if name not in contacts:
+                        contacts[name] = torch.zeros(horizon, n, info[name].shape[-1], dtype=torch.bool, device=device)
+                    contacts[name][steps].copy_(info[name] > 0.5)
             for name in keep:
                 if name not in kept:
                     kept[name] = torch.zeros((horizon, *info[name].shape), dtype=info[name].dtype, device=device)
@@ -106,8 +106,7 @@ def rollout_first_episodes(
     out = {"com_error": com_error[:steps], "terminated": terminated[:steps], "truncated": truncated[:steps]}
     if choice is not None:
         out["rmp_choice"] = choice[:steps]
-    if leg_contact is not None:
-        out["leg_contact"] = leg_contact[:steps]
+    out.update({name: values[:steps] for name, values in contacts.items()})
     out.update({name: values[:steps] for name, values in kept.items()})
     records = {k: v.cpu().numpy() for k, v in out.items()}
     records.update({name: np.stack(values) for name, values in taken.items()})
@@ -171,14 +170,17 @@ def evaluate(
             parts.append(np.concatenate([b[key], np.zeros((pad,) + b[key].shape[1:], b[key].dtype)]) if pad else b[key])
         return np.concatenate(parts, axis=1)
 
-    has_contact = all("leg_contact" in b for b in batches)
+    def every_batch(key):
+        return stacked(key) if all(key in b for b in batches) else None
+
     summary = summarize_episodes(
         stacked("com_error"),
         stacked("terminated"),
         stacked("truncated"),
         stacked("rmp_choice") if record_choice else None,
-        leg_contact=stacked("leg_contact") if has_contact else None,
+        leg_contact=every_batch("leg_contact"),
         penalised_legs=tuple(getattr(getattr(env, "task", None), "penalised_legs", ())),
+        thigh_shank_contact=every_batch("thigh_shank_contact"),
     )
     failure = None
     if failing:

@@ -90,15 +90,18 @@ def measure_worlds(
         for leg in range(4):
             measured.foot_contact[n, leg] = 0.0
             measured.leg_contact[n, leg] = 0.0
+            measured.thigh_shank_contact[n, leg] = 0.0
         return
     measured.com[n] = moment / mass
     measured.com_vel[n] = momentum / mass
 
     for leg in range(4):
         leg_low = float(1.0e6)
-        for part in range(3):
+        for part in range(3):  # thigh, shank, foot
             z = world_shape_lowest_z(robot, n, robot.leg_shapes[leg, part], body_q)
             leg_low = wp.min(leg_low, z)
+            if part == 1:
+                measured.thigh_shank_contact[n, leg] = wp.where(leg_low < task.contact_height, 1.0, 0.0)
             if part == 2:
                 measured.foot_contact[n, leg] = wp.where(z < task.contact_height, 1.0, 0.0)
         measured.leg_contact[n, leg] = wp.where(leg_low < task.contact_height, 1.0, 0.0)
