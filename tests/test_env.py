@@ -280,16 +280,16 @@ def test_penalised_contact_ends_the_episode_only_when_asked(end_on_contact):
     assert not terminated.any()
 
 
-def test_thigh_shank_contact_is_a_leg_down_on_more_than_its_foot():
+def test_thigh_contact_is_a_knee_on_the_ground_and_not_a_foot():
     env = QuadrupedEnv(task="walk3", num_envs=N, device="cpu", seed=0, randomize=False)
     env.reset()
     zero = np.zeros((N, env.layout.dofs_per_world))
     env.set_joint_state(standing_pose(env), zero)  # on four feet
     info = env.score_current_state()[3]
-    assert torch.all(info["leg_contact"] == 1.0) and torch.all(info["thigh_shank_contact"] == 0.0)
-    env.set_joint_state(standing_pose(env, height=0.5 * env.standing_height), zero)  # sunk: the shanks down too
+    assert torch.all(info["leg_contact"] == 1.0) and torch.all(info["thigh_contact"] == 0.0)
+    env.set_joint_state(standing_pose(env, height=0.5 * env.standing_height), zero)  # sunk: the knees down too
     info = env.score_current_state()[3]
-    assert torch.all(info["thigh_shank_contact"] == 1.0)
+    assert torch.all(info["thigh_contact"] == 1.0)
 
 
 def test_penalised_contact_ends_the_episode_only_after_its_grace_period():

@@ -152,27 +152,27 @@ def test_penalised_contact_fraction_reaches_the_record_table_and_detail_row(tmp_
         validate_record(dict(record, leg_contact=dict(contact, penalised_any=1.5)), "x.json")
 
 
-def test_thigh_shank_contact_reaches_the_record_and_detail_row_and_older_records_have_none(tmp_path):
+def test_thigh_contact_reaches_the_record_and_detail_row_and_older_records_have_none(tmp_path):
     horizon, episodes = 5, 4
     terminated = np.zeros((horizon, episodes), bool)
     truncated = np.zeros((horizon, episodes), bool)
     truncated[-1] = True
     limbs = np.zeros((horizon, episodes, 4), bool)
     limbs[:, 0, 2] = True  # episode 0 lies on its LH leg all along
-    limbs[:2, 1, 3] = True  # episode 1 has its RH shank down for 2 steps
-    summary = summarize_episodes(np.zeros((horizon, episodes, 3)), terminated, truncated, thigh_shank_contact=limbs)
+    limbs[:2, 1, 3] = True  # episode 1 has its RH knee down for 2 steps
+    summary = summarize_episodes(np.zeros((horizon, episodes, 3)), terminated, truncated, thigh_contact=limbs)
     record = build_record(
         summary, task="walk1", method="ppo", checkpoint=None, seed=0, device="cpu", randomization=True,
         control_dt=0.02, max_episode_length=horizon, revision="abc123",
     )  # fmt: skip
-    assert record["thigh_shank_contact"]["per_leg"] == {"LF": 0.0, "RF": 0.0, "LH": 0.25, "RH": 0.1}
-    assert record["thigh_shank_contact"]["any"] == pytest.approx(7 / 20)
+    assert record["thigh_contact"]["per_leg"] == {"LF": 0.0, "RF": 0.0, "LH": 0.25, "RH": 0.1}
+    assert record["thigh_contact"]["any"] == pytest.approx(7 / 20)
     path = _write(tmp_path / "walk1.json", record)
     assert "| 35.0% |" in table1_markdown(find_evaluations([tmp_path]))
     older = _record(task="walk1", method="ppo")
-    assert "thigh_shank_contact" not in older and read_record(_write(tmp_path / "o" / "a.json", older))
-    with pytest.raises(ValueError, match="thigh_shank_contact"):
-        validate_record(dict(record, thigh_shank_contact={"per_leg": {"LF": 2.0}, "any": 0.1}), str(path))
+    assert "thigh_contact" not in older and read_record(_write(tmp_path / "o" / "a.json", older))
+    with pytest.raises(ValueError, match="thigh_contact"):
+        validate_record(dict(record, thigh_contact={"per_leg": {"LF": 2.0}, "any": 0.1}), str(path))
 
 
 def test_duplicate_seed_and_corrupt_json_are_refused_with_the_paths(tmp_path):

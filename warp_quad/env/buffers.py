@@ -73,7 +73,7 @@ class EnvBuffers:
         out.reward, out.reward_terms = f32(n, 4), f32(n, num_reward_terms)
         out.com_error, out.com_target = wp.zeros(n, dtype=wp.vec3), wp.zeros(n, dtype=wp.vec3)
         out.foot_contact_out, out.leg_contact_out, out.failed_legs_out = f32(n, 4), f32(n, 4), f32(n, 4)
-        out.thigh_shank_contact_out = f32(n, 4)
+        out.thigh_contact_out = f32(n, 4)
         out.terminated, out.truncated = wp.zeros(n, dtype=bool), wp.zeros(n, dtype=bool)
         out.done = done_mask[:n]
         out.episode_length, out.diverged_resets = wp.zeros(n, dtype=int), wp.zeros(1, dtype=int)

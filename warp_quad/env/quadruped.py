@@ -112,7 +112,7 @@ class QuadrupedEnv:
             "com_target": v.com_target,
             "foot_contact": v.foot_contact_out,
             "leg_contact": v.leg_contact_out,
-            "thigh_shank_contact": v.thigh_shank_contact_out,
+            "thigh_contact": v.thigh_contact_out,
             "failed_legs": v.failed_legs_out,
             "rmp_choice": v.applied_choice,
             "episode_length": v.episode_length,

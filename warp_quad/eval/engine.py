@@ -28,7 +28,7 @@ from warp_quad.mpc.controller import MPCController, mpc_env_config
 EXTRA_STEPS = 4  # steps past the time limit allowed for the env to report its time-outs
 CHECK_EVERY = 50  # steps between host-side checks whether every world's first episode has ended
 CPU_BATCH = 32
-CONTACTS = ("leg_contact", "thigh_shank_contact")  # [N, 4] per-step contacts of the env's info, kept as bools
+CONTACTS = ("leg_contact", "thigh_contact")  # [N, 4] per-step contacts of the env's info, kept as bools
 FAILURE_SCHEDULE = ("failure_step", "failure_legs")  # what a reset drew for the failure tasks, read once per batch
 
 
@@ -180,7 +180,7 @@ def evaluate(
         stacked("rmp_choice") if record_choice else None,
         leg_contact=every_batch("leg_contact"),
         penalised_legs=tuple(getattr(getattr(env, "task", None), "penalised_legs", ())),
-        thigh_shank_contact=every_batch("thigh_shank_contact"),
+        thigh_contact=every_batch("thigh_contact"),
     )
     failure = None
     if failing:

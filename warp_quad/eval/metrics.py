@@ -218,8 +218,8 @@ class EpisodeSummary:
     tracking_successes: int | None = None  # successes whose mean planar COM deviation is under TRACKING_TOLERANCE_M
     tracking_ci95: tuple[float, float] | None = None
     planar_com_dev_mean: float | None = None  # mean over episodes of the per-episode mean planar deviation [m]
-    thigh_shank_contact_per_leg: np.ndarray | None = None  # [4] fraction of alive steps a thigh or shank touched
-    thigh_shank_contact_any: float | None = None  # fraction of alive steps with any leg's thigh or shank down
+    thigh_contact_per_leg: np.ndarray | None = None  # [4] fraction of alive steps each thigh (or knee) touched
+    thigh_contact_any: float | None = None  # fraction of alive steps with any leg's thigh down
 
 
 # a success that also tracks its target: a robot that stands still while the target moves away does not count
@@ -242,7 +242,7 @@ def summarize_episodes(
     *,
     leg_contact=None,
     penalised_legs=(),
-    thigh_shank_contact=None,
+    thigh_contact=None,
     allow_incomplete: bool = False,
 ) -> EpisodeSummary:
     """All Table 1 metrics of one batched evaluation rollout (see the module docstring for conventions)."""
@@ -270,9 +270,9 @@ def summarize_episodes(
     if leg_contact is not None and penalised_legs:
         penalised_any = any_leg_contact_fraction(leg_contact, alive, [LEGS.index(leg) for leg in penalised_legs])
     limbs_per_leg = limbs_any = None
-    if thigh_shank_contact is not None:
-        limbs_per_leg = leg_contact_fractions(thigh_shank_contact, alive)
-        limbs_any = any_leg_contact_fraction(thigh_shank_contact, alive, range(len(LEGS)))
+    if thigh_contact is not None:
+        limbs_per_leg = leg_contact_fractions(thigh_contact, alive)
+        limbs_any = any_leg_contact_fraction(thigh_contact, alive, range(len(LEGS)))
     return EpisodeSummary(
         episodes=outcome.num_episodes,
         com_abs_dev_mean=tuple(float(v) for v in per_episode.mean(axis=0)),
@@ -290,6 +290,6 @@ def summarize_episodes(
         tracking_successes=tracking,
         tracking_ci95=wilson_interval(tracking, outcome.num_episodes),
         planar_com_dev_mean=float(planar.mean()),
-        thigh_shank_contact_per_leg=limbs_per_leg,
-        thigh_shank_contact_any=limbs_any,
+        thigh_contact_per_leg=limbs_per_leg,
+        thigh_contact_any=limbs_any,
     )

@@ -24,9 +24,9 @@ Fields (all distances in metres, lengths in control steps unless a field says ot
     leg_contact         null (not recorded), or {"per_leg": {"LF": f, ...}: fraction of alive steps each leg touched
                         the ground, "penalised_legs": [...] (the task's), "penalised_any": fraction of alive steps
                         with at least one penalised leg down, null when the task penalises none}   (new in /2)
-    thigh_shank_contact optional (absent in older records): {"per_leg": {"LF": f, ...}, "any": f}: fractions of alive
-                        steps on which a leg's thigh or shank (more than its foot) touched the ground, and on which
-                        any leg's did: a robot lying on a leg it may use passes as standing on it otherwise
+    thigh_contact optional (absent in older records): {"per_leg": {"LF": f, ...}, "any": f}: fractions of alive
+                        steps on which a leg's thigh (its lower end the knee) touched the ground, and on which any
+                        leg's did: a robot kneeling or lying on a leg it may use passes as standing on it otherwise
     tracking_success    optional (absent in older records): {"count": k, "rate", "ci95", "interval": "wilson",
                         "tolerance_m": 0.10, "planar_com_dev_mean_m"}: successes whose mean planar COM deviation
                         |(x, y)| over the episode stays under tolerance_m, so a robot that survives standing still
@@ -118,10 +118,10 @@ def build_record(
             "penalised_any": summary.penalised_contact_any,
         }
     limbs = None
-    if summary.thigh_shank_contact_per_leg is not None:
+    if summary.thigh_contact_per_leg is not None:
         limbs = {
-            "per_leg": {leg: float(v) for leg, v in zip(LEGS, summary.thigh_shank_contact_per_leg)},
-            "any": summary.thigh_shank_contact_any,
+            "per_leg": {leg: float(v) for leg, v in zip(LEGS, summary.thigh_contact_per_leg)},
+            "any": summary.thigh_contact_any,
         }
     record = {
         "schema": SCHEMA,
@@ -165,7 +165,7 @@ def build_record(
         "extra": dict(extra or {}),
     }
     if limbs is not None:
-        record["thigh_shank_contact"] = limbs
+        record["thigh_contact"] = limbs
     if failure is not None:
         record["failure"] = failure
     validate_record(record, "build_record")
@@ -251,13 +251,13 @@ def validate_record(record: dict, where: str) -> dict:
             raise ValueError(f"{where}: leg_contact.penalised_legs must list legs of per_leg, got {legs!r}")
         if legs and not (isinstance(any_down, (int, float)) and 0.0 <= any_down <= 1.0):
             raise ValueError(f"{where}: leg_contact.penalised_any must be a fraction in [0, 1], got {any_down!r}")
-    limbs = record.get("thigh_shank_contact")
+    limbs = record.get("thigh_contact")
     if limbs is not None:
         fractions = [*(limbs.get("per_leg") or {}).values(), limbs.get("any")]
         if set(limbs.get("per_leg") or {}) != set(LEGS) or not all(
             isinstance(v, (int, float)) and 0.0 <= v <= 1.0 for v in fractions
         ):
-            raise ValueError(f"{where}: thigh_shank_contact needs per_leg fractions of {LEGS} and any, got {limbs!r}")
+            raise ValueError(f"{where}: thigh_contact needs per_leg fractions of {LEGS} and any, got {limbs!r}")
     if "failure" in record:
         validate_failure(record["failure"], where)
     return record
@@ -298,7 +298,7 @@ def read_record(path: str | os.PathLike) -> dict | None:
 
 DETAIL_HEADER = (
     "| task | method | train seed | eval seed | episodes | COM abs. deviation X/Y/Z [cm] (std) | "
-    "success [95% CI] | mean length [s] | RMP target/collision | penalised contact (per leg) | thigh/shank contact | "
+    "success [95% CI] | mean length [s] | RMP target/collision | penalised contact (per leg) | thigh contact | "
     "rand. | checkpoint | revision |\n"
     "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 )
@@ -317,9 +317,9 @@ def penalised_contact_text(record: dict) -> str:
     return f"{100 * contact['penalised_any']:.1f}% ({per_leg})"
 
 
-def thigh_shank_contact_text(record: dict) -> str:
-    """'31.0%': alive steps with any leg's thigh or shank on the ground; '—' where the record has none (older)."""
-    limbs = record.get("thigh_shank_contact")
+def thigh_contact_text(record: dict) -> str:
+    """'31.0%': alive steps with any leg's thigh (or knee) on the ground; '—' where the record has none (older)."""
+    limbs = record.get("thigh_contact")
     return "—" if limbs is None else f"{100 * limbs['any']:.1f}%"
 
 
@@ -338,6 +338,6 @@ def detail_row(record: dict) -> str:
         f"| {record['task']} | {record['method']} | {train_seed} | {record['seed']} | {record['episodes']} | {dev} | "
         f"{format_percent_ci(success['count'], record['episodes'], success['ci95'])} | "
         f"{record['episode_length']['mean_s']:.2f} | {choice_text} | {penalised_contact_text(record)} | "
-        f"{thigh_shank_contact_text(record)} | {'on' if record['randomization'] else 'off'} | {checkpoint} | "
+        f"{thigh_contact_text(record)} | {'on' if record['randomization'] else 'off'} | {checkpoint} | "
         f"{record['git_revision']} |"
     )

@@ -1,7 +1,7 @@
 """MujocoQuadruped: K episodes of the task in plain MuJoCo, stepped in lockstep, with the env's interface.
 
 reset() -> (obs [K, 4, obs_dim], state [K, state_dim]); step(action) -> (obs, state, terminated, truncated, info)
-with info["com_error"], ["com_target"], ["foot_contact"], ["leg_contact"], ["thigh_shank_contact"], ["failed_legs"],
+with info["com_error"], ["com_target"], ["foot_contact"], ["leg_contact"], ["thigh_contact"], ["failed_legs"],
 ["rmp_choice"], like QuadrupedEnv.
 Each world runs one episode and then stands still (first-episode evaluation needs no resets). reset() takes the
 Newton env's own draws (sim2sim.initial_states), so both engines start the same episodes.
@@ -163,7 +163,7 @@ class MujocoQuadruped:
             "com_target": f32(out.com_target),
             "foot_contact": f32(out.foot_contact_out),
             "leg_contact": f32(out.leg_contact_out),
-            "thigh_shank_contact": f32(out.thigh_shank_contact_out),
+            "thigh_contact": f32(out.thigh_contact_out),
             "failed_legs": f32(out.failed_legs_out),
             "rmp_choice": f32(kernels.buffers.actuation.applied_choice),
         }
@@ -194,7 +194,7 @@ class MujocoQuadruped:
                 ("com", (k, 3)),
                 ("foot_contact", (k, 4)),
                 ("leg_contact", (k, 4)),
-                ("thigh_shank_contact", (k, 4)),
+                ("thigh_contact", (k, 4)),
                 ("trunk_lowest", (k,)),
             )
         }
@@ -213,7 +213,7 @@ class MujocoQuadruped:
             leg_low = lowest_z(self.model, data, index.leg_geoms.ravel()).reshape(4, 3)
             out["foot_contact"][w] = leg_low[:, 2] < height
             out["leg_contact"][w] = leg_low.min(axis=1) < height
-            out["thigh_shank_contact"][w] = leg_low[:, :2].min(axis=1) < height
+            out["thigh_contact"][w] = leg_low[:, 0] < height
             out["trunk_lowest"][w] = lowest_z(self.model, data, index.trunk_geoms).min()
         return out
 

@@ -104,7 +104,7 @@ class EnvKernels:
         twist = np.concatenate([measured["lin_vel"], measured["ang_vel"]], axis=1)
         self.state_0.body_qd.assign(twist.astype(np.float32))
         m = self.buffers.measured
-        for name in ("com", "foot_contact", "leg_contact", "thigh_shank_contact", "trunk_lowest"):
+        for name in ("com", "foot_contact", "leg_contact", "thigh_contact", "trunk_lowest"):
             getattr(m, name).assign(measured[name].astype(np.float32))
         m.diverged.assign(~measured["finite"])
 

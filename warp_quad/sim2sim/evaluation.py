@@ -60,7 +60,7 @@ def mujoco_record(policy, rollout: dict, engine: MujocoQuadruped, *, seed: int, 
         rollout["rmp_choice"] if record_choice else None,
         leg_contact=rollout["leg_contact"],
         penalised_legs=tuple(engine.task.penalised_legs),
-        thigh_shank_contact=rollout.get("thigh_shank_contact"),
+        thigh_contact=rollout.get("thigh_contact"),
     )
     terms = [t for t in EPISODE_TERMS if randomize and getattr(engine.cfg.randomization, t)]
     return build_record(

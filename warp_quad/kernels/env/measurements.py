@@ -90,7 +90,7 @@ def measure_worlds(
         for leg in range(4):
             measured.foot_contact[n, leg] = 0.0
             measured.leg_contact[n, leg] = 0.0
-            measured.thigh_shank_contact[n, leg] = 0.0
+            measured.thigh_contact[n, leg] = 0.0
         return
     measured.com[n] = moment / mass
     measured.com_vel[n] = momentum / mass
@@ -100,8 +100,8 @@ def measure_worlds(
         for part in range(3):  # thigh, shank, foot
             z = world_shape_lowest_z(robot, n, robot.leg_shapes[leg, part], body_q)
             leg_low = wp.min(leg_low, z)
-            if part == 1:
-                measured.thigh_shank_contact[n, leg] = wp.where(leg_low < task.contact_height, 1.0, 0.0)
+            if part == 0:  # not the shank: its capsule ends in the foot, a centimetre off the ground with it
+                measured.thigh_contact[n, leg] = wp.where(z < task.contact_height, 1.0, 0.0)
             if part == 2:
                 measured.foot_contact[n, leg] = wp.where(z < task.contact_height, 1.0, 0.0)
         measured.leg_contact[n, leg] = wp.where(leg_low < task.contact_height, 1.0, 0.0)

@@ -89,7 +89,7 @@ def rewards_and_terminations(
     for leg in range(4):
         out.foot_contact_out[n, leg] = measured.foot_contact[n, leg]
         out.leg_contact_out[n, leg] = measured.leg_contact[n, leg]
-        out.thigh_shank_contact_out[n, leg] = measured.thigh_shank_contact[n, leg]
+        out.thigh_contact_out[n, leg] = measured.thigh_contact[n, leg]
         failed[leg] = leg_failed(episode, n, leg, t - 1)  # the failure as the step's physics had it
         out.failed_legs_out[n, leg] = failed[leg]
 

@@ -45,7 +45,7 @@ class Measurements:
     com_vel: wp.array(dtype=wp.vec3)
     foot_contact: wp.array2d(dtype=float)  # 0 / 1
     leg_contact: wp.array2d(dtype=float)  # 0 / 1, any part of the leg
-    thigh_shank_contact: wp.array2d(dtype=float)  # 0 / 1, the thigh or the shank (a leg down on more than its foot)
+    thigh_contact: wp.array2d(dtype=float)  # 0 / 1, the thigh (its lower end is the knee): a kneeling leg
     trunk_lowest: wp.array(dtype=float)  # lowest point of the trunk shapes [m]
     diverged: wp.array(dtype=bool)
 
@@ -60,7 +60,7 @@ class StepOutputs:
     com_target: wp.array(dtype=wp.vec3)
     foot_contact_out: wp.array2d(dtype=float)  # [N, 4] foot contact at the end of the step (before resets)
     leg_contact_out: wp.array2d(dtype=float)
-    thigh_shank_contact_out: wp.array2d(dtype=float)
+    thigh_contact_out: wp.array2d(dtype=float)
     failed_legs_out: wp.array2d(dtype=float)  # [N, 4] 1 for the legs that had failed during the step
     terminated: wp.array(dtype=bool)
     truncated: wp.array(dtype=bool)
@@ -74,7 +74,7 @@ WORLD_STATE = (EpisodeState, ActuationState, Measurements)
 STARTS_AT_ONE = frozenset({"stiffness_scale", "damping_scale", "joint_error_scale"})  # scales; every other field 0
 # fields newer than some stored env snapshots (checkpoints): absent, they start at 0 (no failure)
 ADDED_SINCE_SNAPSHOTS = frozenset(
-    {"failure_step", "failure_legs", "failed_legs_out", "thigh_shank_contact", "thigh_shank_contact_out"}
+    {"failure_step", "failure_legs", "failed_legs_out", "thigh_contact", "thigh_contact_out"}
 )
 
 
