@@ -280,16 +280,22 @@ def test_penalised_contact_ends_the_episode_only_when_asked(end_on_contact):
     assert not terminated.any()
 
 
-def test_thigh_contact_is_a_knee_on_the_ground_and_not_a_foot():
-    env = QuadrupedEnv(task="walk3", num_envs=N, device="cpu", seed=0, randomize=False)
+@pytest.mark.parametrize("end_on_thigh", [False, True])
+def test_thigh_contact_is_a_knee_on_the_ground_and_ends_the_episode_only_when_asked(end_on_thigh):
+    from warp_quad.env.config import TaskConfig
+
+    task = TaskConfig(name="walk4", end_on_thigh_contact=end_on_thigh)
+    env = QuadrupedEnv(task=task, num_envs=N, device="cpu", seed=0, randomize=False)
     env.reset()
     zero = np.zeros((N, env.layout.dofs_per_world))
     env.set_joint_state(standing_pose(env), zero)  # on four feet
-    info = env.score_current_state()[3]
+    _, terminated, _, info = env.score_current_state()
     assert torch.all(info["leg_contact"] == 1.0) and torch.all(info["thigh_contact"] == 0.0)
+    assert not terminated.any()
     env.set_joint_state(standing_pose(env, height=0.5 * env.standing_height), zero)  # sunk: the knees down too
-    info = env.score_current_state()[3]
+    _, terminated, _, info = env.score_current_state()
     assert torch.all(info["thigh_contact"] == 1.0)
+    assert torch.all(terminated == end_on_thigh)
 
 
 def test_penalised_contact_ends_the_episode_only_after_its_grace_period():
@@ -311,6 +317,8 @@ def test_a_grace_period_outside_the_episode_is_refused(grace):
 
     with pytest.raises(ConfigError, match="penalised_contact_grace_s"):
         TaskConfig(name="walk1", end_on_penalised_contact=True, penalised_contact_grace_s=grace)
+    with pytest.raises(ConfigError, match="end_on_thigh_contact must be true or false"):
+        TaskConfig(name="walk1", end_on_thigh_contact="yes")
 
 
 def test_graph_warm_up_step_leaves_the_worlds_where_they_were():

@@ -224,16 +224,21 @@ def test_evaluation_ends_episodes_by_falls_only_even_for_a_policy_trained_with_c
     cfg = update_from_dict(
         for_device("cpu"),
         {
-            "env": {"task": {"name": "walk1", "end_on_penalised_contact": True}, "num_envs": 2, "seed": 0},
+            "env": {
+                "task": {"name": "walk1", "end_on_penalised_contact": True, "end_on_thigh_contact": True},
+                "num_envs": 2,
+                "seed": 0,
+            },
             "run": {"method": "ours", "run_dir": str(tmp_path), "progress": False},
         },
     )
     train_env = make_env(cfg)
-    assert train_env.task.end_on_penalised_contact
+    assert train_env.task.end_on_penalised_contact and train_env.task.end_on_thigh_contact
     path = Runner(train_env, cfg, run_dir=tmp_path).save(tmp_path / "walk1_endcontact.pt")
     policy = load_policy(path, "cpu")
     env = make_eval_env(policy, num_envs=2, device="cpu", seed=0, randomize=False)
-    assert not env.task.end_on_penalised_contact and env.task.penalised_legs == ("LF", "RF", "RH")
+    assert not env.task.end_on_penalised_contact and not env.task.end_on_thigh_contact
+    assert env.task.penalised_legs == ("LF", "RF", "RH")
 
 
 def test_evaluation_records_the_rmp_the_env_applied_under_a_choice_override(tmp_path):

@@ -82,6 +82,8 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     assert studies["walk1_ours_endcontact_seed0"] == ["env.task.end_on_penalised_contact=true"]
     grace = ["env.task.end_on_penalised_contact=true", "env.task.penalised_contact_grace_s=2.0"]
     assert studies["walk1_ours_endcontact-grace2_seed0"] == grace
+    kneel = ["env.task.reward_weights.contact_penalty=-5.0", "env.task.end_on_thigh_contact=true"]
+    assert studies["walk1_ours_contact5-kneel_seed0"] == kneel
     assert names[-4:-2] == ["walk2_mappo_seed1", "walk1_ppo_seed1"] and entries[-3].seed == 1  # the baselines' seeds
     assert entries[-4].train_overrides == next(e for e in entries if e.name == "walk2_mappo_seed0").train_overrides
     # the MPC cells last: a planner beside the queue halves its speed

@@ -221,6 +221,9 @@ def default_plan() -> list[Entry]:
         # before the robot can rise onto its leg (0 % in 2026-12-25b)
         grace = (*end_on_contact, "env.task.penalised_contact_grace_s=2.0")
         entries.append(run("walk1_ours_endcontact-grace2_seed0", "walk1", "walk1", "ours", 0, grace))
+        # the heavier penalty with a knee down ending the episode: contact5 lies on its LH thigh (2026-12-25b)
+        kneeling_ends = (*heavier_contact, "env.task.end_on_thigh_contact=true")
+        entries.append(run("walk1_ours_contact5-kneel_seed0", "walk1", "walk1", "ours", 0, kneeling_ends))
         # second seeds of the two baselines that beat ours with one seed each (walk2 / mappo by 2.2 points, walk1 /
         # ppo by 4.3): whether that is the method or the seed
         entries.append(run("walk2_mappo_seed1", "table1", "walk2", "mappo", 1))

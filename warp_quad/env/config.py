@@ -163,6 +163,9 @@ class TaskConfig:
     """With end_on_penalised_contact: the first seconds of an episode in which a penalised leg touching the ground
     does not end it (its penalty still counts). The robot starts on four feet, so walk1 ending at once never gets
     to rise onto its one leg."""
+    end_on_thigh_contact: bool = False
+    """End the episode as a fall when a thigh (its lower end the knee) touches the ground: a robot kneeling or lying
+    on a leg it may use (walk1 with a heavier contact penalty rests on its LH thigh) stops there. Off by default."""
     failure_mode: str | None = None
     """A leg failure mid-episode: 'none'; 'lift' (from the failure on, the failed legs are penalised as walk3's LF
     is); 'limp' (their actuators give no torque: passive joints with `limp_damping` only)."""
@@ -201,6 +204,10 @@ class TaskConfig:
         require(
             isinstance(self.end_on_penalised_contact, bool),
             f"task.end_on_penalised_contact must be true or false, got {self.end_on_penalised_contact!r}",
+        )
+        require(
+            isinstance(self.end_on_thigh_contact, bool),
+            f"task.end_on_thigh_contact must be true or false, got {self.end_on_thigh_contact!r}",
         )
         require(
             is_number(self.penalised_contact_grace_s) and 0 <= self.penalised_contact_grace_s < self.episode_seconds,

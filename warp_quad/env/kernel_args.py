@@ -50,6 +50,7 @@ def task_args(task: TaskConfig, cfg: EnvConfig, control_dt: float, max_episode_s
     t.max_tilt = task.max_tilt
     t.end_on_penalised_contact = int(task.end_on_penalised_contact)
     t.contact_grace_steps = round(task.penalised_contact_grace_s / control_dt)
+    t.end_on_thigh_contact = int(task.end_on_thigh_contact)
     t.control_dt = control_dt
     t.max_episode_steps = max_episode_steps
     t.max_body_speed = cfg.sim.max_joint_velocity

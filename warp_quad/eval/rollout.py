@@ -159,16 +159,16 @@ def make_eval_env(
     randomisation.
 
     ``episode_seconds`` overrides the task's time limit (short smoke runs and docs examples only: Table 1
-    numbers use the task's own limit, which the evaluation record states). A training-only episode end
-    (``task.end_on_penalised_contact``) is switched off: every method is judged by the same falls, and its
-    penalised-leg contact is measured rather than ended.
+    numbers use the task's own limit, which the evaluation record states). The training-only episode ends
+    (``task.end_on_penalised_contact``, ``task.end_on_thigh_contact``) are switched off: every method is judged by
+    the same falls, and its penalised-leg and thigh contact are measured rather than ended.
     """
     changes = {
         "num_envs": int(num_envs),
         "device": device,
         "seed": int(seed),
         "randomization": {"enabled": bool(randomize)},
-        "task": {"end_on_penalised_contact": False},
+        "task": {"end_on_penalised_contact": False, "end_on_thigh_contact": False},
     }
     if episode_seconds is not None:
         changes["task"]["episode_seconds"] = float(episode_seconds)

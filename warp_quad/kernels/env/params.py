@@ -46,6 +46,7 @@ class TaskParams:
     max_tilt: float  # [rad], 0 disables
     end_on_penalised_contact: int  # 1: a penalised leg touching the ground ends the episode as a fall
     contact_grace_steps: int  # ... from this control step of the episode on (0: from the first)
+    end_on_thigh_contact: int  # 1: a thigh (the knee) touching the ground ends the episode as a fall
     control_dt: float  # [s]
     max_episode_steps: int
     max_body_speed: float  # [m/s or rad/s] faster bodies count as diverged

@@ -141,6 +141,10 @@ def rewards_and_terminations(
     if task.end_on_penalised_contact != 0 and t > task.contact_grace_steps:
         if wp.dot(inputs.leg_contact, inputs.penalised) > 0.0:
             fell = True
+    if task.end_on_thigh_contact != 0:
+        for leg in range(4):
+            if measured.thigh_contact[n, leg] > 0.0:
+                fell = True
     timed_out = t >= task.max_episode_steps
     out.terminated[n] = fell
     out.truncated[n] = timed_out and not fell
