@@ -262,14 +262,18 @@ def _standing_with_lf_folded(env):
     return q
 
 
-@pytest.mark.parametrize("end_on_contact", [False, True])
-def test_penalised_contact_ends_the_episode_only_when_asked(end_on_contact):
+def _env_at_rest(**task):
+    """A reset env of the task (TaskConfig fields), no randomisation, and a zero joint velocity to pose it with."""
     from warp_quad.env.config import TaskConfig
 
-    task = TaskConfig(name="walk3", end_on_penalised_contact=end_on_contact)
-    env = QuadrupedEnv(task=task, num_envs=N, device="cpu", seed=0, randomize=False)
+    env = QuadrupedEnv(task=TaskConfig(**task), num_envs=N, device="cpu", seed=0, randomize=False)
     env.reset()
-    zero = np.zeros((N, env.layout.dofs_per_world))
+    return env, np.zeros((N, env.layout.dofs_per_world))
+
+
+@pytest.mark.parametrize("end_on_contact", [False, True])
+def test_penalised_contact_ends_the_episode_only_when_asked(end_on_contact):
+    env, zero = _env_at_rest(name="walk3", end_on_penalised_contact=end_on_contact)
     env.set_joint_state(standing_pose(env), zero)  # all four feet down: LF is penalised
     _, terminated, truncated, info = env.score_current_state()
     assert torch.all(info["leg_contact"] == 1.0)
@@ -282,12 +286,7 @@ def test_penalised_contact_ends_the_episode_only_when_asked(end_on_contact):
 
 @pytest.mark.parametrize("end_on_thigh", [False, True])
 def test_thigh_contact_is_a_knee_on_the_ground_and_ends_the_episode_only_when_asked(end_on_thigh):
-    from warp_quad.env.config import TaskConfig
-
-    task = TaskConfig(name="walk4", end_on_thigh_contact=end_on_thigh)
-    env = QuadrupedEnv(task=task, num_envs=N, device="cpu", seed=0, randomize=False)
-    env.reset()
-    zero = np.zeros((N, env.layout.dofs_per_world))
+    env, zero = _env_at_rest(name="walk4", end_on_thigh_contact=end_on_thigh)
     env.set_joint_state(standing_pose(env), zero)  # on four feet
     _, terminated, _, info = env.score_current_state()
     assert torch.all(info["leg_contact"] == 1.0) and torch.all(info["thigh_contact"] == 0.0)
@@ -299,13 +298,9 @@ def test_thigh_contact_is_a_knee_on_the_ground_and_ends_the_episode_only_when_as
 
 
 def test_penalised_contact_ends_the_episode_only_after_its_grace_period():
-    from warp_quad.env.config import TaskConfig
-
-    task = TaskConfig(name="walk3", end_on_penalised_contact=True, penalised_contact_grace_s=0.06)
-    env = QuadrupedEnv(task=task, num_envs=N, device="cpu", seed=0, randomize=False)
+    env, zero = _env_at_rest(name="walk3", end_on_penalised_contact=True, penalised_contact_grace_s=0.06)
     assert env.control_dt == pytest.approx(0.02)  # the grace is three control steps
-    env.reset()
-    env.set_joint_state(standing_pose(env), np.zeros((N, env.layout.dofs_per_world)))  # LF down from the start
+    env.set_joint_state(standing_pose(env), zero)  # LF down from the start
     ended = [bool(env.score_current_state()[1].any()) for _ in range(5)]
     assert ended == [False, False, False, True, True]
 
