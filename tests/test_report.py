@@ -157,10 +157,10 @@ def test_thigh_contact_reaches_the_record_and_detail_row_and_older_records_have_
     terminated = np.zeros((horizon, episodes), bool)
     truncated = np.zeros((horizon, episodes), bool)
     truncated[-1] = True
-    limbs = np.zeros((horizon, episodes, 4), bool)
-    limbs[:, 0, 2] = True  # episode 0 lies on its LH leg all along
-    limbs[:2, 1, 3] = True  # episode 1 has its RH knee down for 2 steps
-    summary = summarize_episodes(np.zeros((horizon, episodes, 3)), terminated, truncated, thigh_contact=limbs)
+    thigh = np.zeros((horizon, episodes, 4), bool)
+    thigh[:, 0, 2] = True  # episode 0 lies on its LH leg all along
+    thigh[:2, 1, 3] = True  # episode 1 has its RH knee down for 2 steps
+    summary = summarize_episodes(np.zeros((horizon, episodes, 3)), terminated, truncated, thigh_contact=thigh)
     record = build_record(
         summary, task="walk1", method="ppo", checkpoint=None, seed=0, device="cpu", randomization=True,
         control_dt=0.02, max_episode_length=horizon, revision="abc123",

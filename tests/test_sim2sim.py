@@ -119,8 +119,8 @@ def test_host_measurements_equal_the_measurement_kernel_on_the_same_state():
         np.testing.assert_array_equal(measured["foot_contact"][w], views.foot_contact.numpy()[w])
         legs = clear.all(axis=1)
         np.testing.assert_array_equal(measured["leg_contact"][w][legs], views.leg_contact.numpy()[w][legs])
-        limbs = clear[:, 0]
-        np.testing.assert_array_equal(measured["thigh_contact"][w][limbs], views.thigh_contact.numpy()[w][limbs])
+        thighs = clear[:, 0]
+        np.testing.assert_array_equal(measured["thigh_contact"][w][thighs], views.thigh_contact.numpy()[w][thighs])
     assert views.foot_contact.numpy().sum() > 0
 
 

@@ -269,10 +269,10 @@ def summarize_episodes(
     penalised_any = None
     if leg_contact is not None and penalised_legs:
         penalised_any = any_leg_contact_fraction(leg_contact, alive, [LEGS.index(leg) for leg in penalised_legs])
-    limbs_per_leg = limbs_any = None
+    thigh_per_leg = thigh_any = None
     if thigh_contact is not None:
-        limbs_per_leg = leg_contact_fractions(thigh_contact, alive)
-        limbs_any = any_leg_contact_fraction(thigh_contact, alive, range(len(LEGS)))
+        thigh_per_leg = leg_contact_fractions(thigh_contact, alive)
+        thigh_any = any_leg_contact_fraction(thigh_contact, alive, range(len(LEGS)))
     return EpisodeSummary(
         episodes=outcome.num_episodes,
         com_abs_dev_mean=tuple(float(v) for v in per_episode.mean(axis=0)),
@@ -290,6 +290,6 @@ def summarize_episodes(
         tracking_successes=tracking,
         tracking_ci95=wilson_interval(tracking, outcome.num_episodes),
         planar_com_dev_mean=float(planar.mean()),
-        thigh_contact_per_leg=limbs_per_leg,
-        thigh_contact_any=limbs_any,
+        thigh_contact_per_leg=thigh_per_leg,
+        thigh_contact_any=thigh_any,
     )

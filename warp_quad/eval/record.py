@@ -24,7 +24,7 @@ Fields (all distances in metres, lengths in control steps unless a field says ot
     leg_contact         null (not recorded), or {"per_leg": {"LF": f, ...}: fraction of alive steps each leg touched
                         the ground, "penalised_legs": [...] (the task's), "penalised_any": fraction of alive steps
                         with at least one penalised leg down, null when the task penalises none}   (new in /2)
-    thigh_contact optional (absent in older records): {"per_leg": {"LF": f, ...}, "any": f}: fractions of alive
+    thigh_contact       optional (absent in older records): {"per_leg": {"LF": f, ...}, "any": f}: fractions of alive
                         steps on which a leg's thigh (its lower end the knee) touched the ground, and on which any
                         leg's did: a robot kneeling or lying on a leg it may use passes as standing on it otherwise
     tracking_success    optional (absent in older records): {"count": k, "rate", "ci95", "interval": "wilson",
@@ -117,9 +117,9 @@ def build_record(
             "penalised_legs": list(summary.penalised_legs),
             "penalised_any": summary.penalised_contact_any,
         }
-    limbs = None
+    thigh = None
     if summary.thigh_contact_per_leg is not None:
-        limbs = {
+        thigh = {
             "per_leg": {leg: float(v) for leg, v in zip(LEGS, summary.thigh_contact_per_leg)},
             "any": summary.thigh_contact_any,
         }
@@ -164,8 +164,8 @@ def build_record(
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "extra": dict(extra or {}),
     }
-    if limbs is not None:
-        record["thigh_contact"] = limbs
+    if thigh is not None:
+        record["thigh_contact"] = thigh
     if failure is not None:
         record["failure"] = failure
     validate_record(record, "build_record")
@@ -251,13 +251,12 @@ def validate_record(record: dict, where: str) -> dict:
             raise ValueError(f"{where}: leg_contact.penalised_legs must list legs of per_leg, got {legs!r}")
         if legs and not (isinstance(any_down, (int, float)) and 0.0 <= any_down <= 1.0):
             raise ValueError(f"{where}: leg_contact.penalised_any must be a fraction in [0, 1], got {any_down!r}")
-    limbs = record.get("thigh_contact")
-    if limbs is not None:
-        fractions = [*(limbs.get("per_leg") or {}).values(), limbs.get("any")]
-        if set(limbs.get("per_leg") or {}) != set(LEGS) or not all(
-            isinstance(v, (int, float)) and 0.0 <= v <= 1.0 for v in fractions
-        ):
-            raise ValueError(f"{where}: thigh_contact needs per_leg fractions of {LEGS} and any, got {limbs!r}")
+    thigh = record.get("thigh_contact")
+    if thigh is not None:
+        per_leg = thigh.get("per_leg") or {}
+        fractions = [*per_leg.values(), thigh.get("any")]
+        if set(per_leg) != set(LEGS) or not all(isinstance(v, (int, float)) and 0.0 <= v <= 1.0 for v in fractions):
+            raise ValueError(f"{where}: thigh_contact needs per_leg fractions of {LEGS} and any, got {thigh!r}")
     if "failure" in record:
         validate_failure(record["failure"], where)
     return record
@@ -319,8 +318,8 @@ def penalised_contact_text(record: dict) -> str:
 
 def thigh_contact_text(record: dict) -> str:
     """'31.0%': alive steps with any leg's thigh (or knee) on the ground; '—' where the record has none (older)."""
-    limbs = record.get("thigh_contact")
-    return "—" if limbs is None else f"{100 * limbs['any']:.1f}%"
+    thigh = record.get("thigh_contact")
+    return "—" if thigh is None else f"{100 * thigh['any']:.1f}%"
 
 
 def detail_row(record: dict) -> str:

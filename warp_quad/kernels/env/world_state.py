@@ -72,7 +72,7 @@ class StepOutputs:
 # the per-world state: what decides a world's next steps (cloned by the MPC, snapshot by get_state)
 WORLD_STATE = (EpisodeState, ActuationState, Measurements)
 STARTS_AT_ONE = frozenset({"stiffness_scale", "damping_scale", "joint_error_scale"})  # scales; every other field 0
-# fields newer than some stored env snapshots (checkpoints): absent, they start at 0 (no failure)
+# fields newer than some stored env snapshots (checkpoints): absent, they start at 0 (no failure, no thigh down)
 ADDED_SINCE_SNAPSHOTS = frozenset(
     {"failure_step", "failure_legs", "failed_legs_out", "thigh_contact", "thigh_contact_out"}
 )
