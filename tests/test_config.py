@@ -84,7 +84,7 @@ def test_reward_weights_default_from_the_term_table_and_reject_unknown_terms():
 
     weights = TaskConfig(name="walk3", reward_weights={"angle": 0.5}).reward_weights
     assert list(weights) == [t.name for t in REWARD_TERMS]  # table order, for the kernel's weight array
-    assert weights == {"gap": 1.0, "angle": 0.5, "contact_penalty": -1.0}
+    assert weights == {"gap": 1.0, "angle": 0.5, "contact_penalty": -1.0, "fall": 0.0}
     with pytest.raises(ConfigError, match=r"unknown reward term\(s\) \['speed'\] in task.reward_weights; known: gap"):
         TaskConfig(reward_weights={"speed": 1.0})
     with pytest.raises(ConfigError, match="task.reward_weights.gap must be a finite number"):

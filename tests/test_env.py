@@ -34,7 +34,7 @@ def test_shapes_and_dims(env):
     assert obs.device == env.device == torch.device("cpu")
     obs, state, reward, terminated, truncated, info = env.step(torch.zeros(N, 4, 3))
     assert reward.shape == (N, 4) and terminated.dtype == torch.bool and truncated.shape == (N,)
-    assert set(info["reward_terms"]) == {"gap", "angle", "contact_penalty"}
+    assert set(info["reward_terms"]) == {"gap", "angle", "contact_penalty", "fall"}
     assert info["com_error"].shape == (N, 3) and info["foot_contact"].shape == (N, 4)
 
 
@@ -125,6 +125,24 @@ def test_penalised_foot_on_ground_triggers_penalty():
     env.set_joint_state(q, np.zeros((N, env.layout.dofs_per_world)))
     reward, terminated, truncated, info = env.score_current_state()
     assert torch.all(info["reward_terms"]["contact_penalty"] == 0.0)
+
+
+def test_fall_term_charges_the_step_that_ends_in_a_fall():
+    from warp_quad.env.config import TaskConfig
+
+    scored = []
+    for weights in (None, {"fall": -200.0}):
+        env = QuadrupedEnv(task=TaskConfig(name="walk4", reward_weights=weights), num_envs=N, device="cpu", seed=0)
+        env.reset()
+        q = standing_pose(env)
+        q[1, 2] = 0.5 * env.task.min_base_height  # world 1's trunk below the fall height, the others standing
+        env.set_joint_state(q, np.zeros((N, env.layout.dofs_per_world)))
+        scored.append(env.score_current_state())
+    (reward, terminated, truncated, info), (charged, charged_terminated, _, charged_info) = scored
+    assert terminated.tolist() == [False, True, False, False] == charged_terminated.tolist()
+    assert torch.all(info["reward_terms"]["fall"] == 0.0)  # weight 0 by default: the paper's reward
+    assert charged_info["reward_terms"]["fall"].tolist() == [0.0, -200.0, 0.0, 0.0]
+    torch.testing.assert_close(charged - reward, torch.tensor([0.0, -50.0, 0.0, 0.0]).unsqueeze(1).expand(N, 4))
 
 
 def test_reward_weights_scale_their_terms_and_agent_rewards():

@@ -2,7 +2,8 @@
 
 R = gamma_r^t * sum_legs r_gap + r_angle - w_c * sum_{penalised legs} C_leg (Wang et al. 2024), with
 r_gap = exp(-(|dx| + |dy| + |dz|)) of the centre of mass minus its target and r_angle = exp(-psi) of the angle
-between the trunk's posture axis and world z.
+between the trunk's posture axis and world z. Beyond the paper, a fall term (weight 0 by default) charges the step
+on which an episode ends in a fall.
 
 Every term is a `wp.func` from one world's `RewardInputs` to a value per leg (agent); agent i receives
 sum_k weight_k * value_k[i], and the term buffer [N, K] holds each weighted term summed over the legs, in
@@ -38,6 +39,7 @@ class RewardInputs:
     gap_decay_weight: float  # gamma_r^t
     leg_contact: wp.vec4  # 1 where any part of the leg touches the ground
     penalised: wp.vec4  # 1 for legs the task penalises
+    fell: float  # 1 when this step ends the episode as a fall (not the time limit)
 
 
 @wp.func
@@ -57,6 +59,11 @@ def penalised_contact(s: RewardInputs) -> wp.vec4:
     return wp.cw_mul(s.leg_contact, s.penalised)
 
 
+@wp.func
+def fall(s: RewardInputs) -> wp.vec4:
+    return wp.vec4(0.25 * s.fell)
+
+
 class RewardTerm(NamedTuple):
     name: str
     func: wp.Function  # RewardInputs -> wp.vec4, one value per leg
@@ -68,6 +75,7 @@ REWARD_TERMS = (
     RewardTerm("gap", gap_reward, 1.0, "gamma_r^t r_gap, received by every agent (the paper's sum over legs)"),
     RewardTerm("angle", angle_reward, 0.25, "r_angle, a team term: each of the four agents receives a quarter"),
     RewardTerm("contact_penalty", penalised_contact, -1.0, "C_leg of the agent's own leg if penalised; weight -w_c"),
+    RewardTerm("fall", fall, 0.0, "1 on the step that ends an episode in a fall, a quarter to each agent; weight -w_f"),
 )
 REWARD_TERM_NAMES = tuple(term.name for term in REWARD_TERMS)
 _TERM_FUNCS = tuple(term.func for term in REWARD_TERMS)
@@ -127,14 +135,6 @@ def rewards_and_terminations(
     inputs.penalised = task.penalised
     if task.failure_lift != 0:
         inputs.penalised = wp.max(task.penalised, failed)  # a lifted failed leg is penalised like walk3's LF
-    agent_reward = wp.vec4(0.0)
-    for k in range(wp.static(len(REWARD_TERMS))):
-        weighted = task.reward_weights[k] * wp.static(_TERM_FUNCS[k])(inputs)
-        agent_reward += weighted
-        out.reward_terms[n, k] = weighted[0] + weighted[1] + weighted[2] + weighted[3]
-    for leg in range(4):
-        out.reward[n, leg] = agent_reward[leg]
-
     fell = measured.trunk_lowest[n] < task.contact_height or base_pos[2] < task.min_base_height
     if task.max_tilt > 0.0 and psi > task.max_tilt:
         fell = True
@@ -145,6 +145,15 @@ def rewards_and_terminations(
         for leg in range(4):
             if measured.thigh_contact[n, leg] > 0.0:
                 fell = True
+    inputs.fell = wp.where(fell, 1.0, 0.0)
+    agent_reward = wp.vec4(0.0)
+    for k in range(wp.static(len(REWARD_TERMS))):
+        weighted = task.reward_weights[k] * wp.static(_TERM_FUNCS[k])(inputs)
+        agent_reward += weighted
+        out.reward_terms[n, k] = weighted[0] + weighted[1] + weighted[2] + weighted[3]
+    for leg in range(4):
+        out.reward[n, leg] = agent_reward[leg]
+
     timed_out = t >= task.max_episode_steps
     out.terminated[n] = fell
     out.truncated[n] = timed_out and not fell
