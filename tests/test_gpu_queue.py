@@ -110,6 +110,11 @@ def test_without_samples_each_task_gets_its_campaign_budget(queue, monkeypatch):
     command = queue.train_command(walk1)
     assert command[command.index("--max-samples") + 1] == "120000000"
     assert not any(item.startswith("run.max_samples") for item in command)  # the budget goes to --max-samples only
+    # a line added to queue.tsv by hand without its budget trains to its task's (2026-12-25d: it trained to 11M)
+    by_hand = queue.Entry("walk1_mappo_seed1", "table1", "walk1", "mappo", 1, [])
+    assert by_hand.samples == 120_000_000
+    command = queue.train_command(by_hand)
+    assert command[command.index("--max-samples") + 1] == "120000000"
 
 
 def test_run_overrides_go_onto_every_new_run_and_only_settings_that_do_not_learn(queue, monkeypatch, capsys):

@@ -80,12 +80,13 @@ class Entry:
 
     @property
     def samples(self) -> int:
-        """The run's budget: its own override of run.max_samples (for example 1e8), else SAMPLES."""
+        """The run's budget: its own override of run.max_samples (for example 1e8), else the task's (budget: the
+        campaign's, or SAMPLES when set), so that a line added by hand without one does not train short."""
         for item in self.overrides:
             key, _, value = item.partition("=")
             if key in ("run.max_samples", "max_samples"):
                 return int(float(value))
-        return SAMPLES
+        return budget(self.task)
 
     @property
     def train_overrides(self) -> list[str]:
