@@ -84,15 +84,17 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     assert studies["walk1_ours_endcontact-grace2_seed0"] == grace
     kneel = ["env.task.reward_weights.contact_penalty=-5.0", "env.task.end_on_thigh_contact=true"]
     assert studies["walk1_ours_contact5-kneel_seed0"] == kneel
-    for charge in (200, 500):  # and a fall costing the robot something, so that dying is no way out of the penalty
+    for charge in (500, 1000):  # and a fall costing the robot something, so that dying is no way out of the penalty
         fall = [*kneel, f"env.task.reward_weights.fall=-{charge}.0"]
         assert studies[f"walk1_ours_contact5-kneel-fall{charge}_seed0"] == fall
+    assert studies["walk1_ours_endcontact-grace2-fall500_seed0"] == [*grace, "env.task.reward_weights.fall=-500.0"]
     baseline_seeds = ["walk2_mappo_seed1", "walk1_ppo_seed1", "walk1_mappo_seed1"]
     assert [n for n in names if n in baseline_seeds] == baseline_seeds  # the baselines' second seeds
-    assert {e.seed for e in entries if e.name in baseline_seeds} == {1} and names[-3] == "walk1_mappo_seed1"
+    assert {e.seed for e in entries if e.name in baseline_seeds} == {1}
     seed0 = {e.name: e.train_overrides for e in entries if e.name in ("walk2_mappo_seed0", "walk1_mappo_seed0")}
     assert entries[names.index("walk2_mappo_seed1")].train_overrides == seed0["walk2_mappo_seed0"]
-    assert entries[-3].train_overrides == seed0["walk1_mappo_seed0"]  # the budget the mistaken 11M run lacked
+    walk1_mappo_seed1 = entries[names.index("walk1_mappo_seed1")]
+    assert walk1_mappo_seed1.train_overrides == seed0["walk1_mappo_seed0"]  # the budget the mistaken 11M run lacked
     # the MPC cells last: a planner beside the queue halves its speed
     assert names[-2:] == ["walk4_mpc", "walk2_mpc"] and not any(e.trains for e in entries[-2:])
     assert all(e.samples == 5_000_000 for e in entries if e.trains)  # SAMPLES, when set, is every run's budget

@@ -230,12 +230,16 @@ def default_plan() -> list[Entry]:
         entries.append(run("walk2_mappo_seed1", "table1", "walk2", "mappo", 1))
         entries.append(run("walk1_ppo_seed1", "table1", "walk1", "ppo", 1))
         # ending on a kneel made dying the cheapest way out of the spawn's contact penalty (0.3 s episodes,
-        # 2026-12-25c): a fall now costs the robot about two thirds of, or more than, the discounted value of living
-        for charge in (200, 500):
+        # 2026-12-25c): a fall now costs the robot something. On the CPU (results/cpu_fall_penalty_2026-12-25/) a
+        # charge of 200 only slowed the collapse of the episodes; 500 and 1000 held them at 70-100 steps
+        for charge in (500, 1000):
             fall = (*kneeling_ends, f"env.task.reward_weights.fall=-{charge}.0")
             entries.append(run(f"walk1_ours_contact5-kneel-fall{charge}_seed0", "walk1", "walk1", "ours", 0, fall))
         # and walk1 / mappo's (below ours with seed 0; a seed 1 trained to 11M by mistake reached 99.3 %, 2026-12-25d)
         entries.append(run("walk1_mappo_seed1", "table1", "walk1", "mappo", 1))
+        # the grace run's episodes end on the first touch after 2 s, at no cost: the same with a touch costing 500
+        grace_fall = (*grace, "env.task.reward_weights.fall=-500.0")
+        entries.append(run("walk1_ours_endcontact-grace2-fall500_seed0", "walk1", "walk1", "ours", 0, grace_fall))
     # the MPC cells last: a planner beside the queue halves its speed (docs/PERFORMANCE.md, 2026-12-25), and on walk3,
     # walk2 and walk1 the 16-episode probes that stand for the cells until then show a planner that does not do the
     # task, which more episodes would only measure more tightly
