@@ -103,7 +103,8 @@ def restore(root: Path) -> int:
     paths = [p for p in paths if p]
     set_exclude_block(root, [])
     if paths:  # the index entries of the commit hide saw; the files on disk were never touched
-        git("reset", "-q", head, "--pathspec-from-file=-", "--pathspec-file-nul", root=root, input_text="\0".join(paths))
+        listed = "\0".join(paths)
+        git("reset", "-q", head, "--pathspec-from-file=-", "--pathspec-file-nul", root=root, input_text=listed)
     state.unlink()
     print(f"restored {len(paths)} files to the index")
     return 0
