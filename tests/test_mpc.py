@@ -82,6 +82,7 @@ def test_bad_planner_settings_are_clear_errors():
         ({"lean": -0.01}, "mpc.lean"),
         ({"swing_share": -0.1}, "mpc.swing_share"),
         ({"contact_weight": -1.0}, "mpc.contact_weight"),
+        ({"fall_cost": -100.0}, "mpc.fall_cost"),
     ]:
         with pytest.raises(ConfigError, match=words):
             PlannerConfig(**fields)
@@ -237,6 +238,22 @@ def test_a_heavier_contact_weight_charges_the_planner_for_a_penalised_leg_down_a
     candidates = torch.zeros(1, 2, TINY["knots"], 12)
     drop = plain.rollout_returns(candidates.clone()).clone() - heavy.rollout_returns(candidates.clone())
     assert torch.all(drop >= 4.0)  # four extra penalties per step at least once: LF stays down all horizon long
+
+
+def test_a_fall_cost_charges_a_falling_candidate_once_and_leaves_the_task_alone():
+    env = QuadrupedEnv(task="walk4", num_envs=1, device="cpu", seed=1, randomize=False)
+    env.reset()
+    q = env.model.joint_q.numpy().copy()
+    q[2] = 0.5 * env.task.min_base_height  # the trunk below the fall height: every candidate falls on its first step
+    env.set_joint_state(q[None], np.zeros((1, env.layout.dofs_per_world)))
+    cfg = dict(TINY, samples=2)
+    plain = SamplingPlanner(env, PlannerConfig(**cfg), seed=0)
+    charged = SamplingPlanner(env, PlannerConfig(**cfg, fall_cost=100.0), seed=0)
+    assert charged.planning.task.reward_weights["fall"] == -100.0
+    assert env.task.reward_weights["fall"] == 0.0  # the evaluated env keeps the task's reward
+    candidates = torch.zeros(1, 2, TINY["knots"], 12)
+    drop = plain.rollout_returns(candidates.clone()).clone() - charged.rollout_returns(candidates.clone())
+    torch.testing.assert_close(drop, torch.full_like(drop, 100.0))  # once: a fallen candidate earns nothing more
 
 
 def test_effort_term_charges_the_squared_offsets_and_a_heavy_one_keeps_the_standing_plan():

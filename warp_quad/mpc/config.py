@@ -85,6 +85,11 @@ class PlannerConfig:
     """The objective's penalised-contact term as a multiple of the task's weight (the paper's reward: 1). The
     evaluated robot's metrics do not depend on it; a heavier one makes the planner hold the penalised legs up."""
 
+    fall_cost: float = 0.0
+    """What a candidate pays in the objective on the step its episode would end in a fall (the reward's `fall`
+    term at weight -fall_cost in the planning worlds; 0: the paper's reward, where a fall only forgoes the rest of
+    the horizon's reward, a few tens over a short horizon). The evaluated robot's metrics do not depend on it."""
+
     def __post_init__(self):
         def integer_at_least(name, low):
             value = getattr(self, name)
@@ -123,6 +128,7 @@ class PlannerConfig:
             "stride_feedback",
             "lean",
             "contact_weight",
+            "fall_cost",
         ):
             weight = getattr(self, name)
             if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight >= 0:

@@ -38,13 +38,16 @@ from warp_quad.mpc.update import candidate_weights, combine_candidates
 ACTION_DIM = 12  # 4 legs x 3 joint offsets
 
 
-def planning_env_config(env_cfg, worlds: int, contact_weight: float = 1.0):
-    """The evaluated env's config with `worlds` worlds, no per-step actuator noise (see the module docstring) and
-    its reward's penalised-contact weight times `contact_weight` (the planner's objective only)."""
+def planning_env_config(env_cfg, worlds: int, contact_weight: float = 1.0, fall_cost: float = 0.0):
+    """The evaluated env's config with `worlds` worlds, no per-step actuator noise (see the module docstring), its
+    reward's penalised-contact weight times `contact_weight` and a fall charged `fall_cost` on top of the task's
+    own fall weight (the planner's objective only)."""
     randomization = dataclasses.replace(env_cfg.randomization, joint_dynamic_error=0.0)
     task = env_cfg.task
-    if contact_weight != 1.0:
-        weights = {**task.reward_weights, "contact_penalty": contact_weight * task.reward_weights["contact_penalty"]}
+    if contact_weight != 1.0 or fall_cost != 0.0:
+        weights = dict(task.reward_weights)
+        weights["contact_penalty"] = contact_weight * weights["contact_penalty"]
+        weights["fall"] = weights["fall"] - fall_cost
         task = dataclasses.replace(task, reward_weights=weights)
     return dataclasses.replace(env_cfg, num_envs=worlds, world_offset=0, randomization=randomization, task=task)
 
@@ -56,7 +59,9 @@ class SamplingPlanner:
         self.env, self.cfg = env, cfg
         robots, samples, horizon, knots = env.num_envs, cfg.samples, cfg.horizon, cfg.knots
         self.planning_worlds = check_planning_budget(cfg, robots, str(env.device))
-        self.planning = QuadrupedEnv(planning_env_config(env.cfg, self.planning_worlds, cfg.contact_weight))
+        self.planning = QuadrupedEnv(
+            planning_env_config(env.cfg, self.planning_worlds, cfg.contact_weight, cfg.fall_cost)
+        )
         self.planning.reset()
         self.cloner = WorldCloner(env, self.planning, samples)
         self._step_phases = self.planning.control_step_phases()
