@@ -64,3 +64,15 @@ def test_hide_refuses_a_staged_change(checkout, load_tool, capsys):
     assert tool.main(["hide", "--root", str(checkout)]) == 2
     assert "staged changes" in capsys.readouterr().err
     assert set(git(checkout, "ls-files").split()) == set(FILES)
+
+
+def test_hide_with_nothing_to_hide_changes_nothing(tmp_path, load_tool, capsys):
+    tool = load_tool("lease_tree")
+    git(tmp_path, "init", "-q")
+    (tmp_path / "README.md").write_text("x\n")
+    git(tmp_path, "add", "README.md")
+    git(tmp_path, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "only a readme")
+    assert tool.main(["hide", "--root", str(tmp_path)]) == 0
+    assert "nothing to hide" in capsys.readouterr().out
+    assert tool.main(["restore", "--root", str(tmp_path)]) == 2  # no state was left behind
+    assert git(tmp_path, "ls-files").split() == ["README.md"]

@@ -86,6 +86,9 @@ def hide(root: Path) -> int:
         print("lease_tree.py: the index has staged changes; commit or unstage them first", file=sys.stderr)
         return 2
     paths = hideable(root)
+    if not paths:
+        print("nothing to hide")
+        return size(root)
     head = git("rev-parse", "HEAD", root=root).strip()
     state.write_text("\n".join([head, *paths]) + "\n")  # first, so that restore can always undo what follows
     git("rm", "-q", "--cached", "--pathspec-from-file=-", "--pathspec-file-nul", root=root, input_text="\0".join(paths))
