@@ -43,12 +43,10 @@ def planning_env_config(env_cfg, worlds: int, contact_weight: float = 1.0, fall_
     reward's penalised-contact weight times `contact_weight` and a fall charged `fall_cost` on top of the task's
     own fall weight (the planner's objective only)."""
     randomization = dataclasses.replace(env_cfg.randomization, joint_dynamic_error=0.0)
-    task = env_cfg.task
-    if contact_weight != 1.0 or fall_cost != 0.0:
-        weights = dict(task.reward_weights)
-        weights["contact_penalty"] = contact_weight * weights["contact_penalty"]
-        weights["fall"] = weights["fall"] - fall_cost
-        task = dataclasses.replace(task, reward_weights=weights)
+    weights = dict(env_cfg.task.reward_weights)
+    weights["contact_penalty"] *= contact_weight
+    weights["fall"] -= fall_cost
+    task = dataclasses.replace(env_cfg.task, reward_weights=weights)
     return dataclasses.replace(env_cfg, num_envs=worlds, world_offset=0, randomization=randomization, task=task)
 
 
