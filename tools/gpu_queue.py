@@ -240,6 +240,14 @@ def default_plan() -> list[Entry]:
         # the grace run's episodes end on the first touch after 2 s, at no cost: the same with a touch costing 500
         grace_fall = (*grace, "env.task.reward_weights.fall=-500.0")
         entries.append(run("walk1_ours_endcontact-grace2-fall500_seed0", "walk1", "walk1", "ours", 0, grace_fall))
+        # with a fall charged the robot stands on its foot again but taps with the front feet, 19 % of the steps
+        # all through the episode (2026-12-25e): heavier penalties, with the charge scaled so that dying at the
+        # spawn stays dearer than rising (neither collapsed in 40 CPU iterations, cpu_fall_penalty_2026-12-25)
+        for weight, charge in ((20, 4000), (10, 2000)):
+            heavy = (f"env.task.reward_weights.contact_penalty=-{weight}.0", "env.task.end_on_thigh_contact=true")
+            fall = (*heavy, f"env.task.reward_weights.fall=-{charge}.0")
+            name = f"walk1_ours_contact{weight}-kneel-fall{charge}_seed0"
+            entries.append(run(name, "walk1", "walk1", "ours", 0, fall))
     # the MPC cells last: a planner beside the queue halves its speed (docs/PERFORMANCE.md, 2026-12-25), and on walk3,
     # walk2 and walk1 the 16-episode probes that stand for the cells until then show a planner that does not do the
     # task, which more episodes would only measure more tightly
