@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--checkpoint", help="learner checkpoint or exported policy")
     source.add_argument("--policy", choices=("random", "zero"), help="scripted joint offsets instead of a policy")
-    parser.add_argument("--task", default="walk1", help="task of a scripted policy (a checkpoint brings its own)")
+    parser.add_argument("--task", help="task of a scripted policy (default walk1; a checkpoint brings its own)")
     parser.add_argument("--worlds", type=int, default=32)
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--seed", type=int, default=1)
@@ -78,18 +78,16 @@ def main(argv: list[str] | None = None) -> int:
     import numpy as np
     import torch
 
-    from warp_quad.eval.rollout import load_policy, make_eval_env, scripted_policy
+    from warp_quad.eval.rollout import make_eval_env, policy_from_args
     from warp_quad.kernels.conventions import LEGS
     from warp_quad.utils.atomic_io import write_json_atomic
     from warp_quad.utils.provenance import git_revision
 
-    if args.checkpoint:
-        policy = load_policy(args.checkpoint, args.device)
-    else:
-        try:
-            policy = scripted_policy(args.policy, args.task, args.device, seed=args.seed)
-        except ValueError as error:
-            parser.error(str(error))
+    task = args.task or (None if args.checkpoint else "walk1")
+    try:
+        policy = policy_from_args(args.checkpoint, args.policy, task, args.device, args.seed)
+    except ValueError as error:
+        parser.error(str(error))
     legs = [LEGS.index(leg) for leg in policy.env_config.task.penalised_legs]
     if not legs:
         parser.error(f"task {policy.task} has no penalised leg")
