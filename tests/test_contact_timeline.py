@@ -42,11 +42,14 @@ def test_a_standing_robot_on_walk1_keeps_its_penalised_legs_down_once_it_has_lan
 def test_bad_input_exits_2_before_any_rollout(tool, tmp_path, capsys):
     existing = tmp_path / "kept.json"
     existing.write_text("{}")
+    garbage = tmp_path / "garbage.pt"
+    garbage.write_bytes(b"not a checkpoint")
     for argv, message in (
         ([str(existing), "--policy", "zero"], "exists"),
         ([str(tmp_path / "a.json"), "--policy", "zero", "--worlds", "0"], "--worlds must be >= 1"),
         ([str(tmp_path / "a.json"), "--checkpoint", str(tmp_path / "none.pt")], "no checkpoint"),
         ([str(tmp_path / "a.json"), "--policy", "zero", "--task", "walk4"], "no penalised leg"),
+        ([str(tmp_path / "a.json"), "--checkpoint", str(garbage)], "garbage.pt"),
     ):
         with pytest.raises(SystemExit) as exit_info:
             tool.main(argv)

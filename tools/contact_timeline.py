@@ -80,13 +80,14 @@ def main(argv: list[str] | None = None) -> int:
 
     from warp_quad.eval.rollout import make_eval_env, policy_from_args
     from warp_quad.kernels.conventions import LEGS
+    from warp_quad.learn.checkpoint import CheckpointError
     from warp_quad.utils.atomic_io import write_json_atomic
     from warp_quad.utils.provenance import git_revision
 
     task = args.task or (None if args.checkpoint else "walk1")
     try:
         policy = policy_from_args(args.checkpoint, args.policy, task, args.device, args.seed)
-    except ValueError as error:
+    except (ValueError, OSError, CheckpointError) as error:  # a bad --task, an unreadable or foreign checkpoint
         parser.error(str(error))
     legs = [LEGS.index(leg) for leg in policy.env_config.task.penalised_legs]
     if not legs:

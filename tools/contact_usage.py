@@ -89,7 +89,7 @@ def main(argv=None) -> int:
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--checkpoint", help="learner checkpoint or exported policy")
     source.add_argument("--policy", choices=("random", "zero"), help="scripted joint offsets instead of a policy")
-    parser.add_argument("--task", default="walk4", help="task of a scripted policy (a checkpoint brings its own)")
+    parser.add_argument("--task", help="task of a scripted policy (default walk4; a checkpoint brings its own)")
     parser.add_argument("--worlds", type=int, default=32)
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--seed", type=int, default=1)
@@ -106,17 +106,15 @@ def main(argv=None) -> int:
     if out.exists():
         parser.error(f"{out} exists: choose a new file")
 
-    from warp_quad.eval.rollout import load_policy, scripted_policy
+    from warp_quad.eval.rollout import policy_from_args
+    from warp_quad.learn.checkpoint import CheckpointError
     from warp_quad.utils.atomic_io import write_json_atomic
     from warp_quad.utils.provenance import git_revision
 
-    if args.checkpoint:
-        policy = load_policy(args.checkpoint, args.device)
-    else:
-        try:
-            policy = scripted_policy(args.policy, args.task, args.device, seed=args.seed)
-        except ValueError as error:
-            parser.error(str(error))
+    try:
+        policy = policy_from_args(args.checkpoint, args.policy, args.task, args.device, args.seed)
+    except (ValueError, OSError, CheckpointError) as error:  # a bad --task, an unreadable or foreign checkpoint
+        parser.error(str(error))
     sim = policy.env_config.sim
     record = {
         "policy": args.checkpoint or args.policy,
