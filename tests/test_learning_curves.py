@@ -39,3 +39,22 @@ def test_figure_has_a_column_per_task_and_a_line_per_run(tmp_path):
     axes = figure.get_axes()
     assert len(axes) == 6 and axes[0].get_title() == "walk4" and axes[1].get_title() == "walk3"
     assert len(axes[0].get_lines()) == 1 and len(axes[2].get_lines()) == 2  # success: training line + eval markers
+
+
+def test_curves_table_has_the_first_checkpoint_at_the_level_and_the_drop_from_the_best(tmp_path):
+    from warp_quad.eval.learning import curves_markdown
+
+    run = tmp_path / "walk1_ours_seed1"
+    (run / "eval").mkdir(parents=True)
+    (run / "metrics.csv").write_text("iteration,samples,mean_episode_length,success_fraction,action_noise\n1,1,1,1,1\n")
+    points = [(1e6, 0.5, 0.0), (2e6, 0.96, 0.9), (3e6, 1.0, 0.97), (4e6, 1.0, 1.0), (5e6, 0.93, 0.91)]
+    curve = [{"samples": n, "success": s, "tracking_success": t} for n, s, t in points]
+    (run / "eval" / "curve_seed0.json").write_text(json.dumps({"curve": curve}))
+    table = curves_markdown(
+        [read_learning_run(run, "walk1", "ours", 1), read_learning_run(_run(tmp_path, "x"), "walk4", "m", 0)]
+    )
+    rows = [line for line in table.splitlines() if line.startswith("| walk")]
+    assert rows[0].startswith(
+        "| walk4 | m | 0 | 2 from 0.0M | not reached | — |"
+    )  # older curves without tracking: a dash
+    assert rows[1] == "| walk1 | ours | 1 | 5 from 1.0M | 2.0M | 3.0M | 100.0% (3.0M) | 93.0% (5.0M) | 7.0 |"

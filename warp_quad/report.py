@@ -10,7 +10,9 @@ Searches every --runs directory recursively for
   and ``config.yaml`` (``task``, ``method``, ``seed``), -> OUT/figure4.png and OUT/figure4.svg (episode length vs
   samples) and, when the CSVs have ``wall_time`` and ``success_fraction``, OUT/figure4_wall.png / .svg (training-time
   success vs wall-clock time); runs that log the exploration noise also -> OUT/learning.png / .svg (noise, training
-  vs deterministic-evaluation success, episode length; warp_quad.eval.learning).
+  vs deterministic-evaluation success, episode length; warp_quad.eval.learning) and, those with evaluation curves
+  (``eval/curve_seed*.json``, tools/eval_curve.py), OUT/curves.md (samples to 95 % success and tracking, the best and
+  the final checkpoint).
 
 ``--group-by run`` compares variants of one method (a study: std bound on / off, RMP choice overrides): rows and
 curves are then named after the run directory, without its task prefix and ``_seed<k>`` suffix

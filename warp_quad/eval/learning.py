@@ -5,7 +5,8 @@ What `python -m warp_quad.report` draws as OUT/learning.png / .svg for runs whos
 `--group-by run` names it (walk4_ours-gaussian_seed0 -> ours-gaussian, seed 0). The success row has the
 training-time success fraction (stochastic policy, last 100 episodes) as a line and, where the run has an
 `eval/curve_seed*.json` (tools/eval_curve.py), the deterministic policy's evaluation success as markers on the
-same colour, so the gap between what training reports and what a user's policy does is visible.
+same colour, so the gap between what training reports and what a user's policy does is visible. The same curves
+as a table (`curves_markdown`, OUT/curves.md): samples to 95 % success and tracking, the best and the final checkpoint.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ class LearningRun:
     success: np.ndarray  # training-time success fraction (nan before the first finished episode)
     episode_length: np.ndarray
     evaluated: list[tuple[float, float]] = field(default_factory=list)  # (samples, deterministic success)
+    tracked: list[tuple[float, float]] = field(default_factory=list)  # (samples, tracking success), where recorded
 
 
 def _float(text) -> float:
@@ -49,10 +51,11 @@ def read_learning_run(directory: Path, task: str, label: str, seed: int) -> Lear
     column = next((c for c in NOISE_COLUMNS if rows and c in rows[0]), None)
     if column is None:
         return None
-    evaluated = []
+    evaluated, tracked = [], []
     for path in sorted((directory / "eval").glob("curve_seed*.json")):
         curve = json.loads(path.read_text(encoding="utf-8")).get("curve", [])
         evaluated += [(float(point["samples"]), float(point["success"])) for point in curve]
+        tracked += [(float(p["samples"]), float(p["tracking_success"])) for p in curve if "tracking_success" in p]
     return LearningRun(
         directory,
         task,
@@ -64,6 +67,7 @@ def read_learning_run(directory: Path, task: str, label: str, seed: int) -> Lear
         success=np.array([_float(r.get("success_fraction")) for r in rows]),
         episode_length=np.array([_float(r.get("mean_episode_length")) for r in rows]),
         evaluated=sorted(evaluated),
+        tracked=sorted(tracked),
     )
 
 
@@ -105,3 +109,42 @@ def learning_figure(runs: list[LearningRun]):
     axes[1, 0].set_ylabel("success: training (line), deterministic eval (o)")
     axes[2, 0].set_ylabel("mean episode length [steps]")
     return figure
+
+
+def _first_at(points: list[tuple[float, float]], level: float) -> str:
+    reached = [samples for samples, value in points if value >= level]
+    return f"{reached[0] / 1e6:.1f}M" if reached else "not reached"
+
+
+def curves_markdown(runs: list[LearningRun], level: float = 0.95) -> str:
+    """What the evaluation curves say, one row per run with an `eval/curve_seed*.json`: the first evaluated
+    checkpoint at `level` success and tracking (the crossing lies up to one evaluated interval before it), the best
+    checkpoint, the last one, and how far the last one is below the best."""
+    lines = [
+        "# Evaluation curves: samples to a success level, best and final checkpoint",
+        "",
+        "Deterministic policy, the episodes of each evaluated checkpoint (tools/eval_curve.py, `eval/curve_seed*.json`;"
+        " usually 300 randomised episodes at every second saved checkpoint). *First at* is the first evaluated "
+        f"checkpoint at or above {level:.0%}, so the crossing lies up to one evaluated interval before it. Tracking:"
+        " success with a mean planar COM deviation under 10 cm. A curve that starts late (a run resumed from an"
+        " earlier lease evaluates only its own checkpoints) cannot show an earlier crossing. *Best - final*: how much"
+        " the last checkpoint, the one Table 1 evaluates, is below the best one.",
+        "",
+        f"| task | run | seed | evaluated checkpoints | {level:.0%} success first at | {level:.0%} tracking first at "
+        "| best success (at) | final success (at) | best - final [points] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    order = {task: k for k, task in enumerate(TASK_ORDER)}
+    for run in sorted(runs, key=lambda r: (order.get(r.task, len(order)), r.task, r.label, r.seed)):
+        if not run.evaluated:
+            continue
+        best = max(run.evaluated, key=lambda point: (point[1], -point[0]))  # the earliest of the best
+        final = run.evaluated[-1]
+        tracking = _first_at(run.tracked, level) if run.tracked else "—"
+        lines.append(
+            f"| {run.task} | {run.label} | {run.seed} | {len(run.evaluated)} from {run.evaluated[0][0] / 1e6:.1f}M | "
+            f"{_first_at(run.evaluated, level)} | "
+            f"{tracking} | {best[1]:.1%} ({best[0] / 1e6:.1f}M) | {final[1]:.1%} ({final[0] / 1e6:.1f}M) | "
+            f"{100 * (best[1] - final[1]):.1f} |"
+        )
+    return "\n".join(lines) + "\n"

@@ -18,7 +18,7 @@ import numpy as np
 import yaml
 
 from warp_quad.eval.failures import failures_markdown
-from warp_quad.eval.learning import learning_figure, read_learning_run
+from warp_quad.eval.learning import curves_markdown, learning_figure, read_learning_run
 from warp_quad.eval.metrics import difference_interval, wilson_interval
 from warp_quad.eval.record import (
     DETAIL_HEADER,
@@ -577,6 +577,7 @@ REPORT_FILES = {
     "table1.md": None,
     "failures.md": None,
     "sampled_actions.md": None,
+    "curves.md": None,
     "figure4.png": PNG_IMAGE,
     "figure4.svg": None,
     "figure4_wall.png": PNG_IMAGE,
@@ -619,6 +620,8 @@ def report_outputs(roots: list[Path], group_by: str = "method") -> dict[str, obj
         learning = [r for r in learning if r is not None]  # runs whose CSV logs the exploration noise
         if learning:
             outputs["learning"] = learning_figure(learning)
+        if any(run.evaluated for run in learning):  # runs with evaluation curves (tools/eval_curve.py)
+            outputs["curves.md"] = curves_markdown(learning)
     return outputs
 
 
