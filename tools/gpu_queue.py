@@ -248,6 +248,11 @@ def default_plan() -> list[Entry]:
             fall = (*heavy, f"env.task.reward_weights.fall=-{charge}.0")
             name = f"walk1_ours_contact{weight}-kneel-fall{charge}_seed0"
             entries.append(run(name, "walk1", "walk1", "ours", 0, fall))
+        # walk1 / ours and mappo fall 4-7 points from their 100 % peak by 100M while ppo, whose noise shrinks a third
+        # as fast (env-action noise 0.23 at 100M against 0.08), does not (results/campaign/table1/curves.md): the
+        # same run with the Gaussian's std held at 0.1 or more
+        floor = ("learner.std_mode=bounded", "learner.min_std=0.1")
+        entries.append(run("walk1_ours-minstd0.1_seed0", "std", "walk1", "ours", 0, floor))
     # the MPC cells last: a planner beside the queue halves its speed (docs/PERFORMANCE.md, 2026-12-25), and on walk3,
     # walk2 and walk1 the 16-episode probes that stand for the cells until then show a planner that does not do the
     # task, which more episodes would only measure more tightly
@@ -902,7 +907,7 @@ def learner_checkpoint(latest: Path, out: Path) -> None:
 
 
 STUDIES = {  # results/<study>/ runs, beside the Table 1 runs they are compared with
-    "std": ("walk4_ours_seed", "walk3_ours_seed", "walk2_ours_seed"),
+    "std": ("walk4_ours_seed", "walk3_ours_seed", "walk2_ours_seed", "walk1_ours_seed", "walk1_ppo_seed"),
     "choice": ("walk2_ours_seed", "walk2_mappo_seed", "walk1_ours_seed", "walk1_mappo_seed"),
     "walk1": ("walk1_ours_seed",),
     "solver": ("walk4_ours_seed",),
