@@ -229,12 +229,17 @@ def default_plan() -> list[Entry]:
         # ppo by 4.3): whether that is the method or the seed
         entries.append(run("walk2_mappo_seed1", "table1", "walk2", "mappo", 1))
         entries.append(run("walk1_ppo_seed1", "table1", "walk1", "ppo", 1))
+
         # ending on a kneel made dying the cheapest way out of the spawn's contact penalty (0.3 s episodes,
         # 2026-12-25c): a fall now costs the robot something. On the CPU (results/cpu_fall_penalty_2026-12-25/) a
         # charge of 200 only slowed the collapse of the episodes; 500 and 1000 held them at 70-100 steps
-        for charge in (500, 1000):
-            fall = (*kneeling_ends, f"env.task.reward_weights.fall=-{charge}.0")
-            entries.append(run(f"walk1_ours_contact5-kneel-fall{charge}_seed0", "walk1", "walk1", "ours", 0, fall))
+        def kneeling_ends_and_a_fall_costs(weight: int, charge: int) -> Entry:
+            overrides = (f"env.task.reward_weights.contact_penalty=-{weight}.0", "env.task.end_on_thigh_contact=true")
+            overrides += (f"env.task.reward_weights.fall=-{charge}.0",)
+            name = f"walk1_ours_contact{weight}-kneel-fall{charge}_seed0"
+            return run(name, "walk1", "walk1", "ours", 0, overrides)
+
+        entries += [kneeling_ends_and_a_fall_costs(5, charge) for charge in (500, 1000)]
         # and walk1 / mappo's (below ours with seed 0; a seed 1 trained to 11M by mistake reached 99.3 %, 2026-12-25d)
         entries.append(run("walk1_mappo_seed1", "table1", "walk1", "mappo", 1))
         # the grace run's episodes end on the first touch after 2 s, at no cost: the same with a touch costing 500
@@ -243,11 +248,7 @@ def default_plan() -> list[Entry]:
         # with a fall charged the robot stands on its foot again but taps with the front feet, 19 % of the steps
         # all through the episode (2026-12-25e): heavier penalties, with the charge scaled so that dying at the
         # spawn stays dearer than rising (neither collapsed in 40 CPU iterations, cpu_fall_penalty_2026-12-25)
-        for weight, charge in ((20, 4000), (10, 2000)):
-            heavy = (f"env.task.reward_weights.contact_penalty=-{weight}.0", "env.task.end_on_thigh_contact=true")
-            fall = (*heavy, f"env.task.reward_weights.fall=-{charge}.0")
-            name = f"walk1_ours_contact{weight}-kneel-fall{charge}_seed0"
-            entries.append(run(name, "walk1", "walk1", "ours", 0, fall))
+        entries += [kneeling_ends_and_a_fall_costs(weight, charge) for weight, charge in ((20, 4000), (10, 2000))]
         # walk1 / ours and mappo fall 4-7 points from their 100 % peak by 100M while ppo, whose noise shrinks a third
         # as fast (env-action noise 0.23 at 100M against 0.08), does not (results/campaign/table1/curves.md): the
         # same run with the Gaussian's std held at 0.1 or more
