@@ -167,10 +167,12 @@ def test_torchrun_trains_the_quadruped_like_one_process_of_all_the_worlds(tmp_pa
     assert [(r["iteration"], r["samples"]) for r in csv_rows(other)] == [("3", "40")]
 
 
-def test_incomplete_torchrun_environment_is_a_one_line_error(capsys, monkeypatch):
+def test_incomplete_torchrun_environment_is_a_one_line_error(capsys, monkeypatch, tmp_path):
     monkeypatch.setenv("WORLD_SIZE", "2")
     for name in ("RANK", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT"):
         monkeypatch.delenv(name, raising=False)
-    assert main(["--device", "cpu", "--num-envs", "2", "--max-samples", "8"]) == 2
+    # a run directory of its own: the default one (runs/walk4_ours_seed0) may hold the quick start's run
+    run_dir = str(tmp_path / "run")
+    assert main(["--device", "cpu", "--num-envs", "2", "--max-samples", "8", "--run-dir", run_dir]) == 2
     err = capsys.readouterr().err
     assert "RANK" in err and "torchrun" in err and len(err.strip().splitlines()) == 1
