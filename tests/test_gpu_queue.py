@@ -88,6 +88,13 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
         fall = [*kneel, f"env.task.reward_weights.fall=-{charge}.0"]
         assert studies[f"walk1_ours_contact5-kneel-fall{charge}_seed0"] == fall
     assert studies["walk1_ours_endcontact-grace2-fall500_seed0"] == [*grace, "env.task.reward_weights.fall=-500.0"]
+    floor = ["learner.std_mode=bounded", "learner.min_std=0.1"]  # the std floor, on every task before a default
+    floored = [e for e in entries if e.name.split("_")[1].endswith("-minstd0.1")]
+    assert [(e.task, e.method, e.seed) for e in floored] == [
+        ("walk1", "ours", 0), ("walk1", "ours", 1), ("walk2", "ours", 0), ("walk1", "mappo", 0),
+        ("walk3", "ours", 0), ("walk4", "ours", 0)]
+    assert all(e.train_overrides[-2:] == floor and e.group == "std" for e in floored)
+    assert studies["walk2_ours-minstd0.1_seed0"] == [*previous_bonus, *floor]  # walk2 keeps its entropy bonus
     baseline_seeds = ["walk2_mappo_seed1", "walk1_ppo_seed1", "walk1_mappo_seed1"]
     assert [n for n in names if n in baseline_seeds] == baseline_seeds  # the baselines' second seeds
     assert {e.seed for e in entries if e.name in baseline_seeds} == {1}

@@ -254,6 +254,13 @@ def default_plan() -> list[Entry]:
         # same run with the Gaussian's std held at 0.1 or more
         floor = ("learner.std_mode=bounded", "learner.min_std=0.1")
         entries.append(run("walk1_ours-minstd0.1_seed0", "std", "walk1", "ours", 0, floor))
+        # the floor kept walk1 / ours at 99.7 % to the end (best - final 1.3 points, 2026-12-25f): whether it does
+        # with another seed, for mappo and on the other tasks (walk2 / ours is 1.5 points below mappo) before it
+        # becomes the default and the cells are trained again with it
+        entries.append(run("walk1_ours-minstd0.1_seed1", "std", "walk1", "ours", 1, floor))
+        entries.append(run("walk2_ours-minstd0.1_seed0", "std", "walk2", "ours", 0, floor))
+        entries.append(run("walk1_mappo-minstd0.1_seed0", "std", "walk1", "mappo", 0, floor))
+        entries += [run(f"{task}_ours-minstd0.1_seed0", "std", task, "ours", 0, floor) for task in ("walk3", "walk4")]
     # the MPC cells last: a planner beside the queue halves its speed (docs/PERFORMANCE.md, 2026-12-25), and on walk3,
     # walk2 and walk1 the 16-episode probes that stand for the cells until then show a planner that does not do the
     # task, which more episodes would only measure more tightly
