@@ -47,12 +47,13 @@ def test_cuda_and_cpu_agree_on_first_steps():
 
 
 # the reference gait's, the trunk height's and the support polygon's costs are launches in the graph; the effort
-# term and the swing prior are torch work beside it
+# term, the swing prior and the updates (the rank update sorts on the device) are torch work beside it
 TERMS = [
     {},
     {"gait_weight": 0.1},
     {"height_weight": 0.5, "effort_weight": 0.1, "swing_lift": 0.3, "swing_stride": 1.0},
     {"support_weight": 1.0, "fall_cost": 300.0},
+    {"support_weight": 1.0, "fall_cost": 300.0, "update": "rank"},
 ]
 
 

@@ -91,8 +91,13 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     floor = ["learner.std_mode=bounded", "learner.min_std=0.1"]  # the std floor, on every task before a default
     floored = [e for e in entries if e.name.split("_")[1].endswith("-minstd0.1")]
     assert [(e.task, e.method, e.seed) for e in floored] == [
-        ("walk1", "ours", 0), ("walk1", "ours", 1), ("walk2", "ours", 0), ("walk1", "mappo", 0),
-        ("walk3", "ours", 0), ("walk4", "ours", 0)]
+        ("walk1", "ours", 0),
+        ("walk1", "ours", 1),
+        ("walk2", "ours", 0),
+        ("walk1", "mappo", 0),
+        ("walk3", "ours", 0),
+        ("walk4", "ours", 0),
+    ]
     assert all(e.train_overrides[-2:] == floor and e.group == "std" for e in floored)
     assert studies["walk2_ours-minstd0.1_seed0"] == [*previous_bonus, *floor]  # walk2 keeps its entropy bonus
     baseline_seeds = ["walk2_mappo_seed1", "walk1_ppo_seed1", "walk1_mappo_seed1"]

@@ -56,6 +56,12 @@ def test_mppi_weights_favour_high_returns_and_best_of_picks_the_argmax():
     assert sharp[0, 1] > 0.999
     best = candidate_weights(returns, "best", temperature=0.5)
     assert torch.equal(best[0], torch.tensor([0.0, 1.0, 0.0, 0.0]))
+    ranked = candidate_weights(returns, "rank", temperature=0.5)  # the better half by rank: log(2.5) - log(1, 2)
+    top = torch.log(torch.tensor([2.5, 1.25]))
+    assert torch.allclose(ranked[0], torch.stack([top.new_zeros(()), top[0], top[1], top.new_zeros(())]) / top.sum())
+    falls = torch.tensor([[1.0, 3.0, 2.0, -300.0]])  # a fall cost far below does not change the survivors' weights
+    assert torch.allclose(candidate_weights(falls, "rank", 0.5), ranked[:1])
+    assert candidate_weights(falls, "mppi", 0.5)[0, :3].max() < 2 * candidate_weights(falls, "mppi", 0.5)[0, :3].min()
     candidates = torch.arange(2 * 4 * 2 * 3, dtype=torch.float32).view(2, 4, 2, 3)
     assert torch.equal(combine_candidates(best, candidates)[0], candidates[0, 1])
 
@@ -66,7 +72,7 @@ def test_bad_planner_settings_are_clear_errors():
         ({"horizon": 0}, "mpc.horizon"),
         ({"horizon": 4, "replan_every": 5}, "exceeds mpc.horizon"),
         ({"horizon": 4, "knots": 5}, "mpc.knots=5"),
-        ({"update": "cem"}, "mppi, best"),
+        ({"update": "cem"}, "mppi, best, rank"),
         ({"noise": -1.0}, "mpc.noise"),
         ({"noise_decay": 0.0}, "noise_decay"),
         ({"gait_weight": -0.1}, "mpc.gait_weight"),
@@ -454,7 +460,7 @@ def test_cloned_world_reproduces_the_source_steps_bit_for_bit(mode):
 # ------------------------------------------------------------------------------------------------ planner
 
 
-@pytest.mark.parametrize("update", ["mppi", "best"])
+@pytest.mark.parametrize("update", ["mppi", "best", "rank"])
 def test_planner_improves_the_objective_over_its_nominal_sequence(update):
     env = QuadrupedEnv(task="walk4", num_envs=2, device="cpu", seed=1, randomize=True)
     env.reset()
@@ -478,6 +484,9 @@ def test_planner_improves_the_objective_over_its_nominal_sequence(update):
     if update == "best":  # never worse than the nominal, better where any candidate was
         assert torch.equal(after, candidate_returns.max(dim=1).values)
         assert torch.all(after >= before) and torch.any(after > before), (before, after)
+    elif update == "rank":  # a mean of the better half, by rank: it need not beat the nominal at this noise
+        expected = combine_candidates(candidate_weights(candidate_returns, "rank", 0.0), planner.candidates)
+        assert torch.allclose(planner.nominal, expected) and torch.count_nonzero(planner.nominal) > 0
     else:
         assert torch.all(after > before), (before, after)
     assert planner.env_steps == 3 * env.num_envs * cfg.samples * cfg.horizon  # three rollouts of P worlds x H

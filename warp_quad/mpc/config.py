@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from warp_quad.utils.config import ConfigError
 from warp_quad.utils.config import apply_overrides as _apply_overrides
 
-UPDATES = ("mppi", "best")
+UPDATES = ("mppi", "best", "rank")
 # Host memory one planning world took on the CPU (RSS growth building 1,024 worlds, Newton + MuJoCo Warp + env
 # buffers: ~143 KB), rounded up; the GPU holds the same arrays.
 BYTES_PER_PLANNING_WORLD = 160_000
@@ -39,7 +39,8 @@ class PlannerConfig:
     iterations: int = 1
     """Sample-rollout-update rounds per replan."""
     update: str = "mppi"
-    """'mppi': softmax-weighted mean of the candidates; 'best': the best candidate (predictive sampling)."""
+    """'mppi': softmax-weighted mean of the candidates; 'best': the best candidate (predictive sampling); 'rank':
+    log-rank weights over the better half (CMA-ES), blind to how far apart the returns are."""
     temperature: float = 0.5
     """MPPI temperature on returns normalised by their spread across one robot's candidates."""
     replan_every: int = 2
