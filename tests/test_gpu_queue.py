@@ -100,6 +100,10 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     ]
     assert all(e.train_overrides[-2:] == floor and e.group == "std" for e in floored)
     assert studies["walk2_ours-minstd0.1_seed0"] == [*previous_bonus, *floor]  # walk2 keeps its entropy bonus
+    solver = [e for e in entries if e.group == "solver"]  # walk4's first, then the tasks with the most contact changes
+    assert [e.task for e in solver] == ["walk4", "walk1", "walk2"]
+    assert all(e.train_overrides[-2:] == entries[8].train_overrides for e in solver)
+    assert studies["walk2_ours_solver4-6_seed0"] == [*previous_bonus, *entries[8].train_overrides]
     baseline_seeds = ["walk2_mappo_seed1", "walk1_ppo_seed1", "walk1_mappo_seed1"]
     assert [n for n in names if n in baseline_seeds] == baseline_seeds  # the baselines' second seeds
     assert {e.seed for e in entries if e.name in baseline_seeds} == {1}

@@ -259,7 +259,15 @@ def default_plan() -> list[Entry]:
         # becomes the default and the cells are trained again with it
         entries.append(run("walk1_ours-minstd0.1_seed1", "std", "walk1", "ours", 1, floor))
         entries.append(run("walk2_ours-minstd0.1_seed0", "std", "walk2", "ours", 0, floor))
+        # the solver capped at 4 / 6 iterations on the tasks with the most contact changes: walk4's policy trained
+        # that way walks at 10 / 10 too (2026-12-24), and if walk1's and walk2's do, every run can train 38 % faster
+        solver = [
+            run(f"{task}_ours_solver4-6_seed0", "solver", task, "ours", 0, FEWER_SOLVER_ITERATIONS)
+            for task in ("walk1", "walk2")
+        ]
+        entries.append(solver[0])
         entries.append(run("walk1_mappo-minstd0.1_seed0", "std", "walk1", "mappo", 0, floor))
+        entries.append(solver[1])
         entries += [run(f"{task}_ours-minstd0.1_seed0", "std", task, "ours", 0, floor) for task in ("walk3", "walk4")]
     # the MPC cells last: a planner beside the queue halves its speed (docs/PERFORMANCE.md, 2026-12-25), and on walk3,
     # walk2 and walk1 the 16-episode probes that stand for the cells until then show a planner that does not do the
@@ -915,10 +923,17 @@ def learner_checkpoint(latest: Path, out: Path) -> None:
 
 
 STUDIES = {  # results/<study>/ runs, beside the Table 1 runs they are compared with
-    "std": ("walk4_ours_seed", "walk3_ours_seed", "walk2_ours_seed", "walk1_ours_seed", "walk1_ppo_seed"),
+    "std": (
+        "walk4_ours_seed",
+        "walk3_ours_seed",
+        "walk2_ours_seed",
+        "walk1_ours_seed",
+        "walk1_mappo_seed",
+        "walk1_ppo_seed",
+    ),
     "choice": ("walk2_ours_seed", "walk2_mappo_seed", "walk1_ours_seed", "walk1_mappo_seed"),
     "walk1": ("walk1_ours_seed",),
-    "solver": ("walk4_ours_seed",),
+    "solver": ("walk4_ours_seed", "walk2_ours_seed", "walk1_ours_seed"),
 }
 
 
