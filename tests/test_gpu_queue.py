@@ -100,6 +100,8 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     ]
     assert all(e.train_overrides[-2:] == floor and e.group == "std" for e in floored)
     assert studies["walk2_ours-minstd0.1_seed0"] == [*previous_bonus, *floor]  # walk2 keeps its entropy bonus
+    longer = entries[names.index("walk1_ours_contact20-kneel-fall4000-x2_seed0")]  # the same settings, longer
+    assert longer.train_overrides == studies["walk1_ours_contact20-kneel-fall4000_seed0"]
     solver = [e for e in entries if e.group == "solver"]  # walk4's first, then the tasks with the most contact changes
     assert [e.task for e in solver] == ["walk4", "walk1", "walk2"]
     assert all(e.train_overrides[-2:] == entries[8].train_overrides for e in solver)
@@ -124,6 +126,7 @@ def test_without_samples_each_task_gets_its_campaign_budget(queue, monkeypatch):
     budgets = {e.name: e.samples for e in queue.default_plan() if e.trains}
     assert budgets["walk4_ours_seed0"] == budgets["fail1-limp_ppo_seed0"] == 50_000_000
     assert budgets["walk2_mappo_seed0"] == budgets["walk1_ours_seed1"] == 120_000_000
+    assert budgets["walk1_ours_contact20-kneel-fall4000-x2_seed0"] == 240_000_000  # twice walk1's, for a slow curve
     walk1 = next(e for e in queue.default_plan() if e.name == "walk1_ours_seed0")
     command = queue.train_command(walk1)
     assert command[command.index("--max-samples") + 1] == "120000000"

@@ -155,14 +155,14 @@ MPC_EPISODES = int(setting("MPC_EPISODES", "2" if DRY else "64"))
 PLANNER_NOT_COMPARED = ("max_planning_worlds",)  # how the planning worlds are batched, not what the planner does
 
 
-def budget(task: str) -> int:
-    """A run's samples: SAMPLES when it is set (a short lease, the dry run), else the campaign's budget for the task:
-    BUDGET_WALK43 (50e6) for walk4, walk3 and the failure tasks, BUDGET_WALK21 (100e6) for walk2 and walk1, whose
-    curves in the paper's Figure 4 take off late."""
+def budget(task: str, scale: int = 1) -> int:
+    """A run's samples: SAMPLES when it is set (a short lease, the dry run), else `scale` times the campaign's budget
+    for the task: BUDGET_WALK43 (50e6) for walk4, walk3 and the failure tasks, BUDGET_WALK21 (100e6) for walk2 and
+    walk1, whose curves in the paper's Figure 4 take off late."""
     if DRY or "SAMPLES" in os.environ:
         return SAMPLES
     late = task in ("walk2", "walk1")
-    return int(float(setting("BUDGET_WALK21" if late else "BUDGET_WALK43", "100e6" if late else "50e6")))
+    return scale * int(float(setting("BUDGET_WALK21" if late else "BUDGET_WALK43", "100e6" if late else "50e6")))
 
 
 def default_plan() -> list[Entry]:
@@ -171,8 +171,10 @@ def default_plan() -> list[Entry]:
     under failures, mappo and ppo), ours' second seeds and walk4's third, the studies, the baselines' second seeds,
     then the MPC cells (MPC_TASKS). Each training run carries its budget."""
 
-    def run(name: str, group: str, task: str, method: str, seed: int = 0, overrides: tuple[str, ...] = ()) -> Entry:
-        samples = budget(task)
+    def run(
+        name: str, group: str, task: str, method: str, seed: int = 0, overrides: tuple[str, ...] = (), scale: int = 1
+    ) -> Entry:
+        samples = budget(task, scale)  # scale: a multiple of the task's budget, for a run whose curve still rises
         text = f"{samples / 1e6:g}e6" if samples >= 1e6 else str(samples)
         every = [f"learner.save_interval={SAVE_INTERVAL}"] if SAVE_INTERVAL else []  # checkpoints for the curves
         every += RUN_OVERRIDES
@@ -233,11 +235,12 @@ def default_plan() -> list[Entry]:
         # ending on a kneel made dying the cheapest way out of the spawn's contact penalty (0.3 s episodes,
         # 2026-12-25c): a fall now costs the robot something. On the CPU (results/cpu_fall_penalty_2026-12-25/) a
         # charge of 200 only slowed the collapse of the episodes; 500 and 1000 held them at 70-100 steps
-        def kneeling_ends_and_a_fall_costs(weight: int, charge: int) -> Entry:
+        def kneeling_ends_and_a_fall_costs(weight: int, charge: int, scale: int = 1) -> Entry:
             overrides = (f"env.task.reward_weights.contact_penalty=-{weight}.0", "env.task.end_on_thigh_contact=true")
             overrides += (f"env.task.reward_weights.fall=-{charge}.0",)
-            name = f"walk1_ours_contact{weight}-kneel-fall{charge}_seed0"
-            return run(name, "walk1", "walk1", "ours", 0, overrides)
+            longer = f"-x{scale}" if scale > 1 else ""  # a multiple of the task's budget
+            name = f"walk1_ours_contact{weight}-kneel-fall{charge}{longer}_seed0"
+            return run(name, "walk1", "walk1", "ours", 0, overrides, scale)
 
         entries += [kneeling_ends_and_a_fall_costs(5, charge) for charge in (500, 1000)]
         # and walk1 / mappo's (below ours with seed 0; a seed 1 trained to 11M by mistake reached 99.3 %, 2026-12-25d)
@@ -269,6 +272,9 @@ def default_plan() -> list[Entry]:
         entries.append(run("walk1_mappo-minstd0.1_seed0", "std", "walk1", "mappo", 0, floor))
         entries.append(solver[1])
         entries += [run(f"{task}_ours-minstd0.1_seed0", "std", task, "ours", 0, floor) for task in ("walk3", "walk4")]
+        # twenty times the penalty with a fall charged 4000 still closes in on its target at 100M (mean planar distance
+        # 0.96 -> 0.19 m along its curve, tracking 4 %; 2026-12-25f): the same run to twice the budget
+        entries.append(kneeling_ends_and_a_fall_costs(20, 4000, scale=2))
     # the MPC cells last: a planner beside the queue halves its speed (docs/PERFORMANCE.md, 2026-12-25), and on walk3,
     # walk2 and walk1 the 16-episode probes that stand for the cells until then show a planner that does not do the
     # task, which more episodes would only measure more tightly
