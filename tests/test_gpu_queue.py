@@ -250,10 +250,20 @@ def test_every_task_has_an_mpc_cell_with_its_own_planner_settings(queue, monkeyp
     tasks = ("walk4", "walk3", "walk2", "walk1")
     assert [(e.name, e.overrides) for e in cells] == [(f"{t}_mpc", list(queue.MPC_CELLS[t])) for t in tasks]
     command = queue.eval_command(cells[2])
-    assert command[3:9] == ["--policy", "mpc", "--task", "walk2", "--mpc", "action_limit=2"]
+    assert command[3:11] == [
+        "--policy",
+        "mpc",
+        "--task",
+        "walk2",
+        "--mpc",
+        "support_weight=1",
+        "--mpc",
+        "fall_cost=300",
+    ]
     assert command[command.index("--episodes") + 1] == str(queue.MPC_EPISODES) == "64"  # not the learned cells' 300
     monkeypatch.setenv("MPC_EPISODES", "128")
-    assert load_queue(monkeypatch).eval_command(cells[2])[9:11] == ["--episodes", "128"]
+    command = load_queue(monkeypatch).eval_command(cells[2])
+    assert command[command.index("--episodes") + 1] == "128"
 
 
 def test_restore_takes_an_mpc_cell_evaluated_at_its_settings_and_episodes(queue, tmp_path):
@@ -523,7 +533,7 @@ def test_campaign_reports_the_committed_runs_that_count_under_the_names_the_queu
     assert "| walk3_ours_seed0_under-lift-LF | failure | — | not evaluated yet |" in cells
     settings = "swing_lift=0.3 swing_stride=1 effort_weight=0.5"
     assert f"| walk4_mpc | mpc: `{settings}` | 64 episodes | evaluated: `{planned}` (64 episodes) |" in cells
-    assert "| walk2_mpc | mpc: `action_limit=2` | 64 episodes | not evaluated yet |" in cells
+    assert "| walk2_mpc | mpc: `support_weight=1 fall_cost=300` | 64 episodes | not evaluated yet |" in cells
     table1, study, failure = calls
     assert failure[failure.index("--runs") + 1 : failure.index("--group-by")] == [
         str(out / "failure" / "inputs" / "walk4_ours_seed0_under-limp")

@@ -140,13 +140,15 @@ POLICIES_UNDER_FAILURE = (("walk4_ours_seed0", ""), ("walk3_ours_seed0", "LF"))
 # its policy also walks at 10 / 10 and in plain MuJoCo decides whether the campaign may train that way
 FEWER_SOLVER_ITERATIONS = ("env.sim.solver_iterations=4", "env.sim.ls_iterations=6")
 # each task's Table 1 MPC cell: the planner's settings on top of its CUDA defaults (warp_quad/mpc/config.py), the
-# best of the GPU probes so far (docs/MPC.md): the striding prior with the effort term walks on walk4 (14 of 16) and
-# carries walk3 no better than the rest (1 of 16); walk2 with the learners' offset range (1 of 16; predictive
-# sampling at twice the noise: 0 of 16); walk1 with the effort term (6 of 16 up, none tracking its target)
+# best of the GPU probes so far by the paper's success (docs/MPC.md): the striding prior with the effort term walks
+# on walk4 (14 of 16); on walk3 and walk2 a fall cost with the support term keeps the most robots up (12 and 6 of
+# 16, 2026-12-25f; the striding prior 1 of 16 on walk3, the learners' offset range 1 of 16 on walk2), none tracking;
+# walk1 with the effort term (6 of 16 up, none tracking its target)
+SUPPORT_AND_FALL_COST = ("support_weight=1", "fall_cost=300")
 MPC_CELLS = {
     "walk4": ("swing_lift=0.3", "swing_stride=1", "effort_weight=0.5"),
-    "walk3": ("swing_lift=0.3", "swing_stride=1", "effort_weight=0.5"),
-    "walk2": ("action_limit=2",),
+    "walk3": SUPPORT_AND_FALL_COST,
+    "walk2": SUPPORT_AND_FALL_COST,
     "walk1": ("effort_weight=0.5",),
 }
 # an MPC cell's episodes, one batch: at 256 candidates a robot, 64 robots are 16,384 planning worlds, about 10 minutes
