@@ -30,6 +30,11 @@ def rule(header: str) -> str:
     return "|---" * (header.count("|") - 1) + "|"
 
 
+def section(title: str, header: str, lines: list[str]) -> list[str]:
+    """A titled markdown table, or nothing when it has no rows."""
+    return [f"## {title}", "", header, rule(header), *lines, ""] if lines else []
+
+
 def percent(rate: float) -> str:
     return f"{100 * rate:.1f} %"
 
@@ -84,13 +89,11 @@ def runs_table(lease: Path) -> list[str]:
         record = json.loads(record_path.read_text())
         name = metrics.parent.relative_to(lease)
         lines.append(f"| `{name}` | {samples} | {evaluation_cells(record)} | {training} |")
-    if not lines:
-        return []
     header = (
         f"| run | samples | {EVALUATION_HEADER} | training success (last / 0.95 first at) | action std / noise, last |"
         " samples/s (last / median) | faults |"
     )
-    return ["## Training runs (300-episode evaluation, seed 0)", "", header, rule(header), *lines, ""]
+    return section("Training runs (300-episode evaluation, seed 0)", header, lines)
 
 
 def evaluation_only_table(lease: Path) -> list[str]:
@@ -108,13 +111,11 @@ def evaluation_only_table(lease: Path) -> list[str]:
         lines.append(
             f"| `{run.relative_to(lease)}` | {policy} | {record['episodes']} | {evaluation_cells(record)} | {planner} |"
         )
-    if not lines:
-        return []
     header = (
         f"| evaluation | task / policy | episodes | {EVALUATION_HEADER} |"
         " planning env-steps / wall s per control step |"
     )
-    return ["## Evaluations without a training run", "", header, rule(header), *lines, ""]
+    return section("Evaluations without a training run", header, lines)
 
 
 def cpu_check_table(lease: Path) -> list[str]:
@@ -126,10 +127,8 @@ def cpu_check_table(lease: Path) -> list[str]:
         lines.append(
             f"| `{path.name}` | {record['episodes']} | {record['seed']} | {evaluation_cells(record)} | {rollout} |"
         )
-    if not lines:
-        return []
     header = f"| file | episodes | evaluation seed | {EVALUATION_HEADER} | rollout |"
-    return ["## Re-evaluated (`cpu_check/`)", "", header, rule(header), *lines, ""]
+    return section("Re-evaluated (`cpu_check/`)", header, lines)
 
 
 def learner_share(result: dict) -> float:
