@@ -9,7 +9,7 @@ One replan, for all E evaluated robots at once (P = E x K planning worlds in one
    cost where mpc.height_weight > 0: warp_quad/kernels/env/stance.py, a support-polygon cost where
    mpc.support_weight > 0: warp_quad/kernels/env/support.py, and a joint-offset cost where
    mpc.effort_weight > 0: `candidate_effort`);
-3. the robot's new nominal is the MPPI (or best-of) combination of its candidates;
+3. the robot's new nominal is the MPPI, best-of or rank combination of its candidates (warp_quad/mpc/update.py);
 repeated `iterations` times with the noise shrinking by `noise_decay`. Between replans the robot plays the
 nominal's first R actions, then the nominal is shifted R steps on (warm start).
 
