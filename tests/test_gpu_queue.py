@@ -92,8 +92,8 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     floored = [e for e in entries if e.name.split("_")[1].endswith("-minstd0.1")]
     assert [(e.task, e.method, e.seed) for e in floored] == [
         ("walk1", "ours", 0),
-        ("walk1", "ours", 1),
         ("walk2", "ours", 0),
+        ("walk1", "ours", 1),
         ("walk1", "mappo", 0),
         ("walk3", "ours", 0),
         ("walk4", "ours", 0),
@@ -106,6 +106,9 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     assert [e.task for e in solver] == ["walk4", "walk1", "walk2"]
     assert all(e.train_overrides[-2:] == entries[8].train_overrides for e in solver)
     assert studies["walk2_ours_solver4-6_seed0"] == [*previous_bonus, *entries[8].train_overrides]
+    after = names.index("walk1_ours-minstd0.1_seed0")  # the 4 / 6 runs first after the floor's first run: the fastest
+    first = ["walk1_ours_solver4-6_seed0", "walk2_ours_solver4-6_seed0", "walk2_ours-minstd0.1_seed0"]
+    assert names[after + 1 : after + 4] == first
     baseline_seeds = ["walk2_mappo_seed1", "walk1_ppo_seed1", "walk1_mappo_seed1"]
     assert [n for n in names if n in baseline_seeds] == baseline_seeds  # the baselines' second seeds
     assert {e.seed for e in entries if e.name in baseline_seeds} == {1}

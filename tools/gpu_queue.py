@@ -262,17 +262,16 @@ def default_plan() -> list[Entry]:
         # the floor kept walk1 / ours at 99.7 % to the end (best - final 1.3 points, 2026-12-25f): whether it does
         # with another seed, for mappo and on the other tasks (walk2 / ours is 1.5 points below mappo) before it
         # becomes the default and the cells are trained again with it
-        entries.append(run("walk1_ours-minstd0.1_seed1", "std", "walk1", "ours", 1, floor))
-        entries.append(run("walk2_ours-minstd0.1_seed0", "std", "walk2", "ours", 0, floor))
-
-        # the solver capped at 4 / 6 iterations on the tasks with the most contact changes: walk4's policy trained
-        # that way walks at 10 / 10 too (2026-12-24), and if walk1's and walk2's do, every run can train 38 % faster
+        # the solver capped at 4 / 6 iterations on the tasks with the most contact changes first: walk4's policy
+        # trained that way walks at 10 / 10 too (2026-12-24), and if walk1's and walk2's do, every later run trains
+        # 38 % faster, these two included (so they cost the least GPU time of what is left)
         def fewer_solver_iterations(task: str) -> Entry:
             return run(f"{task}_ours_solver4-6_seed0", "solver", task, "ours", 0, FEWER_SOLVER_ITERATIONS)
 
-        entries.append(fewer_solver_iterations("walk1"))
+        entries += [fewer_solver_iterations(task) for task in ("walk1", "walk2")]
+        entries.append(run("walk2_ours-minstd0.1_seed0", "std", "walk2", "ours", 0, floor))
+        entries.append(run("walk1_ours-minstd0.1_seed1", "std", "walk1", "ours", 1, floor))
         entries.append(run("walk1_mappo-minstd0.1_seed0", "std", "walk1", "mappo", 0, floor))
-        entries.append(fewer_solver_iterations("walk2"))
         entries += [run(f"{task}_ours-minstd0.1_seed0", "std", task, "ours", 0, floor) for task in ("walk3", "walk4")]
         # twenty times the penalty with a fall charged 4000 still closes in on its target at 100M (mean planar distance
         # 0.96 -> 0.19 m along its curve, tracking 4 %; 2026-12-25f): the same run to twice the budget
