@@ -259,9 +259,7 @@ def default_plan() -> list[Entry]:
         # same run with the Gaussian's std held at 0.1 or more
         floor = ("learner.std_mode=bounded", "learner.min_std=0.1")
         entries.append(run("walk1_ours-minstd0.1_seed0", "std", "walk1", "ours", 0, floor))
-        # the floor kept walk1 / ours at 99.7 % to the end (best - final 1.3 points, 2026-12-25f): whether it does
-        # with another seed, for mappo and on the other tasks (walk2 / ours is 1.5 points below mappo) before it
-        # becomes the default and the cells are trained again with it
+
         # the solver capped at 4 / 6 iterations on the tasks with the most contact changes first: walk4's policy
         # trained that way walks at 10 / 10 too (2026-12-24), and if walk1's and walk2's do, every later run trains
         # 38 % faster, these two included (so they cost the least GPU time of what is left)
@@ -269,6 +267,9 @@ def default_plan() -> list[Entry]:
             return run(f"{task}_ours_solver4-6_seed0", "solver", task, "ours", 0, FEWER_SOLVER_ITERATIONS)
 
         entries += [fewer_solver_iterations(task) for task in ("walk1", "walk2")]
+        # the floor kept walk1 / ours at 99.7 % to the end (best - final 1.3 points, 2026-12-25f): whether it does
+        # on the other tasks (walk2 / ours is 1.5 points below mappo), with another seed and for mappo before it
+        # becomes the default and the cells are trained again with it
         entries.append(run("walk2_ours-minstd0.1_seed0", "std", "walk2", "ours", 0, floor))
         entries.append(run("walk1_ours-minstd0.1_seed1", "std", "walk1", "ours", 1, floor))
         entries.append(run("walk1_mappo-minstd0.1_seed0", "std", "walk1", "mappo", 0, floor))
