@@ -105,7 +105,9 @@ def test_random_rmp_choice_is_drawn_inside_the_graph_as_on_the_cpu():
     assert not torch.equal(draws["cuda:0"][1], draws["cuda:0"][2]) and draws["cuda:0"].float().mean().item() > 0.2
 
 
-def _graphed_learner(graph_update: bool, distribution: str = "gaussian", precision: str = "fp32"):
+def _graphed_learner(
+    graph_update: bool, distribution: str = "gaussian", precision: str = "fp32", graph_act: bool = False
+):
     from warp_quad.learn.config import LearnerConfig
     from warp_quad.learn.mappo import MAPPO
     from warp_quad.learn.networks import ActorCritic, PolicySpec
@@ -118,6 +120,7 @@ def _graphed_learner(graph_update: bool, distribution: str = "gaussian", precisi
         critic_hidden_dims=[64],
         precision=precision,
         graph_update=graph_update,
+        graph_act=graph_act,
         distribution=distribution,
         std_mode="bounded" if distribution == "gaussian" else "free",
     )
@@ -153,6 +156,33 @@ def test_graphed_update_takes_the_eager_steps():
     assert graphed.graphed_step.graph is not None
     for a, b in zip(eager.policy.parameters(), graphed.policy.parameters()):
         torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
+
+
+@pytest.mark.parametrize("distribution", ["gaussian", "tanh"])
+def test_graphed_policy_step_stores_what_the_eager_one_does(distribution):
+    # two rollouts of 8 steps each: 3 eager warm-up steps, a capture, then replays; the noise comes from the graph's
+    # own Philox offsets, so the draws are checked for what they must be, the rest for equality with the eager step
+    eager, graphed = _graphed_learner(False, distribution), _graphed_learner(False, distribution, graph_act=True)
+    assert graphed.graph_act and not eager.graph_act
+    for seed in range(2):
+        for alg in (eager, graphed):
+            _cuda_rollout(alg, seed=seed)
+        stored, reference = graphed.storage, eager.storage
+        for name in ("actor_inputs", "critic_inputs", "values", "action_mean", "action_std", "choice_logits"):
+            torch.testing.assert_close(getattr(stored, name), getattr(reference, name), rtol=1e-5, atol=1e-6)
+        for name in ("obs_normalizer", "state_normalizer"):  # the statistics the graph updated in place
+            torch.testing.assert_close(getattr(graphed.policy, name).mean, getattr(eager.policy, name).mean)
+        dist = graphed._actor(stored.actor_inputs)
+        torch.testing.assert_close(
+            stored.log_probs, dist.log_prob(stored.choices, stored.actions), rtol=1e-4, atol=1e-4
+        )
+        noise = (stored.actions - stored.action_mean) / stored.action_std  # [T, N, A, C], standard normal draws
+        assert abs(noise.mean().item()) < 0.1 and abs(noise.std().item() - 1.0) < 0.1
+        assert not torch.equal(noise[5], noise[6])  # every replay draws afresh
+        assert 0.2 < (stored.choices == 1).float().mean().item() < 0.8
+        for alg in (eager, graphed):  # no update: its shuffles would follow the RNG's offsets, which the graph moves
+            alg.storage.clear()
+    assert graphed.graphed_act.graph is not None
 
 
 @pytest.mark.parametrize("precision", ["fp32", "tf32", "bf16"])

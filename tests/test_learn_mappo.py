@@ -125,3 +125,14 @@ def test_graph_update_is_ignored_on_the_cpu():
     assert metrics[0] == metrics[1]
     for a, b in zip(eager.policy.parameters(), asked.policy.parameters()):
         assert torch.equal(a, b)
+
+
+def test_graph_act_is_ignored_on_the_cpu():
+    eager, asked = _algorithm(), _algorithm(graph_act=True)
+    asked.policy.load_state_dict(eager.policy.state_dict())
+    assert not asked.graph_act  # a CUDA-only option: the CPU acts eagerly
+    for alg in (eager, asked):
+        _fixed_rollout(alg)
+    assert asked.graphed_act is None
+    for name in ("actor_inputs", "actions", "log_probs", "values"):
+        assert torch.equal(getattr(asked.storage, name), getattr(eager.storage, name)), name

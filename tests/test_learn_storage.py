@@ -145,3 +145,27 @@ def test_mini_batches_cover_every_env_step_once_per_epoch():
         b["actor_inputs"].shape == (8, 2, 1) and b["choices"].shape == (8, 2) and b["choice_logits"].shape == (8, 2, 3)
     )
     assert torch.equal(b["actor_inputs"][:, 0, 0], b["critic_inputs"][:, 0])  # agents of one env-step stay together
+
+
+def test_a_policy_step_written_through_a_device_slot_lands_in_the_storage_row_it_names():
+    # what the graphed policy step writes through (learn/graphed_act.py): the same rows as the Python index
+    by_index, by_slot = _storage(T=3, N=2, A=2, choices=3), _storage(T=3, N=2, A=2, choices=3)
+    g = torch.Generator().manual_seed(0)
+    for t in range(3):
+        step = [torch.randn(2, 2, 2, generator=g), torch.randn(2, 2, generator=g), torch.randint(3, (2, 2))]
+        step += [torch.randn(2, 2, 1, generator=g), torch.randn(2, 2, generator=g), torch.randn(2, 2, generator=g)]
+        step += [
+            torch.randn(2, 2, 3, generator=g),
+            torch.randn(2, 2, 1, generator=g),
+            torch.ones(1, 1, 1).expand(2, 2, 1),
+        ]
+        by_index.add_policy_step(*step)
+        by_slot.add_policy_step(*step, slot=torch.tensor([t]))
+        for storage in (by_index, by_slot):
+            storage.add_env_step(
+                torch.zeros(2, 2), torch.zeros(2, dtype=torch.bool), torch.zeros(2, dtype=torch.bool), torch.zeros(2, 2)
+            )
+    for name in ("actor_inputs", "critic_inputs", "choices", "actions", "log_probs", "values", "choice_logits"):
+        assert torch.equal(getattr(by_slot, name), getattr(by_index, name)), name
+    assert torch.equal(by_slot.action_mean, by_index.action_mean) and by_slot.action_std.eq(1.0).all()
+    assert by_slot.values.abs().sum() > 0  # rows were written, not left at zero

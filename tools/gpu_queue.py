@@ -689,6 +689,7 @@ NOT_LEARNING = (
     "env.device",
     "learner.save_interval",
     "learner.graph_update",
+    "learner.graph_act",
     # buffer capacities: they change the physics only where a world overflows them, which the env counts and
     # resets (metrics.csv contact_overflows); trained walking and falling robots use at most 28 contacts and 27
     # constraint rows per world (results/cpu_contacts_2026-12-24/)

@@ -80,6 +80,9 @@ class MAPPO:
         fused = {"fused": True, "capturable": self.graph_update} if self.device.type == "cuda" else {}
         self.optimizer = torch.optim.Adam(policy.parameters(), lr=self.learning_rate_tensor, **fused)
         self.graphed_step = None  # GraphedMiniBatchStep, made at the first update
+        # the rollout's policy step as a CUDA graph (learner.graph_act; CUDA, one rank)
+        self.graph_act = bool(cfg.graph_act) and self.device.type == "cuda" and ranks is None
+        self.graphed_act = None  # GraphedPolicyStep, made at the first act
         configure_matmul_precision(self.device, cfg.precision)
         self.value_normalizer = ValueNormalizer((), beta=cfg.value_norm_beta).to(self.device)
         # data-parallel (learn/distributed.py): same start, then gradients, KL and statistics averaged over ranks
@@ -130,7 +133,21 @@ class MAPPO:
     @torch.no_grad()
     def act(self, actor_obs: torch.Tensor, state: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor]:
         """Sample actions for actor_obs [N, A, d] / state [N, s] and record the policy step; returns the choice and
-        the env action (for the tanh head the squashed sample; the storage keeps the pre-squash one)."""
+        the env action (for the tanh head the squashed sample; the storage keeps the pre-squash one). With
+        `learner.graph_act` on CUDA a replayed graph (learn/graphed_act.py) whose outputs the next step overwrites."""
+        if not self.graph_act:
+            return self.policy_step(actor_obs, state)
+        from warp_quad.learn.graphed_act import GraphedPolicyStep
+
+        if self.graphed_act is None or not self.graphed_act.fits(actor_obs, state):
+            self.graphed_act = GraphedPolicyStep(self, actor_obs, state)
+        self.storage.check_room()
+        return self.graphed_act.step(actor_obs, state)
+
+    def policy_step(
+        self, actor_obs: torch.Tensor, state: torch.Tensor, slot: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor | None, torch.Tensor]:
+        """The eager policy step of act(); with `slot` (a [1] device index) the storage row it writes."""
         actor_input = self.policy.actor_input(actor_obs, update_stats=True)  # [N, A, d']
         critic_input = self.policy.critic_input(state, update_stats=True)  # [N, s]
         dist = self._actor(actor_input)
@@ -145,6 +162,7 @@ class MAPPO:
             dist.logits,
             dist.mean,
             dist.std,
+            slot=slot,
         )
         return choice, dist.env_action(action)
 
@@ -340,3 +358,4 @@ class MAPPO:
             if self.device.type == "cuda":
                 group["capturable"] = self.graph_update  # a checkpoint's own flag is not this run's
         self.graphed_step = None  # Adam's state tensors were replaced: capture again
+        self.graphed_act = None

@@ -75,20 +75,31 @@ class RolloutStorage:
         choice_logits: torch.Tensor | None,  # [N, A, K]
         action_mean: torch.Tensor,  # [N, A, C]
         action_std: torch.Tensor,  # [N, A, C]
+        slot: torch.Tensor | None = None,
     ) -> None:
+        """Store one policy step at `self.step`, or at the device index `slot` ([1] int64, set to `self.step` by
+        the caller: what a captured graph writes through, learn/graphed_act.py)."""
+        self.check_room()
+        written = [
+            (self.actor_inputs, actor_input),
+            (self.critic_inputs, critic_input),
+            (self.actions, action),
+            (self.log_probs, log_prob),
+            (self.values, value),
+            (self.action_mean, action_mean),
+            (self.action_std, action_std),
+        ]
+        if self.choices is not None:
+            written += [(self.choices, choice), (self.choice_logits, choice_logits)]
+        for buffer, value in written:
+            if slot is None:
+                buffer[self.step].copy_(value)
+            else:  # one kernel per buffer, its row read from the device
+                buffer.index_copy_(0, slot, value.unsqueeze(0).to(buffer.dtype))
+
+    def check_room(self) -> None:
         if self.step >= self.num_steps:
             raise RuntimeError(f"rollout storage is full ({self.num_steps} steps); call clear() after the update")
-        t = self.step
-        self.actor_inputs[t].copy_(actor_input)
-        self.critic_inputs[t].copy_(critic_input)
-        if self.choices is not None:
-            self.choices[t].copy_(choice)
-            self.choice_logits[t].copy_(choice_logits)
-        self.actions[t].copy_(action)
-        self.log_probs[t].copy_(log_prob)
-        self.values[t].copy_(value)
-        self.action_mean[t].copy_(action_mean)
-        self.action_std[t].copy_(action_std)
 
     def add_env_step(
         self,
