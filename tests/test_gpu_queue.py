@@ -107,8 +107,11 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     assert all(e.train_overrides[-2:] == entries[8].train_overrides for e in solver)
     assert studies["walk2_ours_solver4-6_seed0"] == [*previous_bonus, *entries[8].train_overrides]
     after = names.index("walk1_ours-minstd0.1_seed0")  # the 4 / 6 runs first after the floor's first run: the fastest
-    first = ["walk1_ours_solver4-6_seed0", "walk2_ours_solver4-6_seed0", "walk2_ours-minstd0.1_seed0"]
+    first = ["walk1_ours_solver4-6_seed0", "walk2_ours_solver4-6_seed0", "walk2_ours-entdecay50M_seed0"]
     assert names[after + 1 : after + 4] == first
+    decaying = entries[names.index("walk2_ours-entdecay50M_seed0")]
+    assert decaying.group == "std" and decaying.train_overrides[-1] == "learner.entropy_decay_samples=50e6"
+    assert studies["walk2_ours-entdecay50M_seed0"].count("learner.entropy_coef_continuous=0.01") == 1
     baseline_seeds = ["walk2_mappo_seed1", "walk1_ppo_seed1", "walk1_mappo_seed1"]
     assert [n for n in names if n in baseline_seeds] == baseline_seeds  # the baselines' second seeds
     assert {e.seed for e in entries if e.name in baseline_seeds} == {1}

@@ -91,6 +91,8 @@ def test_overrides_nest_and_accept_bare_learner_fields_and_the_flat_spellings():
         ({"learner": {"reward_mode": "solo"}}, "learner.reward_mode must be one of team, agent"),
         ({"learner": {"agent_id_input": "maybe"}}, "auto, always, never"),
         ({"learner": {"normalize_values": "yes"}}, "learner.normalize_values must be true or false"),
+        ({"learner": {"graph_act": "maybe"}}, "learner.graph_act must be true or false"),
+        ({"learner": {"entropy_decay_samples": -1}}, "learner.entropy_decay_samples must be >= 0"),
         ({"learner": {"num_choices": 1}}, "num_choices must be an integer >= 2"),
         ({"env": {"num_envs": 0}}, "num_envs must be a positive integer"),
         ({"num_envs": 0}, "num_envs must be a positive integer"),

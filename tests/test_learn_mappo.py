@@ -3,6 +3,7 @@
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 
 from warp_quad.learn.config import LearnerConfig
@@ -136,3 +137,19 @@ def test_graph_act_is_ignored_on_the_cpu():
     assert asked.graphed_act is None
     for name in ("actor_inputs", "actions", "log_probs", "values"):
         assert torch.equal(getattr(asked.storage, name), getattr(eager.storage, name)), name
+
+
+def test_a_decaying_continuous_entropy_bonus_falls_linearly_to_zero_and_weighs_the_loss():
+    alg = _algorithm(entropy_coef_continuous=0.02, entropy_decay_samples=1000.0)
+    assert [alg.continuous_entropy_coef_at(n) for n in (0, 250, 1000, 5000)] == pytest.approx([0.02, 0.015, 0.0, 0.0])
+    _fixed_rollout(alg)
+    alg.prepare_update()
+    losses = {}
+    for samples in (0, 500, 1000):
+        assert alg.set_training_samples(samples) == pytest.approx(alg.continuous_entropy_coef_at(samples))
+        losses[samples] = _full_batch_losses(alg)
+    entropy = losses[0]["entropy_continuous"]  # the same batch and weights: only the bonus's weight changed
+    assert losses[1000]["loss"] - losses[0]["loss"] == pytest.approx(0.02 * entropy, rel=1e-4)
+    assert losses[1000]["loss"] - losses[500]["loss"] == pytest.approx(0.01 * entropy, rel=1e-4)
+    constant = _algorithm(entropy_coef_continuous=0.02)  # no decay: the weight stays, whatever the samples
+    assert constant.set_training_samples(10**9) == 0.02 and constant._continuous_entropy_coef() == 0.02

@@ -86,3 +86,13 @@ def test_nan_from_the_environment_stops_training_with_a_clear_error(tmp_path):
     env.step = step_with_nan_reward
     with pytest.raises(FloatingPointError, match="NaN or infinite rewards"):
         runner.iterate()
+
+
+def test_a_run_logs_its_decaying_continuous_entropy_bonus(tmp_path):
+    per_iteration = NUM_ENVS * STEPS
+    cfg = toy_config("ours", tmp_path, entropy_coef_continuous=0.01, entropy_decay_samples=4 * per_iteration)
+    runner = Runner(ToyTeamEnv(num_envs=NUM_ENVS), cfg)
+    weights = [runner.iterate()["entropy_coef_continuous"] for _ in range(5)]
+    assert weights == pytest.approx([0.0075, 0.005, 0.0025, 0.0, 0.0])  # after 1..5 iterations of the 4 it decays over
+    plain = Runner(ToyTeamEnv(num_envs=NUM_ENVS), toy_config("ours", tmp_path / "plain"))
+    assert "entropy_coef_continuous" not in plain.iterate()  # a constant bonus adds no column

@@ -267,6 +267,11 @@ def default_plan() -> list[Entry]:
             return run(f"{task}_ours_solver4-6_seed0", "solver", task, "ours", 0, FEWER_SOLVER_ITERATIONS)
 
         entries += [fewer_solver_iterations(task) for task in ("walk1", "walk2")]
+        # walk2 tracks with the continuous entropy bonus (97 %) and not without it (46 %), but the bonus holds its
+        # noise up (std of u 0.50 -> 0.65 at 100M, 2026-12-21): the bonus falling to 0 by half the budget, so that the
+        # noise can shrink once the step is found
+        decay = ("learner.entropy_coef_continuous=0.01", "learner.entropy_decay_samples=50e6")
+        entries.append(run("walk2_ours-entdecay50M_seed0", "std", "walk2", "ours", 0, decay))
         # the floor kept walk1 / ours at 99.7 % to the end (best - final 1.3 points, 2026-12-25f): whether it does
         # on the other tasks (walk2 / ours is 1.5 points below mappo), with another seed and for mappo before it
         # becomes the default and the cells are trained again with it

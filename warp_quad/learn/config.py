@@ -88,6 +88,9 @@ class LearnerConfig:
     squashed entropy's maximum, so the noise stops shrinking (legged_gym's 0.01 is for its plain Gaussian). walk2
     tracked its target far more often with it (one seed each): its presets (configs/walk2_*.yaml) and campaign runs
     use 0.01; docs/LEARNER.md, "The continuous entropy bonus", has the GPU runs behind both choices."""
+    entropy_decay_samples: float = 0.0
+    """Training samples over which the continuous entropy bonus falls linearly from entropy_coef_continuous to 0,
+    then stays 0 (0: a constant bonus). Early exploration with a noise that still shrinks once the task is learnt."""
     entropy_coef_discrete: float = 0.01
     """Entropy bonus weight of the categorical (RMP choice) head."""
     max_grad_norm: float = 1.0
@@ -167,7 +170,7 @@ class LearnerConfig:
             "observation_clip",
         ):
             check_positive(f"learner.{name}", getattr(self, name))
-        for name in ("value_loss_coef", "entropy_coef_continuous", "entropy_coef_discrete"):
+        for name in ("value_loss_coef", "entropy_coef_continuous", "entropy_coef_discrete", "entropy_decay_samples"):
             check_nonnegative(f"learner.{name}", getattr(self, name))
         check_choice("learner.schedule", self.schedule, SCHEDULES)
         check_choice("learner.activation", self.activation, ACTIVATIONS)
@@ -211,6 +214,8 @@ class LearnerConfig:
             "share_actor_parameters",
             "normalize_observations",
             "normalize_values",
+            "graph_update",
+            "graph_act",
         ):
             require(
                 isinstance(getattr(self, name), bool),

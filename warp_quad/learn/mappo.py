@@ -85,6 +85,9 @@ class MAPPO:
         self.graphed_act = None  # GraphedPolicyStep, made at the first act
         configure_matmul_precision(self.device, cfg.precision)
         self.value_normalizer = ValueNormalizer((), beta=cfg.value_norm_beta).to(self.device)
+        # the continuous entropy bonus's weight; a device tensor that a graphed update reads, refilled every
+        # iteration when it decays (learner.entropy_decay_samples)
+        self.continuous_entropy_weight = torch.tensor(float(cfg.entropy_coef_continuous), device=self.device)
         # data-parallel (learn/distributed.py): same start, then gradients, KL and statistics averaged over ranks
         self.ranks = ranks
         if ranks is not None:
@@ -220,7 +223,7 @@ class MAPPO:
             surrogate_loss
             + cfg.value_loss_coef * value_loss
             - cfg.entropy_coef_discrete * choice_entropy
-            - cfg.entropy_coef_continuous * continuous_entropy
+            - self._continuous_entropy_coef() * continuous_entropy
         )
         with torch.no_grad():
             kl = dist.kl_from(batch.get("choice_logits"), batch["action_mean"], batch["action_std"]).mean()
@@ -234,6 +237,25 @@ class MAPPO:
             "kl": kl,
             "clip_fraction": clip_fraction,
         }
+
+    def _continuous_entropy_coef(self) -> float | torch.Tensor:
+        # a constant bonus stays a Python constant, as it always was; a decaying one is read from the device
+        return (
+            self.continuous_entropy_weight if self.cfg.entropy_decay_samples > 0 else self.cfg.entropy_coef_continuous
+        )
+
+    def continuous_entropy_coef_at(self, samples: float) -> float:
+        """The continuous entropy bonus's weight after `samples` training samples (learner.entropy_decay_samples)."""
+        cfg = self.cfg
+        if cfg.entropy_decay_samples <= 0:
+            return float(cfg.entropy_coef_continuous)
+        return float(cfg.entropy_coef_continuous) * max(0.0, 1.0 - samples / cfg.entropy_decay_samples)
+
+    def set_training_samples(self, samples: float) -> float:
+        """Set the continuous entropy bonus for an update after `samples` training samples; returns its weight."""
+        weight = self.continuous_entropy_coef_at(samples)
+        self.continuous_entropy_weight.fill_(weight)
+        return weight
 
     def prepare_update(self) -> None:
         """Fit the value normaliser to this rollout's returns and standardise the advantages."""

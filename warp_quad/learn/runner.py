@@ -225,6 +225,7 @@ class Runner:
                 )
         self._warn_about_faults(reward_values)
         choice_fractions = self._choice_fractions()  # before update() clears the storage
+        entropy_weight = self.alg.set_training_samples(self.samples + self.samples_per_iteration)
         losses = self.alg.update()
         update_time = time.perf_counter() - start - rollout_time
 
@@ -244,6 +245,8 @@ class Runner:
             **{name: value if name in ITERATION_TOTALS else value / steps for name, value in reward_values.items()},
         }
         row.update(losses)
+        if self.cfg.learner.entropy_decay_samples > 0:
+            row["entropy_coef_continuous"] = entropy_weight
         row.update(choice_fractions)
         self.last_metrics = row
         return row
