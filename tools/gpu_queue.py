@@ -272,6 +272,10 @@ def default_plan() -> list[Entry]:
         # noise can shrink once the step is found
         decay = ("learner.entropy_coef_continuous=0.01", "learner.entropy_decay_samples=50e6")
         entries.append(run("walk2_ours-entdecay50M_seed0", "std", "walk2", "ours", 0, decay))
+        # walk1 at 4 / 6 trained 15 % faster and peaked at 100 % (17.7-41.3M) but fell to 89 % by 100M as its std
+        # shrank to 0.05, as the default walk1 runs do (2026-12-25g): 4 / 6 with the floor that held walk1 at 99.7 %
+        both = (*FEWER_SOLVER_ITERATIONS, *floor)
+        entries.append(run("walk1_ours_solver4-6-minstd0.1_seed0", "solver", "walk1", "ours", 0, both))
         # the floor kept walk1 / ours at 99.7 % to the end (best - final 1.3 points, 2026-12-25f): whether it does
         # on the other tasks (walk2 / ours is 1.5 points below mappo), with another seed and for mappo before it
         # becomes the default and the cells are trained again with it
