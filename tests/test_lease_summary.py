@@ -25,7 +25,7 @@ def test_a_committed_lease_reads_as_its_readme_states_it(load_tool):
     check = row(text, "`walk1_ours_contact20-kneel-fall4000_seed0_eval_seed1.json`")
     assert check[1:4] == ["64", "1", "92.2 % [83.0, 96.6]"]
     bench = row(text, "4,096")
-    assert bench[2] == "287,764" and bench[8] == "24.6 %"  # (0.69 + 0.28 + 2.53) of 14.23 ms
+    assert bench[2:4] == ["defaults", "287,764"] and bench[9] == "24.6 %"  # (0.69 + 0.28 + 2.53) of 14.23 ms
     assert "| 4,096 | 579,356 | 554,172 (1.05x) | 487,521 (1.19x) | 551,113 (1.05x) | 143 / 143 / 143 / 143 |" in text
     for line in text.splitlines():  # every table's separator row has one cell per header cell
         if line.startswith("|---"):
@@ -60,3 +60,13 @@ def test_a_folder_without_a_lease_is_a_clear_error(tmp_path, load_tool, capsys):
     assert "is not a folder" in capsys.readouterr().err
     assert tool.main([str(tmp_path)]) == 2
     assert "has no runs" in capsys.readouterr().err
+
+
+def test_a_learner_sweep_gets_its_own_rows_and_only_evaluations_count_as_cpu_checks(load_tool):
+    text = load_tool("lease_summary").summary(REPO / "results" / "gpu_h200_2026-12-25g")
+    rows = [line for line in text.splitlines() if line.startswith("| 4,096 | ours |")]
+    assert [r.split("|")[3].strip() for r in rows] == ["defaults", "`learner.graph_act=true`"]
+    assert "| 294,503 | 0.42 |" in rows[1]
+    check = row(text, "`solver_walk1_trained4-6/walk1_ours_solver10-10_seed1.json`")
+    assert check[1:4] == ["64", "1", "95.3 % [87.1, 98.4]"]
+    assert "solver_study.json" not in text and "sim2sim" not in text  # not evaluation records

@@ -4,10 +4,11 @@ evaluations without a training run (the MPC planner, a policy under a failure), 
     python tools/lease_summary.py results/gpu_h200_2026-12-25f
 
 A run is a folder with `metrics.csv` and `eval/final_seed0.json`; an evaluation only is an `eval/final_seed0.json`
-without a `metrics.csv` beside its folder; the CPU re-checks are `cpu_check/*.json`; the benches `bench/train.json`
-and `bench/env.json`. The training columns are `metrics.csv`'s last iteration, its first iteration at a training
-success of 0.95, its median samples/s and the sum of its fault counters. Numbers are printed as the READMEs write
-them, so that none is typed by hand.
+without a `metrics.csv` beside its folder; the CPU re-checks are the evaluation records under `cpu_check/`; the
+benches `bench/train.json`, the learner sweep's `bench/train_sweep_*.json` and `bench/env.json`. The training
+columns are `metrics.csv`'s last iteration, its first iteration at a training success of 0.95, its median
+samples/s and the sum of its fault counters. Numbers are printed as the READMEs write them, so that none is typed
+by hand.
 """
 
 from __future__ import annotations
@@ -120,13 +121,15 @@ def evaluation_only_table(lease: Path) -> list[str]:
 
 def cpu_check_table(lease: Path) -> list[str]:
     lines = []
-    for path in sorted((lease / "cpu_check").glob("*.json")):
+    folder = lease / "cpu_check"
+    for path in sorted(folder.rglob("*.json")):
         record = json.loads(path.read_text())
+        if not str(record.get("schema", "")).startswith("warp_quad.evaluation"):
+            continue  # a solver study's or a sim-to-sim summary: their own tables in the README
         seconds = record.get("extra", {}).get("rollout_seconds")
         rollout = f"{seconds:.0f} s" if seconds is not None else "—"
-        lines.append(
-            f"| `{path.name}` | {record['episodes']} | {record['seed']} | {evaluation_cells(record)} | {rollout} |"
-        )
+        name = path.relative_to(folder).as_posix()
+        lines.append(f"| `{name}` | {record['episodes']} | {record['seed']} | {evaluation_cells(record)} | {rollout} |")
     header = f"| file | episodes | evaluation seed | {EVALUATION_HEADER} | rollout |"
     return section("Re-evaluated (`cpu_check/`)", header, lines)
 
@@ -141,17 +144,21 @@ def learner_share(result: dict) -> float:
 def bench_tables(lease: Path) -> list[str]:
     lines = []
     train = lease / "bench" / "train.json"
-    if train.exists():
-        bench = json.loads(train.read_text())
-        lines += [f"## bench train ({bench.get('device_name', bench['device'])})", ""]
-        header = (
-            "| worlds | method | training samples/s | policy | env | bookkeeping | other | update | learner share |"
-            " peak CUDA memory |"
-        )
-        lines += [header, rule(header)]
+    # the lease-start bench, then the learner sweep's (its base is a copy of train.json where the sizes agree)
+    trains = [train, *sorted((lease / "bench").glob("train_sweep_[0-9]*.json"))] if train.exists() else []
+    for index, path in enumerate(trains):
+        bench = json.loads(path.read_text())
+        if index == 0:
+            lines += [f"## bench train ({bench.get('device_name', bench['device'])})", ""]
+            header = (
+                "| worlds | method | learner | training samples/s | policy | env | bookkeeping | other | update |"
+                " learner share | peak CUDA memory |"
+            )
+            lines += [header, rule(header)]
+        learner = " ".join(f"`{item}`" for item in bench.get("overrides", [])) or "defaults"
         for r in bench["results"]:
             peak = r.get("peak_cuda_bytes")
-            cells = [f"{r['num_envs']:,}", r["method"], f"{r['samples_per_s']:,.0f}"]
+            cells = [f"{r['num_envs']:,}", r["method"], learner, f"{r['samples_per_s']:,.0f}"]
             if "rollout_ms_per_control_step" in r:  # the device timeline, in the benches since 2026-12-23
                 ms = r["rollout_ms_per_control_step"]
                 cells += [f"{ms[phase]:.2f}" for phase in ("policy", "env", "bookkeeping", "other")]
@@ -160,6 +167,7 @@ def bench_tables(lease: Path) -> list[str]:
                 cells += ["—"] * 6
             cells.append(f"{peak / 1e9:.2f} GB" if peak else "—")
             lines.append("| " + " | ".join(cells) + " |")
+    if trains:
         lines.append("")
     env = lease / "bench" / "env.json"
     if env.exists():
