@@ -129,7 +129,7 @@ def test_graph_update_is_ignored_on_the_cpu():
 
 
 def test_graph_act_is_ignored_on_the_cpu():
-    eager, asked = _algorithm(), _algorithm(graph_act=True)
+    eager, asked = _algorithm(graph_act=False), _algorithm()  # the default asks for the graphed policy step
     asked.policy.load_state_dict(eager.policy.state_dict())
     assert not asked.graph_act  # a CUDA-only option: the CPU acts eagerly
     for alg in (eager, asked):

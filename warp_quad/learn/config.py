@@ -127,10 +127,10 @@ class LearnerConfig:
     """CUDA, one process: capture one PPO mini-batch step as a CUDA graph and replay it for every mini-batch
     (learn/graphed_update.py); the eager step is launch-bound on large cards (0.20 -> 0.095 s per 8,192-world
     update, docs/PERFORMANCE.md). Ignored on the CPU and with several ranks; false runs the eager step."""
-    graph_act: bool = False
+    graph_act: bool = True
     """CUDA, one process: capture the rollout's policy step (normalisers, actor, critic, sampling, the storage's
-    writes) as a CUDA graph and replay it every control step (learn/graphed_act.py). Ignored on the CPU and with
-    several ranks."""
+    writes) as a CUDA graph and replay it every control step (learn/graphed_act.py; 0.70 -> 0.42 ms a control step
+    at 4,096 worlds on an H200, docs/PERFORMANCE.md). Ignored on the CPU and with several ranks; false acts eagerly."""
     share_actor_parameters: bool = True
     """One actor network for all agents (agent id as input) instead of one parameter set per agent."""
     agent_id_input: str = "auto"
