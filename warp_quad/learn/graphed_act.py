@@ -5,16 +5,15 @@ Per control step the policy is some seventy small kernels launched from Python f
 a fifth of the learner's share of an iteration. Replaying a captured graph issues them in one call. The step
 must then be static: the observation and state are copied into fixed buffers, the storage row is a device
 index (`slot`) that each replay's fill sets to the storage's step, and the noise comes from torch's graph-safe
-Philox state, which every replay advances, so each step draws fresh noise. The first WARMUP steps run eagerly
-on a side stream (real steps, as in graphed_update.py), then the next step is captured and every later one
-replays. Its outputs are fixed tensors that the next step overwrites; the env reads them before then.
+Philox state, which every replay advances, so each step draws fresh noise. Warm-up, capture and replay:
+cuda_graph.py. Its outputs are fixed tensors that the next step overwrites; the env reads them before then.
 """
 
 from __future__ import annotations
 
 import torch
 
-WARMUP = 3  # eager steps before the capture
+from warp_quad.learn.cuda_graph import WarmedUpGraph
 
 
 class GraphedPolicyStep:
@@ -25,10 +24,11 @@ class GraphedPolicyStep:
         self.actor_obs = torch.zeros_like(actor_obs)
         self.state = torch.zeros_like(state)
         self.slot = torch.zeros(1, dtype=torch.long, device=learner.device)
-        self.stream = torch.cuda.Stream(device=learner.device)
-        self.graph: torch.cuda.CUDAGraph | None = None
-        self.outputs: tuple[torch.Tensor | None, torch.Tensor] | None = None
-        self.eager_steps = 0
+        self.steps = WarmedUpGraph(learner.device)
+
+    @property
+    def graph(self) -> torch.cuda.CUDAGraph | None:
+        return self.steps.graph
 
     def fits(self, actor_obs: torch.Tensor, state: torch.Tensor) -> bool:
         """Whether this graph's input buffers take these tensors."""
@@ -45,25 +45,4 @@ class GraphedPolicyStep:
         self.actor_obs.copy_(actor_obs)
         self.state.copy_(state)
         self.slot.fill_(self.learner.storage.step)
-        if self.graph is not None:
-            self.graph.replay()
-            return self.outputs
-        main = torch.cuda.current_stream(self.learner.device)
-        self.stream.wait_stream(main)
-        with torch.cuda.stream(self.stream):
-            if self.eager_steps < WARMUP:
-                outputs = self._body()
-                self.eager_steps += 1
-            else:  # capture (records, runs nothing), then replay this step
-                self.graph = torch.cuda.CUDAGraph()
-                with torch.cuda.graph(self.graph, stream=self.stream):
-                    self.outputs = self._body()
-                outputs = None
-        main.wait_stream(self.stream)
-        if outputs is None:
-            self.graph.replay()
-            return self.outputs
-        for value in outputs:  # made on the side stream, read on the main one: keep them until then
-            if value is not None:
-                value.record_stream(main)
-        return outputs
+        return self.steps.run(self._body)
