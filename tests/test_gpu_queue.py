@@ -103,13 +103,18 @@ def test_plan_is_the_campaign_order_with_the_samples_set_for_every_run(queue):
     longer = entries[names.index("walk1_ours_contact20-kneel-fall4000-x2_seed0")]  # the same settings, longer
     assert longer.train_overrides == studies["walk1_ours_contact20-kneel-fall4000_seed0"]
     solver = [e for e in entries if e.group == "solver"]  # walk4's first, then the tasks with the most contact changes
-    assert [e.task for e in solver] == ["walk4", "walk1", "walk2", "walk1"]
+    assert [e.task for e in solver] == ["walk4", "walk1", "walk2", "walk1", "walk3"]
     assert all(entries[8].train_overrides[0] in e.train_overrides for e in solver)
-    assert solver[-1].train_overrides[-2:] == floor  # the last with the std floor too
+    assert solver[3].train_overrides[-2:] == floor  # walk1's second with the std floor too
+    assert solver[4].train_overrides[-2:] == entries[8].train_overrides  # walk3 at 4 / 6 alone
     assert studies["walk2_ours_solver4-6_seed0"] == [*previous_bonus, *entries[8].train_overrides]
     after = names.index("walk1_ours-minstd0.1_seed0")  # the 4 / 6 runs first after the floor's first run: the fastest
     first = ["walk1_ours_solver4-6_seed0", "walk2_ours_solver4-6_seed0", "walk2_ours-entdecay50M_seed0"]
-    assert names[after + 1 : after + 5] == [*first, "walk1_ours_solver4-6-minstd0.1_seed0"]
+    assert names[after + 1 : after + 6] == [
+        *first,
+        "walk1_ours_solver4-6-minstd0.1_seed0",
+        "walk3_ours_solver4-6_seed0",
+    ]
     decaying = entries[names.index("walk2_ours-entdecay50M_seed0")]
     assert decaying.group == "std" and decaying.train_overrides[-1] == "learner.entropy_decay_samples=50e6"
     assert studies["walk2_ours-entdecay50M_seed0"].count("learner.entropy_coef_continuous=0.01") == 1

@@ -276,6 +276,9 @@ def default_plan() -> list[Entry]:
         # shrank to 0.05, as the default walk1 runs do (2026-12-25g): 4 / 6 with the floor that held walk1 at 99.7 %
         both = (*FEWER_SOLVER_ITERATIONS, *floor)
         entries.append(run("walk1_ours_solver4-6-minstd0.1_seed0", "solver", "walk1", "ours", 0, both))
+        # walk3, the task whose 10 / 10 policy lost most at 4 / 6 (89.1 % on the CPU, docs/ENVIRONMENT.md), is the
+        # one task not yet trained there
+        entries.append(fewer_solver_iterations("walk3"))
         # the floor kept walk1 / ours at 99.7 % to the end (best - final 1.3 points, 2026-12-25f): whether it does
         # on the other tasks (walk2 / ours is 1.5 points below mappo), with another seed and for mappo before it
         # becomes the default and the cells are trained again with it
