@@ -262,7 +262,7 @@ def default_plan() -> list[Entry]:
 
         # the solver capped at 4 / 6 iterations on the tasks with the most contact changes first: walk4's policy
         # trained that way walks at 10 / 10 too (2026-12-24), and if walk1's and walk2's do, every later run trains
-        # 38 % faster, these two included (so they cost the least GPU time of what is left)
+        # faster (+38 % for walk4 at 8,192 worlds on an H100), these two included (the cheapest of what is left)
         def fewer_solver_iterations(task: str) -> Entry:
             return run(f"{task}_ours_solver4-6_seed0", "solver", task, "ours", 0, FEWER_SOLVER_ITERATIONS)
 
@@ -272,7 +272,7 @@ def default_plan() -> list[Entry]:
         # noise can shrink once the step is found
         decay = ("learner.entropy_coef_continuous=0.01", "learner.entropy_decay_samples=50e6")
         entries.append(run("walk2_ours-entdecay50M_seed0", "std", "walk2", "ours", 0, decay))
-        # walk1 at 4 / 6 trained 15 % faster and peaked at 100 % (17.7-41.3M) but fell to 89 % by 100M as its std
+        # walk1 at 4 / 6 trained 18.6 % faster and peaked at 100 % (17.7-41.3M) but fell to 89 % by 100M as its std
         # shrank to 0.05, as the default walk1 runs do (2026-12-25g): 4 / 6 with the floor that held walk1 at 99.7 %
         both = (*FEWER_SOLVER_ITERATIONS, *floor)
         entries.append(run("walk1_ours_solver4-6-minstd0.1_seed0", "solver", "walk1", "ours", 0, both))

@@ -146,15 +146,16 @@ def bench_tables(lease: Path) -> list[str]:
     train = lease / "bench" / "train.json"
     # the lease-start bench, then the learner sweep's (its base is a copy of train.json where the sizes agree)
     trains = [train, *sorted((lease / "bench").glob("train_sweep_[0-9]*.json"))] if train.exists() else []
-    for index, path in enumerate(trains):
+    if trains:
+        bench = json.loads(train.read_text())
+        lines += [f"## bench train ({bench.get('device_name', bench['device'])})", ""]
+        header = (
+            "| worlds | method | learner | training samples/s | policy | env | bookkeeping | other | update |"
+            " learner share | peak CUDA memory |"
+        )
+        lines += [header, rule(header)]
+    for path in trains:
         bench = json.loads(path.read_text())
-        if index == 0:
-            lines += [f"## bench train ({bench.get('device_name', bench['device'])})", ""]
-            header = (
-                "| worlds | method | learner | training samples/s | policy | env | bookkeeping | other | update |"
-                " learner share | peak CUDA memory |"
-            )
-            lines += [header, rule(header)]
         learner = " ".join(f"`{item}`" for item in bench.get("overrides", [])) or "defaults"
         for r in bench["results"]:
             peak = r.get("peak_cuda_bytes")
